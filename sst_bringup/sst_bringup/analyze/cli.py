@@ -1,0 +1,121 @@
+"""``sst-analyze``: reports on the SST (and 3-RRR) models, reproducing the papers.
+
+The CLI is assembled from section modules so each library reports for itself:
+
+* ``PAPER_SECTIONS``: modules with ``compute(progress: bool) -> dict`` (JSON-ready
+  keys added to ``sst-analyze paper --json``) and ``render(results: dict) -> str``
+  (the human-readable table beside the published numbers).
+* ``COMMAND_MODULES``: modules with ``register(subparsers)`` adding subcommands
+  (``ik``, ``fk``, ``workspace``, ``kci-map``, ``ksi-map``, ``compare``, ...).
+
+A listed module that does not exist yet is skipped; any other import error is raised.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import math
+import sys
+from collections.abc import Sequence
+from types import ModuleType
+from typing import Any
+
+PAPER_SECTIONS = [
+    "sst_bringup.analyze.paper_kinematics",
+    "sst_bringup.analyze.paper_stiffness",
+    "sst_bringup.analyze.paper_fem",
+    "sst_bringup.analyze.paper_rrr",
+]
+COMMAND_MODULES = [
+    "sst_bringup.analyze.kinematics_commands",
+    "sst_bringup.analyze.stiffness_commands",
+    "sst_bringup.analyze.fem_commands",
+    "sst_bringup.analyze.rrr_commands",
+]
+
+
+def _optional_modules(names: Sequence[str]) -> list[ModuleType]:
+    mods = []
+    for name in names:
+        try:
+            mods.append(importlib.import_module(name))
+        except ModuleNotFoundError as exc:
+            if exc.name != name:
+                raise
+    return mods
+
+
+def json_safe(value: Any) -> Any:
+    """Convert numpy scalars/arrays to plain JSON types; NaN and Inf become ``None``."""
+    try:
+        import numpy as np
+    except ImportError:  # pragma: no cover - numpy is a hard dependency
+        np = None
+    if np is not None and isinstance(value, np.ndarray):
+        return [json_safe(v) for v in value.tolist()]
+    if np is not None and isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {str(k): json_safe(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [json_safe(v) for v in value]
+    return value
+
+
+def emit_json(obj: dict) -> None:
+    """Write exactly one JSON object to stdout (strict: no NaN)."""
+    sys.stdout.write(json.dumps(json_safe(obj), indent=2, allow_nan=False) + "\n")
+    sys.stdout.flush()
+
+
+def _cmd_paper(args: argparse.Namespace) -> int:
+    sections = _optional_modules(PAPER_SECTIONS)
+    results: dict[str, Any] = {}
+    progress = not args.no_progress
+    for mod in sections:
+        results.update(mod.compute(progress=progress))
+    if args.json:
+        emit_json(results)
+    else:
+        print("sst-analyze paper: published numbers beside this implementation's\n")
+        for mod in sections:
+            print(mod.render(results))
+            print()
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="sst-analyze",
+        description="Reports on the SST spherical parallel manipulator: kinematics, workspace, "
+        "conditioning, stiffness, and the reproduction of the published numbers.",
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("paper", help="every published number beside ours")
+    p.add_argument("--json", action="store_true", help="write one JSON object to stdout")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars on stderr")
+    p.set_defaults(func=_cmd_paper)
+    for mod in _optional_modules(COMMAND_MODULES):
+        mod.register(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except KeyboardInterrupt:
+        print("sst-analyze: interrupted", file=sys.stderr)
+        return 130
+    except (ValueError, OSError) as exc:
+        print(f"sst-analyze: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""Castigliano compliance model and OpenSees finite-element model of the SST manipulator; stiffness and deflection-compensator nodes."""
