@@ -1,0 +1,225 @@
+"""ik_node: target orientation -> actuator commands through the closed-form IK, with validation.
+
+Subscribes ``target_orientation`` (Quaternion) and ``target_orientation_stamped``
+(QuaternionStamped, frame must be ``base_frame``); publishes one
+``actuator_commands`` JointState per accepted target (or, with ``interpolate``, a
+geodesic stream toward it at ``max_angular_velocity``, ``rate_hz``), optionally
+mirrored on ``forward_position_controller/commands``; one ``target_status`` per
+received target; ``/diagnostics`` at 1 Hz. See docs/ros_interface.md.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticStatus
+from geometry_msgs.msg import Quaternion, QuaternionStamped
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from sst_msgs_py.conversions import MessageError, joint_state, key_values, validated_quaternion, vector_to_multiarray
+from sst_msgs_py.node_support import OK, WARN, Diagnostics, ParameterSet, ParamSpec, level_byte, run_node
+from std_msgs.msg import Float64MultiArray
+
+from sst_msgs_py import qos, topics
+
+from ..design import SSTDesign
+from ..rotations import quaternion_to_matrix, rotation_zyz
+from .design_params import DesignParameters
+from .geodesic import geodesic, geodesic_samples, relative_rotvec
+from .pose_solver import kci_of, solve_ik
+
+PATH_CHECK_STEP = np.deg2rad(0.5)
+"""Spacing in rad of the reachability/KCI check along an interpolated path."""
+
+IK_SPECS: tuple[ParamSpec, ...] = (
+    ParamSpec("base_frame", topics.BASE_FRAME, "frame id of the fixed base; stamped targets must use it"),
+    ParamSpec("norm_tolerance", 1e-3, "largest |norm - 1| of a target quaternion that is normalised, not rejected",
+              lo=0.0, hi=0.5),
+    ParamSpec("min_kci", 0.05, "targets whose kinematic conditioning index is below this are rejected",
+              lo=0.0, hi=1.0),
+    ParamSpec("publish_forward_commands", False,
+              "also publish Float64MultiArray on forward_position_controller/commands (ros2_control)"),
+    ParamSpec("interpolate", False, "slerp toward each target at max_angular_velocity instead of jumping"),
+    ParamSpec("max_angular_velocity", 1.0, "interpolation speed in rad/s (geodesic)", lo=0.0, hi=100.0,
+              lo_open=True),
+    ParamSpec("rate_hz", 100.0, "interpolation publish rate in Hz", lo=0.0, hi=5000.0, lo_open=True),
+)
+
+
+class IKNode(Node):
+    """The IK node. ``kwargs`` go to ``rclpy.node.Node`` (parameter_overrides, cli_args, context, ...)."""
+
+    def __init__(self, node_name: str = "ik_node", **kwargs: Any) -> None:
+        super().__init__(node_name, **kwargs)
+        self.diagnostics = Diagnostics(self, "inverse kinematics", self._diagnostic_state)
+        self.params = ParameterSet(self, IK_SPECS, on_change=self._params_changed)
+        self.design_params = DesignParameters(self, on_change=self._design_changed)
+        self._design: SSTDesign = self.design_params.design
+        self._home = rotation_zyz(*self._design.home_orientation_zyz)
+        self._commanded_R = self._home.copy()
+        self._commanded_gamma: np.ndarray | None = None
+        self._commanded_kci = float("nan")
+        self._path: tuple[np.ndarray, np.ndarray, float] | None = None  # (R0, R1, angle)
+        self._path_s = 0.0
+        self._last_rejection = ""
+
+        self._cmd_pub = self.create_publisher(JointState, topics.ACTUATOR_COMMANDS.name,
+                                              qos.profile(topics.ACTUATOR_COMMANDS))
+        self._status_pub = self.create_publisher(DiagnosticStatus, topics.TARGET_STATUS.name,
+                                                 qos.profile(topics.TARGET_STATUS))
+        self._fwd_pub = None
+        self._update_forward_publisher()
+        self.create_subscription(Quaternion, topics.TARGET_ORIENTATION.name, self._on_target,
+                                 qos.profile(topics.TARGET_ORIENTATION))
+        self.create_subscription(QuaternionStamped, topics.TARGET_ORIENTATION_STAMPED.name, self._on_target_stamped,
+                                 qos.profile(topics.TARGET_ORIENTATION_STAMPED))
+        self._timer = None
+        self._update_timer()
+
+    # ------------------------------------------------------------------ parameters
+    def _params_changed(self, names: set[str]) -> None:
+        if "publish_forward_commands" in names:
+            self._update_forward_publisher()
+        if names & {"rate_hz", "interpolate"}:
+            self._update_timer()
+
+    def _design_changed(self, design: SSTDesign) -> None:
+        self._design = design
+        self._home = rotation_zyz(*design.home_orientation_zyz)
+        self._path = None
+
+    def _update_forward_publisher(self) -> None:
+        if self.params["publish_forward_commands"] and self._fwd_pub is None:
+            self._fwd_pub = self.create_publisher(Float64MultiArray, topics.FORWARD_COMMANDS.name,
+                                                  qos.profile(topics.FORWARD_COMMANDS))
+
+    def _update_timer(self) -> None:
+        if self._timer is not None:
+            self.destroy_timer(self._timer)
+            self._timer = None
+        if self.params["interpolate"]:
+            self._timer = self.create_timer(1.0 / self.params["rate_hz"], self._step)
+        else:
+            self._path = None
+
+    # ------------------------------------------------------------------ targets
+    def _on_target(self, msg: Quaternion) -> None:
+        self._handle(msg, None)
+
+    def _on_target_stamped(self, msg: QuaternionStamped) -> None:
+        base = self.params["base_frame"]
+        if msg.header.frame_id != base:
+            self._reject("wrong_frame", f"target frame_id {msg.header.frame_id!r} is not the base frame {base!r}")
+            return
+        self._handle(msg.quaternion, msg.header.stamp)
+
+    def _handle(self, msg: Quaternion, stamp: Any) -> None:
+        self.diagnostics.counters["targets_received"] += 1
+        try:
+            q = validated_quaternion(msg, self.params["norm_tolerance"])
+        except MessageError as exc:
+            self._reject(exc.reason, str(exc))
+            return
+        R = quaternion_to_matrix(q)
+        sol = solve_ik(self._design, R)
+        values = {"target": q, "gamma": sol.gamma, "kci": sol.kci, "violation": sol.violation}
+        if not sol.reachable:
+            legs = [f"gamma_{i + 1} = {g:.6g} rad is {abs(v):.6g} rad {'below' if v < 0 else 'above'} its stroke"
+                    for i, (g, v) in enumerate(zip(sol.gamma, sol.violation)) if v != 0.0]
+            self._reject("unreachable", "target out of the workspace: " + "; ".join(legs), values)
+            return
+        min_kci = self.params["min_kci"]
+        if sol.kci < min_kci:
+            self._reject("low_kci", f"target too close to a singularity: KCI {sol.kci:.4g} < min_kci {min_kci:g}",
+                         values)
+            return
+        if self.params["interpolate"]:
+            R0 = self._commanded_R
+            path = geodesic_samples(R0, R, min(PATH_CHECK_STEP, self._step_angle()))
+            reason = self._check_path(path)
+            if reason is not None:
+                self._reject(reason[0], reason[1], values)
+                return
+            angle = float(np.linalg.norm(relative_rotvec(R0, R)))
+            self._path = (R0.copy(), R, angle)
+            self._path_s = 0.0
+            self._status("accepted", values, OK)
+            if angle == 0.0:
+                self._command(sol.gamma, R, sol.kci, stamp)
+                self._path = None
+            return
+        self._status("accepted", values, OK)
+        self._command(sol.gamma, R, sol.kci, stamp)
+
+    def _step_angle(self) -> float:
+        return self.params["max_angular_velocity"] / self.params["rate_hz"]
+
+    def _check_path(self, path: np.ndarray) -> tuple[str, str] | None:
+        from ..inverse_kinematics import inverse_kinematics
+        sol = inverse_kinematics(self._design, path)
+        if not np.all(sol.reachable):
+            k = int(np.argmin(sol.reachable))
+            return "path_unreachable", (f"interpolated path leaves the workspace at {k}/{len(path) - 1} of the way"
+                                        f" (violation {np.round(sol.violation[k], 6).tolist()} rad)")
+        kci = kci_of(self._design, path)
+        k = int(np.argmin(kci))
+        if kci[k] < self.params["min_kci"]:
+            return "path_low_kci", (f"interpolated path passes near a singularity: KCI {kci[k]:.4g}"
+                                    f" < min_kci {self.params['min_kci']:g}")
+        return None
+
+    def _step(self) -> None:
+        if self._path is None:
+            return
+        R0, R1, angle = self._path
+        self._path_s = min(1.0, self._path_s + self._step_angle() / angle)
+        R = R1 if self._path_s >= 1.0 else geodesic(R0, R1, self._path_s)
+        sol = solve_ik(self._design, R)
+        self._command(sol.gamma, R, sol.kci, None)
+        if self._path_s >= 1.0:
+            self._path = None
+
+    def _command(self, gamma: np.ndarray, R: np.ndarray, kci: float, stamp: Any) -> None:
+        msg = joint_state(topics.JOINT_NAMES, gamma, stamp=stamp if stamp is not None else
+                          self.get_clock().now().to_msg())
+        self._cmd_pub.publish(msg)
+        if self.params["publish_forward_commands"] and self._fwd_pub is not None:
+            self._fwd_pub.publish(vector_to_multiarray(gamma, label="gamma"))
+        self._commanded_R = np.asarray(R, dtype=float)
+        self._commanded_gamma = np.asarray(gamma, dtype=float)
+        self._commanded_kci = kci
+        self.diagnostics.counters["commands_published"] += 1
+
+    def _reject(self, reason: str, message: str, values: dict[str, object] | None = None) -> None:
+        self.diagnostics.reject(reason, message)
+        self._last_rejection = f"{reason}: {message}"
+        vals = {"reason": reason}
+        vals.update(values or {})
+        self._status(f"rejected: {reason}: {message}", vals, WARN)
+
+    def _diagnostic_state(self) -> tuple[bytes, str, dict[str, object]]:
+        state = "interpolating" if self._path is not None else (
+            "holding" if self._commanded_gamma is not None else "idle")
+        vals: dict[str, object] = {"state": state, "kci": self._commanded_kci,
+                                   "interpolate": self.params["interpolate"]}
+        if self._commanded_gamma is not None:
+            vals["gamma"] = self._commanded_gamma
+        if self._last_rejection:
+            vals["last_rejection"] = self._last_rejection
+        return OK, state, vals
+
+    def _status(self, message: str, values: dict[str, object], level: bytes) -> None:
+        """Publish the target_status of one received target."""
+        status = DiagnosticStatus(level=level_byte(level), name=f"{self.get_name()}: target", message=message,
+                                  hardware_id="sst", values=key_values(values))
+        self._status_pub.publish(status)
+
+
+def main(args: list[str] | None = None) -> int:
+    """Console script ``ik_node``."""
+    return run_node(lambda: IKNode(), args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

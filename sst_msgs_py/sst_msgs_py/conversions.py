@@ -1,0 +1,232 @@
+"""Conversions between the contract's standard messages and numpy arrays.
+
+Quaternions are in ROS order (x, y, z, w) everywhere. Every reader validates its
+message and raises :class:`MessageError` (a ``ValueError``) whose ``reason`` is a
+short, stable key (``"nan"``, ``"zero_quaternion"``, ``"wrong_names"``, ...) that
+nodes count in their diagnostics; the message text says what was wrong.
+
+This module imports message classes but no rclpy node machinery, so it is usable
+from the recorder, the player, tests and scripts alike.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import KeyValue
+from geometry_msgs.msg import Quaternion, QuaternionStamped, Vector3, Vector3Stamped, Wrench, WrenchStamped
+from numpy.typing import ArrayLike
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+from .topics import JOINT_NAMES
+
+
+class MessageError(ValueError):
+    """A message that cannot be used; ``reason`` is a short key for rejection counters."""
+
+    def __init__(self, reason: str, message: str) -> None:
+        super().__init__(message)
+        self.reason = reason
+
+
+# --------------------------------------------------------------------------- quaternions
+
+def quaternion_to_array(msg: Quaternion) -> np.ndarray:
+    """(4,) float array (x, y, z, w) of a geometry_msgs/Quaternion, unvalidated."""
+    return np.array([msg.x, msg.y, msg.z, msg.w], dtype=float)
+
+
+def validated_quaternion(msg: Quaternion, norm_tolerance: float = 1e-3) -> np.ndarray:
+    """Unit quaternion (4,) (x, y, z, w) from a message, normalised if its norm is within tolerance.
+
+    Raises:
+        MessageError: reason ``"nan"`` (NaN or Inf component), ``"zero_quaternion"``
+            (norm < 1e-12) or ``"not_normalised"`` (|norm - 1| > ``norm_tolerance``).
+    """
+    q = quaternion_to_array(msg)
+    if not np.all(np.isfinite(q)):
+        raise MessageError("nan", f"quaternion has a NaN or Inf component: {q.tolist()}")
+    n = float(np.linalg.norm(q))
+    if n < 1e-12:
+        raise MessageError("zero_quaternion", "zero quaternion is not a rotation")
+    if abs(n - 1.0) > norm_tolerance:
+        raise MessageError("not_normalised",
+                           f"quaternion norm {n:.6g} is off by {abs(n - 1.0):.3g} > norm_tolerance {norm_tolerance:g}")
+    return q / n
+
+
+def array_to_quaternion(q: ArrayLike) -> Quaternion:
+    """geometry_msgs/Quaternion from a (4,) array (x, y, z, w)."""
+    q = np.asarray(q, dtype=float).reshape(4)
+    return Quaternion(x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3]))
+
+
+def quaternion_stamped(q: ArrayLike, frame_id: str, stamp: Time | None = None) -> QuaternionStamped:
+    """geometry_msgs/QuaternionStamped from a (4,) array (x, y, z, w)."""
+    msg = QuaternionStamped(quaternion=array_to_quaternion(q))
+    msg.header.frame_id = frame_id
+    if stamp is not None:
+        msg.header.stamp = stamp
+    return msg
+
+
+# --------------------------------------------------------------------------- vectors and wrenches
+
+def vector3_to_array(msg: Vector3) -> np.ndarray:
+    """(3,) float array of a geometry_msgs/Vector3 (unvalidated)."""
+    return np.array([msg.x, msg.y, msg.z], dtype=float)
+
+
+def array_to_vector3(v: ArrayLike) -> Vector3:
+    """geometry_msgs/Vector3 from a (3,) array."""
+    v = np.asarray(v, dtype=float).reshape(3)
+    return Vector3(x=float(v[0]), y=float(v[1]), z=float(v[2]))
+
+
+def vector3_stamped(v: ArrayLike, frame_id: str, stamp: Time | None = None) -> Vector3Stamped:
+    """geometry_msgs/Vector3Stamped from a (3,) array."""
+    msg = Vector3Stamped(vector=array_to_vector3(v))
+    msg.header.frame_id = frame_id
+    if stamp is not None:
+        msg.header.stamp = stamp
+    return msg
+
+
+def wrench_to_arrays(msg: Wrench | WrenchStamped, max_magnitude: float = np.inf) -> tuple[np.ndarray, np.ndarray]:
+    """(force (3,) in N, torque (3,) in N m) of a Wrench or WrenchStamped, validated.
+
+    Raises:
+        MessageError: reason ``"nan"`` for a NaN/Inf component, ``"too_large"`` when
+            |force| or |torque| exceeds ``max_magnitude``.
+    """
+    w = msg.wrench if isinstance(msg, WrenchStamped) else msg
+    force = vector3_to_array(w.force)
+    torque = vector3_to_array(w.torque)
+    if not (np.all(np.isfinite(force)) and np.all(np.isfinite(torque))):
+        raise MessageError("nan", "wrench has a NaN or Inf component")
+    big = max(float(np.linalg.norm(force)), float(np.linalg.norm(torque)))
+    if big > max_magnitude:
+        raise MessageError("too_large", f"wrench magnitude {big:.3g} exceeds {max_magnitude:g}")
+    return force, torque
+
+
+# --------------------------------------------------------------------------- joint states
+
+def joint_state(names: Sequence[str], position: ArrayLike, velocity: ArrayLike | None = None,
+                effort: ArrayLike | None = None, stamp: Time | None = None, frame_id: str = "") -> JointState:
+    """sensor_msgs/JointState; position (n,) rad, velocity (n,) rad/s, effort (n,) N m (optional)."""
+    msg = JointState()
+    msg.name = list(names)
+    msg.position = [float(x) for x in np.asarray(position, dtype=float).reshape(-1)]
+    if velocity is not None:
+        msg.velocity = [float(x) for x in np.asarray(velocity, dtype=float).reshape(-1)]
+    if effort is not None:
+        msg.effort = [float(x) for x in np.asarray(effort, dtype=float).reshape(-1)]
+    msg.header.frame_id = frame_id
+    if stamp is not None:
+        msg.header.stamp = stamp
+    return msg
+
+
+def joint_state_arrays(msg: JointState, names: Sequence[str] = JOINT_NAMES, *, require_velocity: bool = False,
+                       require_effort: bool = False) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
+    """(position, velocity or None, effort or None), each (len(names),), reordered to ``names``.
+
+    The message may list the joints in any order (and carry extra joints); every
+    name in ``names`` must appear exactly once. Empty velocity/effort arrays mean
+    "not given" (None) unless required.
+
+    Raises:
+        MessageError: reasons ``"wrong_names"`` (a joint missing or duplicated),
+            ``"wrong_length"`` (position/velocity/effort length differs from name's),
+            ``"missing_field"`` (no position, or a required velocity/effort absent),
+            ``"nan"`` (NaN/Inf in a used value).
+    """
+    msg_names = list(msg.name)
+    n = len(msg_names)
+    for want in names:
+        count = msg_names.count(want)
+        if count != 1:
+            raise MessageError("wrong_names", f"joint names {msg_names} must contain {want!r} exactly once"
+                               f" (expected {list(names)})")
+    idx = [msg_names.index(want) for want in names]
+    out: list[np.ndarray | None] = []
+    for field, required in (("position", True), ("velocity", require_velocity), ("effort", require_effort)):
+        values = np.asarray(getattr(msg, field), dtype=float)
+        if values.size == 0:
+            if required:
+                raise MessageError("missing_field", f"JointState has no {field}")
+            out.append(None)
+            continue
+        if values.size != n:
+            raise MessageError("wrong_length", f"JointState {field} has {values.size} values for {n} names")
+        picked = values[idx]
+        if not np.all(np.isfinite(picked)):
+            raise MessageError("nan", f"JointState {field} has a NaN or Inf value: {picked.tolist()}")
+        out.append(picked)
+    return out[0], out[1], out[2]
+
+
+# --------------------------------------------------------------------------- matrices
+
+def matrix_to_multiarray(M: ArrayLike, row_label: str = "rows", col_label: str = "cols") -> Float64MultiArray:
+    """std_msgs/Float64MultiArray of a 2-D array, row-major with a two-dimension layout."""
+    M = np.asarray(M, dtype=float)
+    if M.ndim != 2:
+        raise ValueError(f"matrix must be 2-D, got shape {M.shape}")
+    rows, cols = M.shape
+    msg = Float64MultiArray()
+    msg.layout.dim = [MultiArrayDimension(label=row_label, size=rows, stride=rows * cols),
+                      MultiArrayDimension(label=col_label, size=cols, stride=cols)]
+    msg.layout.data_offset = 0
+    msg.data = [float(x) for x in M.reshape(-1)]
+    return msg
+
+
+def multiarray_to_matrix(msg: Float64MultiArray) -> np.ndarray:
+    """2-D array from a row-major Float64MultiArray with a two-dimension layout.
+
+    Raises:
+        MessageError: reason ``"bad_layout"`` if the layout is not 2-D row-major or the
+            data length does not match it.
+    """
+    dims = msg.layout.dim
+    if len(dims) != 2:
+        raise MessageError("bad_layout", f"expected a 2-D layout, got {len(dims)} dimensions")
+    rows, cols = dims[0].size, dims[1].size
+    off = msg.layout.data_offset
+    if dims[1].stride != cols or dims[0].stride != rows * cols or len(msg.data) < off + rows * cols:
+        raise MessageError("bad_layout", "layout is not row-major or data is too short")
+    return np.asarray(msg.data[off:off + rows * cols], dtype=float).reshape(rows, cols)
+
+
+def vector_to_multiarray(v: ArrayLike, label: str = "") -> Float64MultiArray:
+    """std_msgs/Float64MultiArray of a 1-D array (one dimension in the layout)."""
+    v = np.asarray(v, dtype=float).reshape(-1)
+    msg = Float64MultiArray()
+    msg.layout.dim = [MultiArrayDimension(label=label, size=v.size, stride=v.size)]
+    msg.data = [float(x) for x in v]
+    return msg
+
+
+# --------------------------------------------------------------------------- diagnostics
+
+def key_values(values: dict[str, object]) -> list[KeyValue]:
+    """diagnostic_msgs/KeyValue list; floats with repr precision, arrays as comma-separated lists."""
+    out = []
+    for key, value in values.items():
+        if isinstance(value, np.ndarray | list | tuple):
+            text = ", ".join(_fmt(x) for x in np.asarray(value).reshape(-1).tolist())
+        else:
+            text = _fmt(value)
+        out.append(KeyValue(key=str(key), value=text))
+    return out
+
+
+def _fmt(x: object) -> str:
+    if isinstance(x, float | np.floating):
+        return repr(float(x))
+    return str(x)
