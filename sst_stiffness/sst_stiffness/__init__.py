@@ -1,1 +1,21 @@
-"""Castigliano compliance model and OpenSees finite-element model of the SST manipulator; stiffness and deflection-compensator nodes."""
+"""Castigliano compliance model of the SST manipulator (plain numpy/scipy, no rclpy).
+
+Enferadi & Akbarzadeh, "Accuracy and stiffness analysis of a 3-RRP spherical parallel
+manipulator", section 6: force analysis (Eqs. 24-34), compliance C = C_s + C_l + C_m
+(Eqs. 35-86), KSI and GSI (Eqs. 87-88); plus deflection compensation. See docs/stiffness.md.
+"""
+
+from .errors import SingularConfigurationError
+from .forces import ForceMatrices, force_matrices, motor_torques, reaction_forces, wrench_to_torque
+from .material import Material, Section
+
+__all__ = [
+    "ForceMatrices",
+    "Material",
+    "Section",
+    "SingularConfigurationError",
+    "force_matrices",
+    "motor_torques",
+    "reaction_forces",
+    "wrench_to_torque",
+]

@@ -1,0 +1,158 @@
+"""Static force analysis of the SST manipulator under an external torque (Eqs. 24-34).
+
+Leg i touches the moving star (MSS) at R_i = r r_i through the passive joints,
+which transmit a force F_i = F_ri r_i + F_ti t_i (Eqs. 24-25; frictionless: no
+component along the arc, no moment). Equilibrium of the MSS under the external
+torque M_e (Eqs. 26-27):
+
+    sum_i r (r_i x t_i) F_ti + M_e = 0,      sum_i (F_ri r_i + F_ti t_i) = 0,
+
+so F_t = A M_e and F_r = B M_e (Eqs. 28-29) with
+
+    A = -[r(r1 x t1)  r(r2 x t2)  r(r3 x t3)]^-1        (Eq. 32, corrected: the paper
+                                                          prints r1 x t1 in all three columns)
+    B = -[r1 r2 r3]^-1 [t1 t2 t3] A                      (Eq. 33).
+
+Motor i holds its link with the torque (Eq. 34, sign made explicit)
+
+    tau_i = r F_ti (r_i x t_i) . w_i = r F_ti c_i,  |c_i| = sin(mu_i) = sqrt(1 - (w_i . t_i)^2),
+
+mu_i being the angle between the planes O P_i P_i+1 (normal w_i) and O E R_i (normal t_i)
+(Eqs. 34, 79). tau is the actuator effort about +w_i, the direction in which gamma_i grows;
+it equals -J^T M_e with the Jacobian J of Eq. 21 (virtual work).
+
+Convention: F_ti, F_ri are the components of the force the leg exerts ON the MSS.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+from sst_kinematics.inverse_kinematics import IKSolution
+
+from sst_kinematics import SSTDesign, inverse_kinematics
+
+from .errors import SingularConfigurationError
+
+SINGULAR_DET_TOL = 1e-9
+"""Smallest |det| of [r1 r2 r3] and of [r1 x t1, r2 x t2, r3 x t3] (unit columns) accepted."""
+
+
+@dataclass(frozen=True)
+class ForceMatrices:
+    """Force-analysis matrices at a (batch of) orientations.
+
+    Attributes:
+        A: (..., 3, 3) in 1/m, F_t = A M_e (Eq. 32, corrected); row i is a_i.
+        B: (..., 3, 3) in 1/m, F_r = B M_e (Eq. 33); row i is b_i.
+        c: (..., 3) c_i = (r_i x t_i) . w_i, the motor lever factor (|c_i| = sin mu_i, Eq. 79).
+        ik: the :class:`~sst_kinematics.inverse_kinematics.IKSolution` used (r_i, t_i, beta_i, ...).
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    c: np.ndarray
+    ik: IKSolution
+
+
+def _columns(rows: np.ndarray) -> np.ndarray:
+    return np.swapaxes(rows, -1, -2)
+
+
+def force_matrices(design: SSTDesign, R: ArrayLike) -> ForceMatrices:
+    """A, B (Eqs. 32-33) and c_i for orientations R, shape (..., 3, 3).
+
+    Raises:
+        ValueError: if R is not a (batch of) rotation matrices.
+        SingularConfigurationError: where [r1 r2 r3] or [r_i x t_i] is singular
+            (|det| < ``SINGULAR_DET_TOL``), e.g. E at a base vertex.
+    """
+    ik = inverse_kinematics(design, R)
+    return _force_matrices(design, ik)
+
+
+def _force_matrices(design: SSTDesign, ik: IKSolution) -> ForceMatrices:
+    n = np.cross(ik.r, ik.t)  # rows r_i x t_i
+    Nc = _columns(n)
+    Rc = _columns(ik.r)
+    det_n = np.linalg.det(Nc)
+    det_r = np.linalg.det(Rc)
+    bad = (np.abs(det_n) < SINGULAR_DET_TOL) | (np.abs(det_r) < SINGULAR_DET_TOL)
+    if np.any(bad):
+        idx = np.argwhere(np.atleast_1d(bad))[0]
+        raise SingularConfigurationError(
+            f"singular configuration (at batch index {tuple(int(i) for i in idx)}): "
+            f"det[r1 r2 r3] = {float(np.atleast_1d(det_r)[tuple(idx)]):.3g}, "
+            f"det[r_i x t_i] = {float(np.atleast_1d(det_n)[tuple(idx)]):.3g}; "
+            "the reaction forces are unbounded there (E at or near a base vertex?)")
+    A = -np.linalg.inv(design.radius * Nc)
+    B = -np.linalg.solve(Rc, _columns(ik.t) @ A)
+    c = np.einsum("...ij,ij->...i", n, design.w)
+    return ForceMatrices(A=A, B=B, c=c, ik=ik)
+
+
+def _torque_array(torque: ArrayLike, name: str = "torque") -> np.ndarray:
+    M = np.asarray(torque, dtype=float)
+    if M.shape[-1:] != (3,):
+        raise ValueError(f"{name} must have shape (..., 3) in N m, got {M.shape}")
+    if not np.all(np.isfinite(M)):
+        raise ValueError(f"{name} contains NaN or Inf")
+    return M
+
+
+def reaction_forces(design: SSTDesign, R: ArrayLike, torque: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    """Joint reaction forces (F_t, F_r), each (..., 3) in N, for the external torque M_e (Eqs. 28-29).
+
+    Args:
+        design: the SST design.
+        R: (..., 3, 3) platform orientations.
+        torque: (..., 3) external torque M_e on the MSS in N m, base frame (broadcast with R).
+
+    Returns:
+        F_t: (..., 3), F_ti = component along t_i of the force leg i exerts on the MSS.
+        F_r: (..., 3), F_ri = component along r_i.
+
+    Raises:
+        ValueError: bad R or torque; SingularConfigurationError at singular poses.
+    """
+    M = _torque_array(torque)
+    fm = force_matrices(design, R)
+    return np.einsum("...ij,...j->...i", fm.A, M), np.einsum("...ij,...j->...i", fm.B, M)
+
+
+def motor_torques(design: SSTDesign, R: ArrayLike, torque: ArrayLike) -> np.ndarray:
+    """Actuator holding torques tau (..., 3) in N m about +w_i for the external torque M_e (Eq. 34).
+
+    tau_i = r F_ti c_i with c_i = (r_i x t_i) . w_i, so |tau_i| = r |F_ti| sin(mu_i). tau = -J^T M_e.
+
+    Raises:
+        ValueError: bad R or torque; SingularConfigurationError at singular poses.
+    """
+    M = _torque_array(torque)
+    fm = force_matrices(design, R)
+    Ft = np.einsum("...ij,...j->...i", fm.A, M)
+    return design.radius * fm.c * Ft
+
+
+def wrench_to_torque(force: ArrayLike, torque: ArrayLike, tool_point: ArrayLike) -> np.ndarray:
+    """Equivalent torque about O of a wrench applied at a tool point: M = torque + p x force.
+
+    The compliance model takes a pure torque (the paper's assumption 1). This helper lets a
+    caller include the moment of a tool force about the centre O; the force resultant itself
+    (which loads the legs and the joints through O) is NOT modelled (see docs/stiffness.md).
+
+    Args:
+        force: (..., 3) force on the tool in N, base frame.
+        torque: (..., 3) torque on the tool in N m, base frame.
+        tool_point: (..., 3) point of application relative to O in m, base frame
+            (e.g. r s for the point E).
+
+    Returns:
+        (..., 3) torque about O in N m.
+    """
+    f = _torque_array(force, "force")
+    t = _torque_array(torque)
+    p = _torque_array(tool_point, "tool point")
+    return t + np.cross(p, f)
