@@ -5,17 +5,26 @@ manipulator", section 6: force analysis (Eqs. 24-34), compliance C = C_s + C_l +
 (Eqs. 35-86), KSI and GSI (Eqs. 87-88); plus deflection compensation. See docs/stiffness.md.
 """
 
+from .compliance import ComplianceParts, compliance, compliance_parts, deflection, stiffness
 from .errors import SingularConfigurationError
 from .forces import ForceMatrices, force_matrices, motor_torques, reaction_forces, wrench_to_torque
+from .integrals import sin2_integral, sin4_half_integral
 from .material import Material, Section
 
 __all__ = [
+    "ComplianceParts",
     "ForceMatrices",
     "Material",
     "Section",
     "SingularConfigurationError",
+    "compliance",
+    "compliance_parts",
+    "deflection",
     "force_matrices",
     "motor_torques",
     "reaction_forces",
+    "sin2_integral",
+    "sin4_half_integral",
+    "stiffness",
     "wrench_to_torque",
 ]

@@ -1,0 +1,44 @@
+"""Closed forms of the arc integrals of the MSS strain energy (corrected Eqs. 56-61).
+
+The printed closed forms of the paper are wrong for the torsion term. Derivation:
+
+* sin^2 l = (1 - cos 2l)/2, so  S2(b) = int_0^b sin^2 l dl = b/2 - sin(2b)/4   (as printed).
+* sin^4(l/2) = ((1 - cos l)/2)^2 = 3/8 - cos(l)/2 + cos(2l)/8, so
+
+      S4(b) = int_0^b sin^4(l/2) dl = 3b/8 - sin(b)/2 + sin(2b)/16
+            = 3b/8 - 3 sin(b)/8 - sin^3(b/2) cos(b/2)/2,
+
+  whereas Eqs. 56-61 print 0.75 b - 0.75 sin(2b) - 0.5 sin^3(b/2) cos(b/2).
+  (Eq. 55 also prints sin^4(l) for sin^4(l/2) in the z row.)
+
+Both are vectorised (array in, array out) and exact for b in [0, pi].
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+
+def sin2_integral(beta: ArrayLike) -> np.ndarray:
+    """int_0^beta sin^2(l) dl = beta/2 - sin(2 beta)/4 (beta in rad), elementwise.
+
+    Below beta = 0.01 rad the series beta^3/3 - beta^5/15 + 2 beta^7/315 is used (no cancellation).
+    """
+    b = np.asarray(beta, dtype=float)
+    b2 = b * b
+    series = b**3 * (1.0 / 3.0 - b2 * (1.0 / 15.0 - 2.0 * b2 / 315.0))
+    return np.where(np.abs(b) < 0.01, series, 0.5 * b - 0.25 * np.sin(2.0 * b))
+
+
+def sin4_half_integral(beta: ArrayLike) -> np.ndarray:
+    """int_0^beta sin^4(l/2) dl = 3 beta/8 - sin(beta)/2 + sin(2 beta)/16 (beta in rad), elementwise.
+
+    Below beta = 0.1 rad the Taylor series beta^5/80 - beta^7/672 + beta^9/11520 is used
+    (the closed form cancels there; the two agree to ~1e-10 relative at the switch).
+    """
+    b = np.asarray(beta, dtype=float)
+    closed = 0.375 * b - 0.5 * np.sin(b) + 0.0625 * np.sin(2.0 * b)
+    b2 = b * b
+    series = b**5 * (1.0 / 80.0 - b2 * (1.0 / 672.0 - b2 / 11520.0))
+    return np.where(np.abs(b) < 0.1, series, closed)
