@@ -1,0 +1,147 @@
+"""The symmetric 3-RRR spherical parallel manipulator (Agile-Eye family): design parameters.
+
+Geometry of Liu, Jin, Gao, "Optimum design of 3-DOF spherical parallel manipulators
+with respect to the conditioning and stiffness indices", section 2 (Fig. 2), in the
+Gosselin & Angeles conventions. All joint axes pass through the centre O. Leg i
+(i = 1, 2, 3, row i - 1 of the arrays), with eta_i = 2 pi (i - 1) / 3:
+
+* u_i, actuated base axis, on the base cone of half-angle beta1 about the base z axis:
+  u_i = (sin beta1 cos eta_i, sin beta1 sin eta_i, cos beta1);
+* w_i, intermediate axis, with u_i . w_i = cos alpha1 (proximal link angle alpha1);
+* v_i = R v0_i, platform axis, with w_i . v_i = cos alpha2 (distal link angle alpha2),
+  v0_i = (sin beta2 cos(eta_i + psi_h), sin beta2 sin(eta_i + psi_h), cos beta2) in the
+  platform frame: both cones open towards +z, and the platform's azimuth offset psi_h
+  makes R = I the *home pose* (platform axis on the base axis, every leg's angle
+  u_i . v_i at the middle of what its dyad can span, see :func:`closure_interval`).
+
+Ranges (Eq. 1): 0 <= beta1 <= pi/2, 0 < beta2 <= pi/2, 0 < alpha1, alpha2 < pi (the
+closed ends 0 and pi of Eq. 1 make the dyad degenerate and are excluded). Eq. 2 (the
+assembly condition) is garbled in the paper as printed; we use the condition it
+states in its first line and what the dyad needs: at some coaxial pose R = Rz(psi)
+the angle d = angle(u_i, v_i), which spans [|beta1 - beta2|, beta1 + beta2], must
+lie strictly inside the closure interval [|alpha1 - alpha2|, min(alpha1 + alpha2,
+2 pi - alpha1 - alpha2)] of the spherical dyad u_i - w_i - v_i. See docs/rrr.md.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+ETA = 2.0 * np.pi * np.arange(3) / 3.0
+"""Azimuths eta_i of the legs on the base cone, rad."""
+
+AGILE_EYE_BETA = math.atan(math.sqrt(2.0))
+"""Cone half-angle (54.7356 deg) that makes three axes on a cone, 120 deg apart, mutually orthogonal."""
+
+
+def closure_interval(alpha1: float, alpha2: float) -> tuple[float, float]:
+    """(lo, hi) in rad: the angles angle(u_i, v_i) a dyad with link angles alpha1, alpha2 can close."""
+    return abs(alpha1 - alpha2), min(alpha1 + alpha2, 2.0 * np.pi - alpha1 - alpha2)
+
+
+def coaxial_interval(beta1: float, beta2: float) -> tuple[float, float]:
+    """(lo, hi) in rad: angle(u_i, v_i) over the coaxial poses R = Rz(psi)."""
+    return abs(beta1 - beta2), beta1 + beta2
+
+
+def assembly_margin(alpha1: float, alpha2: float, beta1: float, beta2: float) -> float:
+    """Width in rad of closure_interval & coaxial_interval (our reading of Eq. 2: must be > 0)."""
+    a_lo, a_hi = closure_interval(alpha1, alpha2)
+    b_lo, b_hi = coaxial_interval(beta1, beta2)
+    return min(a_hi, b_hi) - max(a_lo, b_lo)
+
+
+def check_ranges(alpha1: float, alpha2: float, beta1: float, beta2: float) -> None:
+    """Raise ValueError unless the four angles (rad) satisfy Eq. 1 (with open alpha ends) and Eq. 2."""
+    vals = {"alpha1": alpha1, "alpha2": alpha2, "beta1": beta1, "beta2": beta2}
+    for name, x in vals.items():
+        if not isinstance(x, int | float | np.floating | np.integer) or not math.isfinite(float(x)):
+            raise ValueError(f"RRRDesign {name} must be a finite angle in rad, got {x!r}")
+    for name in ("alpha1", "alpha2"):
+        if not 0.0 < vals[name] < np.pi:
+            raise ValueError(f"RRRDesign {name} must lie in (0, pi) rad (Eq. 1), got {vals[name]!r}")
+    if not 0.0 <= beta1 <= np.pi / 2:
+        raise ValueError(f"RRRDesign beta1 must lie in [0, pi/2] rad (Eq. 1), got {beta1!r}")
+    if not 0.0 < beta2 <= np.pi / 2:
+        raise ValueError(f"RRRDesign beta2 must lie in (0, pi/2] rad (Eq. 1), got {beta2!r}")
+    margin = assembly_margin(alpha1, alpha2, beta1, beta2)
+    if margin <= 0.0:
+        a_lo, a_hi = closure_interval(alpha1, alpha2)
+        b_lo, b_hi = coaxial_interval(beta1, beta2)
+        raise ValueError(
+            "RRRDesign cannot be assembled at a symmetric pose (Eq. 2): the dyad closes angles "
+            f"[{math.degrees(a_lo):.3f}, {math.degrees(a_hi):.3f}] deg but the cones give "
+            f"[{math.degrees(b_lo):.3f}, {math.degrees(b_hi):.3f}] deg")
+
+
+@dataclass(frozen=True, eq=True)
+class RRRDesign:
+    """A symmetric 3-RRR spherical parallel manipulator (angles in rad).
+
+    Attributes:
+        alpha1: proximal link angle, angle(u_i, w_i), in (0, pi).
+        alpha2: distal link angle, angle(w_i, v_i), in (0, pi).
+        beta1: base cone half-angle, angle(z, u_i), in [0, pi/2].
+        beta2: platform cone half-angle, angle(z_platform, v0_i), in (0, pi/2].
+
+    Derived (read-only), leg i in row i: ``u`` (3, 3) base axes, ``t`` (3, 3) the unit
+    tangents (-sin eta_i, cos eta_i, 0) (theta_i = 0 puts w_i in the u_i-t_i plane),
+    ``e`` (3, 3) = u_i x t_i, ``v0`` (3, 3) platform axes in the platform frame,
+    ``psi_home`` the platform azimuth offset in rad, ``d_home`` angle(u_i, v_i) at R = I.
+
+    Raises:
+        ValueError: for angles outside Eq. 1 or failing the assembly condition (Eq. 2).
+    """
+
+    alpha1: float
+    alpha2: float
+    beta1: float
+    beta2: float
+    u: np.ndarray = field(init=False, repr=False, compare=False)
+    t: np.ndarray = field(init=False, repr=False, compare=False)
+    e: np.ndarray = field(init=False, repr=False, compare=False)
+    v0: np.ndarray = field(init=False, repr=False, compare=False)
+    psi_home: float = field(init=False, repr=False, compare=False)
+    d_home: float = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        check_ranges(self.alpha1, self.alpha2, self.beta1, self.beta2)
+        a1, a2, b1, b2 = (float(x) for x in (self.alpha1, self.alpha2, self.beta1, self.beta2))
+        a_lo, a_hi = closure_interval(a1, a2)
+        b_lo, b_hi = coaxial_interval(b1, b2)
+        d_home = float(np.clip(0.5 * (a_lo + a_hi), max(a_lo, b_lo), min(a_hi, b_hi)))
+        sb = math.sin(b1) * math.sin(b2)
+        if sb < 1e-12:
+            psi = 0.0
+        else:
+            psi = float(np.arccos(np.clip((math.cos(d_home) - math.cos(b1) * math.cos(b2)) / sb, -1.0, 1.0)))
+        u = np.stack([np.sin(b1) * np.cos(ETA), np.sin(b1) * np.sin(ETA), np.full(3, np.cos(b1))], axis=1)
+        t = np.stack([-np.sin(ETA), np.cos(ETA), np.zeros(3)], axis=1)
+        e = np.cross(u, t)
+        v0 = np.stack([np.sin(b2) * np.cos(ETA + psi), np.sin(b2) * np.sin(ETA + psi), np.full(3, np.cos(b2))], axis=1)
+        for name, value in (("u", u), ("t", t), ("e", e), ("v0", v0)):
+            value.setflags(write=False)
+            object.__setattr__(self, name, value)
+        for name, value in (("alpha1", a1), ("alpha2", a2), ("beta1", b1), ("beta2", b2),
+                            ("psi_home", psi), ("d_home", d_home)):
+            object.__setattr__(self, name, value)
+
+    @classmethod
+    def from_degrees(cls, alpha1: float, alpha2: float, beta1: float, beta2: float) -> RRRDesign:
+        """Design from angles in degrees (convenience for tables and the CLI)."""
+        return cls(*(math.radians(float(x)) for x in (alpha1, alpha2, beta1, beta2)))
+
+    @classmethod
+    def agile_eye(cls) -> RRRDesign:
+        """The isotropic Agile-Eye design: alpha1 = alpha2 = 90 deg, beta1 = beta2 = 54.7356 deg.
+
+        At home the u_i (and the v_i) are mutually orthogonal, so J is a rotation (KCI = 1).
+        """
+        return cls(np.pi / 2, np.pi / 2, AGILE_EYE_BETA, AGILE_EYE_BETA)
+
+    def degrees(self) -> tuple[float, float, float, float]:
+        """(alpha1, alpha2, beta1, beta2) in degrees."""
+        return tuple(math.degrees(x) for x in (self.alpha1, self.alpha2, self.beta1, self.beta2))
