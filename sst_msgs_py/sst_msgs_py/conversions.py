@@ -49,7 +49,8 @@ def validated_quaternion(msg: Quaternion, norm_tolerance: float = 1e-3) -> np.nd
     q = quaternion_to_array(msg)
     if not np.all(np.isfinite(q)):
         raise MessageError("nan", f"quaternion has a NaN or Inf component: {q.tolist()}")
-    n = float(np.linalg.norm(q))
+    with np.errstate(over="ignore"):
+        n = float(np.linalg.norm(q))
     if n < 1e-12:
         raise MessageError("zero_quaternion", "zero quaternion is not a rotation")
     if abs(n - 1.0) > norm_tolerance:
