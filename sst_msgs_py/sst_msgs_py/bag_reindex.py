@@ -1,0 +1,177 @@
+"""Recover a bag whose recorder was killed (or whose file was damaged): ``sst_bag reindex``.
+
+The MCAP is rewritten from its readable chunks (everything up to the last
+complete chunk; a corrupted chunk in the middle is dropped, the rest kept) with a
+fresh summary, and ``metadata.yaml`` is rebuilt from what was recovered. The
+damaged original is kept beside it as ``<file>.damaged`` unless asked otherwise.
+The loss is reported against the recorder's last progress note
+(``.sst_record_progress.json``, rewritten while recording) when there is one.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+from mcap.writer import CompressionType, Writer
+
+from .bag_metadata import METADATA_FILE, BagMetadata, FileRecord, TopicRecord, parse_qos_profiles, write_metadata
+from .bag_reader import BagNotFoundError, NotABagError
+from .bag_scan import scan_mcap
+from .bag_writer import PROFILE, PROGRESS_FILE, library_identifier, storage_file_name
+
+
+@dataclass
+class ReindexReport:
+    """What ``reindex`` did: recovered counts per topic, and the loss it can prove."""
+
+    bag_dir: Path
+    mcap_file: Path
+    recovered: dict[str, int] = field(default_factory=dict)
+    received: dict[str, int] | None = None
+    """Per-topic counts the recorder had received at its last progress note (None if unknown)."""
+    dropped_chunks: int = 0
+    truncated_bytes: int = 0
+    orphaned: int = 0
+    was_sound: bool = False
+
+    @property
+    def recovered_count(self) -> int:
+        """Messages in the rewritten bag."""
+        return sum(self.recovered.values())
+
+    @property
+    def lost(self) -> int | None:
+        """Messages the recorder had received that are not in the recovered bag (None if unknown)."""
+        if self.received is None:
+            return None
+        return sum(max(0, n - self.recovered.get(t, 0)) for t, n in self.received.items())
+
+    def summary(self) -> str:
+        """Human report, several lines."""
+        lines = [f"reindexed {self.mcap_file}", f"recovered {self.recovered_count} messages on "
+                 f"{len(self.recovered)} topics"]
+        for topic, n in sorted(self.recovered.items()):
+            got = f" of {self.received[topic]} received" if self.received and topic in self.received else ""
+            lines.append(f"  {topic}: {n}{got}")
+        if self.was_sound:
+            lines.append("the file was complete: nothing lost (metadata.yaml rebuilt)")
+        elif self.lost is not None:
+            lines.append(f"lost {self.lost} messages (received by the recorder at its last progress note, "
+                         "not in any complete chunk; later messages, if any, are unknown)")
+        else:
+            lines.append("lost: unknown (no recorder progress note); only complete chunks were kept")
+        if self.dropped_chunks:
+            lines.append(f"dropped {self.dropped_chunks} corrupted chunk(s)")
+        if self.truncated_bytes:
+            lines.append(f"discarded {self.truncated_bytes} bytes after the last complete record")
+        if self.orphaned:
+            lines.append(f"dropped {self.orphaned} messages whose channel was defined in a lost chunk")
+        return "\n".join(lines)
+
+
+def _find_mcap(bag_dir: Path) -> Path:
+    candidates = sorted(bag_dir.glob("*.mcap"))
+    if (bag_dir / METADATA_FILE).exists():
+        try:
+            doc = yaml.safe_load((bag_dir / METADATA_FILE).read_text())
+            listed = [bag_dir / p for p in doc["rosbag2_bagfile_information"]["relative_file_paths"]]
+            candidates = [p for p in listed if p.exists()] or candidates
+        except Exception:  # unreadable metadata is what reindex is for
+            pass
+    if not candidates:
+        raise NotABagError(f"{bag_dir}: no .mcap file to reindex")
+    if len(candidates) > 1:
+        raise NotABagError(f"{bag_dir}: {len(candidates)} .mcap files; split bags are not supported")
+    return candidates[0]
+
+
+def reindex(path: str | os.PathLike[str], *, keep_damaged: bool = True, compression: str = "zstd") -> ReindexReport:
+    """Rewrite the bag at ``path`` (directory or .mcap) from its readable chunks; rebuild metadata.yaml."""
+    p = Path(path)
+    if not p.exists():
+        raise BagNotFoundError(f"{p}: no such file or directory")
+    bag_dir = p if p.is_dir() else p.parent
+    src = _find_mcap(bag_dir) if p.is_dir() else p
+    messages: list[tuple[int, int, int, int, bytes]] = []
+    scan = scan_mcap(src, messages=messages)
+    if scan.size == 0:
+        raise NotABagError(f"{src}: the file is empty (0 bytes): nothing to recover")
+    if scan.not_mcap:
+        raise NotABagError(f"{src}: {scan.not_mcap}")
+    report = ReindexReport(bag_dir, src, dropped_chunks=len(scan.bad_chunks), orphaned=scan.lost_orphans,
+                           was_sound=not scan.problem)
+    if scan.truncated_at is not None and not scan.data_end:
+        report.truncated_bytes = scan.size - scan.truncated_at
+    progress = bag_dir / PROGRESS_FILE
+    if progress.exists():
+        try:
+            report.received = {str(k): int(v) for k, v in json.loads(progress.read_text())["received"].items()}
+        except (ValueError, KeyError, TypeError):
+            report.received = None
+
+    messages.sort(key=lambda m: m[1])
+    dst_name = storage_file_name(bag_dir) if src.parent == bag_dir else src.name
+    tmp = bag_dir / (dst_name + ".reindex.tmp")
+    comp = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}[compression]
+    counts: dict[int, int] = {}
+    with tmp.open("wb") as stream:
+        writer = Writer(stream, compression=comp)
+        writer.start(profile=PROFILE, library=library_identifier())
+        schema_ids = {sid: writer.register_schema(s.name, s.encoding, s.data) for sid, s in sorted(scan.schemas.items())}
+        channel_ids = {cid: writer.register_channel(c.topic, c.message_encoding, schema_ids.get(c.schema_id, 0),
+                                                    metadata=dict(c.metadata))
+                       for cid, c in sorted(scan.channels.items())}
+        chunk_start = None
+        for cid, log_ns, pub_ns, seq, data in messages:
+            if chunk_start is None:
+                chunk_start = log_ns
+            elif log_ns - chunk_start >= 1_000_000_000:
+                writer.flush()
+                chunk_start = log_ns
+            writer.add_message(channel_ids[cid], log_ns, data, pub_ns, sequence=seq)
+            counts[cid] = counts.get(cid, 0) + 1
+        topics = []
+        for cid, c in sorted(scan.channels.items()):
+            schema = scan.schemas.get(c.schema_id)
+            try:
+                qos = parse_qos_profiles(c.metadata.get("offered_qos_profiles", ""))
+            except ValueError:
+                qos = []
+            topics.append(TopicRecord(c.topic, schema.name if schema else "", qos,
+                                      c.metadata.get("topic_type_hash", ""), counts.get(cid, 0)))
+        start = messages[0][1] if messages else 0
+        duration = (messages[-1][1] - start) if messages else 0
+        total = sum(t.message_count for t in topics)
+        custom = _old_custom_data(bag_dir)
+        metadata = BagMetadata(topics=topics, files=[FileRecord(dst_name, start, duration, total)],
+                               starting_time_ns=start, duration_ns=duration, custom_data=custom)
+        info = metadata.to_dict()["rosbag2_bagfile_information"]
+        writer.add_metadata("rosbag2", {"serialized_metadata": yaml.safe_dump(info, sort_keys=False),
+                                        "ROS_DISTRO": metadata.ros_distro})
+        writer.finish()
+        stream.flush()
+        os.fsync(stream.fileno())
+    dst = bag_dir / dst_name
+    if keep_damaged and not report.was_sound:
+        os.replace(src, src.with_name(src.name + ".damaged"))
+    elif src != dst:
+        src.unlink()
+    os.replace(tmp, dst)
+    write_metadata(bag_dir, metadata)
+    progress.unlink(missing_ok=True)
+    report.mcap_file = dst
+    report.recovered = {t.name: t.message_count for t in topics}
+    return report
+
+
+def _old_custom_data(bag_dir: Path) -> dict[str, str] | None:
+    try:
+        doc = yaml.safe_load((bag_dir / METADATA_FILE).read_text())
+        custom = doc["rosbag2_bagfile_information"].get("custom_data")
+        return {str(k): str(v) for k, v in custom.items()} if isinstance(custom, dict) else None
+    except Exception:  # missing or unreadable metadata: nothing to keep
+        return None
