@@ -30,3 +30,19 @@ __all__ = [
     "stroke_violation",
     "zyz_from_matrix",
 ]
+
+# --- 3-RRR spherical parallel manipulator and the common mechanism interface (docs/rrr.md) ---
+from .mechanism import Mechanism, RRRMechanism, SSTMechanism, make_mechanism
+from .rrr_design import RRRDesign
+from .rrr_indices import EulerGrid, GlobalIndices, global_indices, local_indices
+from .rrr_kinematics import forward_kinematics as rrr_forward_kinematics
+from .rrr_kinematics import inverse_jacobian as rrr_inverse_jacobian
+from .rrr_kinematics import inverse_kinematics as rrr_inverse_kinematics
+from .rrr_kinematics import jacobian as rrr_jacobian
+from .rrr_kinematics import stiffness_matrix as rrr_stiffness_matrix
+
+__all__ += [
+    "EulerGrid", "GlobalIndices", "Mechanism", "RRRDesign", "RRRMechanism", "SSTMechanism", "global_indices",
+    "local_indices", "make_mechanism", "rrr_forward_kinematics", "rrr_inverse_jacobian", "rrr_inverse_kinematics",
+    "rrr_jacobian", "rrr_stiffness_matrix",
+]
