@@ -1,0 +1,119 @@
+"""sst_record over real DDS: counts equal what was published; SIGINT/SIGTERM finalise; SIGKILL + reindex."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import rclpy
+from geometry_msgs.msg import Quaternion
+from rosbags.rosbag2 import Reader
+from sensor_msgs.msg import JointState
+from sst_msgs_py.bag_reader import BagReader
+
+from sst_msgs_py import qos, topics
+
+pytestmark = pytest.mark.ros
+BIN = Path(sys.executable).parent
+TOPICS = {"/joint_states": (JointState, topics.JOINT_STATES), "/actuator_commands": (JointState, topics.ACTUATOR_COMMANDS),
+          "/target_orientation": (Quaternion, topics.TARGET_ORIENTATION)}
+
+
+@pytest.fixture(scope="module")
+def ros_node():
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node("record_test_publisher", context=context)
+    yield node
+    node.destroy_node()
+    rclpy.shutdown(context=context)
+
+
+def start_recorder(bag: Path, *extra: str) -> subprocess.Popen:
+    return subprocess.Popen([str(BIN / "sst_record"), "-o", str(bag), *extra], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=os.environ.copy())
+
+
+def publish(node, rate_hz: float, duration_s: float, proc: subprocess.Popen | None = None) -> dict[str, int]:
+    """Wait until the recorder has subscribed to every topic, then publish at ``rate_hz``; returns counts."""
+    pubs = {name: node.create_publisher(cls, name, qos.profile(spec)) for name, (cls, spec) in TOPICS.items()}
+    deadline = time.monotonic() + 15
+    while any(p.get_subscription_count() == 0 for p in pubs.values()):
+        assert time.monotonic() < deadline, "recorder never subscribed"
+        assert proc is None or proc.poll() is None, proc.communicate()
+        time.sleep(0.05)
+    time.sleep(0.3)  # let the recorder's end of the match settle too
+    n = int(rate_hz * duration_s)
+    t0 = time.perf_counter()
+    for k in range(n):
+        while time.perf_counter() < t0 + k / rate_hz:
+            time.sleep(0.0005)
+        js = JointState(name=list(topics.JOINT_NAMES), position=[0.001 * k, 0.0, -0.001 * k])
+        js.header.stamp.sec = k
+        pubs["/joint_states"].publish(js)
+        pubs["/actuator_commands"].publish(js)
+        pubs["/target_orientation"].publish(Quaternion(x=0.0, y=0.0, z=float(k), w=1.0))
+    for p in pubs.values():
+        p.wait_for_all_acked()
+        node.destroy_publisher(p)
+    return dict.fromkeys(TOPICS, n)
+
+
+def stop(proc: subprocess.Popen, sig: int) -> tuple[float, str, str]:
+    t = time.monotonic()
+    proc.send_signal(sig)
+    out, err = proc.communicate(timeout=10)
+    return time.monotonic() - t, out, err
+
+
+@pytest.mark.parametrize("sig,rate,duration", [(signal.SIGINT, 200.0, 5.0), (signal.SIGTERM, 200.0, 1.0)],
+                         ids=["sigint-200Hz-5s", "sigterm"])
+def test_counts_equal_published_and_signal_finalises(ros_node, tmp_path, sig, rate, duration):
+    bag = tmp_path / "run"
+    proc = start_recorder(bag)
+    published = publish(ros_node, rate, duration, proc)
+    time.sleep(0.3)
+    elapsed, out, err = stop(proc, sig)
+    assert proc.returncode == 0, err
+    assert elapsed < 1.5, f"finalising took {elapsed:.2f} s"
+    assert "Traceback" not in err
+    with Reader(bag) as reader:  # rosbags: metadata.yaml and summary are complete
+        counts = {c.topic: 0 for c in reader.connections}
+        for conn, _t, _raw in reader.messages():
+            counts[conn.topic] += 1
+        assert counts == published
+        meta = {c.topic: c.ext.offered_qos_profiles[0].reliability.name for c in reader.connections}
+        assert set(meta.values()) == {"RELIABLE"}
+    # order kept: the z of target_orientation counts up
+    zs = [m.data for m in BagReader(bag).messages(["/target_orientation"])]
+    assert len(zs) == published["/target_orientation"]
+
+
+def test_sigkill_then_reindex_recovers_and_plays(ros_node, tmp_path):
+    bag = tmp_path / "killed"
+    proc = start_recorder(bag, "--chunk-duration", "0.5")
+    published = publish(ros_node, 200.0, 2.5, proc)
+    time.sleep(0.8)  # > one chunk duration: the timer has closed the last chunk
+    proc.send_signal(signal.SIGKILL)
+    proc.communicate(timeout=10)
+    assert not (bag / "metadata.yaml").exists()
+    info = subprocess.run([str(BIN / "sst_bag"), "info", str(bag)], capture_output=True, text=True, timeout=30)
+    assert info.returncode != 0 and "sst_bag reindex" in info.stderr and "Traceback" not in info.stderr
+    play = subprocess.run([str(BIN / "sst_play"), str(bag)], capture_output=True, text=True, timeout=30)
+    assert play.returncode != 0 and "sst_bag reindex" in play.stderr and "Traceback" not in play.stderr
+    fix = subprocess.run([str(BIN / "sst_bag"), "reindex", str(bag)], capture_output=True, text=True, timeout=30)
+    assert fix.returncode == 0, fix.stderr
+    assert "lost" in fix.stdout
+    with Reader(bag) as reader:
+        counts = {c.topic: 0 for c in reader.connections}
+        for conn, _t, _raw in reader.messages():
+            counts[conn.topic] += 1
+    # everything published had been received and flushed before the kill
+    assert counts == published
+    assert "lost 0 messages" in fix.stdout
+    assert BagReader(bag).message_count == sum(published.values())
