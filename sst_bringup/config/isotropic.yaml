@@ -1,0 +1,59 @@
+# Parameters of the SST node suite for the paper's isotropic design
+# (Enferadi & Akbarzadeh, "Accuracy and stiffness analysis of a 3-RRP spherical
+# parallel manipulator": v1, v2, v3 = x, y, z; alpha_i = 120 deg; unit sphere).
+# Load with:  <node> --ros-args --params-file sst_bringup/config/isotropic.yaml
+# Doubles must be written with a decimal point (500.0, not 500): parameters are
+# statically typed and an integer is refused for a double.
+/**:
+  ros__parameters:
+    base_frame: sst_base
+    design:
+      # v1, v2, v3 one after the other (the 3x3 base matrix, column-major), unit vectors
+      base: [1.0, 0.0, 0.0,  0.0, 1.0, 0.0,  0.0, 0.0, 1.0]
+      # star angles alpha_1..alpha_3 in rad (2 pi / 3 each; they must sum to 2 pi)
+      alpha: [2.0943951023931953, 2.0943951023931953, 2.0943951023931953]
+      # actuator strokes lo_1, hi_1, lo_2, hi_2, lo_3, hi_3 in rad (the base arcs, [0, pi/2])
+      strokes: [0.0, 1.5707963267948966, 0.0, 1.5707963267948966, 0.0, 1.5707963267948966]
+      # sphere radius in m
+      radius: 1.0
+
+/**/ik_node:
+  ros__parameters:
+    norm_tolerance: 0.001
+    min_kci: 0.05
+    publish_forward_commands: false
+    interpolate: false
+    max_angular_velocity: 1.0   # rad/s
+    rate_hz: 100.0              # Hz, interpolation stream
+
+/**/motor_driver_node:
+  ros__parameters:
+    rate_hz: 500.0              # Hz, joint_states
+    command_timeout: 0.0        # s, 0 = off
+    start_at_home: true
+    servo:
+      natural_frequency: 60.0   # rad/s
+      damping: 1.0
+      max_velocity: 3.0         # rad/s
+      max_acceleration: 60.0    # rad/s^2
+      inertia: 0.01             # kg m^2
+      max_effort: 5.0           # N m
+      encoder_resolution: 5.992112452678286e-06   # rad per count (20-bit)
+      noise_std: 0.0            # rad
+      seed: 0
+    fault:
+      stall: [false, false, false]
+      encoder_dropout: [false, false, false]
+
+/**/fk_node:
+  ros__parameters:
+    norm_tolerance: 0.001
+    stale_timeout: 0.5          # s
+    fk_tolerance: 1.0e-12       # rad
+    max_iterations: 20
+
+/**/viz_node:
+  ros__parameters:
+    rate_hz: 30.0
+    line_width: 0.01
+    star_scale: 1.05

@@ -1,0 +1,155 @@
+"""fk_node: measured joint positions -> measured orientation and tracking error.
+
+Subscribes ``joint_states`` and the target topics (``target_orientation``,
+``target_orientation_stamped``); for each valid JointState solves the forward
+kinematics warm-started from the last pose and publishes ``measured_orientation``
+(QuaternionStamped, base frame, the joint state's stamp) and, once a target is
+known, ``tracking_error`` (Vector3Stamped: rotation vector Log(R_target R_measured^T)
+in rad, base frame, from measured to target). A joint state whose FK does not
+converge publishes nothing and is counted; joint states older than
+``stale_timeout`` make the diagnostics STALE.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from geometry_msgs.msg import Quaternion, QuaternionStamped, Vector3Stamped
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from sst_msgs_py.conversions import (
+    MessageError,
+    joint_state_arrays,
+    quaternion_stamped,
+    validated_quaternion,
+    vector3_stamped,
+)
+from sst_msgs_py.node_support import OK, STALE, WARN, Diagnostics, ParameterSet, ParamSpec, run_node
+
+from sst_msgs_py import qos, topics
+
+from ..design import SSTDesign
+from ..rotations import matrix_to_quaternion, matrix_to_rotvec, quaternion_to_matrix, rotation_zyz
+from .design_params import DesignParameters
+from .pose_solver import solve_fk
+
+FK_SPECS: tuple[ParamSpec, ...] = (
+    ParamSpec("base_frame", topics.BASE_FRAME, "frame id of the fixed base (of the outputs; stamped targets must"
+              " use it)"),
+    ParamSpec("norm_tolerance", 1e-3, "largest |norm - 1| of a target quaternion that is accepted (normalised)",
+              lo=0.0, hi=0.5),
+    ParamSpec("stale_timeout", 0.5, "joint_states older than this (s) make the diagnostics STALE", lo=0.0,
+              hi=3600.0, lo_open=True),
+    ParamSpec("fk_tolerance", 1e-12, "FK convergence tolerance on the actuator angles, rad", lo=0.0, hi=1e-3,
+              lo_open=True),
+    ParamSpec("max_iterations", 20, "FK iteration limit", lo=1, hi=1000),
+)
+
+
+class FKNode(Node):
+    """The FK node. ``kwargs`` go to ``rclpy.node.Node`` (parameter_overrides, cli_args, context, ...)."""
+
+    def __init__(self, node_name: str = "fk_node", **kwargs: Any) -> None:
+        super().__init__(node_name, **kwargs)
+        self.diagnostics = Diagnostics(self, "forward kinematics", self._diagnostic_state)
+        self.params = ParameterSet(self, FK_SPECS)
+        self.design_params = DesignParameters(self, on_change=self._design_changed)
+        self._design: SSTDesign = self.design_params.design
+        self._home = rotation_zyz(*self._design.home_orientation_zyz)
+        self._R = self._home.copy()
+        self._have_pose = False
+        self._target_R: np.ndarray | None = None
+        self._last_js_time: Any = None
+        self._last_error = float("nan")
+        self._converging = True
+
+        self._meas_pub = self.create_publisher(QuaternionStamped, topics.MEASURED_ORIENTATION.name,
+                                               qos.profile(topics.MEASURED_ORIENTATION))
+        self._err_pub = self.create_publisher(Vector3Stamped, topics.TRACKING_ERROR.name,
+                                              qos.profile(topics.TRACKING_ERROR))
+        self.create_subscription(JointState, topics.JOINT_STATES.name, self._on_joint_states,
+                                 qos.profile(topics.JOINT_STATES))
+        self.create_subscription(Quaternion, topics.TARGET_ORIENTATION.name, self._on_target,
+                                 qos.profile(topics.TARGET_ORIENTATION))
+        self.create_subscription(QuaternionStamped, topics.TARGET_ORIENTATION_STAMPED.name, self._on_target_stamped,
+                                 qos.profile(topics.TARGET_ORIENTATION_STAMPED))
+
+    def _design_changed(self, design: SSTDesign) -> None:
+        self._design = design
+        self._home = rotation_zyz(*design.home_orientation_zyz)
+        self._R = self._home.copy()
+        self._have_pose = False
+
+    @property
+    def measured_rotation(self) -> np.ndarray | None:
+        """The last measured orientation R (3, 3), or None before the first."""
+        return self._R.copy() if self._have_pose else None
+
+    # ------------------------------------------------------------------ targets
+    def _on_target(self, msg: Quaternion) -> None:
+        try:
+            q = validated_quaternion(msg, self.params["norm_tolerance"])
+        except MessageError as exc:
+            self.diagnostics.counters[f"targets_ignored.{exc.reason}"] += 1
+            return
+        self._target_R = quaternion_to_matrix(q)
+
+    def _on_target_stamped(self, msg: QuaternionStamped) -> None:
+        if msg.header.frame_id != self.params["base_frame"]:
+            self.diagnostics.counters["targets_ignored.wrong_frame"] += 1
+            return
+        self._on_target(msg.quaternion)
+
+    # ------------------------------------------------------------------ joint states
+    def _on_joint_states(self, msg: JointState) -> None:
+        try:
+            gamma, _, _ = joint_state_arrays(msg, topics.JOINT_NAMES)
+        except MessageError as exc:
+            self.diagnostics.reject(exc.reason, str(exc))
+            return
+        self._last_js_time = self.get_clock().now()
+        R, converged = solve_fk(self._design, gamma, self._R, tol=self.params["fk_tolerance"],
+                                max_iter=self.params["max_iterations"])
+        if not converged and self._have_pose:
+            # retry from the home pose before giving up (a jump larger than the warm start's basin)
+            R, converged = solve_fk(self._design, gamma, self._home, tol=self.params["fk_tolerance"],
+                                    max_iter=self.params["max_iterations"])
+        self._converging = converged
+        if not converged:
+            self.diagnostics.reject("no_convergence", f"FK did not converge for gamma = {gamma.tolist()} rad")
+            return
+        self._R = R
+        self._have_pose = True
+        frame = self.params["base_frame"]
+        stamp = msg.header.stamp
+        self._meas_pub.publish(quaternion_stamped(matrix_to_quaternion(R), frame, stamp))
+        self.diagnostics.counters["measurements_published"] += 1
+        if self._target_R is not None:
+            err = matrix_to_rotvec(self._target_R @ R.T)
+            self._last_error = float(np.linalg.norm(err))
+            self._err_pub.publish(vector3_stamped(err, frame, stamp))
+
+    # ------------------------------------------------------------------ diagnostics
+    def _diagnostic_state(self) -> tuple[bytes, str, dict[str, object]]:
+        values: dict[str, object] = {"tracking_error_rad": self._last_error}
+        if self._have_pose:
+            values["measured_orientation"] = matrix_to_quaternion(self._R)
+        if self._last_js_time is None:
+            return STALE, "no joint_states received yet", values
+        age = (self.get_clock().now() - self._last_js_time).nanoseconds * 1e-9
+        values["joint_states_age_s"] = age
+        if age > self.params["stale_timeout"]:
+            return STALE, f"joint_states stale: last one {age:.3g} s ago", values
+        if not self._converging:
+            return WARN, "FK not converging on the latest joint_states", values
+        return OK, "measuring", values
+
+
+def main(args: list[str] | None = None) -> int:
+    """Console script ``fk_node``."""
+    return run_node(lambda: FKNode(), args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,214 @@
+"""motor_driver_node: three simulated position-controlled servo drives.
+
+Follows ``actuator_commands`` (JointState, gamma_1..gamma_3, rad) with
+:class:`sst_kinematics.servo_model.ServoModel` and publishes ``joint_states``
+(position rad, velocity rad/s, effort N m) at ``rate_hz``. It holds the last
+command indefinitely; with ``command_timeout`` > 0 a command older than that is
+reported stale and the drives stop where they are. Faults are injected with the
+``fault.stall`` and ``fault.encoder_dropout`` parameters (3 bools each); while an
+encoder is out, no ``joint_states`` are published (no value is better than a
+wrong one) and diagnostics say so. With ``use_sim_time`` the model is stepped on
+each /clock message, in lock-step with simulated time, so a run is deterministic.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from sst_msgs_py.conversions import MessageError, joint_state, joint_state_arrays
+from sst_msgs_py.node_support import ERROR, OK, WARN, Diagnostics, ParameterSet, ParamSpec, run_node
+
+from sst_msgs_py import qos, topics
+
+from ..design import SSTDesign
+from ..inverse_kinematics import inverse_kinematics
+from ..rotations import rotation_zyz
+from ..servo_model import ServoModel, ServoParams
+from .design_params import DesignParameters
+
+_DEFAULT_SERVO = ServoParams()
+
+DRIVER_SPECS: tuple[ParamSpec, ...] = (
+    ParamSpec("rate_hz", 500.0, "joint_states publish and model update rate in Hz", lo=0.0, hi=10000.0,
+              lo_open=True),
+    ParamSpec("command_timeout", 0.0, "watchdog in s: a command older than this is stale and the drives stop"
+              " where they are; 0 = off (hold the last command indefinitely)", lo=0.0, hi=3600.0),
+    ParamSpec("start_at_home", True, "start at the IK of the design's home pose (else at initial_position)"),
+    ParamSpec("initial_position", [float(np.pi / 4)] * 3, "start positions gamma_1..gamma_3 in rad", length=3,
+              lo=-float(np.pi), hi=float(np.pi)),
+    ParamSpec("servo.natural_frequency", _DEFAULT_SERVO.natural_frequency, "position-loop natural frequency, rad/s",
+              lo=0.0, hi=10000.0, lo_open=True),
+    ParamSpec("servo.damping", _DEFAULT_SERVO.damping, "position-loop damping ratio", lo=0.0, hi=100.0, lo_open=True),
+    ParamSpec("servo.max_velocity", _DEFAULT_SERVO.max_velocity, "velocity limit, rad/s", lo=0.0, hi=1000.0,
+              lo_open=True),
+    ParamSpec("servo.max_acceleration", _DEFAULT_SERVO.max_acceleration, "acceleration limit, rad/s^2", lo=0.0,
+              hi=1e6, lo_open=True),
+    ParamSpec("servo.inertia", _DEFAULT_SERVO.inertia, "reflected inertia per axis, kg m^2", lo=0.0, hi=1000.0),
+    ParamSpec("servo.max_effort", _DEFAULT_SERVO.max_effort, "torque limit per axis, N m", lo=0.0, hi=1e6,
+              lo_open=True),
+    ParamSpec("servo.encoder_resolution", _DEFAULT_SERVO.encoder_resolution, "encoder resolution, rad per count"
+              " (0 = none)", lo=0.0, hi=0.1),
+    ParamSpec("servo.noise_std", _DEFAULT_SERVO.noise_std, "encoder noise standard deviation, rad", lo=0.0, hi=0.1),
+    ParamSpec("servo.seed", 0, "seed of the encoder noise", lo=0, hi=2**31 - 1),
+    ParamSpec("fault.stall", [False, False, False], "inject a stall (axis blocked) per axis", length=3),
+    ParamSpec("fault.encoder_dropout", [False, False, False], "inject an encoder drop-out per axis", length=3),
+)
+
+_SERVO_KEYS = ("natural_frequency", "damping", "max_velocity", "max_acceleration", "inertia", "max_effort",
+               "encoder_resolution", "noise_std")
+
+
+def servo_params_from(values: dict[str, Any]) -> ServoParams:
+    """ServoParams from the ``servo.*`` parameter values."""
+    return ServoParams(**{k: float(values[f"servo.{k}"]) for k in _SERVO_KEYS})
+
+
+def _check_servo(values: Any) -> str | None:
+    try:
+        servo_params_from(values)
+    except ValueError as exc:
+        return str(exc)
+    return None
+
+
+class MotorDriverNode(Node):
+    """The simulated drives. ``kwargs`` go to ``rclpy.node.Node`` (parameter_overrides, cli_args, context, ...)."""
+
+    def __init__(self, node_name: str = "motor_driver_node", **kwargs: Any) -> None:
+        super().__init__(node_name, **kwargs)
+        self.diagnostics = Diagnostics(self, "servo drives", self._diagnostic_state)
+        self.params = ParameterSet(self, DRIVER_SPECS, checks=[_check_servo], on_change=self._params_changed)
+        self.design_params = DesignParameters(self, on_change=self._design_changed)
+        self._sim_time = bool(self.get_parameter("use_sim_time").value)
+        design = self.design_params.design
+        if self.params["start_at_home"]:
+            initial = inverse_kinematics(design, rotation_zyz(*design.home_orientation_zyz)).gamma
+        else:
+            initial = np.asarray(self.params["initial_position"], dtype=float)
+        self.model = ServoModel(servo_params_from(self.params.values), design.strokes[:, 0], design.strokes[:, 1],
+                                initial, seed=int(self.params["servo.seed"]))
+        self._apply_faults()
+        self._last_command_time: Any = None
+        self._stale = False
+        self._last_step: Any = None
+        self._last_publish: Any = None
+
+        self._pub = self.create_publisher(JointState, topics.JOINT_STATES.name, qos.profile(topics.JOINT_STATES))
+        self.create_subscription(JointState, topics.ACTUATOR_COMMANDS.name, self._on_command,
+                                 qos.profile(topics.ACTUATOR_COMMANDS))
+        self._timer = None
+        if self._sim_time:
+            self.create_subscription(Clock, topics.CLOCK.name, self._on_clock, qos.profile(topics.CLOCK))
+        else:
+            self._timer = self.create_timer(1.0 / self.params["rate_hz"], self._tick)
+
+    # ------------------------------------------------------------------ parameters
+    def _params_changed(self, names: set[str]) -> None:
+        if any(n.startswith("servo.") and n != "servo.seed" for n in names):
+            self.model.params = servo_params_from(self.params.values)
+        if names & {"fault.stall", "fault.encoder_dropout"}:
+            self._apply_faults()
+        if "rate_hz" in names and self._timer is not None:
+            self.destroy_timer(self._timer)
+            self._timer = self.create_timer(1.0 / self.params["rate_hz"], self._tick)
+
+    def _design_changed(self, design: SSTDesign) -> None:
+        self.model.lower = design.strokes[:, 0].copy()
+        self.model.upper = design.strokes[:, 1].copy()
+
+    def _apply_faults(self) -> None:
+        self.model.set_faults(stalled=self.params["fault.stall"], dropout=self.params["fault.encoder_dropout"])
+
+    # ------------------------------------------------------------------ commands
+    def _on_command(self, msg: JointState) -> None:
+        try:
+            position, _, _ = joint_state_arrays(msg, topics.JOINT_NAMES)
+        except MessageError as exc:
+            self.diagnostics.reject(exc.reason, str(exc))
+            return
+        strokes = self.design_params.design.strokes
+        outside = (position < strokes[:, 0] - 1e-9) | (position > strokes[:, 1] + 1e-9)
+        if np.any(outside):
+            axes = ", ".join(f"{topics.JOINT_NAMES[i]} = {position[i]:.6g} rad" for i in np.flatnonzero(outside))
+            self.diagnostics.reject("out_of_stroke", f"command outside the strokes: {axes}")
+            return
+        self.model.set_command(position)
+        self._last_command_time = self.get_clock().now()
+        self._stale = False
+        self.diagnostics.counters["commands_accepted"] += 1
+
+    # ------------------------------------------------------------------ stepping
+    def _on_clock(self, msg: Clock) -> None:
+        from rclpy.time import Time
+        self._advance(Time.from_msg(msg.clock, clock_type=self.get_clock().clock_type))
+
+    def _tick(self) -> None:
+        self._advance(self.get_clock().now())
+
+    def _advance(self, now: Any) -> None:
+        if self._last_step is None:
+            self._last_step = now
+            self._last_publish = None
+        dt = (now - self._last_step).nanoseconds * 1e-9
+        if dt < 0.0:  # time went backwards (sim restart): resynchronise, do not integrate
+            self._last_step = now
+            self._last_publish = None
+            return
+        dt = min(dt, 1.0)
+        self._check_watchdog(now)
+        self.model.step(dt)
+        self._last_step = now
+        period_ns = int(1e9 / self.params["rate_hz"])
+        if self._last_publish is not None and (now - self._last_publish).nanoseconds < period_ns - period_ns // 10:
+            return
+        self._last_publish = now
+        position, valid = self.model.measure()
+        if not np.all(valid):
+            self.diagnostics.counters["joint_states_withheld"] += 1
+            return
+        self._pub.publish(joint_state(topics.JOINT_NAMES, position, self.model.velocity, self.model.effort,
+                                      stamp=now.to_msg()))
+        self.diagnostics.counters["joint_states_published"] += 1
+
+    def _check_watchdog(self, now: Any) -> None:
+        timeout = self.params["command_timeout"]
+        if timeout <= 0.0 or self._last_command_time is None or self._stale:
+            return
+        if (now - self._last_command_time).nanoseconds * 1e-9 > timeout:
+            self._stale = True
+            self.model.set_command(self.model.position)
+            self.diagnostics.counters["watchdog_trips"] += 1
+            self.diagnostics.throttle.warn("watchdog", f"no command for {timeout:g} s: stopping where the drives are")
+
+    # ------------------------------------------------------------------ diagnostics
+    def _diagnostic_state(self) -> tuple[bytes, str, dict[str, object]]:
+        m = self.model
+        faults = [f"stall {topics.JOINT_NAMES[i]}" for i in np.flatnonzero(m.stalled)]
+        faults += [f"encoder drop-out {topics.JOINT_NAMES[i]}" for i in np.flatnonzero(m.dropout)]
+        values: dict[str, object] = {
+            "position": m.position, "velocity": m.velocity, "effort": m.effort, "command": m.command,
+            "following_error": m.following_error, "at_hard_stop": m.at_stop.astype(int),
+            "faults": ", ".join(faults) or "none", "sim_time": self._sim_time,
+        }
+        if self._last_command_time is not None:
+            values["command_age_s"] = (self.get_clock().now() - self._last_command_time).nanoseconds * 1e-9
+        if faults:
+            return ERROR, "fault: " + ", ".join(faults), values
+        if self._stale:
+            return WARN, f"stale command (no command for > {self.params['command_timeout']:g} s): holding", values
+        if self._last_command_time is None:
+            return OK, "holding start position (no command yet)", values
+        return OK, "following", values
+
+
+def main(args: list[str] | None = None) -> int:
+    """Console script ``motor_driver_node``."""
+    return run_node(lambda: MotorDriverNode(), args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

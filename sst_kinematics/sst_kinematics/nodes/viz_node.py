@@ -1,0 +1,150 @@
+"""viz_node: MarkerArray of the device on ``markers`` for RViz / Foxglove.
+
+From ``measured_orientation`` and ``joint_states`` it draws, in ``base_frame``: the
+sphere (translucent), the base triangle's arcs P_iP_{i+1}, the moving star (arcs
+from the star centre E to each slider R_i), the actuator links (arc P_i -> R_i, the
+travelled stroke gamma_i) and the tool axis O E, at most ``rate_hz``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from geometry_msgs.msg import Point, QuaternionStamped, Vector3
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from sst_msgs_py.conversions import MessageError, joint_state_arrays, validated_quaternion
+from sst_msgs_py.node_support import OK, STALE, Diagnostics, ParameterSet, ParamSpec, run_node
+from std_msgs.msg import ColorRGBA
+from visualization_msgs.msg import Marker, MarkerArray
+
+from sst_msgs_py import qos, topics
+
+from ..rotations import quaternion_to_matrix
+from .design_params import DesignParameters
+from .device_geometry import great_arc, leg_points, star_tips
+
+VIZ_SPECS: tuple[ParamSpec, ...] = (
+    ParamSpec("base_frame", topics.BASE_FRAME, "frame id of the markers"),
+    ParamSpec("rate_hz", 30.0, "largest marker publish rate in Hz", lo=0.0, hi=1000.0, lo_open=True),
+    ParamSpec("line_width", 0.01, "line width as a fraction of the sphere radius", lo=0.0, hi=1.0, lo_open=True),
+    ParamSpec("star_scale", 1.05, "radius of the star's sphere relative to the base sphere", lo=0.5, hi=2.0),
+)
+
+_COLOURS = {"sphere": (0.6, 0.6, 0.7, 0.25), "base": (0.2, 0.2, 0.9, 1.0), "star": (0.9, 0.4, 0.1, 1.0),
+            "link": (0.1, 0.7, 0.2, 1.0), "tool": (0.9, 0.1, 0.1, 1.0)}
+
+
+def _colour(name: str) -> ColorRGBA:
+    r, g, b, a = _COLOURS[name]
+    return ColorRGBA(r=r, g=g, b=b, a=a)
+
+
+def _points(p: np.ndarray) -> list[Point]:
+    return [Point(x=float(x), y=float(y), z=float(z)) for x, y, z in p]
+
+
+class VizNode(Node):
+    """The marker node. ``kwargs`` go to ``rclpy.node.Node`` (parameter_overrides, cli_args, context, ...)."""
+
+    def __init__(self, node_name: str = "viz_node", **kwargs: Any) -> None:
+        super().__init__(node_name, **kwargs)
+        self.diagnostics = Diagnostics(self, "markers", self._diagnostic_state)
+        self.params = ParameterSet(self, VIZ_SPECS)
+        self.design_params = DesignParameters(self)
+        self._R: np.ndarray | None = None
+        self._gamma: np.ndarray | None = None
+        self._dirty = False
+        self._last_pub: Any = None
+        self._pub = self.create_publisher(MarkerArray, topics.MARKERS.name, qos.profile(topics.MARKERS))
+        self.create_subscription(QuaternionStamped, topics.MEASURED_ORIENTATION.name, self._on_orientation,
+                                 qos.profile(topics.MEASURED_ORIENTATION))
+        self.create_subscription(JointState, topics.JOINT_STATES.name, self._on_joint_states,
+                                 qos.profile(topics.JOINT_STATES))
+
+    def _on_orientation(self, msg: QuaternionStamped) -> None:
+        try:
+            q = validated_quaternion(msg.quaternion, 1e-3)
+        except MessageError as exc:
+            self.diagnostics.reject(exc.reason, str(exc))
+            return
+        self._R = quaternion_to_matrix(q)
+        self._maybe_publish()
+
+    def _on_joint_states(self, msg: JointState) -> None:
+        try:
+            self._gamma, _, _ = joint_state_arrays(msg, topics.JOINT_NAMES)
+        except MessageError as exc:
+            self.diagnostics.reject(exc.reason, str(exc))
+            return
+        self._maybe_publish()
+
+    def _maybe_publish(self) -> None:
+        if self._R is None or self._gamma is None:
+            return
+        now = self.get_clock().now()
+        if self._last_pub is not None and (now - self._last_pub).nanoseconds < 1e9 / self.params["rate_hz"]:
+            return
+        self._last_pub = now
+        self._pub.publish(self.markers(self._R, self._gamma, now.to_msg()))
+        self.diagnostics.counters["marker_arrays_published"] += 1
+
+    def markers(self, R: np.ndarray, gamma: np.ndarray, stamp: Any = None) -> MarkerArray:
+        """The MarkerArray for orientation R (3, 3) and actuator angles gamma (3,) rad."""
+        design = self.design_params.design
+        radius = design.radius
+        width = self.params["line_width"] * radius
+        star_r = self.params["star_scale"] * radius
+        frame = self.params["base_frame"]
+        out = MarkerArray()
+
+        def marker(ns: str, mid: int, kind: int, colour: str) -> Marker:
+            m = Marker(ns=ns, id=mid, type=kind, action=Marker.ADD)
+            m.header.frame_id = frame
+            if stamp is not None:
+                m.header.stamp = stamp
+            m.pose.orientation.w = 1.0
+            m.color = _colour(colour)
+            m.scale = Vector3(x=width, y=width, z=width)
+            m.frame_locked = True
+            return m
+
+        sphere = marker("sphere", 0, Marker.SPHERE, "sphere")
+        sphere.scale = Vector3(x=2 * radius, y=2 * radius, z=2 * radius)
+        out.markers.append(sphere)
+        v = design.v
+        for i in range(3):
+            m = marker("base_arcs", i, Marker.LINE_STRIP, "base")
+            m.points = _points(radius * great_arc(v[i], v[(i + 1) % 3]))
+            out.markers.append(m)
+        s, r = star_tips(design, R, gamma)
+        for i in range(3):
+            m = marker("star_arcs", i, Marker.LINE_STRIP, "star")
+            m.points = _points(star_r * great_arc(s, r[i]))
+            out.markers.append(m)
+        sliders = leg_points(design, gamma)
+        for i in range(3):
+            m = marker("actuator_links", i, Marker.LINE_STRIP, "link")
+            m.scale = Vector3(x=2 * width, y=2 * width, z=2 * width)
+            m.points = _points(radius * great_arc(v[i], sliders[i]))
+            out.markers.append(m)
+        tool = marker("tool_axis", 0, Marker.ARROW, "tool")
+        tool.scale = Vector3(x=width, y=2 * width, z=3 * width)
+        tool.points = _points(np.array([[0.0, 0.0, 0.0], star_r * s]))
+        out.markers.append(tool)
+        return out
+
+    def _diagnostic_state(self) -> tuple[bytes, str, dict[str, object]]:
+        if self._R is None or self._gamma is None:
+            return STALE, "waiting for measured_orientation and joint_states", {}
+        return OK, "drawing", {}
+
+
+def main(args: list[str] | None = None) -> int:
+    """Console script ``viz_node``."""
+    return run_node(lambda: VizNode(), args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,106 @@
+"""Helpers for tests and scripts that talk to the nodes over real DDS.
+
+:class:`RosHarness` owns a dedicated rclpy ``Context``, a probe node and a
+single-threaded executor spun from the calling thread (``spin_until`` /
+``spin_for``), so tests stay deterministic and clean up everything they create.
+"""
+
+from __future__ import annotations
+
+import itertools
+import os
+import time
+from collections.abc import Callable
+from typing import Any
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+
+from . import qos
+from .topics import BY_NAME
+
+_counter = itertools.count()
+
+
+def unique_name(prefix: str) -> str:
+    """A node name unique to this process and call (``prefix_<pid>_<n>``)."""
+    return f"{prefix}_{os.getpid()}_{next(_counter)}"
+
+
+class RosHarness:
+    """A private rclpy context with a probe node; add nodes under test with :meth:`add`.
+
+    Use as a context manager or call :meth:`close`.
+    """
+
+    def __init__(self, args: list[str] | None = None) -> None:
+        self.context = rclpy.Context()
+        rclpy.init(args=args, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.probe = rclpy.create_node(unique_name("probe"), context=self.context)
+        self.executor.add_node(self.probe)
+        self._nodes: list[Node] = [self.probe]
+
+    def __enter__(self) -> RosHarness:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def add(self, node: Node) -> Node:
+        """Spin ``node`` on the harness executor (and destroy it on close)."""
+        self.executor.add_node(node)
+        self._nodes.append(node)
+        return node
+
+    def remove(self, node: Node) -> None:
+        """Stop spinning and destroy ``node``."""
+        self.executor.remove_node(node)
+        self._nodes.remove(node)
+        node.destroy_node()
+
+    def collect(self, msg_type: Any, topic: str) -> list:
+        """Subscribe the probe to ``topic`` with the contract's QoS; returns the list messages land in."""
+        out: list = []
+        spec = BY_NAME.get(topic)
+        profile = qos.profile(spec) if spec is not None else qos.RELIABLE
+        self.probe.create_subscription(msg_type, topic, out.append, profile)
+        return out
+
+    def publisher(self, msg_type: Any, topic: str) -> Any:
+        """A probe publisher on ``topic`` with the contract's QoS."""
+        spec = BY_NAME.get(topic)
+        return self.probe.create_publisher(msg_type, topic, qos.profile(spec) if spec is not None else qos.RELIABLE)
+
+    def spin_until(self, predicate: Callable[[], bool], timeout: float = 5.0) -> bool:
+        """Spin until ``predicate()`` is true or ``timeout`` s pass; returns the predicate's last value."""
+        deadline = time.monotonic() + timeout
+        while not predicate():
+            if time.monotonic() > deadline:
+                return False
+            self.executor.spin_once(timeout_sec=0.01)
+        return True
+
+    def spin_for(self, seconds: float) -> None:
+        """Spin for ``seconds`` s, dispatching whatever arrives."""
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=min(0.01, max(0.0, deadline - time.monotonic())))
+
+    def wait_for_subscribers(self, publisher: Any, count: int = 1, timeout: float = 5.0) -> bool:
+        """Spin until ``publisher`` has ``count`` matched subscriptions."""
+        return self.spin_until(lambda: publisher.get_subscription_count() >= count, timeout)
+
+    def wait_for_publishers(self, topic: str, count: int = 1, timeout: float = 5.0) -> bool:
+        """Spin until ``topic`` has ``count`` publishers (as seen by the probe)."""
+        return self.spin_until(lambda: self.probe.count_publishers(topic) >= count, timeout)
+
+    def close(self) -> None:
+        """Destroy every node, the executor and the context."""
+        for node in reversed(self._nodes):
+            self.executor.remove_node(node)
+            node.destroy_node()
+        self._nodes.clear()
+        self.executor.shutdown(timeout_sec=1.0)
+        rclpy.try_shutdown(context=self.context)
