@@ -69,10 +69,11 @@ def inverse_condition_number(M: ArrayLike, norm: str = "frobenius") -> np.ndarra
         with np.errstate(divide="ignore", invalid="ignore"):
             out = np.where(s[..., 0] > 0, s[..., -1] / s[..., 0], 0.0)
     else:
+        adj = _adj3(M)
+        det = np.einsum("...j,...j->...", M[..., 0, :], adj[..., :, 0])
         with np.errstate(divide="ignore", invalid="ignore"):
-            den = np.sqrt(np.einsum("...ij,...ij->...", M, M)) * np.sqrt(
-                np.einsum("...ij,...ij->...", A := _adj3(M), A))
-            out = np.where(den > 0, 3.0 * np.abs(np.linalg.det(M)) / den, 0.0)
+            den = np.sqrt(np.einsum("...ij,...ij->...", M, M) * np.einsum("...ij,...ij->...", adj, adj))
+            out = np.where(den > 0, 3.0 * np.abs(det) / den, 0.0)
     return np.clip(np.where(bad, 0.0, out), 0.0, 1.0)
 
 

@@ -1,0 +1,249 @@
+"""Design atlases (Liu, Jin, Gao, Figs. 4-5) and dexterity/stiffness maps (Figs. 6-7) of the 3-RRR SPM.
+
+An atlas is GCI/GSI over the (alpha1, alpha2) plane for given cone angles (beta1,
+beta2): one workspace integral per cell (:func:`.rrr_indices.global_indices`). Cells
+outside the solution space (our Eq. 2, :func:`.rrr_design.assembly_margin`) are NaN.
+Two normalisations are kept side by side:
+
+* ``gci`` / ``gsi``: mean over the *reachable* workspace (Eqs. 13, 15 as printed): a
+  design with a tiny workspace can score high;
+* ``gci_all`` / ``gsi_all``: unreachable orientations count as zero (mean over SO(3)),
+  which rewards large, well-conditioned workspaces.
+
+The cells run in parallel: a local process pool (``jobs``, default all cores) or a Dask
+cluster (``scheduler`` = address of a ``dask.distributed`` scheduler), both through the
+``concurrent.futures`` interface; progress on stderr (tqdm), Ctrl-C cancels the
+pending cells and re-raises ``KeyboardInterrupt``.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import os
+import signal
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .rrr_design import RRRDesign, assembly_margin
+from .rrr_indices import EulerGrid, _phi3_sums, _reduce, direction_map
+from .rrr_kinematics import as_mode
+
+FIELDS = ("gci", "gsi", "gci_all", "gsi_all", "gci_haar", "gsi_haar", "gci_all_haar", "gsi_all_haar",
+          "fraction", "fraction_haar")
+"""Per-cell values of an atlas (see :class:`.rrr_indices.GlobalIndices`)."""
+
+
+def atlas_row(alpha1: float, alpha2: Sequence[float], beta1: float, beta2: float,
+              grid: tuple[int, int, int], mode: Sequence[int]) -> np.ndarray:
+    """One atlas row: array (len(alpha2), len(FIELDS)); NaN outside the solution space. Angles in rad."""
+    g = EulerGrid(*grid)
+    m = as_mode(tuple(mode))
+    out = np.full((len(alpha2), len(FIELDS)), np.nan)
+    for j, a2 in enumerate(alpha2):
+        if not (0 < alpha1 < np.pi and 0 < a2 < np.pi) or assembly_margin(alpha1, a2, beta1, beta2) <= 0:
+            continue
+        res = _reduce(_phi3_sums(RRRDesign(alpha1, float(a2), beta1, beta2), g, m, False), g, False)
+        out[j] = [getattr(res, f) for f in FIELDS]
+    return out
+
+
+@dataclass(frozen=True)
+class Atlas:
+    """GCI/GSI over the (alpha1, alpha2) plane; ``values[name]`` (n1, n2) arrays, NaN outside Eq. 2."""
+
+    alpha1: np.ndarray
+    alpha2: np.ndarray
+    beta1: float
+    beta2: float
+    grid: tuple[int, int, int]
+    mode: tuple[int, int, int]
+    values: dict[str, np.ndarray] = field(repr=False)
+
+    def to_json(self) -> dict[str, Any]:
+        """JSON-ready dict (angles in degrees, NaN left to the caller's json_safe)."""
+        return {"alpha1_deg": np.degrees(self.alpha1).tolist(), "alpha2_deg": np.degrees(self.alpha2).tolist(),
+                "beta1_deg": float(np.degrees(self.beta1)), "beta2_deg": float(np.degrees(self.beta2)),
+                "grid": list(self.grid), "mode": "".join("+" if x > 0 else "-" for x in self.mode),
+                **{k: v.tolist() for k, v in self.values.items()}}
+
+
+def _ignore_sigint() -> None:  # pragma: no cover - runs in worker processes
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def run_tasks(fn: Callable[..., Any], tasks: Sequence[tuple], *, jobs: int | None = None,
+              scheduler: str | None = None, progress: bool = True, desc: str = "cells") -> list[Any]:
+    """fn(*task) for each task, in order, on a process pool (jobs; 1 = in-process) or a Dask scheduler.
+
+    Raises:
+        KeyboardInterrupt: after cancelling what has not started (Ctrl-C).
+        ValueError: for jobs < 1.
+    """
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(tasks), desc=desc, unit="task", leave=False)
+    results: list[Any] = [None] * len(tasks)
+    client = None
+    try:
+        if scheduler is None and (jobs == 1 or len(tasks) <= 1):
+            for i, t in enumerate(tasks):
+                results[i] = fn(*t)
+                if bar is not None:
+                    bar.update()
+            return results
+        if scheduler is not None:
+            from distributed import Client
+
+            client = Client(scheduler)
+            executor: cf.Executor = client.get_executor()
+        else:
+            n = jobs or os.cpu_count() or 1
+            if n < 1:
+                raise ValueError(f"jobs must be >= 1, got {jobs}")
+            executor = cf.ProcessPoolExecutor(max_workers=min(n, len(tasks)), initializer=_ignore_sigint)
+        futures = {executor.submit(fn, *t): i for i, t in enumerate(tasks)}
+        try:
+            for f in cf.as_completed(futures):
+                results[futures[f]] = f.result()
+                if bar is not None:
+                    bar.update()
+        except BaseException:
+            for f in futures:
+                f.cancel()
+            executor.shutdown(wait=False, cancel_futures=True)
+            raise
+        executor.shutdown(wait=True)
+        return results
+    finally:
+        if bar is not None:
+            bar.close()
+        if client is not None:
+            client.close()
+
+
+def compute_atlas(beta1: float, beta2: float, alpha1: Sequence[float] | None = None,
+                  alpha2: Sequence[float] | None = None, *, n: int = 20, grid: tuple[int, int, int] = (24, 12, 24),
+                  mode: Sequence[int] | str | None = None, jobs: int | None = None, scheduler: str | None = None,
+                  progress: bool = True) -> Atlas:
+    """Atlas of GCI/GSI over alpha1 x alpha2 (rad; default n points each in [5, 175] deg) at (beta1, beta2).
+
+    Raises:
+        ValueError: for cone angles outside Eq. 1 or a bad grid/mode.
+    """
+    for name, b, lo_open in (("beta1", beta1, False), ("beta2", beta2, True)):
+        if not np.isfinite(b) or b > np.pi / 2 or b < 0 or (lo_open and b == 0):
+            raise ValueError(f"{name} must lie in {'(0' if lo_open else '[0'}, pi/2] rad (Eq. 1), got {b!r}")
+    default = np.radians(np.linspace(5.0, 175.0, n))
+    a1 = default if alpha1 is None else np.asarray(alpha1, dtype=float)
+    a2 = default if alpha2 is None else np.asarray(alpha2, dtype=float)
+    if a1.ndim != 1 or a2.ndim != 1 or a1.size == 0 or a2.size == 0:
+        raise ValueError("alpha1 and alpha2 must be non-empty 1-D arrays of angles in rad")
+    EulerGrid(*grid)
+    m = tuple(int(x) for x in as_mode(mode))
+    tasks = [(float(x), a2.tolist(), float(beta1), float(beta2), tuple(grid), m) for x in a1]
+    rows = run_tasks(atlas_row, tasks, jobs=jobs, scheduler=scheduler, progress=progress, desc="atlas rows")
+    arr = np.stack(rows)  # (n1, n2, F)
+    return Atlas(alpha1=a1, alpha2=a2, beta1=float(beta1), beta2=float(beta2), grid=tuple(grid), mode=m,
+                 values={f: arr[:, :, k] for k, f in enumerate(FIELDS)})
+
+
+def plot_atlas(atlas: Atlas, path: str, *, measure: str = "euler") -> None:
+    """Contour PNG: GCI and GSI, per reachable volume (top) and unreachable-as-zero (bottom)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    sfx = "" if measure == "euler" else "_haar"
+    A1, A2 = np.meshgrid(np.degrees(atlas.alpha1), np.degrees(atlas.alpha2), indexing="ij")
+    fig, axes = plt.subplots(2, 2, figsize=(10, 9), constrained_layout=True)
+    panels = [("gci", "GCI per reachable volume (Eq. 13)"), ("gsi", "GSI per reachable volume (Eq. 15)"),
+              ("gci_all", "GCI, unreachable counted as 0"), ("gsi_all", "GSI, unreachable counted as 0")]
+    for ax, (key, title) in zip(axes.ravel(), panels):
+        Z = np.ma.masked_invalid(atlas.values[key + sfx])
+        if Z.count() >= 4 and np.ptp(Z.compressed()) > 0:
+            cs = ax.contourf(A1, A2, Z, levels=12, cmap="viridis")
+            cl = ax.contour(A1, A2, Z, levels=cs.levels[::2], colors="k", linewidths=0.5)
+            ax.clabel(cl, fmt="%.2f", fontsize=7)
+            fig.colorbar(cs, ax=ax, shrink=0.85)
+        else:
+            ax.pcolormesh(A1, A2, Z, shading="nearest")
+        ax.set_title(title, fontsize=10)
+        ax.set_xlabel("alpha1 (deg)")
+        ax.set_ylabel("alpha2 (deg)")
+        ax.set_xlim(0, 180)
+        ax.set_ylim(0, 180)
+        ax.set_aspect("equal")
+    mode = "".join("+" if x > 0 else "-" for x in atlas.mode)
+    fig.suptitle(f"3-RRR atlas, beta1 = {np.degrees(atlas.beta1):.1f} deg, beta2 = {np.degrees(atlas.beta2):.1f} deg "
+                 f"(W-Frobenius norm, {measure} measure, mode {mode}, grid {atlas.grid}; blank = outside Eq. 2)",
+                 fontsize=10)
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+
+
+def stereographic(phi1: np.ndarray, phi2: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Conformal plane of the platform direction (cos phi1 sin phi2, sin phi1 sin phi2, cos phi2).
+
+    Upper hemisphere (phi2 <= pi/2) projected from the south pole, lower from the north pole, each onto
+    the unit disk: returns (x, y, upper) with radius tan(phi2 / 2) resp. tan((pi - phi2) / 2).
+    """
+    upper = phi2 <= np.pi / 2
+    r = np.where(upper, np.tan(phi2 / 2), np.tan((np.pi - phi2) / 2))
+    return r * np.cos(phi1), r * np.sin(phi1), upper
+
+
+def plot_direction_maps(design: RRRDesign, path: str, *, grid: EulerGrid | None = None,
+                        mode: Sequence[int] | str | None = None) -> dict[str, Any]:
+    """Dexterity (LCI, Eq. 18) and stiffness (LSI, Eq. 19) maps on the conformal plane, as one PNG.
+
+    Returns a JSON-ready summary (min/max/mean of LCI and LSI over reachable directions).
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import matplotlib.tri as mtri
+
+    grid = grid or EulerGrid(72, 36, 48)
+    dm = direction_map(design, grid, mode)
+    P1, P2 = np.meshgrid(dm.phi1, dm.phi2, indexing="ij")
+    x, y, upper = stereographic(P1, P2)
+    fig, axes = plt.subplots(2, 2, figsize=(9, 9), constrained_layout=True)
+    t = np.linspace(0, 2 * np.pi, 200)
+    for row, (key, name) in enumerate((("lci", "LCI (dexterity)"), ("lsi", "LSI (stiffness)"))):
+        Z = getattr(dm, key)
+        vmin, vmax = np.nanmin(Z), np.nanmax(Z)
+        for col, (sel, hemi) in enumerate(((upper, "upper"), (~upper, "lower"))):
+            ax = axes[row, col]
+            xs, ys, zs = x[sel], y[sel], Z[sel]
+            ok = np.isfinite(zs)
+            if ok.sum() >= 3:
+                tri = mtri.Triangulation(xs[ok], ys[ok])
+                cs = ax.tricontourf(tri, zs[ok], levels=np.linspace(vmin, vmax, 13), cmap="viridis")
+                cl = ax.tricontour(tri, zs[ok], levels=cs.levels[::2], colors="k", linewidths=0.5)
+                ax.clabel(cl, fmt="%.2f", fontsize=7)
+                if col == 1:
+                    fig.colorbar(cs, ax=axes[row, :], shrink=0.8)
+            ax.plot(np.cos(t), np.sin(t), "k-", lw=0.8)
+            ax.set_aspect("equal")
+            ax.set_xlim(-1.05, 1.05)
+            ax.set_ylim(-1.05, 1.05)
+            ax.set_title(f"{name}, {hemi} hemisphere", fontsize=10)
+            ax.set_xlabel("X (conformal plane)")
+            ax.set_ylabel("Y")
+    a1, a2, b1, b2 = design.degrees()
+    fig.suptitle(f"3-RRR alpha1={a1:.0f}, alpha2={a2:.0f}, beta1={b1:.0f}, beta2={b2:.0f} deg: "
+                 f"mean over phi3 ({grid.n3} samples), W-Frobenius norm", fontsize=10)
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+
+    def stats(Z: np.ndarray) -> dict[str, float]:
+        return {"min": float(np.nanmin(Z)), "max": float(np.nanmax(Z)), "mean": float(np.nanmean(Z))}
+
+    return {"lci": stats(dm.lci), "lsi": stats(dm.lsi), "reachable_directions": float(np.mean(dm.reach > 0))}
