@@ -19,7 +19,8 @@ import numpy as np
 from sst_kinematics import IKSolution, SSTDesign
 
 MIN_BRANCH_ANGLE = 1e-6
-"""Smallest branch arc beta_i in rad accepted (E at R_i leaves the branch plane undefined)."""
+"""Branch arcs beta_i (rad) below this are degenerate (E at R_i, the workspace boundary): the
+branch has no elements and the joint R_i acts on E directly (``FrameGeometry.degenerate``)."""
 
 
 @dataclass(frozen=True)
@@ -32,6 +33,7 @@ class FrameGeometry:
         links: (3, m + 1, 3) nodes of link i from its root (index 0) to R_i (index m).
         r, t, w: (3, 3) rows r_i, t_i (Eqs. 1, 12) and the motor axes w_i (Eq. 2).
         beta: (3,) branch arcs beta_i in rad (Eq. 16).
+        degenerate: (3,) bool, beta_i < ``MIN_BRANCH_ANGLE`` (all nodes of branch i at E = R_i).
         radius: r in m; link_length: L in m.
     """
 
@@ -44,6 +46,7 @@ class FrameGeometry:
     beta: np.ndarray
     radius: float
     link_length: float
+    degenerate: np.ndarray
 
     @property
     def joint_frames(self) -> np.ndarray:
@@ -62,8 +65,7 @@ def frame_geometry(design: SSTDesign, ik: IKSolution, n_elements: int, n_link_el
         link_length: L in m, 0 < L <= r; None means r.
 
     Raises:
-        ValueError: batched ``ik``, bad counts, L out of range, or a branch shorter than
-            ``MIN_BRANCH_ANGLE``.
+        ValueError: batched ``ik``, bad counts or L out of range.
     """
     if np.shape(ik.s) != (3,):
         raise ValueError(f"frame_geometry takes one configuration, got s of shape {np.shape(ik.s)}")
@@ -77,16 +79,18 @@ def frame_geometry(design: SSTDesign, ik: IKSolution, n_elements: int, n_link_el
     s = np.asarray(ik.s, dtype=float)
     rr = np.asarray(ik.r, dtype=float)
     beta = np.asarray(ik.beta, dtype=float)
-    if np.any(beta < MIN_BRANCH_ANGLE):
-        raise ValueError(f"a star branch is degenerate (beta = {beta.tolist()} rad): E coincides with R_i")
+    degenerate = beta < MIN_BRANCH_ANGLE
     perp = rr - (rr @ s)[:, None] * s
-    e = perp / np.linalg.norm(perp, axis=1, keepdims=True)
+    norm = np.linalg.norm(perp, axis=1, keepdims=True)
+    e = perp / np.where(norm > 0.0, norm, 1.0)
     lam = beta[:, None] * (np.arange(n_elements + 1) / n_elements)[None, :]
     branches = r * (np.cos(lam)[..., None] * s + np.sin(lam)[..., None] * e[:, None, :])
     branches[:, 0] = r * s
-    branches[:, -1] = r * rr
+    branches[~degenerate, -1] = r * rr[~degenerate]
+    branches[degenerate] = r * s
     q = (r - L) + L * np.arange(n_link_elements + 1) / n_link_elements
     links = q[None, :, None] * rr[:, None, :]
     links[:, -1] = r * rr
     return FrameGeometry(E=r * s, branches=branches, links=links, r=rr, t=np.asarray(ik.t, dtype=float),
-                         w=np.asarray(design.w, dtype=float), beta=beta, radius=r, link_length=L)
+                         w=np.asarray(design.w, dtype=float), beta=beta, radius=r, link_length=L,
+                         degenerate=degenerate)

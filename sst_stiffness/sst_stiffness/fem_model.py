@@ -140,7 +140,8 @@ def _build_and_solve(ops, geo: FrameGeometry, torque: np.ndarray, material: Mate
     r = geo.radius
     n, m = opt.n_elements, opt.n_link_elements
     le_link = geo.link_length / m
-    le_min = r * float(np.min(geo.beta)) / n
+    live = ~geo.degenerate
+    le_min = r * float(np.min(geo.beta[live])) / n if np.any(live) else le_link
     k_trans = opt.penalty * E * max(bs.area, ls.area) / min(le_min, le_link)
     km = np.asarray(material.motor_stiffness_array, dtype=float)
     finite_km = km[np.isfinite(km)]
@@ -187,7 +188,7 @@ def _build_and_solve(ops, geo: FrameGeometry, torque: np.ndarray, material: Mate
         transf = new("transf")
         ops.geomTransf("Linear", transf, *map(float, ti))  # every member lies in the plane normal to t_i
         prev = e_node
-        for x in geo.branches[i, 1:]:
+        for x in ([] if geo.degenerate[i] else geo.branches[i, 1:]):
             cur = node(x)
             beam(prev, cur, bs, transf)
             prev = cur

@@ -59,9 +59,9 @@ def _quadrature_compliance(design: SSTDesign, R: np.ndarray, mat: Material, n_ga
         Ri = r * ik.r[i]
         s = ik.s
         e = ik.r[i] - (ik.r[i] @ s) * s
-        e /= np.linalg.norm(e)
         beta = ik.beta[i]
-        for xk, wk in zip(x, wq, strict=True):
+        for xk, wk in zip(x, wq, strict=True) if beta > 1e-9 else ():
+            e = e / np.linalg.norm(e)
             lam = 0.5 * beta * (xk + 1.0)
             p = r * (np.cos(lam) * s + np.sin(lam) * e)
             tan = -np.sin(lam) * s + np.cos(lam) * e
@@ -204,3 +204,25 @@ def test_rigid_motor_torques_are_the_statics(design, steel, link_length):
     tau = motor_torques(design, R, M)
     got = solve_fem(design, R, M, mat, FEMOptions(n_elements=8)).motor_torques
     np.testing.assert_allclose(got, tau, rtol=0, atol=1e-6 * np.abs(tau).max())
+
+
+@pytest.mark.parametrize("pose", POSES)
+def test_rotation_within_0p1_percent_of_the_closed_form(design, steel, pose):
+    from sst_stiffness.compliance import deflection
+
+    R = rotation_zyz(*pose)
+    M = 10.0 * R[:, 2]
+    cf = deflection(design, R, M, steel)
+    got = solve_fem(design, R, M, steel, FEMOptions(n_elements=64, shear=False)).rotation
+    assert np.linalg.norm(got - cf) <= 1e-3 * np.linalg.norm(cf)
+
+
+def test_branch_of_zero_length_at_the_workspace_boundary(design, steel):
+    # theta = 0, phi = 45 deg puts E on the arc P3 P1 (the x-z plane): R_i = E for one leg
+    R = rotation_zyz(0.0, np.pi / 4, 0.0)
+    ik = inverse_kinematics(design, R)
+    assert ik.beta.min() < 1e-9
+    M = np.array([1.0, -2.0, 0.5])
+    expected = _quadrature_compliance(design, R, steel) @ M
+    res = solve_fem(design, R, M, steel, FEMOptions(n_elements=64, shear=False))
+    assert np.linalg.norm(res.rotation - expected) <= 1e-3 * np.linalg.norm(expected)
