@@ -1,12 +1,16 @@
 """Kinematics of the spherical star triangle (3-RRP) spherical parallel manipulator.
 
 Plain numpy/scipy modules (no rclpy): the design, rotation conventions,
-closed-form inverse kinematics, and (in sibling modules) forward kinematics,
-Jacobians, workspace and conditioning indices. See docs/kinematics.md.
+closed-form inverse kinematics, forward kinematics, Jacobians, workspace and
+conditioning indices, and a fast scalar path for one orientation.
+See docs/kinematics.md.
 """
 
+from .conditioning import IKConditioning, ik_kci, jacobian, jacobian_matrices, kci
 from .design import SSTDesign
-from .inverse_kinematics import IKSolution, inverse_kinematics, stroke_violation
+from .eigen3 import symmetric_eigvals_3x3
+from .forward_kinematics import ForwardKinematicsError, forward_kinematics, home_pose
+from .inverse_kinematics import IKSolution, branch_normals, inverse_kinematics, stroke_violation
 from .rotations import (
     as_rotation_matrix,
     matrix_to_quaternion,
@@ -14,35 +18,62 @@ from .rotations import (
     quaternion_to_matrix,
     rotation_zyz,
     rotvec_to_matrix,
+    skew,
     zyz_from_matrix,
+)
+from .scalar import ScalarFK, ScalarIK, ScalarKinematics, fk_scalar, ik_scalar, scalar_kinematics
+from .workspace import (
+    FULL_BOX,
+    ParameterBox,
+    WorkspaceProfile,
+    WorkspaceSlice,
+    WorkspaceVolume,
+    gci,
+    midpoints,
+    parameter_box,
+    workspace_profile,
+    workspace_slice,
+    workspace_volume,
 )
 
 __all__ = [
+    "FULL_BOX",
+    "ForwardKinematicsError",
+    "IKConditioning",
     "IKSolution",
+    "ParameterBox",
     "SSTDesign",
+    "ScalarFK",
+    "ScalarIK",
+    "ScalarKinematics",
+    "WorkspaceProfile",
+    "WorkspaceSlice",
+    "WorkspaceVolume",
     "as_rotation_matrix",
+    "branch_normals",
+    "fk_scalar",
+    "forward_kinematics",
+    "gci",
+    "home_pose",
+    "ik_kci",
+    "ik_scalar",
     "inverse_kinematics",
+    "jacobian",
+    "jacobian_matrices",
+    "kci",
     "matrix_to_quaternion",
     "matrix_to_rotvec",
+    "midpoints",
+    "parameter_box",
     "quaternion_to_matrix",
     "rotation_zyz",
     "rotvec_to_matrix",
+    "scalar_kinematics",
+    "skew",
     "stroke_violation",
+    "symmetric_eigvals_3x3",
+    "workspace_profile",
+    "workspace_slice",
+    "workspace_volume",
     "zyz_from_matrix",
-]
-
-# --- 3-RRR spherical parallel manipulator and the common mechanism interface (docs/rrr.md) ---
-from .mechanism import Mechanism, RRRMechanism, SSTMechanism, make_mechanism
-from .rrr_design import RRRDesign
-from .rrr_indices import EulerGrid, GlobalIndices, global_indices, local_indices
-from .rrr_kinematics import forward_kinematics as rrr_forward_kinematics
-from .rrr_kinematics import inverse_jacobian as rrr_inverse_jacobian
-from .rrr_kinematics import inverse_kinematics as rrr_inverse_kinematics
-from .rrr_kinematics import jacobian as rrr_jacobian
-from .rrr_kinematics import stiffness_matrix as rrr_stiffness_matrix
-
-__all__ += [
-    "EulerGrid", "GlobalIndices", "Mechanism", "RRRDesign", "RRRMechanism", "SSTMechanism", "global_indices",
-    "local_indices", "make_mechanism", "rrr_forward_kinematics", "rrr_inverse_jacobian", "rrr_inverse_kinematics",
-    "rrr_jacobian", "rrr_stiffness_matrix",
 ]

@@ -27,6 +27,8 @@ from .eigen3 import symmetric_eigvals_3x3
 from .inverse_kinematics import STROKE_TOL, _inverse_kinematics
 from .rotations import as_rotation_matrix
 
+ASSEMBLY_TOL = 1e-9
+"""Tolerance on (s x r_i) . t_i (unit vectors) for the Eq. 1 branch test."""
 CHUNK = 1 << 14
 """Orientations per chunk in the batched kernel (keeps temporaries in cache)."""
 
@@ -39,12 +41,17 @@ class IKConditioning(NamedTuple):
         reachable: (...) bool, every gamma_i within its stroke (tolerance 1e-9 rad).
         violation: (..., 3) signed excess over the strokes in rad (0 inside).
         kci: (...) sigma_min / sigma_max of J (Eq. 22), 0 at a singularity.
+        assembled: (...) bool, every r_i lies on its star branch E R_i as Eq. 1 requires,
+            (s x r_i) . t_i >= 0. Eq. 15 alone also admits r_i on the branch's backward
+            extension through E (s then lies outside the base triangle); such poses are
+            stroke-feasible but not physical. The workspace counts ``reachable & assembled``.
     """
 
     gamma: np.ndarray
     reachable: np.ndarray
     violation: np.ndarray
     kci: np.ndarray
+    assembled: np.ndarray
 
 
 def _leg_constants(design: SSTDesign) -> list[tuple]:
@@ -73,10 +80,11 @@ def _kernel(design: SSTDesign, legs: list[tuple], ex: np.ndarray, ey: np.ndarray
             want_kci: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     """IK (+ KCI) from the columns R e_x, R e_y, each (3, n) component-major.
 
-    Returns gamma (3, n), violation (3, n) and kci (n,) or None.
+    Returns gamma (3, n), violation (3, n), kci (n,) or None, assembled (n,) bool.
     """
     n = ex.shape[1]
     gamma = np.empty((3, n))
+    assembled = np.ones(n, dtype=bool)
     normals = []
     cs = []
     hs = []
@@ -87,6 +95,11 @@ def _kernel(design: SSTDesign, legs: list[tuple], ex: np.ndarray, ey: np.ndarray
         vt = _lin(v, t)
         ut = _lin(u, t)
         np.arctan2(-vt, ut, out=gamma[i])
+        # Eq. 1 sign: (s x r_i) . t_i = r_i . (t_i x s) = r_i . (a R e_x + b R e_y) >= 0
+        dv = _lin(tuple(a * v[k] for k in range(3)) + tuple(b * v[k] for k in range(3)), exc + eyc)
+        du = _lin(tuple(a * u[k] for k in range(3)) + tuple(b * u[k] for k in range(3)), exc + eyc)
+        side = ut * dv - vt * du  # h (s x r_i) . t_i
+        assembled &= side >= -ASSEMBLY_TOL * np.sqrt(ut * ut + vt * vt)
         if not want_kci:
             continue
         # h r_i = ut v - vt u (Eq. 12 with cos/sin of Eq. 15, h = hypot(ut, vt)); the KCI is
@@ -99,7 +112,7 @@ def _kernel(design: SSTDesign, legs: list[tuple], ex: np.ndarray, ey: np.ndarray
     violation = gamma - np.clip(gamma, design.strokes[:, 0:1], design.strokes[:, 1:2])
     violation[np.abs(violation) <= STROKE_TOL] = 0.0
     if not want_kci:
-        return gamma, violation, None
+        return gamma, violation, None, assembled
     # Gram matrix of J^-1 = diag(1/c) N (rows n_i / c_i), scaled by (c1 c2 c3)^2 so that a
     # zero c_i gives a rank drop instead of a division by zero.
     c1, c2, c3 = cs
@@ -125,11 +138,11 @@ def _kernel(design: SSTDesign, legs: list[tuple], ex: np.ndarray, ey: np.ndarray
     np.clip(kci, 0.0, 1.0, out=kci)
     np.sqrt(kci, out=kci)
     kci[~(lmax > 0.0) | np.isnan(kci)] = 0.0
-    return gamma, violation, kci
+    return gamma, violation, kci, assembled
 
 
 def _ik_kci_columns(design: SSTDesign, ex: np.ndarray, ey: np.ndarray, want_kci: bool = True,
-                    chunk: int = CHUNK) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+                    chunk: int = CHUNK) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray]:
     """Chunked :func:`_kernel` over (3, n) column arrays; no validation."""
     legs = _leg_constants(design)
     n = ex.shape[1]
@@ -138,14 +151,16 @@ def _ik_kci_columns(design: SSTDesign, ex: np.ndarray, ey: np.ndarray, want_kci:
     gamma = np.empty((3, n))
     violation = np.empty((3, n))
     kci = np.empty(n) if want_kci else None
+    assembled = np.empty(n, dtype=bool)
     for start in range(0, n, chunk):
         sl = slice(start, min(start + chunk, n))
-        g, v, k = _kernel(design, legs, ex[:, sl], ey[:, sl], want_kci)
+        g, v, k, ok = _kernel(design, legs, ex[:, sl], ey[:, sl], want_kci)
         gamma[:, sl] = g
         violation[:, sl] = v
+        assembled[sl] = ok
         if want_kci:
             kci[sl] = k
-    return gamma, violation, kci
+    return gamma, violation, kci, assembled
 
 
 def ik_kci(design: SSTDesign, R: ArrayLike, *, validate: bool = True) -> IKConditioning:
@@ -163,10 +178,11 @@ def ik_kci(design: SSTDesign, R: ArrayLike, *, validate: bool = True) -> IKCondi
     flat = R.reshape(-1, 3, 3)
     ex = np.ascontiguousarray(flat[:, :, 0].T)
     ey = np.ascontiguousarray(flat[:, :, 1].T)
-    gamma, violation, kci = _ik_kci_columns(design, ex, ey)
+    gamma, violation, kci, assembled = _ik_kci_columns(design, ex, ey)
     reachable = ~np.any(violation != 0.0, axis=0)
     return IKConditioning(gamma=gamma.T.reshape(shape + (3,)), reachable=reachable.reshape(shape),
-                          violation=violation.T.reshape(shape + (3,)), kci=kci.reshape(shape))
+                          violation=violation.T.reshape(shape + (3,)), kci=kci.reshape(shape),
+                          assembled=assembled.reshape(shape))
 
 
 def jacobian_matrices(design: SSTDesign, R: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
