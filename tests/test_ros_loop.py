@@ -1,0 +1,253 @@
+"""The drive, the FK and the closed loop ik_node -> motor_driver_node -> fk_node over real DDS."""
+
+import math
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import Quaternion, QuaternionStamped, Vector3Stamped
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from sst_kinematics.nodes.fk_node import FKNode
+from sst_kinematics.nodes.ik_node import IKNode
+from sst_kinematics.nodes.motor_driver_node import MotorDriverNode
+from sst_kinematics.nodes.viz_node import VizNode
+from sst_kinematics.servo_model import ServoModel, ServoParams
+from sst_msgs_py.conversions import joint_state
+from sst_msgs_py.ros_testing import RosHarness, unique_name
+from visualization_msgs.msg import MarkerArray
+
+from sst_kinematics import SSTDesign, inverse_kinematics, matrix_to_quaternion, rotation_zyz
+
+pytestmark = pytest.mark.ros
+
+DESIGN = SSTDesign.isotropic()
+NAMES = ["gamma_1", "gamma_2", "gamma_3"]
+
+
+def quat_angle(a, b) -> float:
+    """Rotation angle in rad between two unit quaternions (x, y, z, w), independent of the library."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if np.dot(a, b) < 0:
+        b = -b
+    return 4.0 * math.asin(min(1.0, float(np.linalg.norm(a - b)) / 2.0))
+
+
+def q_of(msg) -> np.ndarray:
+    q = msg.quaternion
+    return np.array([q.x, q.y, q.z, q.w])
+
+
+def latest_status(diags, name):
+    found = [s for d in diags for s in d.status if s.name.startswith(name + ":")]
+    return found[-1] if found else None
+
+
+@pytest.fixture(scope="module")
+def loop():
+    with RosHarness() as h:
+        ik = h.add(IKNode(unique_name("ik_node"), context=h.context))
+        drv = h.add(MotorDriverNode(unique_name("motor_driver_node"), context=h.context,
+                                    parameter_overrides=[Parameter("rate_hz", value=200.0)]))
+        fk = h.add(FKNode(unique_name("fk_node"), context=h.context,
+                          parameter_overrides=[Parameter("stale_timeout", value=0.3)]))
+        viz = h.add(VizNode(unique_name("viz_node"), context=h.context))
+        ns = type("Loop", (), {})()
+        ns.h, ns.ik, ns.drv, ns.fk, ns.viz = h, ik, drv, fk, viz
+        ns.js = h.collect(JointState, "joint_states")
+        ns.meas = h.collect(QuaternionStamped, "measured_orientation")
+        ns.err = h.collect(Vector3Stamped, "tracking_error")
+        ns.markers = h.collect(MarkerArray, "markers")
+        ns.diags = h.collect(DiagnosticArray, "/diagnostics")
+        ns.target = h.publisher(Quaternion, "target_orientation")
+        ns.cmd = h.publisher(JointState, "actuator_commands")
+        assert h.wait_for_subscribers(ns.target, 2)  # ik_node and fk_node
+        assert h.wait_for_subscribers(ns.cmd, 1)
+        assert h.spin_until(lambda: len(ns.meas) > 0, 5.0)
+        yield ns
+
+
+def settle(loop, gamma, tol=1e-4, timeout=4.0) -> bool:
+    return loop.h.spin_until(lambda: loop.js and np.max(np.abs(np.array(loop.js[-1].position) - gamma)) < tol,
+                             timeout)
+
+
+def test_driver_starts_at_home_and_fk_measures_the_home_pose(loop):
+    home_q = matrix_to_quaternion(rotation_zyz(*DESIGN.home_orientation_zyz))
+    assert quat_angle(q_of(loop.meas[-1]), home_q) < 1e-5
+    assert loop.meas[-1].header.frame_id == "sst_base"
+    js = loop.js[-1]
+    assert list(js.name) == NAMES and len(js.velocity) == 3 and len(js.effort) == 3
+
+
+def test_closed_loop_settles_on_the_target(loop):
+    for R in (rotation_zyz(0.7, 0.9, 0.1), rotation_zyz(0.9, 1.0, -0.2)):
+        q = matrix_to_quaternion(R)
+        loop.target.publish(Quaternion(x=q[0], y=q[1], z=q[2], w=q[3]))
+        ok = loop.h.spin_until(lambda q=q: loop.meas and quat_angle(q_of(loop.meas[-1]), q) < 1e-4
+                               and loop.err and np.linalg.norm([loop.err[-1].vector.x, loop.err[-1].vector.y,
+                                                                loop.err[-1].vector.z]) < 1e-4, 5.0)
+        assert ok, f"did not settle: {quat_angle(q_of(loop.meas[-1]), q)}"
+        # joint_states are at the IK of the target (within the encoder resolution)
+        gamma = inverse_kinematics(DESIGN, R).gamma
+        assert settle(loop, gamma, tol=1e-5)
+        loop.h.spin_for(0.1)
+        assert quat_angle(q_of(loop.meas[-1]), q) < 2e-5
+        assert np.max(np.abs([v for m in loop.js[-400:] for v in m.velocity])) <= 3.0 + 1e-9
+        assert loop.err[-1].header.frame_id == "sst_base"
+
+
+def test_tracking_error_is_the_rotation_from_measured_to_target(loop):
+    R_t = rotation_zyz(0.6, 0.85, 0.0)
+    q_t = matrix_to_quaternion(R_t)
+    loop.target.publish(Quaternion(x=q_t[0], y=q_t[1], z=q_t[2], w=q_t[3]))
+    # catch it mid-motion: error well above the settled level
+    assert loop.h.spin_until(lambda: loop.err and np.linalg.norm([loop.err[-1].vector.x, loop.err[-1].vector.y,
+                                                                  loop.err[-1].vector.z]) > 1e-3, 3.0)
+    e = loop.err[-1]
+    m = next(m for m in reversed(loop.meas) if m.header.stamp == e.header.stamp)
+    phi = np.array([e.vector.x, e.vector.y, e.vector.z])
+    # Exp(phi) R_m == R_t via the quaternion product (independent of the library's Log)
+    ang = np.linalg.norm(phi)
+    dq = np.r_[np.sin(ang / 2) * phi / ang, np.cos(ang / 2)]
+    qm = q_of(m)
+    x1, y1, z1, w1 = dq
+    x2, y2, z2, w2 = qm
+    prod = np.array([w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2, w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+                     w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2, w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2])
+    assert quat_angle(prod, q_t) < 1e-9
+    assert settle(loop, inverse_kinematics(DESIGN, R_t).gamma)
+
+
+def test_driver_follows_a_direct_command_and_rejects_bad_ones(loop):
+    gamma = np.array([0.6, 0.9, 0.7])
+    loop.cmd.publish(joint_state(NAMES, gamma))
+    assert settle(loop, gamma)
+    bad = [
+        JointState(name=["gamma_1", "gamma_2"], position=[0.1, 0.2]),
+        JointState(name=NAMES, position=[0.1, 0.2]),
+        JointState(name=NAMES, position=[0.1, math.nan, 0.2]),
+        JointState(name=NAMES, position=[]),
+        JointState(name=NAMES, position=[0.1, 2.0, 0.2]),
+    ]
+    for msg in bad:
+        loop.cmd.publish(msg)
+    loop.h.spin_for(0.5)
+    assert np.max(np.abs(np.array(loop.js[-1].position) - gamma)) < 1e-4  # still where it was
+    assert all(np.all(np.isfinite(m.position)) for m in loop.js)
+    counts = loop.drv.diagnostics.rejections
+    assert counts["wrong_names"] == 1 and counts["wrong_length"] == 1 and counts["nan"] == 1
+    assert counts["missing_field"] == 1 and counts["out_of_stroke"] == 1
+    # a good command right after is followed
+    gamma2 = np.array([0.7, 0.8, 0.75])
+    loop.cmd.publish(joint_state(list(reversed(NAMES)), gamma2[::-1]))
+    assert settle(loop, gamma2)
+
+
+def test_markers_show_the_device(loop):
+    assert loop.h.spin_until(lambda: len(loop.markers) > 0, 3.0)
+    arr = loop.markers[-1]
+    by_ns = {}
+    for m in arr.markers:
+        by_ns.setdefault(m.ns, []).append(m)
+    assert set(by_ns) == {"sphere", "base_arcs", "star_arcs", "actuator_links", "tool_axis"}
+    assert by_ns["sphere"][0].scale.x == pytest.approx(2 * DESIGN.radius)
+    for i, m in enumerate(by_ns["base_arcs"]):
+        first, last = m.points[0], m.points[-1]
+        assert np.allclose([first.x, first.y, first.z], DESIGN.radius * np.eye(3)[i])
+        assert np.allclose([last.x, last.y, last.z], DESIGN.radius * np.eye(3)[(i + 1) % 3])
+        assert all(abs(math.hypot(p.x, p.y, p.z) - DESIGN.radius) < 1e-12 for p in m.points)
+    # the actuator link ends at the slider r_i = cos(g) v_i + sin(g) u_i of the measured gamma
+    js = np.array(loop.js[-1].position)
+    for i, m in enumerate(by_ns["actuator_links"]):
+        end = m.points[-1]
+        v = np.eye(3)[i]
+        u = np.cross(np.cross(v, np.eye(3)[(i + 1) % 3]), v)
+        assert np.allclose([end.x, end.y, end.z], math.cos(js[i]) * v + math.sin(js[i]) * u, atol=1e-3)
+    assert all(m.header.frame_id == "sst_base" for m in arr.markers)
+
+
+def test_stall_fault_is_reported_and_clears(loop):
+    start = np.array(loop.js[-1].position)
+    loop.drv.set_parameters([Parameter("fault.stall", value=[False, True, False])])
+    target = start + np.array([0.05, 0.05, 0.05])
+    loop.cmd.publish(joint_state(NAMES, target))
+    assert loop.h.spin_until(lambda: abs(loop.js[-1].position[0] - target[0]) < 1e-4, 3.0)
+    assert abs(loop.js[-1].position[1] - start[1]) < 1e-5  # the stalled axis did not move
+    assert loop.h.spin_until(lambda: (s := latest_status(loop.diags, loop.drv.get_name())) is not None
+                             and s.level == DiagnosticStatus.ERROR and "stall gamma_2" in s.message, 3.0)
+    loop.drv.set_parameters([Parameter("fault.stall", value=[False, False, False])])
+    assert settle(loop, target)
+    assert loop.h.spin_until(lambda: latest_status(loop.diags, loop.drv.get_name()).level == DiagnosticStatus.OK,
+                             3.0)
+
+
+def test_encoder_dropout_withholds_joint_states_and_fk_reports_stale(loop):
+    loop.drv.set_parameters([Parameter("fault.encoder_dropout", value=[True, False, False])])
+    loop.h.spin_for(0.1)
+    n = len(loop.js)
+    assert loop.h.spin_until(lambda: (s := latest_status(loop.diags, loop.fk.get_name())) is not None
+                             and s.level == DiagnosticStatus.STALE, 3.0)
+    assert len(loop.js) - n <= 1  # nothing published while the encoder is out
+    s = latest_status(loop.diags, loop.drv.get_name())
+    assert loop.h.spin_until(lambda: "encoder drop-out gamma_1" in latest_status(
+        loop.diags, loop.drv.get_name()).message, 3.0), s.message
+    loop.drv.set_parameters([Parameter("fault.encoder_dropout", value=[False, False, False])])
+    assert loop.h.spin_until(lambda: len(loop.js) > n + 5, 2.0)
+    assert loop.h.spin_until(lambda: latest_status(loop.diags, loop.fk.get_name()).level == DiagnosticStatus.OK,
+                             3.0)
+
+
+def test_watchdog_reports_a_stale_command_and_holds(loop):
+    loop.drv.set_parameters([Parameter("command_timeout", value=0.2)])
+    gamma = np.array([0.75, 0.75, 0.8])
+    loop.cmd.publish(joint_state(NAMES, gamma))
+    assert settle(loop, gamma)
+    assert loop.h.spin_until(lambda: "stale command" in latest_status(loop.diags, loop.drv.get_name()).message,
+                             3.0)
+    assert loop.drv.diagnostics.counters["watchdog_trips"] >= 1
+    assert np.max(np.abs(np.array(loop.js[-1].position) - gamma)) < 1e-4  # holds where it is
+    loop.drv.set_parameters([Parameter("command_timeout", value=0.0)])
+
+
+def run_sim_time_driver(ticks: int, dt: float, command: np.ndarray) -> list[np.ndarray]:
+    """Drive a sim-time driver with /clock ticks paced by its joint_states; return the positions."""
+    with RosHarness() as h:
+        drv = h.add(MotorDriverNode(unique_name("motor_driver_node"), namespace="simtime", context=h.context,
+                                    parameter_overrides=[Parameter("use_sim_time", value=True),
+                                                         Parameter("servo.noise_std", value=1e-4),
+                                                         Parameter("servo.seed", value=3)]))
+        clock = h.publisher(Clock, "/clock")
+        cmd = h.publisher(JointState, "/simtime/actuator_commands")
+        js = h.collect(JointState, "/simtime/joint_states")
+        assert h.wait_for_subscribers(clock, 2) and h.wait_for_subscribers(cmd)
+        cmd.publish(joint_state(NAMES, command))
+        assert h.spin_until(lambda: drv.diagnostics.counters["commands_accepted"] == 1, 3.0)
+        out = []
+        for k in range(ticks + 1):
+            ns = int(round(k * dt * 1e9))
+            msg = Clock()
+            msg.clock.sec, msg.clock.nanosec = divmod(ns, 10**9)
+            clock.publish(msg)
+            assert h.spin_until(lambda k=k: len(js) > k, 2.0), f"no joint_states for tick {k}"
+            stamp = js[k].header.stamp
+            assert stamp.sec * 10**9 + stamp.nanosec == ns
+            out.append(np.array(js[k].position))
+        return out
+
+
+def test_sim_time_driver_steps_in_lock_step_and_is_deterministic():
+    command = np.array([0.9, 0.6, 0.8])
+    a = run_sim_time_driver(60, 0.002, command)
+    b = run_sim_time_driver(60, 0.002, command)
+    assert len(a) == len(b) == 61
+    assert all(np.array_equal(x, y) for x, y in zip(a, b))
+    assert np.max(np.abs(a[-1] - a[0])) > 0.01  # it moved
+    # the same model stepped offline, tick by tick, gives the same readings
+    home = inverse_kinematics(DESIGN, rotation_zyz(*DESIGN.home_orientation_zyz)).gamma
+    m = ServoModel(ServoParams(noise_std=1e-4), DESIGN.strokes[:, 0], DESIGN.strokes[:, 1], home, seed=3)
+    m.set_command(command)
+    for k, x in enumerate(a):
+        m.step(0.002 if k else 0.0)
+        assert np.array_equal(m.measure()[0], x)
