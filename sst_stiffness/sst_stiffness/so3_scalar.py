@@ -1,0 +1,34 @@
+"""Plain-float SO(3) helpers (nested 3x3 lists) for the scalar path; :mod:`math` only."""
+
+from __future__ import annotations
+
+import math
+
+
+def exp_rotvec(x: float, y: float, z: float) -> list[list[float]]:
+    """Exp: rotation matrix of the rotation vector (x, y, z) in rad (Rodrigues)."""
+    a2 = x * x + y * y + z * z
+    if a2 < 1e-16:
+        s, c = 1.0 - a2 / 6.0, 0.5 - a2 / 24.0
+    else:
+        a = math.sqrt(a2)
+        s, c = math.sin(a) / a, (1.0 - math.cos(a)) / a2
+    return [[1.0 - c * (y * y + z * z), c * x * y - s * z, c * x * z + s * y],
+            [c * x * y + s * z, 1.0 - c * (x * x + z * z), c * y * z - s * x],
+            [c * x * z - s * y, c * y * z + s * x, 1.0 - c * (x * x + y * y)]]
+
+
+def matmul(A, B) -> list[list[float]]:
+    """A B for 3x3 nested sequences."""
+    return [[A[i][0] * B[0][j] + A[i][1] * B[1][j] + A[i][2] * B[2][j] for j in range(3)] for i in range(3)]
+
+
+def matmul_transpose(A, B) -> list[list[float]]:
+    """A B^T for 3x3 nested sequences."""
+    return [[A[i][0] * B[j][0] + A[i][1] * B[j][1] + A[i][2] * B[j][2] for j in range(3)] for i in range(3)]
+
+
+def rotation_angle(R) -> float:
+    """Rotation angle of R in [0, pi] rad, accurate near 0."""
+    x, y, z = R[2][1] - R[1][2], R[0][2] - R[2][0], R[1][0] - R[0][1]
+    return math.atan2(0.5 * math.sqrt(x * x + y * y + z * z), 0.5 * (R[0][0] + R[1][1] + R[2][2] - 1.0))
