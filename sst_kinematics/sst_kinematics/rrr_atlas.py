@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from .rrr_design import RRRDesign, assembly_margin
-from .rrr_indices import EulerGrid, _phi3_sums, _reduce, direction_map
+from .rrr_indices import EulerGrid, GlobalIndices, _phi3_sums, _reduce, direction_map
 from .rrr_kinematics import as_mode
 
 FIELDS = ("gci", "gsi", "gci_all", "gsi_all", "gci_haar", "gsi_haar", "gci_all_haar", "gsi_all_haar",
@@ -48,6 +48,23 @@ def atlas_row(alpha1: float, alpha2: Sequence[float], beta1: float, beta2: float
         res = _reduce(_phi3_sums(RRRDesign(alpha1, float(a2), beta1, beta2), g, m, False), g, False)
         out[j] = [getattr(res, f) for f in FIELDS]
     return out
+
+
+def _partial_sums(design: RRRDesign, grid: tuple[int, int, int], mode: Sequence[int], start: int, stop: int,
+                  two_norm: bool) -> np.ndarray:
+    return _phi3_sums(design, EulerGrid(*grid), as_mode(tuple(mode)), two_norm, rows=slice(start, stop))
+
+
+def parallel_global_indices(design: RRRDesign, grid: EulerGrid, mode: Sequence[int] | str | None = None, *,
+                            jobs: int | None = None, scheduler: str | None = None, two_norm: bool = True,
+                            progress: bool = False) -> GlobalIndices:
+    """:func:`.rrr_indices.global_indices` with the phi1 rows split over processes or a Dask cluster."""
+    m = tuple(int(x) for x in as_mode(mode))
+    n = max(1, min(grid.n1, 4 * (jobs or os.cpu_count() or 1)))
+    edges = np.linspace(0, grid.n1, n + 1).astype(int)
+    tasks = [(design, (grid.n1, grid.n2, grid.n3), m, int(a), int(b), two_norm) for a, b in zip(edges[:-1], edges[1:])]
+    parts = run_tasks(_partial_sums, tasks, jobs=jobs, scheduler=scheduler, progress=progress, desc="phi1 rows")
+    return _reduce(np.concatenate(parts, axis=1), grid, two_norm)
 
 
 @dataclass(frozen=True)

@@ -201,12 +201,18 @@ class GlobalIndices:
     poses: int
 
 
-def _phi3_sums(design: RRRDesign, grid: EulerGrid, m: np.ndarray, two_norm: bool, chunk: int = CHUNK) -> np.ndarray:
-    """Sums over phi3 per (phi1, phi2): array (5, n1, n2) of [count, kci, ksi, kci2, ksi2] over reachable poses."""
-    p1, p2, p3 = np.meshgrid(grid.phi1, grid.phi2, grid.phi3, indexing="ij")
+def _phi3_sums(design: RRRDesign, grid: EulerGrid, m: np.ndarray, two_norm: bool, chunk: int = CHUNK,
+               rows: slice = slice(None)) -> np.ndarray:
+    """Sums over phi3 per (phi1, phi2): array (5, n1, n2) of [count, kci, ksi, kci2, ksi2] over reachable poses.
+
+    ``rows`` restricts phi1 to a slice of its grid (the result then has that many rows).
+    """
+    phi1 = grid.phi1[rows]
+    p1, p2, p3 = np.meshgrid(phi1, grid.phi2, grid.phi3, indexing="ij")
     R_all = rotation_zyz(p1.ravel(), p2.ravel(), p3.ravel())
-    out = np.zeros((5, grid.size))
-    for s in range(0, grid.size, chunk):
+    size = R_all.shape[0]
+    out = np.zeros((5, size))
+    for s in range(0, size, chunk):
         R = R_all[s:s + chunk]
         reach, kci, ksi, kci2, ksi2 = _local_kernel(design, R, m, two_norm)
         out[0, s:s + chunk] = reach
@@ -214,7 +220,7 @@ def _phi3_sums(design: RRRDesign, grid: EulerGrid, m: np.ndarray, two_norm: bool
         out[2, s:s + chunk] = ksi
         out[3, s:s + chunk] = np.where(reach, kci2, 0.0)
         out[4, s:s + chunk] = np.where(reach, ksi2, 0.0)
-    return out.reshape(5, grid.n1, grid.n2, grid.n3).sum(axis=-1)
+    return out.reshape(5, phi1.size, grid.n2, grid.n3).sum(axis=-1)
 
 
 def global_indices(design: RRRDesign, grid: EulerGrid | int = 100_000, mode: ArrayLike | str | None = None,

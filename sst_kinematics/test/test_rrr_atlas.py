@@ -75,3 +75,13 @@ def test_plots_write_pngs(serial, tmp_path):
     s = plot_direction_maps(RRRDesign.from_degrees(90, 90, 60, 60), str(tmp_path / "m.png"), grid=EulerGrid(12, 6, 8))
     assert (tmp_path / "a.png").stat().st_size > 10_000 and (tmp_path / "m.png").stat().st_size > 10_000
     assert 0 < s["lsi"]["mean"] < s["lci"]["mean"] < 1
+
+
+def test_parallel_global_indices_matches_serial():
+    from sst_kinematics.rrr_atlas import parallel_global_indices
+
+    d = RRRDesign.from_degrees(70, 100, 40, 70)
+    g = EulerGrid(12, 6, 12)
+    ref = global_indices(d, g)
+    par = parallel_global_indices(d, g, jobs=2)
+    assert par.gci == pytest.approx(ref.gci, rel=1e-12) and par.gsi2_haar == pytest.approx(ref.gsi2_haar, rel=1e-12)
