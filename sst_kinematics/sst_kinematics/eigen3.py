@@ -12,6 +12,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 _SQRT3 = float(np.sqrt(3.0))
+_PAIR_MIN = 1e-10
+"""Refine lambda_min only when lambda_mid lambda_max exceeds this fraction of tr^2 (else rank <= 1)."""
 
 
 def symmetric_eigvals_3x3(a11: ArrayLike, a22: ArrayLike, a33: ArrayLike,
@@ -59,6 +61,6 @@ def symmetric_eigvals_3x3(a11: ArrayLike, a22: ArrayLike, a33: ArrayLike,
     # refine lambda_min = det / (lambda_mid lambda_max), lambda_mid lambda_max = M2 - lambda_min (tr - lambda_min)
     pair = minors - lmin_t * (tr - lmin_t)
     with np.errstate(divide="ignore", invalid="ignore"):
-        lmin = np.where(pair > 0.0, det / pair, lmin_t)
+        lmin = np.where(pair > _PAIR_MIN * (tr * tr), det / pair, lmin_t)
     lmid = tr - lmax - lmin
     return lmin, lmid, lmax

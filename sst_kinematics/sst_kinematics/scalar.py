@@ -21,6 +21,7 @@ from typing import NamedTuple
 
 from .conditioning import ASSEMBLY_TOL
 from .design import SSTDesign
+from .eigen3 import _PAIR_MIN
 from .inverse_kinematics import STROKE_TOL
 from .rotations import ROTATION_TOL
 
@@ -431,7 +432,7 @@ def _eig_min_max(a11: float, a22: float, a33: float, a12: float, a13: float, a23
     lmax = q + 2.0 * p * c
     lmin_t = q - p * (c + _SQRT3 * sn)
     pair = minors - lmin_t * (tr - lmin_t)
-    lmin = det / pair if pair > 0.0 else lmin_t
+    lmin = det / pair if pair > _PAIR_MIN * (tr * tr) else lmin_t
     return lmin, lmax
 
 
