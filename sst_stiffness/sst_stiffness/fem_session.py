@@ -49,8 +49,8 @@ def load_opensees() -> ModuleType:
         import openseespy.opensees as ops
     except ModuleNotFoundError as exc:
         raise FEMUnavailableError(
-            "the OpenSees FE model needs the 'openseespy' package (in requirements/; run "
-            "scripts/setup-venv)") from exc
+            f"the OpenSees FE model needs the 'openseespy' package ({exc}; it is in requirements/, run "
+            "scripts/setup-venv) and the system packages libblas3 and liblapack3") from exc
     except (ImportError, OSError) as exc:
         raise FEMUnavailableError(
             f"openseespy failed to load ({exc}); it needs the system packages libblas3 and "

@@ -139,3 +139,17 @@ def test_mesh_nodes_lie_on_the_arcs_and_links():
         np.testing.assert_allclose(np.cross(geo.links[i], ik.r[i]), 0.0, atol=1e-12)
         np.testing.assert_allclose(np.linalg.norm(geo.links[i, 0]), 0.1, rtol=1e-12)
     np.testing.assert_allclose(geo.branches[:, 0], np.broadcast_to(0.4 * ik.s, (3, 3)), rtol=1e-12)
+
+
+def test_missing_openseespy_is_a_clear_error(monkeypatch):
+    import sys
+
+    from sst_stiffness.fem import FEMUnavailableError
+
+    from sst_stiffness import fem_session
+
+    monkeypatch.setattr(fem_session, "_OPS", [])
+    monkeypatch.setitem(sys.modules, "openseespy.opensees", None)  # import raises ImportError
+    with pytest.raises(FEMUnavailableError, match="openseespy.*libblas3"):
+        solve_fem(SSTDesign.isotropic(), POSE, [0, 0, 1], Material.steel_paper())
+    assert not session_busy()
