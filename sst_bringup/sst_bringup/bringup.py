@@ -1,0 +1,409 @@
+"""``sst_bringup``: every node of the suite in ONE process on rclpy's EventsExecutor.
+
+Command line::
+
+    sst_bringup [--params-file FILE] [--sim-time [--real-time-factor F] [--sim-step S]]
+                [--compensate] [--record | --no-record] [--bag-dir DIR] [--namespace NS]
+                [--mechanism sst|rrr] [--without NODE ...]
+
+In-process API (tests, the demo, bag generation)::
+
+    with Bringup(sim_time=True, compensate=True) as bringup:
+        probe = bringup.create_node("probe")      # a plain node spun by the same executor
+        ...                                       # publish / subscribe with probe
+        bringup.wait_sim(2.0)                     # 2 s of simulated time
+
+Nodes: ik_node, motor_driver_node, fk_node, viz_node, stiffness_node (SST only),
+compensator_node (``compensate``: ik_node's ``target_orientation`` is remapped to
+``compensated_target``), sst_record (``record``). Each node gets the params file
+(default: ``share/sst_bringup/config/isotropic.yaml``, else the source tree's),
+the namespace and, with ``sim_time``, ``use_sim_time: true``; the loop then runs on
+:class:`~sst_bringup.sim_clock.SimClock` (``/clock`` in fixed steps, the driver in
+lock-step, so runs are deterministic). The executor is spun with
+``spin_once(timeout_sec=...)`` (``EventsExecutor.spin()`` without a timeout never
+dispatches and ignores SIGTERM); SIGINT/SIGTERM stop it within a second.
+
+DDS discovery is kept on this host (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``)
+unless the environment already sets it; for a multi-machine rig export
+``ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET`` (see docs/bringup.md). Nothing here runs
+the OpenSees finite-element model: it is never run in the executor thread.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import queue
+import signal
+import sys
+import threading
+import time
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.experimental import EventsExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
+
+from .sim_clock import SimClock
+
+DISCOVERY_ENV = "ROS_AUTOMATIC_DISCOVERY_RANGE"
+
+
+@dataclass(frozen=True)
+class NodeEntry:
+    """One node of the suite: its name (= executable), module and class."""
+
+    name: str
+    module: str
+    cls: str
+    sst_only: bool = False
+
+
+NODE_TABLE: tuple[NodeEntry, ...] = (
+    NodeEntry("ik_node", "sst_kinematics.nodes.ik_node", "IKNode"),
+    NodeEntry("motor_driver_node", "sst_kinematics.nodes.motor_driver_node", "MotorDriverNode"),
+    NodeEntry("fk_node", "sst_kinematics.nodes.fk_node", "FKNode"),
+    NodeEntry("viz_node", "sst_kinematics.nodes.viz_node", "VizNode"),
+    NodeEntry("stiffness_node", "sst_stiffness.nodes.stiffness_node", "StiffnessNode", sst_only=True),
+    NodeEntry("compensator_node", "sst_stiffness.nodes.compensator_node", "CompensatorNode", sst_only=True),
+    NodeEntry("sst_record", "sst_msgs_py.recorder_node", "RecorderNode"),
+)
+NODE_NAMES = tuple(e.name for e in NODE_TABLE)
+MECHANISM_NODES = ("ik_node", "fk_node", "viz_node")
+"""Nodes that take the ``mechanism`` parameter (as in the launch file)."""
+
+
+def default_params_file() -> Path:
+    """``share/sst_bringup/config/isotropic.yaml`` of the ament install, else the source tree's copy."""
+    try:
+        from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+        try:
+            path = Path(get_package_share_directory("sst_bringup")) / "config" / "isotropic.yaml"
+            if path.is_file():
+                return path
+        except (PackageNotFoundError, OSError, ValueError):  # OSError: no AMENT_PREFIX_PATH
+            pass
+    except ImportError:
+        pass
+    return Path(__file__).resolve().parents[1] / "config" / "isotropic.yaml"
+
+
+def keep_discovery_local(environ: dict[str, str] | Any = os.environ) -> str:
+    """Set ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST unless already set; returns the value in effect."""
+    return environ.setdefault(DISCOVERY_ENV, "LOCALHOST")
+
+
+class BringupError(RuntimeError):
+    """The bringup could not start (bad params file, invalid parameter, unknown node)."""
+
+
+class Bringup:
+    """All nodes of the suite in one process, one EventsExecutor, one rclpy context.
+
+    Args:
+        params_file: parameters YAML for every node (None = :func:`default_params_file`).
+        compensate: also start compensator_node and feed ik_node the compensated target.
+        sim_time: run on simulated time (/clock published by the loop, ``use_sim_time`` on).
+        record: start the recorder (``sst_record``) into ``bag_dir``.
+        bag_dir: bag directory (None = the recorder's default ``runs/<YYYYMMDDTHHMMSSZ>``).
+        nodes: names of the nodes to start (None = all that apply); ``without`` removes some.
+        overrides: per-node parameter overrides {node name: {parameter: value}}, applied
+            over the params file.
+        namespace: ROS namespace of every node.
+        mechanism: ``sst`` or ``rrr`` (stiffness/compensation are SST-only).
+        sim_step, real_time_factor, barrier_timeout: see :class:`SimClock`.
+        spin_period: ``spin_once`` timeout in s on wall time (bounds the stop latency).
+        domain_id: ROS domain id (None = ROS_DOMAIN_ID or 0).
+    """
+
+    def __init__(self, params_file: str | Path | None = None, *, compensate: bool = False, sim_time: bool = False,
+                 record: bool = False, bag_dir: str | Path | None = None, nodes: Iterable[str] | None = None,
+                 without: Iterable[str] = (), overrides: Mapping[str, Mapping[str, Any]] | None = None,
+                 namespace: str = "", mechanism: str = "sst", sim_step: float = 0.002,
+                 real_time_factor: float = 1.0, barrier_timeout: float = 0.05, spin_period: float = 0.05,
+                 domain_id: int | None = None) -> None:
+        self.params_file = Path(params_file) if params_file is not None else default_params_file()
+        if not self.params_file.is_file():
+            raise BringupError(f"params file {self.params_file} does not exist")
+        if mechanism not in ("sst", "rrr"):
+            raise BringupError(f"mechanism must be sst or rrr, got {mechanism!r}")
+        self.compensate = bool(compensate) and mechanism == "sst"
+        self.sim_time = bool(sim_time)
+        self.record = bool(record)
+        self.bag_dir = Path(bag_dir) if bag_dir is not None else None
+        self.namespace = namespace
+        self.mechanism = mechanism
+        self.overrides = {k: dict(v) for k, v in (overrides or {}).items()}
+        self._sim_args = {"step": sim_step, "real_time_factor": real_time_factor,
+                          "barrier_timeout": barrier_timeout}
+        self.spin_period = float(spin_period)
+        self.domain_id = domain_id
+        self.node_names = self._select(nodes, without)
+        self.context: rclpy.Context | None = None
+        self.executor = None
+        self.nodes: dict[str, Node] = {}
+        self.clock: SimClock | None = None
+        self._own_nodes: list[Node] = []
+        self._pending: queue.Queue[tuple[Node, threading.Event]] = queue.Queue()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self.error: BaseException | None = None
+
+    # ------------------------------------------------------------------ set-up
+    def _select(self, nodes: Iterable[str] | None, without: Iterable[str]) -> list[str]:
+        wanted = list(nodes) if nodes is not None else [
+            n for n in NODE_NAMES
+            if (n != "compensator_node" or self.compensate) and (n != "sst_record" or self.record)]
+        for name in wanted:
+            if name not in NODE_NAMES:
+                raise BringupError(f"unknown node {name!r}; the suite has {', '.join(NODE_NAMES)}")
+        table = {e.name: e for e in NODE_TABLE}
+        drop = set(without)
+        return [n for n in NODE_NAMES if n in wanted and n not in drop
+                and not (table[n].sst_only and self.mechanism != "sst")]
+
+    def _node_kwargs(self, name: str) -> dict[str, Any]:
+        cli = ["--ros-args", "--params-file", str(self.params_file)]
+        if name == "ik_node" and self.compensate:
+            cli += ["-r", "target_orientation:=compensated_target",
+                    "-r", "target_orientation_stamped:=compensated_target_stamped"]
+        params = dict(self.overrides.get(name, {}))
+        if self.sim_time:
+            params.setdefault("use_sim_time", True)
+        if name in MECHANISM_NODES and self.mechanism != "sst":
+            params.setdefault("mechanism", self.mechanism)
+        if name == "sst_record" and self.bag_dir is not None:
+            params.setdefault("bag_dir", str(self.bag_dir))
+        return {"context": self.context, "cli_args": cli, "namespace": self.namespace or None,
+                "use_global_arguments": False,
+                "parameter_overrides": [Parameter(k, value=v) for k, v in params.items()]}
+
+    def _make(self, entry: NodeEntry) -> Node:
+        try:
+            cls = getattr(importlib.import_module(entry.module), entry.cls)
+        except (ImportError, AttributeError) as exc:
+            raise BringupError(f"cannot import {entry.module}.{entry.cls} for {entry.name}: {exc}") from exc
+        kwargs = self._node_kwargs(entry.name)
+        if entry.name == "sst_record":
+            return cls(**kwargs)
+        return cls(entry.name, **kwargs)
+
+    def start(self) -> Bringup:
+        """Create the context, the nodes and the executor (not spinning yet: see :meth:`spin_in_thread`)."""
+        keep_discovery_local()
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=self.domain_id,
+                   signal_handler_options=SignalHandlerOptions.NO)
+        try:
+            self.executor = EventsExecutor(context=self.context)
+            table = {e.name: e for e in NODE_TABLE}
+            for name in self.node_names:
+                node = self._make(table[name])
+                self.nodes[name] = node
+                self.executor.add_node(node)
+            if self.sim_time:
+                clock_node = Node("sst_sim_clock", context=self.context, namespace=self.namespace or None,
+                                  use_global_arguments=False)
+                self._own_nodes.append(clock_node)
+                barrier = [t for t, n in (("joint_states", "motor_driver_node"), ("measured_orientation", "fk_node"))
+                           if n in self.nodes]
+                self.clock = SimClock(clock_node, barrier=barrier, **self._sim_args)
+                self.executor.add_node(clock_node)
+        except BaseException as exc:
+            self._teardown()
+            if isinstance(exc, BringupError):
+                raise
+            if isinstance(exc, ValueError | TypeError | rclpy.exceptions.ROSInterruptException):
+                raise BringupError(f"could not start the nodes: {exc}") from exc
+            raise
+        return self
+
+    def __enter__(self) -> Bringup:
+        self.start()
+        self.spin_in_thread()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+    # ------------------------------------------------------------------ nodes of the caller
+    def create_node(self, name: str, **kwargs: Any) -> Node:
+        """A plain node in the bringup's context, spun by its executor (e.g. a test probe or the demo)."""
+        kwargs.setdefault("namespace", self.namespace or None)
+        if self.sim_time:
+            kwargs.setdefault("parameter_overrides", [Parameter("use_sim_time", value=True)])
+        node = Node(name, context=self.context, use_global_arguments=False, **kwargs)
+        self.add_node(node, own=True)
+        return node
+
+    def add_node(self, node: Node, own: bool = False, timeout: float = 5.0) -> None:
+        """Add ``node`` to the executor (thread-safe: done by the loop when it is spinning)."""
+        if own:
+            self._own_nodes.append(node)
+        if self._thread is None or not self._thread.is_alive():
+            self.executor.add_node(node)
+            return
+        done = threading.Event()
+        self._pending.put((node, done))
+        if not done.wait(timeout):
+            raise BringupError(f"the loop did not take node {node.get_name()} within {timeout} s")
+
+    # ------------------------------------------------------------------ spinning
+    def spin_once(self) -> None:
+        """One loop iteration: a sim-clock tick, or ``spin_once(spin_period)`` on wall time."""
+        while True:
+            try:
+                node, done = self._pending.get_nowait()
+            except queue.Empty:
+                break
+            self.executor.add_node(node)
+            done.set()
+        if self.clock is not None:
+            self.clock.step(self.executor)
+        else:
+            self.executor.spin_once(timeout_sec=self.spin_period)
+
+    def run(self, until: Callable[[], bool] | None = None) -> None:
+        """Spin in this thread until :meth:`request_stop`, the context shuts down, or ``until()`` is true."""
+        try:
+            while not self._stop.is_set() and self.context.ok() and not (until is not None and until()):
+                self.spin_once()
+        except ExternalShutdownException:
+            pass
+
+    def spin_in_thread(self) -> None:
+        """Spin in a background thread (daemon) until :meth:`stop`."""
+        def target() -> None:
+            try:
+                self.run()
+            except BaseException as exc:  # surfaced by check() / stop()
+                self.error = exc
+
+        self._thread = threading.Thread(target=target, name="sst_bringup", daemon=True)
+        self._thread.start()
+
+    def request_stop(self) -> None:
+        """Ask the loop to stop (signal-safe)."""
+        self._stop.set()
+
+    def check(self) -> None:
+        """Re-raise an exception the loop thread died of."""
+        if self.error is not None:
+            raise BringupError(f"the executor loop failed: {self.error!r}") from self.error
+
+    @property
+    def now_s(self) -> float:
+        """Current time in s on the loop's clock (simulated with ``sim_time``, else wall time)."""
+        if self.clock is not None:
+            return self.clock.now_ns * 1e-9
+        return time.time()
+
+    def wait_sim(self, seconds: float, wall_timeout: float | None = None) -> None:
+        """Block (not spinning: the loop thread spins) for ``seconds`` on the loop's clock."""
+        end = self.now_s + seconds
+        wall_end = time.monotonic() + (wall_timeout if wall_timeout is not None else 10.0 * seconds + 10.0)
+        while self.now_s < end:
+            self.check()
+            if time.monotonic() > wall_end:
+                raise BringupError(f"simulated time did not advance {seconds} s in time")
+            time.sleep(0.002)
+
+    def wait_for(self, predicate: Callable[[], bool], timeout: float, what: str = "condition") -> None:
+        """Block until ``predicate()`` is true (wall ``timeout`` in s); raises BringupError on timeout."""
+        end = time.monotonic() + timeout
+        while not predicate():
+            self.check()
+            if time.monotonic() > end:
+                raise BringupError(f"timed out after {timeout} s waiting for {what}")
+            time.sleep(0.002)
+
+    # ------------------------------------------------------------------ shutdown
+    def stop(self) -> None:
+        """Stop the loop, destroy every node (the recorder finalises its bag), shut the context down."""
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=5.0)
+        self._teardown()
+        self.check()
+
+    def _teardown(self) -> None:
+        if self.executor is not None:
+            try:
+                self.executor.shutdown(timeout_sec=0.5)
+            except Exception:
+                pass
+        for node in [*reversed(list(self.nodes.values())), *self._own_nodes]:
+            try:
+                node.destroy_node()
+            except Exception:
+                pass
+        if self.context is not None:
+            rclpy.try_shutdown(context=self.context)
+
+
+# --------------------------------------------------------------------------- command line
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``sst_bringup`` argument parser."""
+    p = argparse.ArgumentParser(prog="sst_bringup", description="Run every SST node in one process "
+                                "(EventsExecutor) with one params file.")
+    p.add_argument("--params-file", type=Path, default=None,
+                   help="parameters for all nodes (default: sst_bringup/config/isotropic.yaml)")
+    p.add_argument("--sim-time", action="store_true", help="publish /clock and run the loop on simulated time")
+    p.add_argument("--real-time-factor", type=float, default=1.0,
+                   help="with --sim-time: simulated s per wall s (0 = as fast as possible)")
+    p.add_argument("--sim-step", type=float, default=0.002, help="with --sim-time: clock step in s (default 0.002)")
+    p.add_argument("--compensate", action="store_true",
+                   help="start compensator_node and feed ik_node the compensated target")
+    p.add_argument("--record", dest="record", action="store_true", default=True,
+                   help="record the suite's topics into an MCAP bag (default)")
+    p.add_argument("--no-record", dest="record", action="store_false", help="do not record")
+    p.add_argument("--bag-dir", type=Path, default=None, help="bag directory (default runs/<YYYYMMDDTHHMMSSZ>)")
+    p.add_argument("--namespace", default="", help="ROS namespace of every node")
+    p.add_argument("--mechanism", choices=("sst", "rrr"), default="sst", help="manipulator model (default sst)")
+    p.add_argument("--without", nargs="+", default=[], choices=NODE_NAMES, metavar="NODE",
+                   help="leave these nodes out (e.g. motor_driver_node to use a real drive)")
+    return p
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    """Console script ``sst_bringup``: exit status 0 on a clean stop, 2 on a start-up error."""
+    ns = build_parser().parse_args(args)
+    try:
+        bringup = Bringup(ns.params_file, compensate=ns.compensate, sim_time=ns.sim_time, record=ns.record,
+                          bag_dir=ns.bag_dir, without=ns.without, namespace=ns.namespace, mechanism=ns.mechanism,
+                          sim_step=ns.sim_step, real_time_factor=ns.real_time_factor)
+        bringup.start()
+    except BringupError as exc:
+        print(f"sst_bringup: error: {exc}", file=sys.stderr)
+        return 2
+
+    def on_signal(signum: int, frame: object) -> None:
+        bringup.request_stop()
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    names = ", ".join(bringup.nodes)
+    print(f"sst_bringup: running {names} ({'simulated' if ns.sim_time else 'wall'} time, "
+          f"{DISCOVERY_ENV}={os.environ.get(DISCOVERY_ENV)}); Ctrl-C to stop", flush=True)
+    recorder = bringup.nodes.get("sst_record")
+    if recorder is not None:
+        print(f"sst_bringup: recording into {recorder.recorder.bag_dir}", flush=True)
+    try:
+        bringup.run()
+    finally:
+        bringup.stop()
+    if recorder is not None:
+        print(f"sst_bringup: bag {recorder.recorder.bag_dir}", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

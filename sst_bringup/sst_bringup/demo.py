@@ -1,0 +1,339 @@
+"""``sst_demo``: the closed-loop demo (the README's main command).
+
+Starts the whole suite in this process (:class:`~sst_bringup.bringup.Bringup` on
+simulated time, the drives in lock-step, compensator_node present but switched
+off), records the run into ``runs/<YYYYMMDDTHHMMSSZ>/`` and prints its path, then
+runs :func:`~sst_bringup.demo_script.demo_sequence`: reachable targets, unreachable
+ones and bad quaternions, each held until the loop settles; then a constant tool
+wrench at the last pose with compensation off, then on. It prints a summary
+(tracking error after settling, rejections by reason, loaded orientation error
+without and with compensation beside the model's ‖C·τ‖) and exits 0 if the loop
+closed, 1 with the reason otherwise (2 for a start-up error).
+
+``--external`` drives nodes already running elsewhere (e.g. docker compose, or
+``sst_bringup`` in another terminal) on wall time, without starting anything.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import threading
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticStatus
+from geometry_msgs.msg import Quaternion, QuaternionStamped, Vector3Stamped, WrenchStamped
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from sst_msgs_py.conversions import quaternion_to_array, vector3_to_array
+
+from sst_msgs_py import qos, topics
+
+from .bringup import Bringup, BringupError
+from .demo_script import (
+    DemoSummary,
+    DemoTiming,
+    Samples,
+    Target,
+    check,
+    demo_sequence,
+    load_phase,
+    render,
+    tracking_stats,
+)
+
+DEMO_TORQUE = (0.0, 15.0, 25.0)
+"""Tool-frame torque of the load phase in N m."""
+
+
+class DemoIO:
+    """The demo's publishers and subscriptions on one node; samples are stamped with the node's clock."""
+
+    def __init__(self, node: Node) -> None:
+        self.node = node
+        self.samples = Samples()
+        self._lock = threading.Lock()
+        self.target_pub = node.create_publisher(Quaternion, topics.TARGET_ORIENTATION.name,
+                                                qos.profile(topics.TARGET_ORIENTATION))
+        self.wrench_pub = node.create_publisher(WrenchStamped, topics.WRENCH.name, qos.profile(topics.WRENCH))
+        sub = node.create_subscription
+        sub(Vector3Stamped, topics.TRACKING_ERROR.name, self._on_tracking, qos.profile(topics.TRACKING_ERROR))
+        sub(Vector3Stamped, topics.DEFLECTION.name, self._on_deflection, qos.profile(topics.DEFLECTION))
+        sub(QuaternionStamped, topics.DEFLECTED_ORIENTATION.name, self._on_deflected,
+            qos.profile(topics.DEFLECTED_ORIENTATION))
+        sub(QuaternionStamped, topics.MEASURED_ORIENTATION.name, self._on_measured,
+            qos.profile(topics.MEASURED_ORIENTATION))
+        sub(DiagnosticStatus, topics.TARGET_STATUS.name, self._on_status, qos.profile(topics.TARGET_STATUS))
+
+    def now(self) -> float:
+        return self.node.get_clock().now().nanoseconds * 1e-9
+
+    def _add(self, name: str, value: Any) -> None:
+        with self._lock:
+            getattr(self.samples, name).append((self.now(), value))
+
+    def _on_tracking(self, msg: Vector3Stamped) -> None:
+        self._add("tracking_error", float(np.linalg.norm(vector3_to_array(msg.vector))))
+
+    def _on_deflection(self, msg: Vector3Stamped) -> None:
+        self._add("deflection", float(np.linalg.norm(vector3_to_array(msg.vector))))
+
+    def _on_deflected(self, msg: QuaternionStamped) -> None:
+        self._add("deflected", quaternion_to_array(msg.quaternion))
+
+    def _on_measured(self, msg: QuaternionStamped) -> None:
+        self._add("measured", quaternion_to_array(msg.quaternion))
+
+    def _on_status(self, msg: DiagnosticStatus) -> None:
+        values = {kv.key: kv.value for kv in msg.values}
+        reason = values.get("reason", "accepted" if msg.message.startswith("accepted") else "unknown")
+        with self._lock:
+            self.samples.statuses.append((self.now(), msg.name.split(":")[0], reason))
+
+    def send_target(self, target: Target) -> None:
+        x, y, z, w = target.quaternion
+        self.target_pub.publish(Quaternion(x=x, y=y, z=z, w=w))
+
+    def send_wrench(self, torque: Sequence[float], frame: str) -> None:
+        msg = WrenchStamped()
+        msg.header.frame_id = frame
+        msg.header.stamp = self.node.get_clock().now().to_msg()
+        msg.wrench.torque.x, msg.wrench.torque.y, msg.wrench.torque.z = (float(t) for t in torque)
+        self.wrench_pub.publish(msg)
+
+
+class InProcessRunner:
+    """Runs the demo against a :class:`Bringup` started here (simulated time)."""
+
+    def __init__(self, bringup: Bringup) -> None:
+        self.bringup = bringup
+        self.io = DemoIO(bringup.create_node("sst_demo"))
+        self.compensation_available = "compensator_node" in bringup.nodes
+
+    def wait(self, seconds: float) -> None:
+        self.bringup.wait_sim(seconds)
+
+    def set_compensation(self, on: bool) -> bool:
+        node = self.bringup.nodes.get("compensator_node")
+        if node is None:
+            return False
+        return bool(node.set_parameters([Parameter("enabled", value=on)])[0].successful)
+
+    def wait_ready(self, timeout: float) -> None:
+        self.bringup.wait_for(lambda: bool(self.io.samples.measured), timeout, "measured_orientation")
+
+
+class ExternalRunner:
+    """Runs the demo against nodes running elsewhere (wall time), from a node of its own."""
+
+    def __init__(self) -> None:
+        import rclpy
+        from rclpy.experimental import EventsExecutor
+
+        from .bringup import keep_discovery_local
+
+        keep_discovery_local()
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = Node("sst_demo", context=self.context)
+        self.io = DemoIO(self.node)
+        self.executor = EventsExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+        self.compensation_available = False
+
+    def _spin(self) -> None:
+        from rclpy.executors import ExternalShutdownException
+
+        try:
+            while not self._stop.is_set() and self.context.ok():
+                self.executor.spin_once(timeout_sec=0.05)
+        except ExternalShutdownException:
+            pass
+
+    def wait(self, seconds: float) -> None:
+        time.sleep(seconds)
+
+    def wait_ready(self, timeout: float) -> None:
+        end = time.monotonic() + timeout
+        while not self.io.samples.measured:
+            if time.monotonic() > end:
+                raise BringupError(f"no measured_orientation within {timeout} s: are the nodes running "
+                                   "(same ROS_DOMAIN_ID and discovery range)?")
+            time.sleep(0.05)
+        self.compensation_available = self._compensator_client() is not None
+
+    def _compensator_client(self):
+        from rclpy.parameter_client import AsyncParameterClient
+
+        client = AsyncParameterClient(self.node, "compensator_node")
+        return client if client.wait_for_services(timeout_sec=1.0) else None
+
+    def set_compensation(self, on: bool) -> bool:
+        client = self._compensator_client()
+        if client is None:
+            return False
+        future = client.set_parameters([Parameter("enabled", value=on)])
+        end = time.monotonic() + 2.0
+        while not future.done() and time.monotonic() < end:
+            time.sleep(0.01)
+        return future.done() and all(r.successful for r in future.result().results)
+
+    def close(self) -> None:
+        import rclpy
+
+        self._stop.set()
+        self._thread.join(timeout=2.0)
+        self.executor.shutdown(timeout_sec=0.5)
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+def run_demo(runner: Any, sequence: list[Target], timing: DemoTiming, log=print) -> DemoSummary:
+    """Drive the scripted sequence and the load phases through ``runner``; returns the summary."""
+    io = runner.io
+    summary = DemoSummary()
+    runner.wait_ready(timeout=20.0)
+    runner.set_compensation(False)
+    windows = []
+    for target in sequence:
+        t0 = io.now()
+        log(f"  target: {target.label}")
+        io.send_target(target)
+        summary.targets_sent += 1
+        summary.accepted += int(target.reachable)
+        summary.expected_rejections += int(not target.reachable)
+        hold = timing.hold if target.reachable else timing.hold / 3.0
+        runner.wait(hold)
+        if target.reachable:
+            windows.append((t0 + timing.settle, t0 + hold))
+    summary.tracking_max, summary.tracking_rms, summary.tracking_samples = tracking_stats(io.samples, windows)
+
+    final = np.asarray(sequence[-1].quaternion, dtype=float)
+    summary.torque, summary.wrench_frame = DEMO_TORQUE, topics.TOOL_FRAME
+    summary.predicted = _predicted_deflection(final, DEMO_TORQUE)
+    for on in (False, True):
+        if on and not runner.compensation_available:
+            break
+        if not runner.set_compensation(on) and on:
+            break
+        log(f"  tool wrench {DEMO_TORQUE} N m, compensation {'on' if on else 'off'}")
+        t0 = io.now()
+        end = t0 + timing.load
+        while io.now() < end:
+            io.send_wrench(DEMO_TORQUE, topics.TOOL_FRAME)
+            runner.wait(0.05)
+        phase = load_phase(io.samples, final, t0 + timing.settle, end, on)
+        if on:
+            summary.load_on = phase
+        else:
+            summary.load_off = phase
+    io.send_wrench((0.0, 0.0, 0.0), topics.TOOL_FRAME)
+    runner.set_compensation(False)
+    with io._lock:
+        for _, _, reason in io.samples.statuses:
+            if reason != "accepted":
+                summary.rejections[reason] += 1
+    check(summary, runner.compensation_available)
+    return summary
+
+
+def _predicted_deflection(q_target: np.ndarray, tool_torque: Sequence[float]) -> float:
+    """|C(R_target) M_e| for the tool-frame torque at the target (the paper's material and design)."""
+    from sst_kinematics.rotations import quaternion_to_matrix
+
+    from sst_kinematics import SSTDesign
+    from sst_stiffness import Material, deflection
+
+    R = quaternion_to_matrix(q_target)
+    return float(np.linalg.norm(deflection(SSTDesign.isotropic(), R, R @ np.asarray(tool_torque, dtype=float),
+                                           Material.steel_paper())))
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="sst_demo", description="Closed-loop demo of the SST suite: scripted "
+                                "targets, a tool wrench without and with deflection compensation, a summary.")
+    p.add_argument("--external", action="store_true",
+                   help="drive nodes already running elsewhere (wall time); start nothing")
+    p.add_argument("--quick", action="store_true", help="a shorter sequence (tests)")
+    p.add_argument("--record", dest="record", action="store_true", default=True,
+                   help="record the run as an MCAP bag (default)")
+    p.add_argument("--no-record", dest="record", action="store_false", help="do not record")
+    p.add_argument("--bag-dir", type=Path, default=None, help="bag directory (default runs/<YYYYMMDDTHHMMSSZ>)")
+    p.add_argument("--params-file", type=Path, default=None, help="parameters for all nodes")
+    p.add_argument("--real-time-factor", type=float, default=0.0,
+                   help="simulated s per wall s (default 0 = as fast as possible)")
+    return p
+
+
+def _default_bag_dir() -> Path | None:
+    try:
+        from sst_msgs_py.recorder_node import default_bag_dir
+    except ImportError:
+        return None
+    return default_bag_dir()
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    """Console script ``sst_demo``: 0 if the loop closed, 1 if not, 2 if it could not start."""
+    ns = build_parser().parse_args(args)
+    sequence = demo_sequence(quick=ns.quick)
+    timing = DemoTiming.quick() if ns.quick else DemoTiming()
+    wall0 = time.monotonic()
+    bringup = None
+    runner: Any = None
+    previous = signal.getsignal(signal.SIGTERM)
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, _raise_interrupt)
+    try:
+        if ns.external:
+            print("sst_demo: driving external nodes (wall time)", flush=True)
+            runner = ExternalRunner()
+            bag_dir = None
+        else:
+            bag_dir = (ns.bag_dir or _default_bag_dir()) if ns.record else None
+            bringup = Bringup(ns.params_file, compensate=True, sim_time=True, record=bag_dir is not None,
+                              bag_dir=bag_dir, real_time_factor=ns.real_time_factor)
+            bringup.start()
+            bringup.spin_in_thread()
+            runner = InProcessRunner(bringup)
+            if bag_dir is not None:
+                bag_dir = bringup.nodes["sst_record"].recorder.bag_dir
+                print(f"sst_demo: recording into {bag_dir}", flush=True)
+        print("sst_demo: running the scripted sequence", flush=True)
+        summary = run_demo(runner, sequence, timing)
+    except BringupError as exc:
+        print(f"sst_demo: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("sst_demo: interrupted", file=sys.stderr)
+        return 130
+    finally:
+        if bringup is not None:
+            bringup.stop()
+        if isinstance(runner, ExternalRunner):
+            runner.close()
+        if threading.current_thread() is threading.main_thread():
+            signal.signal(signal.SIGTERM, previous)
+    summary.bag_dir = str(bag_dir) if bag_dir is not None else None
+    summary.wall_time = time.monotonic() - wall0
+    print(render(summary), flush=True)
+    if not summary.ok:
+        print("sst_demo: the loop did not close: " + "; ".join(summary.problems), file=sys.stderr)
+        return 1
+    return 0
+
+
+def _raise_interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

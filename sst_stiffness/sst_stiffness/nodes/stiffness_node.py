@@ -1,0 +1,152 @@
+"""stiffness_node: measured orientation + tool wrench -> deflection, deflected orientation, stiffness matrix.
+
+Subscribes ``measured_orientation`` (QuaternionStamped, base frame) and ``wrench``
+(WrenchStamped, sensor-data QoS; frame ``base_frame`` or ``tool_frame``, see
+:mod:`.wrench_input`). For each accepted wrench, and for each measured orientation
+once a wrench is held (``publish_on_orientation``), it evaluates the compliance
+C(R) of the Castigliano model (Eq. 37 of Enferadi & Akbarzadeh, "Accuracy and
+stiffness analysis of a 3-RRP spherical parallel manipulator") and publishes
+
+* ``deflection`` (Vector3Stamped): delta phi = C M_e, rotation vector in rad, base frame;
+* ``deflected_orientation`` (QuaternionStamped): Exp(delta phi) R;
+* ``stiffness_matrix`` (Float64MultiArray): K = C^-1 in N m/rad, 3x3 row-major;
+
+stamped with the triggering message's stamp. ``/diagnostics`` carries the KSI
+(sigma_min / sigma_max of K, Eq. 87) and the rejections by reason (``nan``,
+``too_large``, ``unknown_frame``, ``wrong_frame``, ``not_normalised``,
+``zero_quaternion``, ``no_orientation``, ``singular``). Parameters: the design
+(``design.*``), the material (``material.*``) and the wrench ones. See docs/bringup.md.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from geometry_msgs.msg import QuaternionStamped, Vector3Stamped, WrenchStamped
+from rclpy.node import Node
+from sst_kinematics.nodes.design_params import DesignParameters
+from sst_kinematics.rotations import matrix_to_quaternion, quaternion_to_matrix, rotvec_to_matrix
+from sst_msgs_py.conversions import (
+    MessageError,
+    matrix_to_multiarray,
+    quaternion_stamped,
+    validated_quaternion,
+    vector3_stamped,
+)
+from sst_msgs_py.node_support import OK, WARN, Diagnostics, ParameterSet, ParamSpec, run_node
+from std_msgs.msg import Float64MultiArray
+
+from sst_msgs_py import qos, topics
+
+from ..errors import SingularConfigurationError
+from .material_params import MaterialParameters
+from .stiffness_model import StiffnessModel
+from .wrench_input import WRENCH_SPECS, ToolWrench, read_wrench
+
+STIFFNESS_SPECS: tuple[ParamSpec, ...] = (
+    *WRENCH_SPECS,
+    ParamSpec("norm_tolerance", 1e-3, "largest |norm - 1| of a measured quaternion that is normalised",
+              lo=0.0, hi=0.5),
+    ParamSpec("publish_on_orientation", True,
+              "also publish on every measured orientation once a wrench is held (else only on wrenches)"),
+)
+
+
+class StiffnessNode(Node):
+    """The stiffness node. ``kwargs`` go to ``rclpy.node.Node``."""
+
+    def __init__(self, node_name: str = "stiffness_node", **kwargs: Any) -> None:
+        super().__init__(node_name, **kwargs)
+        self.diagnostics = Diagnostics(self, "stiffness", self._diagnostic_state)
+        self.params = ParameterSet(self, STIFFNESS_SPECS)
+        self.design_params = DesignParameters(self, on_change=lambda d: self._model.set_design(d))
+        self.material_params = MaterialParameters(self, on_change=lambda m: self._model.set_material(m))
+        self._model = StiffnessModel(self.design_params.design, self.material_params.material)
+        self._R: np.ndarray | None = None
+        self._wrench: ToolWrench | None = None
+        self._last_deflection: np.ndarray | None = None
+        self._last_error = ""
+
+        self._defl_pub = self.create_publisher(Vector3Stamped, topics.DEFLECTION.name,
+                                               qos.profile(topics.DEFLECTION))
+        self._orient_pub = self.create_publisher(QuaternionStamped, topics.DEFLECTED_ORIENTATION.name,
+                                                 qos.profile(topics.DEFLECTED_ORIENTATION))
+        self._k_pub = self.create_publisher(Float64MultiArray, topics.STIFFNESS_MATRIX.name,
+                                            qos.profile(topics.STIFFNESS_MATRIX))
+        self.create_subscription(QuaternionStamped, topics.MEASURED_ORIENTATION.name, self._on_orientation,
+                                 qos.profile(topics.MEASURED_ORIENTATION))
+        self.create_subscription(WrenchStamped, topics.WRENCH.name, self._on_wrench, qos.profile(topics.WRENCH))
+
+    # ------------------------------------------------------------------ inputs
+    def _on_orientation(self, msg: QuaternionStamped) -> None:
+        self.diagnostics.counters["orientations_received"] += 1
+        base = self.params["base_frame"]
+        if msg.header.frame_id != base:
+            self.diagnostics.reject("wrong_frame", f"measured orientation frame_id {msg.header.frame_id!r} "
+                                                   f"is not the base frame {base!r}")
+            return
+        try:
+            q = validated_quaternion(msg.quaternion, self.params["norm_tolerance"])
+        except MessageError as exc:
+            self.diagnostics.reject(exc.reason, f"measured orientation: {exc}")
+            return
+        self._R = quaternion_to_matrix(q)
+        if self._wrench is not None and self.params["publish_on_orientation"]:
+            self._evaluate(msg.header.stamp)
+
+    def _on_wrench(self, msg: WrenchStamped) -> None:
+        self.diagnostics.counters["wrenches_received"] += 1
+        try:
+            wrench = read_wrench(msg, self.params.values)
+        except MessageError as exc:
+            self.diagnostics.reject(exc.reason, str(exc))
+            return
+        self._wrench = wrench
+        if self._R is None:
+            self.diagnostics.reject("no_orientation", "wrench held, but no measured orientation received yet")
+            return
+        self._evaluate(msg.header.stamp)
+
+    # ------------------------------------------------------------------ model
+    def _evaluate(self, stamp: Any) -> None:
+        R, wrench = self._R, self._wrench
+        torque = wrench.torque_about_origin(R, np.asarray(self.params["tool_point"], dtype=float))
+        try:
+            result = self._model.evaluate(R, torque)
+        except SingularConfigurationError as exc:
+            self._last_error = str(exc)
+            self.diagnostics.reject("singular", str(exc))
+            return
+        self._last_error = ""
+        base = self.params["base_frame"]
+        self._defl_pub.publish(vector3_stamped(result.deflection, base, stamp))
+        loaded = rotvec_to_matrix(result.deflection) @ R
+        self._orient_pub.publish(quaternion_stamped(matrix_to_quaternion(loaded), base, stamp))
+        self._k_pub.publish(matrix_to_multiarray(result.stiffness, "row", "col"))
+        self._last_deflection = result.deflection
+        self.diagnostics.counters["deflections_published"] += 1
+
+    def _diagnostic_state(self) -> tuple[bytes, str, dict[str, object]]:
+        vals: dict[str, object] = {}
+        if self._R is None:
+            return OK, "waiting for measured_orientation", vals
+        try:
+            vals["ksi"] = self._model.ksi(self._R)
+        except SingularConfigurationError as exc:
+            return WARN, f"singular configuration: {exc}", vals
+        if self._last_deflection is not None:
+            vals["deflection"] = self._last_deflection
+            vals["deflection_norm"] = float(np.linalg.norm(self._last_deflection))
+        if self._last_error:
+            return WARN, f"singular configuration: {self._last_error}", vals
+        return OK, "loaded" if self._wrench is not None else "no wrench yet", vals
+
+
+def main(args: list[str] | None = None) -> int:
+    """Console script ``stiffness_node``."""
+    return run_node(lambda: StiffnessNode(), args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

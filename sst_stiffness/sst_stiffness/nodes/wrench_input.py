@@ -1,0 +1,80 @@
+"""The tool wrench as the stiffness and compensator nodes take it: validated, resolved to a torque about O.
+
+A ``geometry_msgs/WrenchStamped`` on ``wrench`` is accepted in two frames:
+
+* ``base_frame`` (default ``sst_base``): force (N) and torque (N m) in base coordinates;
+* ``tool_frame`` (default ``sst_tool``): in the moving-star frame, rotated into the base
+  frame by the platform orientation R (base <- tool) each time it is used.
+
+Any other frame id is rejected (reason ``unknown_frame``), as are NaN/Inf components
+(``nan``) and a force above ``max_force`` or a torque above ``max_torque``
+(``too_large``). The compliance model takes a pure torque about the centre O (the
+paper's assumption 1); the force enters only through its moment about O at the
+``tool_point`` p (tool frame, m): M = R tau + (R p) x (R f) for a tool-frame wrench,
+tau + (R p) x f for a base-frame one (:func:`sst_stiffness.wrench_to_torque`). The
+force resultant through O, which the model leaves out, is not otherwise used.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from geometry_msgs.msg import WrenchStamped
+from sst_msgs_py.conversions import MessageError, wrench_to_arrays
+from sst_msgs_py.node_support import ParamSpec
+
+from sst_msgs_py import topics
+
+from ..forces import wrench_to_torque
+
+WRENCH_SPECS: tuple[ParamSpec, ...] = (
+    ParamSpec("base_frame", topics.BASE_FRAME, "frame id of the fixed base; outputs use it"),
+    ParamSpec("tool_frame", topics.TOOL_FRAME, "frame id of the moving star; tool-frame wrenches are rotated by R"),
+    ParamSpec("tool_point", [0.0, 0.0, 0.0],
+              "point of application of the wrench's force, tool frame, m (its moment about O is added; "
+              "0 = the paper's pure-torque model, force ignored)", length=3, lo=-100.0, hi=100.0),
+    ParamSpec("max_force", 1.0e4, "wrenches with |force| above this (N) are rejected", lo=0.0, lo_open=True),
+    ParamSpec("max_torque", 1.0e4, "wrenches with |torque| above this (N m) are rejected", lo=0.0, lo_open=True),
+)
+"""Parameters shared by the stiffness and compensator nodes for reading the wrench."""
+
+
+@dataclass(frozen=True)
+class ToolWrench:
+    """A validated wrench: force (3,) N, torque (3,) N m, in the base frame or the tool frame."""
+
+    force: np.ndarray
+    torque: np.ndarray
+    in_tool_frame: bool
+
+    def torque_about_origin(self, R: np.ndarray, tool_point: np.ndarray) -> np.ndarray:
+        """Torque M_e (3,) in N m about O, base frame, at platform orientation R (3, 3) (base <- tool)."""
+        p = R @ tool_point
+        if self.in_tool_frame:
+            return wrench_to_torque(R @ self.force, R @ self.torque, p)
+        return wrench_to_torque(self.force, self.torque, p)
+
+
+def read_wrench(msg: WrenchStamped, params: Mapping[str, Any]) -> ToolWrench:
+    """Validate a WrenchStamped against the ``WRENCH_SPECS`` values ``params``.
+
+    Raises:
+        MessageError: reason ``unknown_frame``, ``nan`` or ``too_large``.
+    """
+    frame = msg.header.frame_id
+    if frame not in (params["base_frame"], params["tool_frame"]):
+        raise MessageError("unknown_frame", f"wrench frame_id {frame!r} is neither {params['base_frame']!r} "
+                                            f"nor {params['tool_frame']!r}")
+    force, torque = wrench_to_arrays(msg)
+    fn, tn = float(np.linalg.norm(force)), float(np.linalg.norm(torque))
+    if fn > params["max_force"]:
+        raise MessageError("too_large", f"wrench force {fn:.4g} N exceeds max_force {params['max_force']:g} N")
+    if tn > params["max_torque"]:
+        raise MessageError("too_large", f"wrench torque {tn:.4g} N m exceeds max_torque {params['max_torque']:g} N m")
+    return ToolWrench(force=force, torque=torque, in_tool_frame=frame == params["tool_frame"])
+
+
+ZERO_WRENCH = ToolWrench(force=np.zeros(3), torque=np.zeros(3), in_tool_frame=False)
