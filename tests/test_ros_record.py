@@ -6,12 +6,14 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
 import pytest
 import rclpy
 from geometry_msgs.msg import Quaternion
+from rclpy.duration import Duration
 from rosbags.rosbag2 import Reader
 from sensor_msgs.msg import JointState
 from sst_msgs_py.bag_reader import BagReader
@@ -34,14 +36,17 @@ def ros_node():
     rclpy.shutdown(context=context)
 
 
-def start_recorder(bag: Path, *extra: str) -> subprocess.Popen:
-    return subprocess.Popen([str(BIN / "sst_record"), "-o", str(bag), *extra], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, env=os.environ.copy())
+def start_recorder(bag: Path, ns: str, *extra: str) -> subprocess.Popen:
+    """sst_record in namespace ``/ns`` (a fresh one per test: the ghost of a SIGKILLed recorder stays in
+    DDS discovery for its lease duration and would otherwise match the next test's publishers)."""
+    return subprocess.Popen([str(BIN / "sst_record"), "-o", str(bag), *extra, "--ros-args", "-r", f"__ns:=/{ns}"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=os.environ.copy())
 
 
-def publish(node, rate_hz: float, duration_s: float, proc: subprocess.Popen | None = None) -> dict[str, int]:
+def publish(node, ns: str, rate_hz: float, duration_s: float, proc: subprocess.Popen | None = None,
+            on_start=None, ack_timeout: float = 2.0) -> dict[str, int]:
     """Wait until the recorder has subscribed to every topic, then publish at ``rate_hz``; returns counts."""
-    pubs = {name: node.create_publisher(cls, name, qos.profile(spec)) for name, (cls, spec) in TOPICS.items()}
+    pubs = {name: node.create_publisher(cls, f"/{ns}{name}", qos.profile(spec)) for name, (cls, spec) in TOPICS.items()}
     deadline = time.monotonic() + 15
     while any(p.get_subscription_count() == 0 for p in pubs.values()):
         assert time.monotonic() < deadline, "recorder never subscribed"
@@ -49,6 +54,8 @@ def publish(node, rate_hz: float, duration_s: float, proc: subprocess.Popen | No
         time.sleep(0.05)
     time.sleep(0.3)  # let the recorder's end of the match settle too
     n = int(rate_hz * duration_s)
+    if on_start is not None:
+        on_start()
     t0 = time.perf_counter()
     for k in range(n):
         while time.perf_counter() < t0 + k / rate_hz:
@@ -59,9 +66,9 @@ def publish(node, rate_hz: float, duration_s: float, proc: subprocess.Popen | No
         pubs["/actuator_commands"].publish(js)
         pubs["/target_orientation"].publish(Quaternion(x=0.0, y=0.0, z=float(k), w=1.0))
     for p in pubs.values():
-        p.wait_for_all_acked()
+        p.wait_for_all_acked(Duration(seconds=ack_timeout))
         node.destroy_publisher(p)
-    return dict.fromkeys(TOPICS, n)
+    return {f"/{ns}{name}": n for name in TOPICS}
 
 
 def stop(proc: subprocess.Popen, sig: int) -> tuple[float, str, str]:
@@ -75,8 +82,8 @@ def stop(proc: subprocess.Popen, sig: int) -> tuple[float, str, str]:
                          ids=["sigint-200Hz-5s", "sigterm"])
 def test_counts_equal_published_and_signal_finalises(ros_node, tmp_path, sig, rate, duration):
     bag = tmp_path / "run"
-    proc = start_recorder(bag)
-    published = publish(ros_node, rate, duration, proc)
+    proc = start_recorder(bag, f"t_{int(sig)}")
+    published = publish(ros_node, f"t_{int(sig)}", rate, duration, proc)
     time.sleep(0.3)
     elapsed, out, err = stop(proc, sig)
     assert proc.returncode == 0, err
@@ -90,14 +97,14 @@ def test_counts_equal_published_and_signal_finalises(ros_node, tmp_path, sig, ra
         meta = {c.topic: c.ext.offered_qos_profiles[0].reliability.name for c in reader.connections}
         assert set(meta.values()) == {"RELIABLE"}
     # order kept: the z of target_orientation counts up
-    zs = [m.data for m in BagReader(bag).messages(["/target_orientation"])]
-    assert len(zs) == published["/target_orientation"]
+    zs = [m.data for m in BagReader(bag).messages([f"/t_{int(sig)}/target_orientation"])]
+    assert len(zs) == published[f"/t_{int(sig)}/target_orientation"]
 
 
-def test_sigkill_then_reindex_recovers_and_plays(ros_node, tmp_path):
+def test_sigkill_idle_then_reindex_loses_nothing(ros_node, tmp_path):
     bag = tmp_path / "killed"
-    proc = start_recorder(bag, "--chunk-duration", "0.5")
-    published = publish(ros_node, 200.0, 2.5, proc)
+    proc = start_recorder(bag, "idle_kill", "--chunk-duration", "0.5")
+    published = publish(ros_node, "idle_kill", 200.0, 2.5, proc)
     time.sleep(0.8)  # > one chunk duration: the timer has closed the last chunk
     proc.send_signal(signal.SIGKILL)
     proc.communicate(timeout=10)
@@ -117,3 +124,42 @@ def test_sigkill_then_reindex_recovers_and_plays(ros_node, tmp_path):
     assert counts == published
     assert "lost 0 messages" in fix.stdout
     assert BagReader(bag).message_count == sum(published.values())
+
+
+def test_sigkill_mid_stream_loss_is_bounded_and_reported(ros_node, tmp_path):
+    """Kill while publishing at 200 Hz: at most one chunk (0.5 s) plus one timer period is lost."""
+    bag = tmp_path / "midstream"
+    proc = start_recorder(bag, "mid_kill", "--chunk-duration", "0.5")
+    killed_at: list[float] = []
+
+    def kill() -> None:
+        killed_at.append(time.perf_counter())
+        proc.send_signal(signal.SIGKILL)
+
+    started = time.perf_counter()
+    pubs_ready = threading.Event()
+
+    def arm() -> None:
+        pubs_ready.wait(20)
+        time.sleep(1.6)
+        kill()
+
+    timer = threading.Thread(target=arm, daemon=True)
+    timer.start()
+    published = publish(ros_node, "mid_kill", 200.0, 1.8, proc, on_start=pubs_ready.set, ack_timeout=0.1)
+    timer.join(5)
+    proc.communicate(timeout=10)
+    assert killed_at and killed_at[0] > started
+    fix = subprocess.run([str(BIN / "sst_bag"), "reindex", str(bag)], capture_output=True, text=True, timeout=30)
+    assert fix.returncode == 0, fix.stderr
+    recovered = BagReader(bag).topics
+    sent_before_kill = 200.0 * 1.6  # per topic, publishing started when pubs_ready was set
+    true_loss = 0.0
+    for name in published:
+        n = recovered[name].message_count
+        assert n <= sent_before_kill + 5
+        # at most one chunk (0.5 s) plus one timer period (0.1 s) lost, with slack for a loaded CI host
+        assert n >= sent_before_kill - 200.0 * (0.5 + 0.1 + 0.3), (name, n)
+        true_loss += sent_before_kill - n
+    reported = int(fix.stdout.split("lost ")[1].split()[0])
+    assert 0 <= reported <= true_loss + 15  # a lower bound of the real loss, never more

@@ -55,13 +55,14 @@ class ReindexReport:
         lines = [f"reindexed {self.mcap_file}", f"recovered {self.recovered_count} messages on "
                  f"{len(self.recovered)} topics"]
         for topic, n in sorted(self.recovered.items()):
-            got = f" of {self.received[topic]} received" if self.received and topic in self.received else ""
+            got = (f" of {self.received[topic]} received" if self.received and self.received.get(topic, -1) >= n
+                   else "")
             lines.append(f"  {topic}: {n}{got}")
         if self.was_sound:
             lines.append("the file was complete: nothing lost (metadata.yaml rebuilt)")
         elif self.lost is not None:
-            lines.append(f"lost {self.lost} messages (received by the recorder at its last progress note, "
-                         "not in any complete chunk; later messages, if any, are unknown)")
+            lines.append(f"lost {self.lost} messages (received by the recorder by its last progress note, <= 0.1 s "
+                         "before it stopped, but not in any complete chunk; any received later are not counted)")
         else:
             lines.append("lost: unknown (no recorder progress note); only complete chunks were kept")
         if self.dropped_chunks:

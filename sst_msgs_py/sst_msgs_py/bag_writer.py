@@ -142,6 +142,7 @@ class BagWriter:
             channel_id = self._writer.register_channel(
                 name, MESSAGE_ENCODING, self._schemas[msgtype],
                 metadata={"offered_qos_profiles": qos_yaml_string(profiles), "topic_type_hash": thash})
+            self._flush_locked()  # the channel record reaches the file at once: a crash cannot orphan the topic
             topic = _Topic(TopicRecord(name, msgtype, profiles, thash), channel_id)
             self._topics[name] = topic
             self._by_channel[channel_id] = topic

@@ -7,8 +7,8 @@ stamps each message with the receive time of the node's clock (sim time under
 ``use_sim_time``) or, by option, with its header stamp, and records the QoS the
 publishers offer. Reliable topics are subscribed with KEEP_ALL history so a
 reliable publisher is never outrun; best-effort ones with a deep KEEP_LAST.
-A timer closes chunks after at most ``chunk_duration`` (so a SIGKILL loses at
-most that) and notes the received counts for ``sst_bag reindex``.
+A 10 Hz timer closes chunks open for ``chunk_duration`` (so a SIGKILL loses at
+most that much) and notes the received counts for ``sst_bag reindex``.
 
 Topic selection: the suite's contract topics (:data:`sst_msgs_py.topics.ALL_TOPICS`)
 by default; or a list of names; or a regular expression matched against the
@@ -31,7 +31,6 @@ import argparse
 import re
 import struct
 import sys
-import time
 from collections.abc import Callable, Iterable
 from datetime import UTC, datetime
 from pathlib import Path
@@ -134,7 +133,6 @@ class Recorder:
         if self._regex is not None or any(v is None for v in self._wanted.values()):
             self._discover()
             self._timers.append(node.create_timer(discovery_period, self._discover))
-        self._last_progress = 0.0
 
     # -- subscriptions -------------------------------------------------------------
     def _contract_qos(self, name: str) -> QoSProfile | None:
@@ -214,10 +212,7 @@ class Recorder:
         if self.closed:
             return
         self.writer.flush_if_due()
-        now = time.monotonic()
-        if now - self._last_progress >= 0.25:
-            self._last_progress = now
-            self.writer.write_progress(dict(self._received))
+        self.writer.write_progress(dict(self._received))
 
     # -- state ---------------------------------------------------------------------
     @property

@@ -1,0 +1,306 @@
+"""``sst_play``: publish a bag's messages with their recorded timing (:class:`Player`).
+
+The bag is validated completely (:class:`~sst_msgs_py.bag_reader.BagReader`) and
+every selected topic's message type resolved *before* the first message is
+published, so a bad bag or an unknown type is refused, never half played.
+Messages go out as the recorded serialized bytes (no decoding), on publishers
+whose reliability, durability, deadline and lifespan are the offered QoS stored
+in the bag; reliable topics get KEEP_ALL history so even ``--fast`` replay never
+overwrites a message a subscriber has not acknowledged.
+
+Timing: message ``k`` is published at ``t_start + (log_time_k - log_time_0) / rate``
+(sleep, then a short busy-wait for the last millisecond). ``--clock HZ``
+publishes ``/clock`` with the bag time at that rate (for ``use_sim_time`` nodes).
+
+Command line::
+
+    sst_play BAG [--rate R | --fast] [--topics T ...] [--exclude RE] [--remap FROM:=TO ...]
+             [--loop] [--clock [HZ]] [--delay S] [--wait-for-subscribers S] [--ros-args ...]
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import re
+import sys
+import time
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+from typing import Any
+
+import rclpy
+from rclpy.duration import Duration
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from . import qos as contract_qos
+from .bag_metadata import INFINITE_NS
+from .bag_reader import BagError, BagReader
+from .msg_definitions import UnknownMessageTypeError, split_type
+from .topics import CLOCK
+
+
+class PlayError(BagError):
+    """A bag that cannot be played as asked (unknown type, empty selection, bad remap)."""
+
+
+def message_class(msgtype: str) -> type:
+    """The rclpy message class of ``pkg/msg/Name``; UnknownMessageTypeError if not importable."""
+    pkg, name = split_type(msgtype)
+    try:
+        return getattr(importlib.import_module(f"{pkg}.msg"), name)
+    except (ImportError, AttributeError):
+        raise UnknownMessageTypeError(
+            f"cannot resolve message type {msgtype}: Python module {pkg}.msg (class {name}) is not installed"
+        ) from None
+
+
+def _ns(t: dict[str, Any]) -> int:
+    return int(t.get("sec", 0)) * 1_000_000_000 + int(t.get("nsec", 0))
+
+
+def publisher_qos(profiles: list[dict[str, Any]]) -> QoSProfile:
+    """The QoS to offer for a topic recorded with ``profiles`` (v9 dicts), as rosbag2 adapts it.
+
+    RELIABLE if every recorded publisher was, TRANSIENT_LOCAL if every one was;
+    finite deadline/lifespan kept; history KEEP_ALL if reliable (KEEP_LAST 10 otherwise).
+    """
+    if not profiles:
+        profiles = [{"reliability": "reliable", "durability": "volatile"}]
+    reliable = all(str(p.get("reliability", "reliable")).lower() not in ("best_effort", "2") for p in profiles)
+    latched = all(str(p.get("durability", "volatile")).lower() in ("transient_local", "1") for p in profiles)
+    q = QoSProfile(
+        history=HistoryPolicy.KEEP_ALL if reliable else HistoryPolicy.KEEP_LAST, depth=10,
+        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+    first = profiles[0]
+    for key in ("deadline", "lifespan"):
+        ns = _ns(first.get(key) or {})
+        if 0 < ns < INFINITE_NS:
+            setattr(q, key, Duration(nanoseconds=ns))
+    return q
+
+
+def parse_remaps(items: Iterable[str]) -> dict[str, str]:
+    """``['/a:=/b', 'c:=d']`` -> ``{'/a': '/b', '/c': '/d'}``; PlayError if malformed."""
+    out = {}
+    for item in items:
+        if ":=" not in item:
+            raise PlayError(f"remap {item!r} must be FROM:=TO")
+        src, dst = (s.strip() for s in item.split(":=", 1))
+        if not src or not dst:
+            raise PlayError(f"remap {item!r} must be FROM:=TO")
+        out["/" + src.lstrip("/")] = "/" + dst.lstrip("/")
+    return out
+
+
+@dataclass
+class PlayStats:
+    """What a play published: counts per (output) topic, lateness of each publish (s), loops."""
+
+    counts: dict[str, int] = field(default_factory=dict)
+    lateness: list[float] = field(default_factory=list)
+    loops: int = 0
+    wall_time: float = 0.0
+
+    @property
+    def message_count(self) -> int:
+        """Messages published."""
+        return sum(self.counts.values())
+
+
+class Player:
+    """Replay ``bag`` through publishers on ``node``; ``prepare`` validates, ``play`` publishes.
+
+    Args:
+        node: node that owns the publishers.
+        bag: an opened (validated) BagReader.
+        rate: time scale (2.0 = twice as fast); ignored when ``fast``.
+        fast: publish as fast as possible (still in log-time order).
+        topics: topic names to play (default: all); ``exclude``: regex of names to skip.
+        remap: recorded name -> published name.
+        loop: start again at the end until stopped.
+        clock_hz: publish /clock from the bag time at this rate (0 = no clock).
+    """
+
+    def __init__(self, node: Node, bag: BagReader, *, rate: float = 1.0, fast: bool = False,
+                 topics: Iterable[str] | None = None, exclude: str | None = None,
+                 remap: dict[str, str] | None = None, loop: bool = False, clock_hz: float = 0.0) -> None:
+        if not (rate > 0 and rate < float("inf")):
+            raise PlayError(f"rate must be a positive number, got {rate!r}")
+        if clock_hz < 0:
+            raise PlayError(f"clock rate must be >= 0 Hz, got {clock_hz!r}")
+        self.node, self.bag, self.rate, self.fast, self.loop, self.clock_hz = node, bag, rate, fast, loop, clock_hz
+        names = list(bag.topics)
+        if topics is not None:
+            wanted = {"/" + t.lstrip("/") for t in topics}
+            missing = sorted(wanted - set(names))
+            if missing:
+                raise PlayError(f"topics {missing} are not in the bag (it has {sorted(names)})")
+            names = [n for n in names if n in wanted]
+        if exclude:
+            try:
+                rx = re.compile(exclude)
+            except re.error as exc:
+                raise PlayError(f"invalid --exclude regex {exclude!r}: {exc}") from None
+            names = [n for n in names if not rx.search(n)]
+        names = [n for n in names if bag.topics[n].message_count > 0]
+        if not names:
+            raise PlayError(f"{bag.path}: no messages to play on the selected topics")
+        self.remap = dict(remap or {})
+        self.selected = names
+        self._publishers: dict[str, Any] = {}
+        self._clock_pub = None
+
+    def prepare(self) -> None:
+        """Resolve every type and create every publisher; raises before anything is published."""
+        problems = []
+        classes = {}
+        for name in self.selected:
+            try:
+                classes[name] = message_class(self.bag.topics[name].type)
+            except UnknownMessageTypeError as exc:
+                problems.append(f"{name}: {exc}")
+        if problems:
+            raise PlayError("cannot play; unresolved message types:\n  " + "\n  ".join(problems))
+        for name in self.selected:
+            out = self.remap.get(name, name)
+            self._publishers[name] = self.node.create_publisher(
+                classes[name], out, publisher_qos(self.bag.topics[name].offered_qos_profiles))
+        if self.clock_hz > 0:
+            from rosgraph_msgs.msg import Clock
+
+            self._clock_cls = Clock
+            self._clock_pub = self.node.create_publisher(Clock, CLOCK.name, contract_qos.profile(CLOCK))
+
+    def wait_for_subscribers(self, timeout: float, ok: Callable[[], bool] = lambda: True) -> bool:
+        """Wait up to ``timeout`` s until every publisher has a subscriber; True if they all do."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline and ok():
+            if all(p.get_subscription_count() > 0 for p in self._publishers.values()):
+                return True
+            time.sleep(0.02)
+        return all(p.get_subscription_count() > 0 for p in self._publishers.values())
+
+    def _publish_clock(self, bag_ns: int) -> None:
+        msg = self._clock_cls()
+        msg.clock.sec, msg.clock.nanosec = divmod(int(bag_ns), 1_000_000_000)
+        self._clock_pub.publish(msg)
+
+    def _wait_until(self, target: float, bag_of: Callable[[float], int], ok: Callable[[], bool]) -> None:
+        """Sleep until perf_counter() >= target, publishing /clock ticks meanwhile."""
+        period = 1.0 / self.clock_hz if self._clock_pub is not None else None
+        while ok():
+            now = time.perf_counter()
+            if period is not None and now >= self._next_clock:
+                self._publish_clock(bag_of(now))
+                self._next_clock += period * max(1, int((now - self._next_clock) / period) + 1)
+            remaining = target - now
+            if remaining <= 0:
+                return
+            wake = min(remaining, (self._next_clock - now) if period is not None else remaining, 0.05)
+            if wake > 0.0015:
+                time.sleep(wake - 0.001)
+
+    def play(self, ok: Callable[[], bool] = lambda: True) -> PlayStats:
+        """Publish the selection (once, or looping until ``ok()`` is False); returns statistics."""
+        if not self._publishers:
+            self.prepare()
+        stats = PlayStats(counts={self.remap.get(n, n): 0 for n in self.selected})
+        out_names = {n: self.remap.get(n, n) for n in self.selected}
+        t_begin = time.perf_counter()
+        start_ns = self.bag.start_ns
+        while ok():
+            t0 = time.perf_counter()
+            self._next_clock = t0
+
+            def bag_of(now: float, t0: float = t0) -> int:
+                return start_ns + int((now - t0) * self.rate * 1e9)
+
+            if self._clock_pub is not None:
+                self._publish_clock(start_ns)
+            for msg in self.bag.messages(self.selected):
+                if not ok():
+                    break
+                if not self.fast:
+                    target = t0 + (msg.log_time_ns - start_ns) / 1e9 / self.rate
+                    self._wait_until(target, bag_of, ok)
+                    stats.lateness.append(time.perf_counter() - target)
+                if self._clock_pub is not None and self.fast:
+                    self._publish_clock(msg.log_time_ns)
+                self._publishers[msg.topic].publish(msg.data)
+                stats.counts[out_names[msg.topic]] += 1
+            stats.loops += 1
+            if not self.loop:
+                break
+        for pub in self._publishers.values():
+            if pub.qos_profile.reliability == ReliabilityPolicy.RELIABLE:
+                pub.wait_for_all_acked(Duration(seconds=2))
+        stats.wall_time = time.perf_counter() - t_begin
+        return stats
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``sst_play`` argument parser."""
+    p = argparse.ArgumentParser(prog="sst_play", description="Replay a rosbag2 MCAP bag with its recorded timing.")
+    p.add_argument("bag", help="bag directory or .mcap file")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("-r", "--rate", type=float, default=1.0, help="time scale factor (default 1.0)")
+    g.add_argument("--fast", action="store_true", help="publish as fast as possible")
+    p.add_argument("--topics", nargs="+", help="play only these topics")
+    p.add_argument("--exclude", help="skip topics whose name matches this regex")
+    p.add_argument("--remap", nargs="+", default=[], metavar="FROM:=TO", help="publish FROM under the name TO")
+    p.add_argument("-l", "--loop", action="store_true", help="play again and again until stopped")
+    p.add_argument("--clock", type=float, nargs="?", const=100.0, default=0.0, metavar="HZ",
+                   help="publish /clock from the bag time at HZ (default 100 when given)")
+    p.add_argument("-d", "--delay", type=float, default=0.0, help="wait this long (s) before playing")
+    p.add_argument("--wait-for-subscribers", type=float, default=0.0, metavar="S",
+                   help="wait up to S seconds until every topic has a subscriber")
+    return p
+
+
+def main(args: list[str] | None = None) -> int:
+    """Console script ``sst_play``."""
+    from rclpy.utilities import remove_ros_args
+
+    argv = sys.argv if args is None else ["sst_play", *args]
+    ns = build_parser().parse_args(remove_ros_args(argv)[1:])
+    try:
+        bag = BagReader(ns.bag)
+        remap = parse_remaps(ns.remap)
+    except BagError as exc:
+        print(f"sst_play: error: {exc}", file=sys.stderr)
+        return 1
+    rclpy.init(args=argv)
+    node = None
+    status = 0
+    try:
+        node = rclpy.create_node("sst_play")
+        player = Player(node, bag, rate=ns.rate, fast=ns.fast, topics=ns.topics, exclude=ns.exclude,
+                        remap=remap, loop=ns.loop, clock_hz=ns.clock)
+        player.prepare()
+        ok = node.context.ok
+        if ns.wait_for_subscribers > 0 and not player.wait_for_subscribers(ns.wait_for_subscribers, ok):
+            print(f"sst_play: warning: not every topic has a subscriber after {ns.wait_for_subscribers} s",
+                  file=sys.stderr)
+        end = time.monotonic() + ns.delay
+        while ok() and time.monotonic() < end:
+            time.sleep(0.01)
+        stats = player.play(ok)
+        print(f"sst_play: published {stats.message_count} messages on {len(stats.counts)} topics in "
+              f"{stats.wall_time:.3f} s ({stats.loops} pass{'es' if stats.loops != 1 else ''})", flush=True)
+    except BagError as exc:
+        print(f"sst_play: error: {exc}", file=sys.stderr)
+        status = 1
+    except KeyboardInterrupt:
+        status = 130
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return status
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
