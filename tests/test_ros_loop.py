@@ -131,12 +131,14 @@ def test_driver_follows_a_direct_command_and_rejects_bad_ones(loop):
         JointState(name=NAMES, position=[]),
         JointState(name=NAMES, position=[0.1, 2.0, 0.2]),
     ]
+    counts = loop.drv.diagnostics.rejections
+    before = sum(counts.values())
     for msg in bad:
         loop.cmd.publish(msg)
-    loop.h.spin_for(0.5)
+    assert loop.h.spin_until(lambda: sum(counts.values()) >= before + len(bad), 5.0)
+    loop.h.spin_for(0.2)
     assert np.max(np.abs(np.array(loop.js[-1].position) - gamma)) < 1e-4  # still where it was
     assert all(np.all(np.isfinite(m.position)) for m in loop.js)
-    counts = loop.drv.diagnostics.rejections
     assert counts["wrong_names"] == 1 and counts["wrong_length"] == 1 and counts["nan"] == 1
     assert counts["missing_field"] == 1 and counts["out_of_stroke"] == 1
     # a good command right after is followed
@@ -146,7 +148,9 @@ def test_driver_follows_a_direct_command_and_rejects_bad_ones(loop):
 
 
 def test_markers_show_the_device(loop):
-    assert loop.h.spin_until(lambda: len(loop.markers) > 0, 3.0)
+    assert settle(loop, np.array(loop.drv.model.command), tol=1e-5)
+    loop.h.spin_for(0.3)  # at rest: the newest markers and joint state agree
+    assert len(loop.markers) > 0
     arr = loop.markers[-1]
     by_ns = {}
     for m in arr.markers:
@@ -171,13 +175,15 @@ def test_markers_show_the_device(loop):
 def test_stall_fault_is_reported_and_clears(loop):
     start = np.array(loop.js[-1].position)
     loop.drv.set_parameters([Parameter("fault.stall", value=[False, True, False])])
-    target = start + np.array([0.05, 0.05, 0.05])
-    loop.cmd.publish(joint_state(NAMES, target))
-    assert loop.h.spin_until(lambda: abs(loop.js[-1].position[0] - target[0]) < 1e-4, 3.0)
-    assert abs(loop.js[-1].position[1] - start[1]) < 1e-5  # the stalled axis did not move
-    assert loop.h.spin_until(lambda: (s := latest_status(loop.diags, loop.drv.get_name())) is not None
-                             and s.level == DiagnosticStatus.ERROR and "stall gamma_2" in s.message, 3.0)
-    loop.drv.set_parameters([Parameter("fault.stall", value=[False, False, False])])
+    try:
+        target = start + np.array([0.05, 0.05, 0.05])
+        loop.cmd.publish(joint_state(NAMES, target))
+        assert loop.h.spin_until(lambda: abs(loop.js[-1].position[0] - target[0]) < 1e-4, 3.0)
+        assert abs(loop.js[-1].position[1] - start[1]) < 1e-5  # the stalled axis did not move
+        assert loop.h.spin_until(lambda: (s := latest_status(loop.diags, loop.drv.get_name())) is not None
+                                 and s.level == DiagnosticStatus.ERROR and "stall gamma_2" in s.message, 3.0)
+    finally:
+        loop.drv.set_parameters([Parameter("fault.stall", value=[False, False, False])])
     assert settle(loop, target)
     assert loop.h.spin_until(lambda: latest_status(loop.diags, loop.drv.get_name()).level == DiagnosticStatus.OK,
                              3.0)
@@ -185,15 +191,16 @@ def test_stall_fault_is_reported_and_clears(loop):
 
 def test_encoder_dropout_withholds_joint_states_and_fk_reports_stale(loop):
     loop.drv.set_parameters([Parameter("fault.encoder_dropout", value=[True, False, False])])
-    loop.h.spin_for(0.1)
-    n = len(loop.js)
-    assert loop.h.spin_until(lambda: (s := latest_status(loop.diags, loop.fk.get_name())) is not None
-                             and s.level == DiagnosticStatus.STALE, 3.0)
-    assert len(loop.js) - n <= 1  # nothing published while the encoder is out
-    s = latest_status(loop.diags, loop.drv.get_name())
-    assert loop.h.spin_until(lambda: "encoder drop-out gamma_1" in latest_status(
-        loop.diags, loop.drv.get_name()).message, 3.0), s.message
-    loop.drv.set_parameters([Parameter("fault.encoder_dropout", value=[False, False, False])])
+    try:
+        assert loop.h.spin_until(lambda: (s := latest_status(loop.diags, loop.fk.get_name())) is not None
+                                 and s.level == DiagnosticStatus.STALE, 3.0)
+        n = len(loop.js)
+        loop.h.spin_for(0.3)
+        assert len(loop.js) == n  # nothing published while the encoder is out
+        assert loop.h.spin_until(lambda: "encoder drop-out gamma_1" in latest_status(
+            loop.diags, loop.drv.get_name()).message, 3.0)
+    finally:
+        loop.drv.set_parameters([Parameter("fault.encoder_dropout", value=[False, False, False])])
     assert loop.h.spin_until(lambda: len(loop.js) > n + 5, 2.0)
     assert loop.h.spin_until(lambda: latest_status(loop.diags, loop.fk.get_name()).level == DiagnosticStatus.OK,
                              3.0)
@@ -202,13 +209,23 @@ def test_encoder_dropout_withholds_joint_states_and_fk_reports_stale(loop):
 def test_watchdog_reports_a_stale_command_and_holds(loop):
     loop.drv.set_parameters([Parameter("command_timeout", value=0.2)])
     gamma = np.array([0.75, 0.75, 0.8])
-    loop.cmd.publish(joint_state(NAMES, gamma))
-    assert settle(loop, gamma)
+    # a streamed set-point (every 20 ms) is followed ...
+    for _ in range(100):
+        loop.cmd.publish(joint_state(NAMES, gamma))
+        loop.h.spin_for(0.02)
+        if np.max(np.abs(np.array(loop.js[-1].position) - gamma)) < 1e-4:
+            break
+    assert np.max(np.abs(np.array(loop.js[-1].position) - gamma)) < 1e-4
+    assert "stale" not in latest_status(loop.diags, loop.drv.get_name()).message
+    # ... and when the stream stops, the watchdog trips
     assert loop.h.spin_until(lambda: "stale command" in latest_status(loop.diags, loop.drv.get_name()).message,
                              3.0)
     assert loop.drv.diagnostics.counters["watchdog_trips"] >= 1
     assert np.max(np.abs(np.array(loop.js[-1].position) - gamma)) < 1e-4  # holds where it is
     loop.drv.set_parameters([Parameter("command_timeout", value=0.0)])
+    loop.cmd.publish(joint_state(NAMES, gamma))
+    assert loop.h.spin_until(lambda: latest_status(loop.diags, loop.drv.get_name()).level == DiagnosticStatus.OK,
+                             3.0)
 
 
 def run_sim_time_driver(ticks: int, dt: float, command: np.ndarray) -> list[np.ndarray]:
