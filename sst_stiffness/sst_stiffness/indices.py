@@ -13,8 +13,9 @@ vertices) and the trapezoid rule in psi (nodes k * step including psi = 0 and th
 
 from __future__ import annotations
 
+import dataclasses
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,6 +35,25 @@ PSI_RANGE = (-math.pi / 3, math.pi / 3)
 """Default grid bounds in rad: the isotropic design's workspace (Figs. 4, 9 and 11 of the paper)."""
 
 CHUNK = 1 << 15
+TERMS = ("star", "links", "motors")
+"""Compliance terms C_s, C_l, C_m; ``terms=`` selects a subset (e.g. to see which member sets the KSI)."""
+MEASURES = ("sphere", "euler")
+"""GSI measures: sin(phi) dtheta dphi [dpsi] (area on the sphere) or dtheta dphi [dpsi] (uniform in the angles)."""
+
+
+def _constants(design: SSTDesign, material: Material, terms: Sequence[str]) -> KernelConstants:
+    k = kernel_constants(design, material)
+    bad = set(terms) - set(TERMS)
+    if bad or not terms:
+        raise ValueError(f"terms must be a non-empty subset of {TERMS}, got {tuple(terms)!r}")
+    changes = {}
+    if "star" not in terms:
+        changes.update(bend=0.0, tors=0.0)
+    if "links" not in terms:
+        changes.update(link_bend=0.0, link_axial=0.0)
+    if "motors" not in terms:
+        changes.update(motor=(0.0, 0.0, 0.0))
+    return dataclasses.replace(k, **changes) if changes else k
 
 
 def ksi(design: SSTDesign, R: ArrayLike, material: Material) -> np.ndarray:
@@ -51,8 +71,9 @@ class GSIResult:
     """Global stiffness index of a design and material on a grid.
 
     Attributes:
-        gsi_volume: GSI over the reachable (theta, phi, psi) volume, measure sin(phi) dtheta dphi dpsi.
-        gsi_psi0: GSI over the reachable psi = 0 slice, measure sin(phi) dtheta dphi.
+        gsi_volume: GSI over the reachable (theta, phi, psi) volume, measure sin(phi) dtheta dphi dpsi
+            (``measure="sphere"``) or dtheta dphi dpsi (``"euler"``).
+        gsi_psi0: GSI over the reachable psi = 0 slice, measure sin(phi) dtheta dphi (or dtheta dphi).
         step: grid step in rad (all three angles).
         points_volume, points_psi0: reachable grid points used.
         singular_points: reachable points where the model is singular (counted with eta_K = 0).
@@ -144,9 +165,13 @@ def _slice_ksi(k: KernelConstants, strokes: np.ndarray, theta: np.ndarray, phi: 
 
 
 def ksi_slice(design: SSTDesign, material: Material, psi: float, step: float = math.radians(1.0),
-              theta_range=THETA_RANGE, phi_range=PHI_RANGE) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """KSI map at one psi (Fig. 21): (theta (n_t,), phi (n_p,), ksi (n_t, n_p) with NaN where unreachable)."""
-    k = kernel_constants(design, material)
+              theta_range=THETA_RANGE, phi_range=PHI_RANGE, terms: Sequence[str] = TERMS
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """KSI map at one psi (Fig. 21): (theta (n_t,), phi (n_p,), ksi (n_t, n_p) with NaN where unreachable).
+
+    theta and phi are cell centres (rad) of a grid of spacing ~step; psi in rad.
+    """
+    k = _constants(design, material, terms)
     theta, phi, _, _, _ = angle_grid(step, theta_range, phi_range, (0.0, 0.0))
     ks, reach, _ = _slice_ksi(k, design.strokes, theta, phi, float(psi))
     ks = np.where(reach, ks, np.nan).reshape(theta.size, phi.size)
@@ -154,21 +179,28 @@ def ksi_slice(design: SSTDesign, material: Material, psi: float, step: float = m
 
 
 def gsi(design: SSTDesign, material: Material, step: float = math.radians(1.0), theta_range=THETA_RANGE,
-        phi_range=PHI_RANGE, psi_range=PSI_RANGE, progress: Callable[[int, int], None] | None = None) -> GSIResult:
+        phi_range=PHI_RANGE, psi_range=PSI_RANGE, *, measure: str = "sphere", terms: Sequence[str] = TERMS,
+        progress: Callable[[int, int], None] | None = None) -> GSIResult:
     """Global stiffness index (Eq. 88) over the psi = 0 slice and the whole reachable volume.
 
     Args:
         design, material: the manipulator.
         step: grid spacing in rad (default 1 deg: 90 x 90 x 121 points for the isotropic design).
         theta_range, phi_range, psi_range: grid bounds in rad (default: the isotropic workspace).
+        measure: ``"sphere"`` (sin(phi) dtheta dphi dpsi, Eq. 88 on the sphere; default) or ``"euler"``
+            (dtheta dphi dpsi, uniform in the angles).
+        terms: compliance terms to include (default all: C = C_s + C_l + C_m).
         progress: optional callback(done_slices, total_slices).
 
     Raises:
-        ValueError: bad step or material; or no reachable point on the grid.
+        ValueError: bad step, measure, terms or material; or no reachable point on the grid.
     """
-    k = kernel_constants(design, material)
+    if measure not in MEASURES:
+        raise ValueError(f"measure must be one of {MEASURES}, got {measure!r}")
+    k = _constants(design, material, terms)
     theta, phi, psi, w_tp, w_psi = angle_grid(step, theta_range, phi_range, psi_range)
-    sin_phi = np.broadcast_to(np.sin(phi), (theta.size, phi.size)).ravel()
+    wphi = np.sin(phi) if measure == "sphere" else np.ones_like(phi)
+    sin_phi = np.broadcast_to(wphi, (theta.size, phi.size)).ravel()
     num = den = 0.0
     num0 = den0 = 0.0
     n_vol = n0 = n_sing = 0
