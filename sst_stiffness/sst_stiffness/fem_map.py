@@ -7,7 +7,7 @@ spherical parallel manipulator", section 7.2) and the relative difference
     e = |dphi_FE - dphi_closed| / |dphi_closed|
 
 between the OpenSees model (:mod:`.fem_model`) and :func:`~sst_stiffness.compliance.deflection` is
-recorded; unreachable or singular orientations are NaN. One FE solve per reachable point.
+recorded; unreachable or singular orientations (and poses where OpenSees fails) are NaN. One FE solve per reachable point.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from sst_kinematics import SSTDesign, inverse_kinematics, rotation_zyz
 
 from .compliance import deflection
 from .errors import SingularConfigurationError
-from .fem_model import FEMOptions, solve_fem
+from .fem_model import FEMOptions, FEMSolveError, solve_fem
 from .material import Material
 
 
@@ -105,8 +105,9 @@ def fem_map(design: SSTDesign, material: Material, theta: ArrayLike, phi: ArrayL
         try:
             closed[k, j, i] = deflection(design, R, M, material)
             fem[k, j, i] = solve_fem(design, R, M, material, opt).rotation
-        except SingularConfigurationError:
+        except (SingularConfigurationError, FEMSolveError):  # singular pose: blank on the map
             closed[k, j, i] = np.nan
+            fem[k, j, i] = np.nan
         if progress is not None:
             progress()
     norm = np.linalg.norm(closed, axis=-1)

@@ -46,8 +46,13 @@ def _equilibrium(design: SSTDesign, R: np.ndarray) -> tuple[np.ndarray, object]:
     return G, ik
 
 
-def _quadrature_compliance(design: SSTDesign, R: np.ndarray, mat: Material, n_gauss: int = 24) -> np.ndarray:
-    """Castigliano compliance (3, 3) by quadrature of the bending/torsion/axial/motor energy."""
+def _quadrature_compliance(design: SSTDesign, R: np.ndarray, mat: Material, n_gauss: int = 24,
+                           kappa: float | None = None) -> np.ndarray:
+    """Castigliano compliance (3, 3) by quadrature of the bending/torsion/axial/motor energy.
+
+    With ``kappa`` the shear energy V^2 / (2 kappa G A) of branches and links and the axial energy
+    N^2 / (2 E A) of the branches are added (Timoshenko beams; the closed form omits both).
+    """
     G, ik = _equilibrium(design, R)
     r = design.radius
     E, Gm = mat.youngs_modulus, mat.shear_modulus
@@ -69,11 +74,18 @@ def _quadrature_compliance(design: SSTDesign, R: np.ndarray, mat: Material, n_ga
             Ht = np.outer(tan, tan) @ H
             Hb = H - Ht
             C += 0.5 * beta * wk * r * (Hb.T @ Hb / (E * bs.inertia) + Ht.T @ Ht / (Gm * bs.polar))
+            if kappa is not None:
+                Fa = np.outer(tan, tan) @ G[i]
+                Fv = G[i] - Fa
+                C += 0.5 * beta * wk * r * (Fa.T @ Fa / (E * bs.area) + Fv.T @ Fv / (kappa * Gm * bs.area))
         for xk, wk in zip(x, wq, strict=True):  # link: from (r - L) r_i to R_i
             q = (r - L) + 0.5 * L * (xk + 1.0)
             H = np.stack([np.cross(Ri - q * ik.r[i], G[i][:, k]) for k in range(3)], axis=1)
             Na = ik.r[i] @ G[i]
             C += 0.5 * L * wk * (H.T @ H / (E * ls.inertia) + np.outer(Na, Na) / (E * ls.area))
+            if kappa is not None:
+                Fv = G[i] - np.outer(ik.r[i], ik.r[i]) @ G[i]
+                C += 0.5 * L * wk * Fv.T @ Fv / (kappa * Gm * ls.area)
         tau = design.w[i] @ np.stack([np.cross(Ri, G[i][:, k]) for k in range(3)], axis=1)
         C += np.outer(tau, tau) / mat.motor_stiffness_array[i]
     return C
@@ -226,3 +238,18 @@ def test_branch_of_zero_length_at_the_workspace_boundary(design, steel):
     expected = _quadrature_compliance(design, R, steel) @ M
     res = solve_fem(design, R, M, steel, FEMOptions(n_elements=64, shear=False))
     assert np.linalg.norm(res.rotation - expected) <= 1e-3 * np.linalg.norm(expected)
+
+
+@pytest.mark.parametrize("pose", POSES[:3])
+def test_timoshenko_model_matches_quadrature_with_shear_and_axial_energy(design, steel, pose):
+    # the model of the Table II reproduction: shear on, Cowper's kappa for a solid circle
+    nu = steel.poisson_ratio
+    kappa = 6.0 * (1.0 + nu) / (7.0 + 6.0 * nu)
+    R = rotation_zyz(*pose)
+    M = 10.0 * R[:, 2]
+    with_shear = _quadrature_compliance(design, R, steel, kappa=kappa) @ M
+    without = _quadrature_compliance(design, R, steel) @ M
+    got = solve_fem(design, R, M, steel, FEMOptions(n_elements=64, shear=True)).rotation
+    gap = np.linalg.norm(with_shear - without)
+    assert gap > 1e-4 * np.linalg.norm(without)  # the shear/axial energy is visible ...
+    assert np.linalg.norm(got - with_shear) < 0.05 * gap  # ... and the FE model has it

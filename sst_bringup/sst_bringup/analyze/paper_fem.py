@@ -80,7 +80,7 @@ def render(results: dict[str, Any]) -> str:
         why = results.get("table2_fem_model", {}).get("unavailable", "not computed")
         return "\n".join(head + [f"  FE model unavailable: {why}"])
     lines = head + [
-        "  case | paper FEM [x y z] norm (mrad)      | our FEM [x y z] norm (mrad)        | vs paper |"
+        "  case | paper FEM x y z, norm (mrad) | our FEM x y z, norm (mrad)   | vs paper |"
         " closed form norm | FEM vs closed"]
     worst = 0.0
     for k, (row, (_pose, paper)) in enumerate(zip(rows, CASES, strict=True), start=1):
@@ -91,8 +91,8 @@ def render(results: dict[str, Any]) -> str:
         worst = max(worst, abs(rel_paper))
         p = " ".join(f"{1e3 * v:5.2f}" for v in paper[:3])
         o = " ".join(f"{1e3 * v:6.3f}" for v in d)
-        lines.append(f"   {k}   | {p}  {1e3 * paper[3]:5.2f}         | {o}  {1e3 * row['norm']:6.3f} |"
-                     f" {100 * rel_paper:+6.2f} % |     {1e3 * np.linalg.norm(cf):6.3f}       | {100 * rel_cf:6.3f} %")
+        lines.append(f"   {k}  | {p}  {1e3 * paper[3]:5.2f}      | {o}  {1e3 * row['norm']:6.3f} |"
+                     f" {100 * rel_paper:+6.2f} % |      {1e3 * np.linalg.norm(cf):6.3f}      | {100 * rel_cf:6.3f} %")
     verdict = "within" if worst <= TARGET else "NOT within"
     lines.append(f"  our FEM norms are {verdict} {100 * TARGET:.0f} % of the paper's FEM (worst {100 * worst:.2f} %);"
                  " the FE-closed form gap is the shear/axial energy the closed form neglects (docs/fem.md).")
