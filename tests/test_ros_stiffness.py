@@ -1,0 +1,195 @@
+"""stiffness_node over real DDS: deflection vs the library, tool-frame wrenches, bad input, parameters, KSI."""
+
+import math
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import QuaternionStamped, Vector3Stamped, WrenchStamped
+from rclpy.parameter import Parameter
+from scipy.spatial.transform import Rotation
+from sst_kinematics.rotations import matrix_to_quaternion, quaternion_to_matrix, rotation_zyz
+from sst_msgs_py.ros_testing import RosHarness, unique_name
+from sst_stiffness.nodes.stiffness_node import StiffnessNode
+from std_msgs.msg import Float64MultiArray
+
+from sst_kinematics import SSTDesign
+from sst_stiffness import Material, Section, SingularConfigurationError, compliance, deflection, ksi
+
+pytestmark = pytest.mark.ros
+
+DESIGN = SSTDesign.isotropic()
+MATERIAL = Material.steel_paper()
+TOOL_POINT = np.array([0.05, -0.02, 0.9])  # m, tool frame
+
+
+def wrench_msg(frame, force, torque, stamp_sec=0):
+    msg = WrenchStamped()
+    msg.header.frame_id = frame
+    msg.header.stamp.sec = stamp_sec
+    msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z = (float(x) for x in force)
+    msg.wrench.torque.x, msg.wrench.torque.y, msg.wrench.torque.z = (float(x) for x in torque)
+    return msg
+
+
+def orientation_msg(q, frame="sst_base"):
+    msg = QuaternionStamped()
+    msg.header.frame_id = frame
+    msg.quaternion.x, msg.quaternion.y, msg.quaternion.z, msg.quaternion.w = (float(x) for x in q)
+    return msg
+
+
+@pytest.fixture(scope="module")
+def rig():
+    with RosHarness() as h:
+        node = h.add(StiffnessNode(unique_name("stiffness_node"), context=h.context, parameter_overrides=[
+            Parameter("tool_point", value=TOOL_POINT.tolist()), Parameter("publish_on_orientation", value=False)]))
+        ns = type("Rig", (), {})()
+        ns.h, ns.node = h, node
+        ns.defl = h.collect(Vector3Stamped, "deflection")
+        ns.loaded = h.collect(QuaternionStamped, "deflected_orientation")
+        ns.K = h.collect(Float64MultiArray, "stiffness_matrix")
+        ns.diags = h.collect(DiagnosticArray, "/diagnostics")
+        ns.orient = h.publisher(QuaternionStamped, "measured_orientation")
+        ns.wrench = h.publisher(WrenchStamped, "wrench")
+        assert h.wait_for_subscribers(ns.orient, 1)
+        assert h.wait_for_subscribers(ns.wrench, 1)
+        assert h.wait_for_publishers("deflection", 1)
+        yield ns
+
+
+def set_orientation(rig, R) -> np.ndarray:
+    """Publish R as the measured orientation; returns the rotation the node sees (from the sent quaternion)."""
+    q = matrix_to_quaternion(R)
+    before = rig.node.diagnostics.counters["orientations_received"]
+    rig.orient.publish(orientation_msg(q))
+    assert rig.h.spin_until(lambda: rig.node.diagnostics.counters["orientations_received"] > before, 3.0)
+    return quaternion_to_matrix(q / np.linalg.norm(q))
+
+
+def send_wrench(rig, msg, expect_output=True):
+    n = len(rig.defl)
+    rig.wrench.publish(msg)
+    if expect_output:
+        assert rig.h.spin_until(lambda: len(rig.defl) > n and len(rig.loaded) > n and len(rig.K) > n, 3.0)
+        rig.h.spin_for(0.05)
+        assert len(rig.defl) == n + 1, "exactly one deflection per wrench"
+        return rig.defl[-1], rig.loaded[-1], rig.K[-1]
+    rig.h.spin_for(0.3)
+    assert len(rig.defl) == n, "a rejected wrench must not produce a deflection"
+    return None
+
+
+def vec(msg):
+    return np.array([msg.vector.x, msg.vector.y, msg.vector.z])
+
+
+def check_outputs(out, R, M, material=MATERIAL, stamp_sec=None):
+    d_msg, q_msg, k_msg = out
+    expected = deflection(DESIGN, R, M, material)  # the batched library path, not the node's scalar one
+    assert np.max(np.abs(vec(d_msg) - expected)) < 1e-12
+    assert d_msg.header.frame_id == "sst_base" and q_msg.header.frame_id == "sst_base"
+    if stamp_sec is not None:
+        assert d_msg.header.stamp.sec == stamp_sec
+    # loaded orientation Exp(delta phi) R, composed independently with scipy
+    want = (Rotation.from_rotvec(expected) * Rotation.from_matrix(R)).as_quat()
+    got = np.array([q_msg.quaternion.x, q_msg.quaternion.y, q_msg.quaternion.z, q_msg.quaternion.w])
+    assert min(np.linalg.norm(got - want), np.linalg.norm(got + want)) < 1e-12
+    dims = k_msg.layout.dim
+    assert [(d.size, d.stride) for d in dims] == [(3, 9), (3, 3)] and k_msg.layout.data_offset == 0
+    K = np.array(k_msg.data).reshape(3, 3)
+    K_lib = np.linalg.inv(compliance(DESIGN, R, material))
+    assert np.allclose(K, K_lib, rtol=1e-9, atol=0.0)
+    return expected
+
+
+def test_base_frame_wrench_matches_library_deflection(rig):
+    R = set_orientation(rig, rotation_zyz(0.9, 1.0, 0.2))
+    force, torque = np.array([20.0, 5.0, -10.0]), np.array([3.0, -7.0, 12.0])
+    out = send_wrench(rig, wrench_msg("sst_base", force, torque, stamp_sec=17))
+    M = torque + np.cross(R @ TOOL_POINT, force)  # moment of the force about O added
+    d = check_outputs(out, R, M, stamp_sec=17)
+    assert np.linalg.norm(d) > 1e-4  # a real load, not a trivially small one
+
+
+def test_tool_frame_wrench_is_rotated_by_the_measured_orientation(rig):
+    R = set_orientation(rig, rotation_zyz(0.6, 0.8, -0.3))
+    force_t, torque_t = np.array([0.0, 30.0, 4.0]), np.array([-5.0, 2.0, 9.0])
+    out = send_wrench(rig, wrench_msg("sst_tool", force_t, torque_t))
+    M = R @ torque_t + np.cross(R @ TOOL_POINT, R @ force_t)
+    check_outputs(out, R, M)
+    # same wrench in the base frame gives a different deflection: the rotation really is applied
+    assert np.linalg.norm(vec(out[0]) - deflection(DESIGN, R, torque_t + np.cross(TOOL_POINT, force_t),
+                                                    MATERIAL)) > 1e-6
+
+
+@pytest.mark.parametrize("frame, force, torque, reason", [
+    ("sst_base", (0.0, 0.0, 0.0), (math.nan, 0.0, 1.0), "nan"),
+    ("sst_base", (math.inf, 0.0, 0.0), (0.0, 0.0, 1.0), "nan"),
+    ("sst_base", (0.0, 0.0, 0.0), (0.0, 1e9, 0.0), "too_large"),
+    ("sst_base", (0.0, 0.0, 5e5), (0.0, 0.0, 0.0), "too_large"),
+    ("world", (0.0, 0.0, 0.0), (1.0, 2.0, 3.0), "unknown_frame"),
+    ("", (0.0, 0.0, 0.0), (1.0, 2.0, 3.0), "unknown_frame"),
+])
+def test_bad_wrench_rejected_counted_then_good_one_handled(rig, frame, force, torque, reason):
+    R = set_orientation(rig, rotation_zyz(0.785, 0.955, 0.1))
+    before = rig.node.diagnostics.rejections[reason]
+    send_wrench(rig, wrench_msg(frame, force, torque), expect_output=False)
+    assert rig.node.diagnostics.rejections[reason] == before + 1
+    good = np.array([1.0, -2.0, 4.0])
+    out = send_wrench(rig, wrench_msg("sst_base", (0.0, 0.0, 0.0), good))
+    check_outputs(out, R, good)
+
+
+def test_singular_configuration_reported_not_crashing(rig):
+    # E at the base vertex v1 = x: [r1 r2 r3] is singular there
+    R_sing = rotation_zyz(0.0, math.pi / 2, 0.0)
+    with pytest.raises(SingularConfigurationError):
+        compliance(DESIGN, R_sing, MATERIAL)
+    set_orientation(rig, R_sing)
+    before = rig.node.diagnostics.rejections["singular"]
+    send_wrench(rig, wrench_msg("sst_base", (0.0, 0.0, 0.0), (1.0, 1.0, 1.0)), expect_output=False)
+    assert rig.node.diagnostics.rejections["singular"] == before + 1
+    R = set_orientation(rig, rotation_zyz(0.7, 0.9, 0.0))
+    check_outputs(send_wrench(rig, wrench_msg("sst_base", (0.0, 0.0, 0.0), (1.0, 1.0, 1.0))), R, np.ones(3))
+
+
+def test_bad_measured_orientation_rejected(rig):
+    for q, frame, reason in (((0.0, 0.0, 0.0, 0.0), "sst_base", "zero_quaternion"),
+                             ((0.0, 0.0, 0.0, 1.2), "sst_base", "not_normalised"),
+                             ((0.0, 0.0, 0.0, 1.0), "sst_tool", "wrong_frame")):
+        before = rig.node.diagnostics.rejections[reason]
+        rig.orient.publish(orientation_msg(q, frame))
+        assert rig.h.spin_until(lambda r=reason, b=before: rig.node.diagnostics.rejections[r] == b + 1, 3.0)
+
+
+def test_material_parameters_validated_whole(rig):
+    node = rig.node
+    for name, value in (("material.poisson_ratio", 0.6), ("material.motor_stiffness", [1e6, 1e6]),
+                        ("material.youngs_modulus", -1.0), ("material.branch_diameter", 0.0)):
+        old = node.get_parameter(name).value
+        result = node.set_parameters([Parameter(name, value=value)])[0]
+        assert not result.successful and result.reason
+        assert list(np.atleast_1d(node.get_parameter(name).value)) == list(np.atleast_1d(old))
+    assert node.set_parameters([Parameter("material.youngs_modulus", value=70e9),
+                                Parameter("material.link_diameter", value=0.03)])[0].successful
+    try:
+        softer = MATERIAL.replace(youngs_modulus=70e9, link_section=Section(0.03))
+        R = set_orientation(rig, rotation_zyz(0.8, 0.9, 0.05))
+        torque = np.array([2.0, 3.0, -1.0])
+        out = send_wrench(rig, wrench_msg("sst_base", (0.0, 0.0, 0.0), torque))
+        check_outputs(out, R, torque, material=softer)
+    finally:
+        node.set_parameters([Parameter("material.youngs_modulus", value=MATERIAL.youngs_modulus),
+                             Parameter("material.link_diameter", value=0.02)])
+
+
+def test_diagnostics_carry_ksi_and_rejections(rig):
+    R = set_orientation(rig, rotation_zyz(0.785, 0.955, 0.0))
+    n = len(rig.diags)
+    assert rig.h.spin_until(lambda: any(s.name.startswith(rig.node.get_name() + ":")
+                                        for d in rig.diags[n:] for s in d.status), 3.0)
+    status = [s for d in rig.diags[n:] for s in d.status if s.name.startswith(rig.node.get_name() + ":")][-1]
+    values = {kv.key: kv.value for kv in status.values}
+    assert abs(float(values["ksi"]) - float(ksi(DESIGN, R, MATERIAL))) < 1e-12
+    assert int(values["rejected.unknown_frame"]) >= 2 and int(values["rejected.nan"]) >= 2
