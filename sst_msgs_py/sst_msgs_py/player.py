@@ -31,6 +31,7 @@ from typing import Any
 
 import rclpy
 from rclpy.duration import Duration
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -210,6 +211,21 @@ class Player:
         stats = PlayStats(counts={self.remap.get(n, n): 0 for n in self.selected})
         out_names = {n: self.remap.get(n, n) for n in self.selected}
         t_begin = time.perf_counter()
+        try:
+            self._play_passes(stats, out_names, ok)
+        except KeyboardInterrupt:  # Ctrl-C: stop where we are, report what was published
+            pass
+        for pub in self._publishers.values():
+            if pub.qos_profile.reliability == ReliabilityPolicy.RELIABLE:
+                try:
+                    pub.wait_for_all_acked(Duration(seconds=2))
+                except Exception:  # context shut down by the signal: nothing left to wait for
+                    break
+        stats.wall_time = time.perf_counter() - t_begin
+        return stats
+
+
+    def _play_passes(self, stats: PlayStats, out_names: dict[str, str], ok: Callable[[], bool]) -> None:
         start_ns = self.bag.start_ns
         while ok():
             t0 = time.perf_counter()
@@ -222,7 +238,7 @@ class Player:
                 self._publish_clock(start_ns)
             for msg in self.bag.messages(self.selected):
                 if not ok():
-                    break
+                    return
                 if not self.fast:
                     target = t0 + (msg.log_time_ns - start_ns) / 1e9 / self.rate
                     self._wait_until(target, bag_of, ok)
@@ -233,12 +249,27 @@ class Player:
                 stats.counts[out_names[msg.topic]] += 1
             stats.loops += 1
             if not self.loop:
-                break
-        for pub in self._publishers.values():
-            if pub.qos_profile.reliability == ReliabilityPolicy.RELIABLE:
-                pub.wait_for_all_acked(Duration(seconds=2))
-        stats.wall_time = time.perf_counter() - t_begin
-        return stats
+                return
+
+def split_ros_args(args: list[str]) -> tuple[list[str], list[str]]:
+    """Split ``args`` into own arguments and the ``--ros-args ... [--]`` sections (kept for rclpy).
+
+    Unlike rclpy's ``remove_ros_args`` this keeps bare ``FROM:=TO`` tokens (``--remap`` values).
+    """
+    own: list[str] = []
+    ros: list[str] = []
+    inside = False
+    for token in args:
+        if token == "--ros-args":
+            inside = True
+            ros.append(token)
+        elif inside and token == "--":
+            inside = False
+        elif inside:
+            ros.append(token)
+        else:
+            own.append(token)
+    return own, ros
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -262,17 +293,16 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(args: list[str] | None = None) -> int:
     """Console script ``sst_play``."""
-    from rclpy.utilities import remove_ros_args
-
     argv = sys.argv if args is None else ["sst_play", *args]
-    ns = build_parser().parse_args(remove_ros_args(argv)[1:])
+    own, ros = split_ros_args(argv[1:])
+    ns = build_parser().parse_args(own)
     try:
         bag = BagReader(ns.bag)
         remap = parse_remaps(ns.remap)
     except BagError as exc:
         print(f"sst_play: error: {exc}", file=sys.stderr)
         return 1
-    rclpy.init(args=argv)
+    rclpy.init(args=["sst_play", *ros])
     node = None
     status = 0
     try:
@@ -293,8 +323,8 @@ def main(args: list[str] | None = None) -> int:
     except BagError as exc:
         print(f"sst_play: error: {exc}", file=sys.stderr)
         status = 1
-    except KeyboardInterrupt:
-        status = 130
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
     finally:
         if node is not None:
             node.destroy_node()
