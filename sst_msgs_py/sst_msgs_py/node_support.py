@@ -10,13 +10,16 @@
   the node's state, its counters and its rejected inputs by reason; logs each
   rejection with a per-reason throttle.
 * :func:`run_node`: the ``main()`` body of every node: init, spin with
-  ``spin_once(timeout_sec=...)``, clean exit on SIGINT/SIGTERM.
+  ``spin_once(timeout_sec=...)``, clean exit on SIGINT/SIGTERM
+  (:func:`install_stop_signals`, :func:`spin_until_stopped` for custom mains).
 """
 
 from __future__ import annotations
 
 import math
+import signal
 import sys
+import threading
 import time
 from collections import Counter
 from collections.abc import Callable, Iterable, Mapping, Sequence
@@ -26,9 +29,12 @@ from typing import Any
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy._rclpy_pybind11 import RCLError
+from rclpy.context import Context
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 
 from . import qos
 from .conversions import key_values
@@ -286,22 +292,53 @@ def level_byte(level: int) -> bytes:
 
 # --------------------------------------------------------------------------- main()
 
+def install_stop_signals() -> threading.Event:
+    """Make SIGINT and SIGTERM set (and return) an Event instead of raising or shutting rclpy down.
+
+    The spin loop checks the event between ``spin_once`` calls, so the context stays
+    valid until the loop exits: no callback ever runs on a shut-down context.
+    """
+    stop = threading.Event()
+
+    def _handler(signum: int, frame: object) -> None:
+        stop.set()
+
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, _handler)
+    return stop
+
+
+def spin_until_stopped(executor: Executor, stop: threading.Event, context: Context | None = None,
+                       spin_period_s: float = 0.1) -> None:
+    """``executor.spin_once(timeout_sec=spin_period_s)`` until ``stop`` is set or the context shuts down."""
+    while not stop.is_set() and rclpy.ok(context=context):
+        try:
+            executor.spin_once(timeout_sec=spin_period_s)
+        except (KeyboardInterrupt, ExternalShutdownException):
+            return
+        except RCLError:
+            if rclpy.ok(context=context):
+                raise
+            return
+
+
 def run_node(factory: Callable[[], Node], args: list[str] | None = None, spin_period_s: float = 0.1) -> int:
     """Init rclpy, build the node, spin until SIGINT/SIGTERM, shut down; returns the exit status.
 
-    Spins with ``spin_once(timeout_sec=spin_period_s)`` so a signal is noticed
-    within that period. An invalid parameter (e.g. from ``--params-file``) is
-    reported on stderr with the reason and gives exit status 2.
+    SIGINT and SIGTERM stop the spin loop within ``spin_period_s`` (see
+    :func:`install_stop_signals`); an external shutdown of the context also ends it.
+    An invalid parameter (e.g. from ``--params-file``) is reported on stderr with
+    the reason and gives exit status 2.
     """
-    rclpy.init(args=args)
+    stop = install_stop_signals()
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     executor = SingleThreadedExecutor()
     status = 0
     try:
         node = factory()
         executor.add_node(node)
-        while rclpy.ok():
-            executor.spin_once(timeout_sec=spin_period_s)
+        spin_until_stopped(executor, stop, spin_period_s=spin_period_s)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (InvalidParameterValueException, InvalidParameterTypeException, ValueError) as exc:

@@ -1,0 +1,112 @@
+"""The nodes as separate processes (their console scripts): talk over DDS, stop on SIGINT/SIGTERM."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import Quaternion, QuaternionStamped
+from sensor_msgs.msg import JointState
+from sst_msgs_py.ros_testing import RosHarness
+
+from sst_kinematics import SSTDesign, inverse_kinematics, matrix_to_quaternion, rotation_zyz
+
+pytestmark = pytest.mark.ros
+
+ROOT = Path(__file__).resolve().parents[1]
+BIN = Path(sys.executable).parent
+PARAMS = ROOT / "sst_bringup" / "config" / "isotropic.yaml"
+
+
+def start(exe: str, ns: str, *extra: str) -> subprocess.Popen:
+    cmd = [str(BIN / exe), "--ros-args", "--params-file", str(PARAMS), "-r", f"__ns:=/{ns}", *extra]
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=os.environ.copy())
+
+
+def stop(proc: subprocess.Popen, sig: int, limit: float = 2.0) -> tuple[float, str]:
+    t0 = time.monotonic()
+    proc.send_signal(sig)
+    try:
+        _, err = proc.communicate(timeout=limit + 3.0)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.communicate()
+        pytest.fail(f"process ignored signal {sig}")
+    return time.monotonic() - t0, err
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_ik_node_process_commands_and_stops_on_signal(sig):
+    ns = f"proc_ik_{os.getpid()}_{int(sig)}"
+    proc = start("ik_node", ns)
+    try:
+        with RosHarness() as h:
+            cmds = h.collect(JointState, f"/{ns}/actuator_commands")
+            pub = h.publisher(Quaternion, f"/{ns}/target_orientation")
+            assert h.wait_for_subscribers(pub, timeout=15.0), proc.stderr.read() if proc.poll() is not None else ""
+            assert h.wait_for_publishers(f"/{ns}/actuator_commands", timeout=5.0)
+            h.spin_for(0.3)
+            R = rotation_zyz(0.8, 0.9, 0.05)
+            q = matrix_to_quaternion(R)
+            pub.publish(Quaternion(x=q[0], y=q[1], z=q[2], w=q[3]))
+            assert h.spin_until(lambda: len(cmds) == 1, 5.0)
+            h.spin_for(0.2)
+            assert len(cmds) == 1
+            expected = inverse_kinematics(SSTDesign.isotropic(), R).gamma
+            assert np.max(np.abs(np.array(cmds[0].position) - expected)) < 1e-12
+    finally:
+        elapsed, err = stop(proc, sig)
+    assert proc.returncode == 0, err
+    assert elapsed < 2.0
+    assert "Traceback" not in err
+
+
+@pytest.mark.parametrize(("exe", "sig"), [("motor_driver_node", signal.SIGINT), ("motor_driver_node", signal.SIGTERM),
+                                          ("fk_node", signal.SIGTERM), ("viz_node", signal.SIGINT)],
+                         ids=["motor_driver_node-SIGINT", "motor_driver_node-SIGTERM", "fk_node-SIGTERM",
+                              "viz_node-SIGINT"])
+def test_other_nodes_run_as_processes_and_stop_on_signal(exe, sig):
+    """The 500 Hz driver is stopped while it publishes: no callback may run on a dead context."""
+    ns = f"proc_{exe}_{os.getpid()}_{int(sig)}"
+    proc = start(exe, ns)
+    try:
+        with RosHarness() as h:
+            if exe == "motor_driver_node":
+                js = h.collect(JointState, f"/{ns}/joint_states")
+                assert h.spin_until(lambda: len(js) >= 20, 15.0), "no joint_states from the driver process"
+                home = inverse_kinematics(SSTDesign.isotropic(),
+                                          rotation_zyz(*SSTDesign.isotropic().home_orientation_zyz)).gamma
+                assert np.max(np.abs(np.array(js[-1].position) - home)) < 1e-5
+            elif exe == "fk_node":
+                meas = h.collect(QuaternionStamped, f"/{ns}/measured_orientation")
+                pub = h.publisher(JointState, f"/{ns}/joint_states")
+                assert h.wait_for_subscribers(pub, timeout=15.0)
+                h.spin_for(0.3)
+                R = rotation_zyz(0.7, 0.8, 0.0)
+                gamma = inverse_kinematics(SSTDesign.isotropic(), R).gamma
+                pub.publish(JointState(name=["gamma_1", "gamma_2", "gamma_3"], position=gamma.tolist()))
+                assert h.spin_until(lambda: len(meas) == 1, 5.0)
+                q = meas[0].quaternion
+                qe = matrix_to_quaternion(R)
+                assert abs(abs(np.dot([q.x, q.y, q.z, q.w], qe)) - 1.0) < 1e-12
+            else:
+                assert h.wait_for_publishers(f"/{ns}/markers", timeout=15.0)
+    finally:
+        elapsed, err = stop(proc, sig)
+    assert proc.returncode == 0, err
+    assert elapsed < 2.0
+    assert "Traceback" not in err
+
+
+def test_invalid_params_file_is_refused_with_the_reason(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("/**:\n  ros__parameters:\n    min_kci: 1.5\n    design:\n      alpha: [1.0, 1.0, 1.0]\n")
+    proc = subprocess.run([str(BIN / "ik_node"), "--ros-args", "--params-file", str(bad)], capture_output=True,
+                          text=True, timeout=20, env=os.environ.copy())
+    assert proc.returncode == 2
+    assert "invalid parameters" in proc.stderr and "min_kci" in proc.stderr
+    assert "Traceback" not in proc.stderr
