@@ -200,7 +200,7 @@ def plot_atlas(atlas: Atlas, path: str, *, measure: str = "euler") -> None:
     fig.suptitle(f"3-RRR atlas, beta1 = {np.degrees(atlas.beta1):.1f} deg, beta2 = {np.degrees(atlas.beta2):.1f} deg "
                  f"(W-Frobenius norm, {measure} measure, mode {mode}, grid {atlas.grid}; blank = outside Eq. 2)",
                  fontsize=10)
-    fig.savefig(path, dpi=80)
+    fig.savefig(path, dpi=72)
     plt.close(fig)
 
 
@@ -257,7 +257,7 @@ def plot_direction_maps(design: RRRDesign, path: str, *, grid: EulerGrid | None 
     a1, a2, b1, b2 = design.degrees()
     fig.suptitle(f"3-RRR alpha1={a1:.0f}, alpha2={a2:.0f}, beta1={b1:.0f}, beta2={b2:.0f} deg: "
                  f"mean over phi3 ({grid.n3} samples), W-Frobenius norm", fontsize=10)
-    fig.savefig(path, dpi=80)
+    fig.savefig(path, dpi=72)
     plt.close(fig)
 
     def stats(Z: np.ndarray) -> dict[str, float]:

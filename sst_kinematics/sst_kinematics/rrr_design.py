@@ -18,7 +18,7 @@ Ranges (Eq. 1): 0 <= beta1 <= pi/2, 0 < beta2 <= pi/2, 0 < alpha1, alpha2 < pi (
 closed ends 0 and pi of Eq. 1 make the dyad degenerate and are excluded). Eq. 2 (the
 assembly condition) is garbled in the paper as printed; we use the condition it
 states in its first line and what the dyad needs: at some coaxial pose R = Rz(psi)
-the angle d = angle(u_i, v_i), which spans [|beta1 - beta2|, beta1 + beta2], must
+the angle d = angle(u_i, v_i), which spans [|beta1 - beta2|, beta1 + beta2], can
 lie strictly inside the closure interval [|alpha1 - alpha2|, min(alpha1 + alpha2,
 2 pi - alpha1 - alpha2)] of the spherical dyad u_i - w_i - v_i. See docs/rrr.md.
 """
@@ -48,10 +48,14 @@ def coaxial_interval(beta1: float, beta2: float) -> tuple[float, float]:
 
 
 def assembly_margin(alpha1: float, alpha2: float, beta1: float, beta2: float) -> float:
-    """Width in rad of closure_interval & coaxial_interval (our reading of Eq. 2: must be > 0)."""
+    """Our reading of Eq. 2, > 0 iff some coaxial pose closes every leg away from a leg singularity.
+
+    That is, the open closure interval (a_lo, a_hi) meets the closed coaxial interval [b_lo, b_hi]:
+    min(a_hi - b_lo, b_hi - a_lo, a_hi - a_lo) > 0 (rad). beta1 = 0 makes [b_lo, b_hi] a point.
+    """
     a_lo, a_hi = closure_interval(alpha1, alpha2)
     b_lo, b_hi = coaxial_interval(beta1, beta2)
-    return min(a_hi, b_hi) - max(a_lo, b_lo)
+    return min(a_hi - b_lo, b_hi - a_lo, a_hi - a_lo)
 
 
 def check_ranges(alpha1: float, alpha2: float, beta1: float, beta2: float) -> None:

@@ -18,7 +18,7 @@ from sst_kinematics.rrr_kinematics import (
 )
 
 DESIGNS = [RRRDesign.agile_eye(), RRRDesign.from_degrees(90, 90, 60, 45), RRRDesign.from_degrees(70, 100, 40, 70),
-           RRRDesign.from_degrees(60, 50, 30, 80)]
+           RRRDesign.from_degrees(60, 50, 30, 80), RRRDesign.from_degrees(60, 80, 0, 45)]
 
 
 def near_home(n, scale, seed):
@@ -102,7 +102,9 @@ def test_modes_are_distinct_solutions():
 @pytest.mark.parametrize("design", DESIGNS)
 @pytest.mark.parametrize("mode", ["+++", "-+-"])
 def test_inverse_jacobian_matches_finite_differences(design, mode):
-    R = near_home(5, 0.25, 3)
+    R = near_home(8, 0.25, 3)
+    R = R[inverse_kinematics(design, R, mode).reachable][:5]
+    assert len(R) >= 3
     M = inverse_jacobian(design, R, mode)
     h = 1e-6
     for k in range(3):
@@ -129,7 +131,8 @@ def test_fk_inverts_ik(design, mode):
     R = near_home(50, 0.3, 5)
     sol = inverse_kinematics(design, R, mode)
     # FK is well posed away from parallel singularities: keep poses whose J^-1 is well conditioned
-    ok = sol.reachable & (np.linalg.cond(inverse_jacobian(design, R, mode)) < 10.0)
+    M = np.nan_to_num(inverse_jacobian(design, R, mode), nan=0.0, posinf=0.0, neginf=0.0)
+    ok = sol.reachable & (np.linalg.cond(M) < 10.0)
     assert ok.sum() >= 10
     R0 = near_home(int(ok.sum()), 0.05, 6) @ R[ok]
     fk = forward_kinematics(design, sol.theta[ok], R0)
