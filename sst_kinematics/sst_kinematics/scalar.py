@@ -199,8 +199,8 @@ def _generate(legs: tuple, lo: tuple, hi: tuple) -> dict:
     for i in range(3):
         viol.append(f"    e{i} = g{i} - {lo[i]!r} if g{i} < {lo[i]!r} else (g{i} - {hi[i]!r} if g{i} > {hi[i]!r} else 0.0)")
         viol.append(f"    if -{STROKE_TOL!r} <= e{i} <= {STROKE_TOL!r}:\n        e{i} = 0.0")
-    finish = ["    return _ScalarIK((g0, g1, g2), (e0, e1, e2), e0 == 0.0 and e1 == 0.0 and e2 == 0.0,",
-              "                     _kci((n00, n01, n02), (n10, n11, n12), (n20, n21, n22), c0, c1, c2, h0, h1, h2),",
+    finish = [_KCI_SRC.rstrip("\n"),
+              "    return _ScalarIK((g0, g1, g2), (e0, e1, e2), e0 == 0.0 and e1 == 0.0 and e2 == 0.0, kci,",
               f"                     side0 >= -{ASSEMBLY_TOL!r} * sqrt(h0) and side1 >= -{ASSEMBLY_TOL!r} * sqrt(h1)"
               f" and side2 >= -{ASSEMBLY_TOL!r} * sqrt(h2))"]
     ik_body = "\n".join(ik_lines) + "\n    return (g0, g1, g2)\n"
@@ -209,7 +209,7 @@ def _generate(legs: tuple, lo: tuple, hi: tuple) -> dict:
            + "def gamma_quat(x, y, z, w):\n" + _QUAT_PROLOGUE + ik_body
            + "def solve_cols(ex0, ex1, ex2, ey0, ey1, ey2):\n" + solve_body
            + "def solve_quat(x, y, z, w):\n" + _QUAT_PROLOGUE + solve_body)
-    ns: dict = {"atan2": math.atan2, "sqrt": math.sqrt, "_INF": math.inf, "_ScalarIK": ScalarIK, "_kci": _kci_from_normals}
+    ns: dict = dict(_KCI_NS, atan2=math.atan2, _INF=math.inf, _ScalarIK=ScalarIK)
     exec(compile(src, "<sst_kinematics.scalar generated>", "exec"), ns)
     ns["__source__"] = src
     return ns
@@ -386,54 +386,59 @@ def _orthonormalise(ex: Vec3, ey: Vec3) -> tuple[Vec3, Vec3]:
     return ex, (ey[0] / ny, ey[1] / ny, ey[2] / ny)
 
 
-_SQRT3 = math.sqrt(3.0)
-
-
-def _kci_from_normals(n1: Vec3, n2: Vec3, n3: Vec3, c1: float, c2: float, c3: float,
-                      h1: float, h2: float, h3: float) -> float:
-    """KCI from h_i n_i, h_i c_i and h_i^2 (see :mod:`.conditioning`): closed-form eigenvalues."""
-    d12 = n1[0] * n2[0] + n1[1] * n2[1] + n1[2] * n2[2]
-    d13 = n1[0] * n3[0] + n1[1] * n3[1] + n1[2] * n3[2]
-    d23 = n2[0] * n3[0] + n2[1] * n3[1] + n2[2] * n3[2]
-    detn = (n1[0] * (n2[1] * n3[2] - n2[2] * n3[1]) + n1[1] * (n2[2] * n3[0] - n2[0] * n3[2])
-            + n1[2] * (n2[0] * n3[1] - n2[1] * n3[0]))
-    c123 = c1 * c2 * c3
-    det = (c123 * c123 * detn) ** 2
-    a11 = h1 * (c2 * c3) ** 2
-    a22 = h2 * (c1 * c3) ** 2
-    a33 = h3 * (c1 * c2) ** 2
-    a12 = d12 * c1 * c2 * (c3 * c3)
-    a13 = d13 * c1 * c3 * (c2 * c2)
-    a23 = d23 * c2 * c3 * (c1 * c1)
-    lmin, lmax = _eig_min_max(a11, a22, a33, a12, a13, a23, det)
-    if not lmax > 0.0:
-        return 0.0
-    k = lmin / lmax
-    if not k > 0.0:
-        return 0.0
-    return math.sqrt(k) if k < 1.0 else 1.0
-
-
-def _eig_min_max(a11: float, a22: float, a33: float, a12: float, a13: float, a23: float,
-                 det: float) -> tuple[float, float]:
-    """Scalar twin of :func:`sst_kinematics.eigen3.symmetric_eigvals_3x3` (same operations)."""
+_KCI_SRC = """
+    d01 = n00 * n10 + n01 * n11 + n02 * n12
+    d02 = n00 * n20 + n01 * n21 + n02 * n22
+    d12 = n10 * n20 + n11 * n21 + n12 * n22
+    detn = (n00 * (n11 * n22 - n12 * n21) + n01 * (n12 * n20 - n10 * n22) + n02 * (n10 * n21 - n11 * n20))
+    c01 = c0 * c1
+    c02 = c0 * c2
+    c12 = c1 * c2
+    q2 = c01 * c2
+    det = q2 * q2 * detn
+    det = det * det
+    a11 = h0 * (c12 * c12)
+    a22 = h1 * (c02 * c02)
+    a33 = h2 * (c01 * c01)
+    a12 = d01 * c01 * (c2 * c2)
+    a13 = d02 * c02 * (c1 * c1)
+    a23 = d12 * c12 * (c0 * c0)
     tr = a11 + a22 + a33
-    q = tr * (1.0 / 3.0)
-    b11, b22, b33 = a11 - q, a22 - q, a33 - q
-    s12, s13, s23 = a12 * a12, a13 * a13, a23 * a23
-    p2 = (b11 * b11 + b22 * b22 + b33 * b33 + 2.0 * (s12 + s13 + s23)) * (1.0 / 6.0)
-    p = math.sqrt(p2)
+    q = tr * 0.3333333333333333
+    b11 = a11 - q
+    b22 = a22 - q
+    b33 = a33 - q
+    s12 = a12 * a12
+    s13 = a13 * a13
+    s23 = a23 * a23
+    p2 = (b11 * b11 + b22 * b22 + b33 * b33 + 2.0 * (s12 + s13 + s23)) * 0.16666666666666666
+    p = sqrt(p2)
     detb = b11 * (b22 * b33 - s23) - a12 * (a12 * b33 - a23 * a13) + a13 * (a12 * a23 - b22 * a13)
     minors = (a11 * a22 - s12) + (a11 * a33 - s13) + (a22 * a33 - s23)
     rr = detb / max(2.0 * p * p2, 1e-300)
     rr = -1.0 if rr < -1.0 else (1.0 if rr > 1.0 else rr)
-    c = math.cos(math.acos(rr) * (1.0 / 3.0))
-    sn = math.sqrt(max(1.0 - c * c, 0.0))
-    lmax = q + 2.0 * p * c
-    lmin_t = q - p * (c + _SQRT3 * sn)
-    pair = minors - lmin_t * (tr - lmin_t)
-    lmin = det / pair if pair > _PAIR_MIN * (tr * tr) else lmin_t
-    return lmin, lmax
+    cc = cos(acos(rr) * 0.3333333333333333)
+    sn = sqrt(max(1.0 - cc * cc, 0.0))
+    lmax = q + 2.0 * p * cc
+    lmin = q - p * (cc + _SQRT3 * sn)
+    pair = minors - lmin * (tr - lmin)
+    if pair > _PAIR_MIN * (tr * tr):
+        lmin = det / pair
+    if lmax > 0.0 and lmin > 0.0:
+        kci = lmin / lmax
+        kci = sqrt(kci) if kci < 1.0 else 1.0
+    else:
+        kci = 0.0
+"""
+"""KCI from h_i n_i, h_i c_i and h_i^2 (names n{leg}{k}, c{leg}, h{leg}; see :mod:`.conditioning`):
+the scalar twin of :func:`sst_kinematics.eigen3.symmetric_eigvals_3x3` (same operations)."""
+
+_KCI_NS: dict = {"sqrt": math.sqrt, "cos": math.cos, "acos": math.acos, "_SQRT3": math.sqrt(3.0),
+                 "_PAIR_MIN": _PAIR_MIN}
+exec(compile("def _kci_from_normals(n0, n1, n2, c0, c1, c2, h0, h1, h2):\n"
+             "    n00, n01, n02 = n0\n    n10, n11, n12 = n1\n    n20, n21, n22 = n2\n" + _KCI_SRC
+             + "    return kci\n", "<sst_kinematics.scalar kci>", "exec"), _KCI_NS)
+_kci_from_normals = _KCI_NS["_kci_from_normals"]
 
 
 _CACHE_ATTR = "_scalar_kinematics"
