@@ -196,11 +196,12 @@ class ExternalRunner:
         rclpy.try_shutdown(context=self.context)
 
 
-def run_demo(runner: Any, sequence: list[Target], timing: DemoTiming, log=print) -> DemoSummary:
+def run_demo(runner: Any, sequence: list[Target], timing: DemoTiming, log=print,
+             ready_timeout: float = 20.0) -> DemoSummary:
     """Drive the scripted sequence and the load phases through ``runner``; returns the summary."""
     io = runner.io
     summary = DemoSummary()
-    runner.wait_ready(timeout=20.0)
+    runner.wait_ready(timeout=ready_timeout)
     runner.set_compensation(False)
     windows = []
     for target in sequence:
@@ -268,6 +269,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-record", dest="record", action="store_false", help="do not record")
     p.add_argument("--bag-dir", type=Path, default=None, help="bag directory (default runs/<YYYYMMDDTHHMMSSZ>)")
     p.add_argument("--params-file", type=Path, default=None, help="parameters for all nodes")
+    p.add_argument("--ready-timeout", type=float, default=20.0,
+                   help="s to wait for the first measured_orientation before giving up (default 20)")
     p.add_argument("--real-time-factor", type=float, default=0.0,
                    help="simulated s per wall s (default 0 = as fast as possible)")
     return p
@@ -308,7 +311,7 @@ def main(args: Sequence[str] | None = None) -> int:
                 bag_dir = bringup.nodes["sst_record"].recorder.bag_dir
                 print(f"sst_demo: recording into {bag_dir}", flush=True)
         print("sst_demo: running the scripted sequence", flush=True)
-        summary = run_demo(runner, sequence, timing)
+        summary = run_demo(runner, sequence, timing, ready_timeout=ns.ready_timeout)
     except BringupError as exc:
         print(f"sst_demo: error: {exc}", file=sys.stderr)
         return 2

@@ -1,0 +1,39 @@
+"""The closed-loop demo (README main command) runs end to end, records its bag and says the loop closed."""
+
+import os
+import subprocess
+from pathlib import Path
+
+import pytest
+import yaml
+
+pytestmark = pytest.mark.ros
+
+ROOT = Path(__file__).resolve().parents[1]
+EXE = ROOT / ".venv" / "bin" / "sst_demo"
+
+
+def test_demo_runs_records_and_summarises(tmp_path):
+    bag = tmp_path / "run"
+    proc = subprocess.run([str(EXE), "--quick", "--bag-dir", str(bag)], capture_output=True, text=True,
+                          timeout=120, cwd=tmp_path, env=dict(os.environ, PYTHONUNBUFFERED="1"))
+    out = proc.stdout
+    assert proc.returncode == 0, out + proc.stderr
+    assert f"recording into {bag}" in out
+    for field in ("tracking error settled", "rejections by reason", "predicted deflection", "compensation off",
+                  "compensation on", "result                  loop closed"):
+        assert field in out, field
+    assert "unreachable: 1" in out and "zero_quaternion: 1" in out
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    counts = {t["topic_metadata"]["name"]: t["message_count"] for t in meta["topics_with_message_count"]}
+    for topic in ("/target_orientation", "/actuator_commands", "/joint_states", "/deflection", "/wrench"):
+        assert counts.get(topic, 0) > 0, (topic, counts)
+
+
+def test_demo_fails_clearly_when_nothing_answers(tmp_path):
+    # --external with no nodes running (own domain): a clear message and a non-zero exit, no traceback
+    env = dict(os.environ, ROS_DOMAIN_ID=str((int(os.environ.get("ROS_DOMAIN_ID", "0")) + 45) % 90 + 10))
+    proc = subprocess.run([str(EXE), "--external", "--quick", "--ready-timeout", "2"], capture_output=True,
+                          text=True, timeout=60, cwd=tmp_path, env=env)
+    assert proc.returncode == 2
+    assert "no measured_orientation" in proc.stderr and "Traceback" not in proc.stderr

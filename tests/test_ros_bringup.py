@@ -1,0 +1,129 @@
+"""The bringup: in-process loop closure (wall and simulated time, determinism) and the console script's signals."""
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import Quaternion, QuaternionStamped, Vector3Stamped
+from sensor_msgs.msg import JointState
+from sst_bringup.bringup import Bringup, keep_discovery_local
+from sst_kinematics.rotations import matrix_to_quaternion, rotation_zyz
+from sst_msgs_py.ros_testing import RosHarness
+
+from sst_bringup import bringup as bringup_module
+from sst_msgs_py import qos
+
+pytestmark = pytest.mark.ros
+
+ROOT = Path(__file__).resolve().parents[1]
+EXE = ROOT / ".venv" / "bin" / "sst_bringup"
+
+
+def quat_angle(a, b) -> float:
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if np.dot(a, b) < 0:
+        b = -b
+    return 4.0 * math.asin(min(1.0, float(np.linalg.norm(a - b)) / 2.0))
+
+
+def q_of(msg) -> np.ndarray:
+    q = msg.quaternion
+    return np.array([q.x, q.y, q.z, q.w])
+
+
+def publish_target(pub, R):
+    x, y, z, w = (float(v) for v in matrix_to_quaternion(R))
+    pub.publish(Quaternion(x=x, y=y, z=z, w=w))
+
+
+def test_in_process_bringup_closes_the_loop_on_wall_time():
+    R = rotation_zyz(1.0, 0.8, -0.2)
+    q_target = matrix_to_quaternion(R)
+    with Bringup() as b:
+        assert set(b.nodes) == {"ik_node", "motor_driver_node", "fk_node", "viz_node", "stiffness_node"}
+        probe = b.create_node("probe")
+        meas, err = [], []
+        probe.create_subscription(QuaternionStamped, "measured_orientation", meas.append, qos.RELIABLE)
+        probe.create_subscription(Vector3Stamped, "tracking_error", err.append, qos.RELIABLE)
+        pub = probe.create_publisher(Quaternion, "target_orientation", qos.RELIABLE)
+        b.wait_for(lambda: pub.get_subscription_count() >= 2 and meas, 10.0, "ik_node, fk_node and a measurement")
+        publish_target(pub, R)
+        b.wait_for(lambda: meas and quat_angle(q_of(meas[-1]), q_target) < 1e-4, 10.0, "the loop to settle")
+        time.sleep(0.2)
+        assert quat_angle(q_of(meas[-1]), q_target) < 1e-4
+        v = err[-1].vector
+        assert math.hypot(v.x, v.y, v.z) < 1e-4
+
+
+def sim_run(R):
+    """Joint positions by stamp of a short simulated-time run toward R."""
+    with Bringup(sim_time=True, real_time_factor=0.0, nodes=["ik_node", "motor_driver_node", "fk_node"]) as b:
+        probe = b.create_node("probe")
+        js = {}
+        probe.create_subscription(JointState, "joint_states",
+                                  lambda m: js.__setitem__(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec,
+                                                           tuple(m.position)), qos.RELIABLE)
+        pub = probe.create_publisher(Quaternion, "target_orientation", qos.RELIABLE)
+        b.wait_for(lambda: pub.get_subscription_count() >= 2, 10.0, "subscribers")
+        b.wait_sim(0.1)
+        t0 = b.clock.now_ns
+        publish_target(pub, R)
+        b.wait_sim(0.4)
+        assert b.clock.ticks > 200
+    return {t - t0: p for t, p in js.items() if t > t0}
+
+
+def test_sim_time_runs_are_deterministic():
+    R = rotation_zyz(0.6, 1.0, 0.3)
+    a, b = sim_run(R), sim_run(R)
+    common = sorted(set(a) & set(b))
+    assert len(common) > 150
+    moving = [t for t in common if a[t] != a[common[0]]]
+    assert moving, "the drive did not move"
+    assert all(a[t] == b[t] for t in common)
+
+
+def test_discovery_kept_local_unless_set():
+    env = {}
+    assert keep_discovery_local(env) == "LOCALHOST" and env[bringup_module.DISCOVERY_ENV] == "LOCALHOST"
+    env = {bringup_module.DISCOVERY_ENV: "SUBNET"}
+    assert keep_discovery_local(env) == "SUBNET"
+
+
+def test_bad_params_file_is_a_clear_error(capsys):
+    assert bringup_module.main(["--params-file", "/nonexistent/params.yaml", "--no-record"]) == 2
+    assert "params file" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_separate_process_serves_dds_and_stops_on_signal(sig, tmp_path):
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    proc = subprocess.Popen([str(EXE), "--no-record"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            env=env, cwd=tmp_path)
+    try:
+        line = proc.stdout.readline()
+        assert "running" in line, line
+        with RosHarness() as h:
+            js = h.collect(JointState, "joint_states")
+            assert h.spin_until(lambda: len(js) >= 10, 10.0), "no joint_states from the bringup process"
+        t0 = time.monotonic()
+        proc.send_signal(sig)
+        rc = proc.wait(timeout=5.0)
+        elapsed = time.monotonic() - t0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert rc == 0, proc.stdout.read()
+    assert elapsed < 2.0, f"took {elapsed:.2f} s to stop"
+    assert "Traceback" not in proc.stdout.read()
+
+
+if __name__ == "__main__":
+    sys.exit(pytest.main([__file__, "-q"]))
