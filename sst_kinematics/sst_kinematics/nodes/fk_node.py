@@ -30,9 +30,10 @@ from sst_msgs_py.node_support import OK, STALE, WARN, Diagnostics, ParameterSet,
 from sst_msgs_py import qos, topics
 
 from ..design import SSTDesign
+from ..forward_kinematics import forward_kinematics
 from ..rotations import matrix_to_quaternion, matrix_to_rotvec, quaternion_to_matrix, rotation_zyz
+from ..scalar import scalar_kinematics
 from .design_params import DesignParameters
-from .pose_solver import solve_fk
 
 FK_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("base_frame", topics.BASE_FRAME, "frame id of the fixed base (of the outputs; stamped targets must"
@@ -41,8 +42,8 @@ FK_SPECS: tuple[ParamSpec, ...] = (
               lo=0.0, hi=0.5),
     ParamSpec("stale_timeout", 0.5, "joint_states older than this (s) make the diagnostics STALE", lo=0.0,
               hi=3600.0, lo_open=True),
-    ParamSpec("fk_tolerance", 1e-12, "FK convergence tolerance on the actuator angles, rad", lo=0.0, hi=1e-3,
-              lo_open=True),
+    ParamSpec("fk_tolerance", 1e-12, "FK convergence tolerance on the constraint residuals |r_i . t_i| (Eq. 13)",
+              lo=0.0, hi=1e-3, lo_open=True),
     ParamSpec("max_iterations", 20, "FK iteration limit", lo=1, hi=1000),
 )
 
@@ -109,12 +110,14 @@ class FKNode(Node):
             self.diagnostics.reject(exc.reason, str(exc))
             return
         self._last_js_time = self.get_clock().now()
-        R, converged = solve_fk(self._design, gamma, self._R, tol=self.params["fk_tolerance"],
-                                max_iter=self.params["max_iterations"])
-        if not converged and self._have_pose:
-            # retry from the home pose before giving up (a jump larger than the warm start's basin)
-            R, converged = solve_fk(self._design, gamma, self._home, tol=self.params["fk_tolerance"],
-                                    max_iter=self.params["max_iterations"])
+        tol, max_iter = self.params["fk_tolerance"], self.params["max_iterations"]
+        sol = scalar_kinematics(self._design).fk(gamma, self._R, tol=tol, max_iter=max_iter)
+        R, converged = np.array(sol.R), sol.converged
+        if not converged:
+            # a jump beyond the warm start's basin: the batched solver continues along the actuator path
+            R, ok = forward_kinematics(self._design, gamma, self._R, return_status=True, tol=tol, max_iter=max_iter)
+            converged = bool(ok)
+            self.diagnostics.counters["fk_continuation_fallbacks"] += 1
         self._converging = converged
         if not converged:
             self.diagnostics.reject("no_convergence", f"FK did not converge for gamma = {gamma.tolist()} rad")

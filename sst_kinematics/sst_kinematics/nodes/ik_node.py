@@ -23,11 +23,13 @@ from std_msgs.msg import Float64MultiArray
 
 from sst_msgs_py import qos, topics
 
+from ..conditioning import kci
 from ..design import SSTDesign
-from ..rotations import quaternion_to_matrix, rotation_zyz
+from ..inverse_kinematics import inverse_kinematics
+from ..rotations import matrix_to_quaternion, quaternion_to_matrix, rotation_zyz
+from ..scalar import ik_scalar
 from .design_params import DesignParameters
 from .geodesic import geodesic, geodesic_samples, relative_rotvec
-from .pose_solver import kci_of, solve_ik
 
 PATH_CHECK_STEP = np.deg2rad(0.5)
 """Spacing in rad of the reachability/KCI check along an interpolated path."""
@@ -121,8 +123,7 @@ class IKNode(Node):
         except MessageError as exc:
             self._reject(exc.reason, str(exc))
             return
-        R = quaternion_to_matrix(q)
-        sol = solve_ik(self._design, R)
+        sol = ik_scalar(self._design, q)
         values = {"target": q, "gamma": sol.gamma, "kci": sol.kci, "violation": sol.violation}
         if not sol.reachable:
             legs = [f"gamma_{i + 1} = {g:.6g} rad is {abs(v):.6g} rad {'below' if v < 0 else 'above'} its stroke"
@@ -134,6 +135,7 @@ class IKNode(Node):
             self._reject("low_kci", f"target too close to a singularity: KCI {sol.kci:.4g} < min_kci {min_kci:g}",
                          values)
             return
+        R = quaternion_to_matrix(q)
         if self.params["interpolate"]:
             R0 = self._commanded_R
             path = geodesic_samples(R0, R, min(PATH_CHECK_STEP, self._step_angle()))
@@ -156,16 +158,15 @@ class IKNode(Node):
         return self.params["max_angular_velocity"] / self.params["rate_hz"]
 
     def _check_path(self, path: np.ndarray) -> tuple[str, str] | None:
-        from ..inverse_kinematics import inverse_kinematics
         sol = inverse_kinematics(self._design, path)
         if not np.all(sol.reachable):
             k = int(np.argmin(sol.reachable))
             return "path_unreachable", (f"interpolated path leaves the workspace at {k}/{len(path) - 1} of the way"
                                         f" (violation {np.round(sol.violation[k], 6).tolist()} rad)")
-        kci = kci_of(self._design, path)
-        k = int(np.argmin(kci))
-        if kci[k] < self.params["min_kci"]:
-            return "path_low_kci", (f"interpolated path passes near a singularity: KCI {kci[k]:.4g}"
+        k_path = kci(self._design, path)
+        k = int(np.argmin(k_path))
+        if k_path[k] < self.params["min_kci"]:
+            return "path_low_kci", (f"interpolated path passes near a singularity: KCI {k_path[k]:.4g}"
                                     f" < min_kci {self.params['min_kci']:g}")
         return None
 
@@ -175,12 +176,12 @@ class IKNode(Node):
         R0, R1, angle = self._path
         self._path_s = min(1.0, self._path_s + self._step_angle() / angle)
         R = R1 if self._path_s >= 1.0 else geodesic(R0, R1, self._path_s)
-        sol = solve_ik(self._design, R)
+        sol = ik_scalar(self._design, matrix_to_quaternion(R))
         self._command(sol.gamma, R, sol.kci, None)
         if self._path_s >= 1.0:
             self._path = None
 
-    def _command(self, gamma: np.ndarray, R: np.ndarray, kci: float, stamp: Any) -> None:
+    def _command(self, gamma: Any, R: np.ndarray, kci_value: float, stamp: Any) -> None:
         msg = joint_state(topics.JOINT_NAMES, gamma, stamp=stamp if stamp is not None else
                           self.get_clock().now().to_msg())
         self._cmd_pub.publish(msg)
@@ -188,7 +189,7 @@ class IKNode(Node):
             self._fwd_pub.publish(vector_to_multiarray(gamma, label="gamma"))
         self._commanded_R = np.asarray(R, dtype=float)
         self._commanded_gamma = np.asarray(gamma, dtype=float)
-        self._commanded_kci = kci
+        self._commanded_kci = kci_value
         self.diagnostics.counters["commands_published"] += 1
 
     def _reject(self, reason: str, message: str, values: dict[str, object] | None = None) -> None:
