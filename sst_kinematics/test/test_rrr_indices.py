@@ -122,3 +122,13 @@ def test_direction_map_averages_phi3():
     R = Rotation.from_euler("ZYZ", np.c_[np.full(16, grid.phi1[i]), np.full(16, grid.phi2[j]), grid.phi3]).as_matrix()
     assert dm.lci[i, j] == pytest.approx(kci_right_angle_legs(d, R).mean(), rel=1e-9)
     assert np.all(dm.lsi <= dm.lci)
+
+
+def test_link_supplement_symmetry():
+    """w -> -w maps (alpha1, alpha2, mode m) to (pi - alpha1, pi - alpha2, mode -m) with the same u, v: same indices."""
+    grid = EulerGrid(12, 6, 12)
+    a = global_indices(RRRDesign.from_degrees(70, 100, 40, 70), grid, "+-+")
+    b = global_indices(RRRDesign.from_degrees(110, 80, 40, 70), grid, "-+-")
+    assert 0 < a.fraction < 1
+    assert b.fraction == pytest.approx(a.fraction, abs=1e-12)
+    assert b.gci == pytest.approx(a.gci, rel=1e-9) and b.gsi2_haar == pytest.approx(a.gsi2_haar, rel=1e-9)
