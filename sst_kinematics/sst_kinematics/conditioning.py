@@ -25,7 +25,7 @@ from numpy.typing import ArrayLike
 from .design import SSTDesign
 from .eigen3 import symmetric_eigvals_3x3
 from .inverse_kinematics import STROKE_TOL, _inverse_kinematics
-from .rotations import as_rotation_matrix
+from .rotations import ROTATION_TOL, as_rotation_matrix
 
 ASSEMBLY_TOL = 1e-9
 """Tolerance on (s x r_i) . t_i (unit vectors) for the Eq. 1 branch test."""
@@ -163,6 +163,21 @@ def _ik_kci_columns(design: SSTDesign, ex: np.ndarray, ey: np.ndarray, want_kci:
     return gamma, violation, kci, assembled
 
 
+def _check_columns(ex: np.ndarray, ey: np.ndarray, ez: np.ndarray) -> None:
+    """Reject NaN/Inf and non-rotations from the columns (3, n): unit, orthogonal, right-handed."""
+    err = np.abs(ex[0] * ex[0] + ex[1] * ex[1] + ex[2] * ex[2] - 1.0)
+    np.maximum(err, np.abs(ey[0] * ey[0] + ey[1] * ey[1] + ey[2] * ey[2] - 1.0), out=err)
+    np.maximum(err, np.abs(ex[0] * ey[0] + ex[1] * ey[1] + ex[2] * ey[2]), out=err)
+    np.maximum(err, np.abs(ex[1] * ey[2] - ex[2] * ey[1] - ez[0]), out=err)
+    np.maximum(err, np.abs(ex[2] * ey[0] - ex[0] * ey[2] - ez[1]), out=err)
+    np.maximum(err, np.abs(ex[0] * ey[1] - ex[1] * ey[0] - ez[2]), out=err)
+    worst = float(np.max(err, initial=0.0))
+    if not worst <= ROTATION_TOL:  # NaN-safe
+        if not np.all(np.isfinite(ex)) or not np.all(np.isfinite(ey)) or not np.all(np.isfinite(ez)):
+            raise ValueError("rotation matrix contains NaN or Inf")
+        raise ValueError(f"not a proper rotation matrix: orthonormality/handedness error {worst:.3g} > {ROTATION_TOL:g}")
+
+
 def ik_kci(design: SSTDesign, R: ArrayLike, *, validate: bool = True) -> IKConditioning:
     """Batched IK (Eq. 15), stroke check and KCI (Eq. 22) for orientations R, shape (..., 3, 3).
 
@@ -173,11 +188,15 @@ def ik_kci(design: SSTDesign, R: ArrayLike, *, validate: bool = True) -> IKCondi
     Raises:
         ValueError: if R is not a (batch of) proper rotation matrices.
     """
-    R = as_rotation_matrix(R) if validate else np.asarray(R, dtype=float)
+    R = np.asarray(R, dtype=float)
+    if R.shape[-2:] != (3, 3):
+        raise ValueError(f"rotation matrices must have shape (..., 3, 3), got {R.shape}")
     shape = R.shape[:-2]
     flat = R.reshape(-1, 3, 3)
-    ex = np.ascontiguousarray(flat[:, :, 0].T)
-    ey = np.ascontiguousarray(flat[:, :, 1].T)
+    cols = np.ascontiguousarray(flat[:, :, :2].transpose(2, 1, 0))  # (2, 3, n): R e_x, R e_y
+    ex, ey = cols[0], cols[1]
+    if validate:
+        _check_columns(ex, ey, flat[:, :, 2].T)
     gamma, violation, kci, assembled = _ik_kci_columns(design, ex, ey)
     reachable = ~np.any(violation != 0.0, axis=0)
     return IKConditioning(gamma=gamma.T.reshape(shape + (3,)), reachable=reachable.reshape(shape),
