@@ -253,6 +253,9 @@ class ComplianceModel:
         self.design = design
         self.material = material
         self._k = kernel_constants(design, material)
+        from .scalar_codegen import build_scalar_kernel
+
+        self._entries = build_scalar_kernel(self._k)
         self._strokes = tuple((float(lo), float(hi)) for lo, hi in design.strokes)
 
     def entries(self, R) -> tuple[float, float, float, float, float, float]:
@@ -263,7 +266,7 @@ class ComplianceModel:
         """
         if isinstance(R, np.ndarray):
             R = R.tolist()
-        entries, (detn, detr) = _scalar_entries(self._k, R)
+        entries, (detn, detr) = self._entries(R)
         if entries is None:
             raise SingularConfigurationError(f"singular configuration: det[r1 r2 r3] = {detr:.3g}, "
                                              f"det[r_i x t_i] = {detn:.3g} (E at or near a base vertex?)")
