@@ -96,6 +96,19 @@ def test_discovery_kept_local_unless_set():
     assert keep_discovery_local(env) == "SUBNET"
 
 
+def test_compensate_deflection_from_the_params_file(tmp_path):
+    default = bringup_module.default_params_file()
+    assert Bringup().compensate is False and "compensator_node" not in Bringup().node_names
+    text = default.read_text()
+    assert "compensate_deflection: false" in text
+    on = tmp_path / "on.yaml"
+    on.write_text(text.replace("compensate_deflection: false", "compensate_deflection: true"))
+    b = Bringup(on)
+    assert b.compensate and "compensator_node" in b.node_names
+    assert Bringup(on, compensate=False).compensate is False
+    assert "-r" in b._node_kwargs("ik_node")["cli_args"]  # the remap to compensated_target
+
+
 def test_bad_params_file_is_a_clear_error(capsys):
     assert bringup_module.main(["--params-file", "/nonexistent/params.yaml", "--no-record"]) == 2
     assert "params file" in capsys.readouterr().err

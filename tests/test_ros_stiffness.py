@@ -43,7 +43,7 @@ def orientation_msg(q, frame="sst_base"):
 def rig():
     with RosHarness() as h:
         node = h.add(StiffnessNode(unique_name("stiffness_node"), context=h.context, parameter_overrides=[
-            Parameter("tool_point", value=TOOL_POINT.tolist()), Parameter("publish_on_orientation", value=False)]))
+            Parameter("wrench.tool_point", value=TOOL_POINT.tolist()), Parameter("publish_on_orientation", value=False)]))
         ns = type("Rig", (), {})()
         ns.h, ns.node = h, node
         ns.defl = h.collect(Vector3Stamped, "deflection")

@@ -16,6 +16,21 @@
       strokes: [0.0, 1.5707963267948966, 0.0, 1.5707963267948966, 0.0, 1.5707963267948966]
       # sphere radius in m
       radius: 1.0
+    # Material and sections of the compliance model (stiffness_node, compensator_node), section 7.1
+    # of the paper: steel, solid circular members d = 0.02 m, motor stiffness 2e6 N m/rad.
+    material:
+      youngs_modulus: 207.0e9     # Pa
+      poisson_ratio: 0.27
+      branch_diameter: 0.02       # m, moving-star branches
+      link_diameter: 0.02         # m, motor links
+      motor_stiffness: [2.0e6, 2.0e6, 2.0e6]   # N m/rad, motors 1..3
+      link_length: 0.0            # m, 0 = the sphere radius
+    # The tool wrench (stiffness_node and compensator_node read it the same way)
+    tool_frame: sst_tool
+    wrench:
+      tool_point: [0.0, 0.0, 0.0]   # m, tool frame: where the force acts (its moment about O is added)
+      max_force: 10000.0            # N, larger wrenches are rejected
+      max_torque: 10000.0           # N m
 
 /**/ik_node:
   ros__parameters:
@@ -57,3 +72,20 @@
     rate_hz: 30.0
     line_width: 0.01
     star_scale: 1.05
+
+/**/stiffness_node:
+  ros__parameters:
+    norm_tolerance: 0.001
+    publish_on_orientation: true   # also publish on each measured orientation once a wrench is held
+
+/**/compensator_node:
+  ros__parameters:
+    norm_tolerance: 0.001
+    enabled: true
+    update_threshold: 1.0e-6       # rad
+
+# Read by sst_bringup itself (not a node): start compensator_node and feed ik_node the
+# compensated target (sst_bringup --compensate / --no-compensate override it).
+sst_bringup:
+  ros__parameters:
+    compensate_deflection: false

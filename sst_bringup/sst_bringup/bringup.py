@@ -3,7 +3,7 @@
 Command line::
 
     sst_bringup [--params-file FILE] [--sim-time [--real-time-factor F] [--sim-step S]]
-                [--compensate] [--record | --no-record] [--bag-dir DIR] [--namespace NS]
+                [--compensate | --no-compensate] [--record | --no-record] [--bag-dir DIR] [--namespace NS]
                 [--mechanism sst|rrr] [--without NODE ...]
 
 In-process API (tests, the demo, bag generation)::
@@ -14,7 +14,8 @@ In-process API (tests, the demo, bag generation)::
         bringup.wait_sim(2.0)                     # 2 s of simulated time
 
 Nodes: ik_node, motor_driver_node, fk_node, viz_node, stiffness_node (SST only),
-compensator_node (``compensate``: ik_node's ``target_orientation`` is remapped to
+compensator_node (``compensate``, or ``compensate_deflection: true`` in the params
+file's ``sst_bringup`` section: ik_node's ``target_orientation`` is remapped to
 ``compensated_target``), sst_record (``record``). Each node gets the params file
 (default: ``share/sst_bringup/config/isotropic.yaml``, else the source tree's),
 the namespace and, with ``sim_time``, ``use_sim_time: true``; the loop then runs on
@@ -95,6 +96,27 @@ def default_params_file() -> Path:
     return Path(__file__).resolve().parents[1] / "config" / "isotropic.yaml"
 
 
+def bringup_settings(params_file: str | Path) -> dict[str, Any]:
+    """The ``sst_bringup`` section of a params file (``compensate_deflection``, ...); {} if absent.
+
+    Raises:
+        BringupError: the file is not valid YAML.
+    """
+    import yaml
+
+    try:
+        data = yaml.safe_load(Path(params_file).read_text()) or {}
+    except (OSError, yaml.YAMLError) as exc:
+        raise BringupError(f"cannot read params file {params_file}: {exc}") from exc
+    if not isinstance(data, dict):
+        raise BringupError(f"params file {params_file} is not a mapping of node names")
+    for key in ("sst_bringup", "/sst_bringup", "/**/sst_bringup"):
+        section = data.get(key)
+        if isinstance(section, dict) and isinstance(section.get("ros__parameters"), dict):
+            return dict(section["ros__parameters"])
+    return {}
+
+
 def keep_discovery_local(environ: dict[str, str] | Any = os.environ) -> str:
     """Set ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST unless already set; returns the value in effect."""
     return environ.setdefault(DISCOVERY_ENV, "LOCALHOST")
@@ -109,7 +131,8 @@ class Bringup:
 
     Args:
         params_file: parameters YAML for every node (None = :func:`default_params_file`).
-        compensate: also start compensator_node and feed ik_node the compensated target.
+        compensate: also start compensator_node and feed ik_node the compensated target
+            (None = the params file's ``sst_bringup: compensate_deflection``, default false).
         sim_time: run on simulated time (/clock published by the loop, ``use_sim_time`` on).
         record: start the recorder (``sst_record``) into ``bag_dir``.
         bag_dir: bag directory (None = the recorder's default ``runs/<YYYYMMDDTHHMMSSZ>``).
@@ -123,7 +146,8 @@ class Bringup:
         domain_id: ROS domain id (None = ROS_DOMAIN_ID or 0).
     """
 
-    def __init__(self, params_file: str | Path | None = None, *, compensate: bool = False, sim_time: bool = False,
+    def __init__(self, params_file: str | Path | None = None, *, compensate: bool | None = None,
+                 sim_time: bool = False,
                  record: bool = False, bag_dir: str | Path | None = None, nodes: Iterable[str] | None = None,
                  without: Iterable[str] = (), overrides: Mapping[str, Mapping[str, Any]] | None = None,
                  namespace: str = "", mechanism: str = "sst", sim_step: float = 0.002,
@@ -134,6 +158,8 @@ class Bringup:
             raise BringupError(f"params file {self.params_file} does not exist")
         if mechanism not in ("sst", "rrr"):
             raise BringupError(f"mechanism must be sst or rrr, got {mechanism!r}")
+        if compensate is None:
+            compensate = bool(bringup_settings(self.params_file).get("compensate_deflection", False))
         self.compensate = bool(compensate) and mechanism == "sst"
         self.sim_time = bool(sim_time)
         self.record = bool(record)
@@ -360,8 +386,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--real-time-factor", type=float, default=1.0,
                    help="with --sim-time: simulated s per wall s (0 = as fast as possible)")
     p.add_argument("--sim-step", type=float, default=0.002, help="with --sim-time: clock step in s (default 0.002)")
-    p.add_argument("--compensate", action="store_true",
-                   help="start compensator_node and feed ik_node the compensated target")
+    p.add_argument("--compensate", dest="compensate", action="store_true", default=None,
+                   help="start compensator_node and feed ik_node the compensated target "
+                        "(default: the params file's compensate_deflection)")
+    p.add_argument("--no-compensate", dest="compensate", action="store_false", help="no compensation")
     p.add_argument("--record", dest="record", action="store_true", default=True,
                    help="record the suite's topics into an MCAP bag (default)")
     p.add_argument("--no-record", dest="record", action="store_false", help="do not record")

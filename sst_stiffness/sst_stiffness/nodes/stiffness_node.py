@@ -111,7 +111,7 @@ class StiffnessNode(Node):
     # ------------------------------------------------------------------ model
     def _evaluate(self, stamp: Any) -> None:
         R, wrench = self._R, self._wrench
-        torque = wrench.torque_about_origin(R, np.asarray(self.params["tool_point"], dtype=float))
+        torque = wrench.torque_about_origin(R, np.asarray(self.params["wrench.tool_point"], dtype=float))
         try:
             result = self._model.evaluate(R, torque)
         except SingularConfigurationError as exc:

@@ -7,10 +7,10 @@ A ``geometry_msgs/WrenchStamped`` on ``wrench`` is accepted in two frames:
   frame by the platform orientation R (base <- tool) each time it is used.
 
 Any other frame id is rejected (reason ``unknown_frame``), as are NaN/Inf components
-(``nan``) and a force above ``max_force`` or a torque above ``max_torque``
+(``nan``) and a force above ``wrench.max_force`` or a torque above ``wrench.max_torque``
 (``too_large``). The compliance model takes a pure torque about the centre O (the
 paper's assumption 1); the force enters only through its moment about O at the
-``tool_point`` p (tool frame, m): M = R tau + (R p) x (R f) for a tool-frame wrench,
+``wrench.tool_point`` p (tool frame, m): M = R tau + (R p) x (R f) for a tool-frame wrench,
 tau + (R p) x f for a base-frame one (:func:`sst_stiffness.wrench_to_torque`). The
 force resultant through O, which the model leaves out, is not otherwise used.
 """
@@ -33,11 +33,13 @@ from ..forces import wrench_to_torque
 WRENCH_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("base_frame", topics.BASE_FRAME, "frame id of the fixed base; outputs use it"),
     ParamSpec("tool_frame", topics.TOOL_FRAME, "frame id of the moving star; tool-frame wrenches are rotated by R"),
-    ParamSpec("tool_point", [0.0, 0.0, 0.0],
+    ParamSpec("wrench.tool_point", [0.0, 0.0, 0.0],
               "point of application of the wrench's force, tool frame, m (its moment about O is added; "
               "0 = the paper's pure-torque model, force ignored)", length=3, lo=-100.0, hi=100.0),
-    ParamSpec("max_force", 1.0e4, "wrenches with |force| above this (N) are rejected", lo=0.0, lo_open=True),
-    ParamSpec("max_torque", 1.0e4, "wrenches with |torque| above this (N m) are rejected", lo=0.0, lo_open=True),
+    ParamSpec("wrench.max_force", 1.0e4, "wrenches with |force| above this (N) are rejected", lo=0.0,
+              lo_open=True),
+    ParamSpec("wrench.max_torque", 1.0e4, "wrenches with |torque| above this (N m) are rejected", lo=0.0,
+              lo_open=True),
 )
 """Parameters shared by the stiffness and compensator nodes for reading the wrench."""
 
@@ -70,10 +72,11 @@ def read_wrench(msg: WrenchStamped, params: Mapping[str, Any]) -> ToolWrench:
                                             f"nor {params['tool_frame']!r}")
     force, torque = wrench_to_arrays(msg)
     fn, tn = float(np.linalg.norm(force)), float(np.linalg.norm(torque))
-    if fn > params["max_force"]:
-        raise MessageError("too_large", f"wrench force {fn:.4g} N exceeds max_force {params['max_force']:g} N")
-    if tn > params["max_torque"]:
-        raise MessageError("too_large", f"wrench torque {tn:.4g} N m exceeds max_torque {params['max_torque']:g} N m")
+    max_force, max_torque = params["wrench.max_force"], params["wrench.max_torque"]
+    if fn > max_force:
+        raise MessageError("too_large", f"wrench force {fn:.4g} N exceeds wrench.max_force {max_force:g} N")
+    if tn > max_torque:
+        raise MessageError("too_large", f"wrench torque {tn:.4g} N m exceeds wrench.max_torque {max_torque:g} N m")
     return ToolWrench(force=force, torque=torque, in_tool_frame=frame == params["tool_frame"])
 
 
