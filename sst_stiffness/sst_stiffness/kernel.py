@@ -87,7 +87,7 @@ def _entries(k: KernelConstants, ex, ey, ez):
         t = (a * ey[0] - b * ex[0], a * ey[1] - b * ex[1], a * ey[2] - b * ex[2])
         vt = _dot(v, t)
         ut = _dot(u, t)
-        h = np.hypot(ut, vt)
+        h = np.sqrt(ut * ut + vt * vt)
         gammas.append(np.arctan2(-vt, ut))
         cg, sg = ut / h, -vt / h  # cos, sin of gamma_i = atan2(-v.t, u.t) (Eq. 15)
         r = (cg * v[0] + sg * u[0], cg * v[1] + sg * u[1], cg * v[2] + sg * u[2])
@@ -96,7 +96,7 @@ def _entries(k: KernelConstants, ex, ey, ez):
         ts.append(t)
         ns.append(n)
         cs.append(_dot(n, w))
-        betas.append(np.arctan2(np.sqrt(_dot(*(_cross(r, ez),) * 2)), _dot(r, ez)))  # Eq. 16
+        betas.append(np.arccos(np.clip(_dot(r, ez), -1.0, 1.0)))  # Eq. 16
     m1, m2, m3 = _cross(ns[1], ns[2]), _cross(ns[2], ns[0]), _cross(ns[0], ns[1])
     detn = _dot(ns[0], m1)
     p1, p2, p3 = _cross(rs[1], rs[2]), _cross(rs[2], rs[0]), _cross(rs[0], rs[1])
