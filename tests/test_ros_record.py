@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 import rclpy
-from geometry_msgs.msg import Quaternion
+from geometry_msgs.msg import Quaternion, WrenchStamped
 from rclpy.duration import Duration
 from rosbags.rosbag2 import Reader
 from sensor_msgs.msg import JointState
@@ -23,7 +23,8 @@ from sst_msgs_py import qos, topics
 pytestmark = pytest.mark.ros
 BIN = Path(sys.executable).parent
 TOPICS = {"/joint_states": (JointState, topics.JOINT_STATES), "/actuator_commands": (JointState, topics.ACTUATOR_COMMANDS),
-          "/target_orientation": (Quaternion, topics.TARGET_ORIENTATION)}
+          "/target_orientation": (Quaternion, topics.TARGET_ORIENTATION), "/wrench": (WrenchStamped, topics.WRENCH)}
+RELIABLE_TOPICS = ("/joint_states", "/actuator_commands", "/target_orientation")
 
 
 @pytest.fixture(scope="module")
@@ -65,6 +66,7 @@ def publish(node, ns: str, rate_hz: float, duration_s: float, proc: subprocess.P
         pubs["/joint_states"].publish(js)
         pubs["/actuator_commands"].publish(js)
         pubs["/target_orientation"].publish(Quaternion(x=0.0, y=0.0, z=float(k), w=1.0))
+        pubs["/wrench"].publish(WrenchStamped())
     for p in pubs.values():
         p.wait_for_all_acked(Duration(seconds=ack_timeout))
         node.destroy_publisher(p)
@@ -93,8 +95,13 @@ def test_counts_equal_published_and_signal_finalises(ros_node, tmp_path, sig, ra
         counts = {c.topic: 0 for c in reader.connections}
         for conn, _t, _raw in reader.messages():
             counts[conn.topic] += 1
-        assert counts == published
+        ns = f"/t_{int(sig)}"
+        for name in RELIABLE_TOPICS:  # reliable: exactly what was published
+            assert counts[ns + name] == published[ns + name], name
+        # best effort (sensor data QoS): subscribed best effort, nearly everything on localhost
+        assert counts[ns + "/wrench"] >= 0.95 * published[ns + "/wrench"]
         meta = {c.topic: c.ext.offered_qos_profiles[0].reliability.name for c in reader.connections}
+        assert meta.pop(ns + "/wrench") == "BEST_EFFORT"
         assert set(meta.values()) == {"RELIABLE"}
     # order kept: the z of target_orientation counts up
     zs = [m.data for m in BagReader(bag).messages([f"/t_{int(sig)}/target_orientation"])]
@@ -121,9 +128,10 @@ def test_sigkill_idle_then_reindex_loses_nothing(ros_node, tmp_path):
         for conn, _t, _raw in reader.messages():
             counts[conn.topic] += 1
     # everything published had been received and flushed before the kill
-    assert counts == published
+    for name in RELIABLE_TOPICS:
+        assert counts["/idle_kill" + name] == published["/idle_kill" + name]
     assert "lost 0 messages" in fix.stdout
-    assert BagReader(bag).message_count == sum(published.values())
+    assert BagReader(bag).message_count == sum(counts.values())
 
 
 def test_sigkill_mid_stream_loss_is_bounded_and_reported(ros_node, tmp_path):

@@ -117,6 +117,7 @@ class Recorder:
         self._subs: dict[str, object] = {}
         self._received: dict[str, int] = {}
         self._wanted: dict[str, str | None] = {}  # fully qualified name -> type (None until discovered)
+        self._specs: dict[str, TopicSpec] = {}  # fully qualified name -> contract topic
         self.closed = False
         if topics is None and self._regex is None:
             topics = ALL_TOPICS
@@ -126,6 +127,8 @@ class Recorder:
             if self._exclude and self._exclude.search(name):
                 continue
             self._wanted[name] = spec.type if spec else None
+            if spec is not None:
+                self._specs[name] = spec
         for name, msgtype in self._wanted.items():
             if msgtype is not None:
                 self._subscribe(name, msgtype, self._contract_qos(name))
@@ -136,7 +139,7 @@ class Recorder:
 
     # -- subscriptions -------------------------------------------------------------
     def _contract_qos(self, name: str) -> QoSProfile | None:
-        spec = BY_NAME.get(name.lstrip("/")) or BY_NAME.get(name)
+        spec = self._specs.get(name) or BY_NAME.get(name.lstrip("/")) or BY_NAME.get(name)
         return contract_qos.profile(spec) if spec else None
 
     def _request_qos(self, offered: QoSProfile | None) -> QoSProfile:
