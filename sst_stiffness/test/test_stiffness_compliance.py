@@ -218,8 +218,11 @@ def test_table2_against_the_independent_derivation(case):
     (th, ph, ps), expected, norm = TABLE2[case]
     R = rotation_zyz(th, ph, ps)
     d = deflection(ISO, R, 10.0 * R[:, 2], STEEL)
-    np.testing.assert_allclose(d, expected, rtol=4e-4)  # expected values are given to 4 digits
-    assert np.linalg.norm(d) == pytest.approx(norm, rel=2e-3)
+    # the expected values are printed to 4 significant digits (rel. 1e-4 is below their rounding):
+    # ours must round to every printed digit
+    assert [round(float(x), 6) for x in d] == list(expected)
+    assert round(float(np.linalg.norm(d)), 5) == norm
+    np.testing.assert_allclose(d, expected, rtol=4e-4)
     d_ind = _independent_compliance(ISO, R, STEEL) @ (10.0 * R[:, 2])
     np.testing.assert_allclose(d, d_ind, rtol=1e-6)
     paper, reproduces = PAPER_MATH[case]
