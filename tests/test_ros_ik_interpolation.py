@@ -69,9 +69,10 @@ def test_step_target_becomes_a_geodesic_stream(rig):
 
 def test_target_whose_path_leaves_the_workspace_is_refused(rig):
     h, node, cmds, status, pub = rig
-    a = rotation_zyz(1.183, 0.025, -0.985)
-    b = rotation_zyz(0.031, 1.581, -0.482)
-    assert inverse_kinematics(DESIGN, a).reachable and inverse_kinematics(DESIGN, b).reachable
+    a = rotation_zyz(0.451, 0.111, -0.425)
+    b = rotation_zyz(0.698, 0.97, -0.949)
+    for R in (a, b):  # both ends feasible: within the strokes, tool axis inside the base triangle
+        assert inverse_kinematics(DESIGN, R).reachable and np.all(R[:, 2] >= 0)
     node.set_parameters([Parameter("max_angular_velocity", value=50.0)])
     send(pub, matrix_to_quaternion(a))
     ga = inverse_kinematics(DESIGN, a).gamma
@@ -83,11 +84,14 @@ def test_target_whose_path_leaves_the_workspace_is_refused(rig):
     h.spin_for(0.2)
     assert len(cmds) == n
     assert {kv.key: kv.value for kv in status[-1].values}["reason"] == "path_unreachable"
-    # the straight path really leaves the strokes somewhere (independent slerp)
+    # the straight path really leaves the feasible set somewhere (independent slerp and Eq. 1 sign)
     qa, qb = matrix_to_quaternion(a), matrix_to_quaternion(b)
-    reach = [inverse_kinematics(DESIGN, quaternion_to_matrix(slerp(qa, qb, s))).reachable
-             for s in np.linspace(0, 1, 201)]
-    assert not all(reach)
+    def feasible(R):
+        sol = inverse_kinematics(DESIGN, R)
+        side = np.einsum("ij,ij->i", np.cross(R[:, 2], sol.r), sol.t)
+        return bool(sol.reachable) and bool(np.all(side >= -1e-12))
+
+    assert not all(feasible(quaternion_to_matrix(slerp(qa, qb, s))) for s in np.linspace(0, 1, 201))
     # a target back toward home is accepted and streamed
     send(pub, matrix_to_quaternion(rotation_zyz(*DESIGN.home_orientation_zyz)))
     assert h.spin_until(lambda: len(cmds) > n + 3, 3.0)

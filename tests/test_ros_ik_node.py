@@ -113,6 +113,9 @@ def test_small_norm_error_is_normalised(rig):
 
 
 UNREACHABLE = matrix_to_quaternion(rotation_zyz(-0.5, 0.9, 0.0))
+NOT_ASSEMBLED = matrix_to_quaternion(rotation_zyz(0.031, 1.581, -0.482))
+"""Within the strokes, but s = R e_z lies outside the base triangle: a slider would sit on its branch's
+backward extension through E (the sign of (s x r_i) . t_i, Eq. 1; checked below)."""
 
 BAD = [
     ("nan", (math.nan, 0.0, 0.0, 1.0), None),
@@ -122,6 +125,7 @@ BAD = [
     ("not_normalised", (0.0, 0.0, 0.0, 1.01), None),
     ("not_normalised", (0.0, 0.0, 0.0, 0.5), None),
     ("unreachable", tuple(UNREACHABLE), None),
+    ("not_assembled", tuple(NOT_ASSEMBLED), None),
     ("wrong_frame", tuple(matrix_to_quaternion(GOOD[0])), "world"),
     ("wrong_frame", tuple(matrix_to_quaternion(GOOD[0])), ""),
 ]
@@ -149,6 +153,15 @@ def test_unreachable_report_names_the_actuator_and_the_excess(rig):
     assert np.allclose(violation, excess, atol=1e-12)
     for i in np.flatnonzero(excess):
         assert f"gamma_{i + 1}" in status.message and f"{abs(excess[i]):.6g}" in status.message
+
+
+def test_not_assembled_pose_is_geometrically_so():
+    R = quaternion_to_matrix(NOT_ASSEMBLED)
+    sol = inverse_kinematics(DESIGN, R)
+    assert sol.reachable
+    assert np.any(R[:, 2] < 0)  # the tool axis is outside the octant spanned by v1, v2, v3 = x, y, z
+    side = np.einsum("ij,ij->i", np.cross(R[:, 2], sol.r), sol.t)
+    assert np.any(side < 0)
 
 
 def test_diagnostics_count_rejections_by_reason(rig):

@@ -38,11 +38,11 @@ from .design_params import DesignParameters
 FK_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("base_frame", topics.BASE_FRAME, "frame id of the fixed base (of the outputs; stamped targets must"
               " use it)"),
-    ParamSpec("norm_tolerance", 1e-3, "largest |norm - 1| of a target quaternion that is accepted (normalised)",
+    ParamSpec("norm_tolerance", 1e-3, "largest abs(norm - 1) of a target quaternion that is accepted (normalised)",
               lo=0.0, hi=0.5),
     ParamSpec("stale_timeout", 0.5, "joint_states older than this (s) make the diagnostics STALE", lo=0.0,
               hi=3600.0, lo_open=True),
-    ParamSpec("fk_tolerance", 1e-12, "FK convergence tolerance on the constraint residuals |r_i . t_i| (Eq. 13)",
+    ParamSpec("fk_tolerance", 1e-12, "FK convergence tolerance on the constraint residuals abs(r_i . t_i) (Eq. 13)",
               lo=0.0, hi=1e-3, lo_open=True),
     ParamSpec("max_iterations", 20, "FK iteration limit", lo=1, hi=1000),
 )

@@ -23,9 +23,8 @@ from std_msgs.msg import Float64MultiArray
 
 from sst_msgs_py import qos, topics
 
-from ..conditioning import kci
+from ..conditioning import ik_kci
 from ..design import SSTDesign
-from ..inverse_kinematics import inverse_kinematics
 from ..rotations import matrix_to_quaternion, quaternion_to_matrix, rotation_zyz
 from ..scalar import ik_scalar
 from .design_params import DesignParameters
@@ -36,7 +35,7 @@ PATH_CHECK_STEP = np.deg2rad(0.5)
 
 IK_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("base_frame", topics.BASE_FRAME, "frame id of the fixed base; stamped targets must use it"),
-    ParamSpec("norm_tolerance", 1e-3, "largest |norm - 1| of a target quaternion that is normalised, not rejected",
+    ParamSpec("norm_tolerance", 1e-3, "largest abs(norm - 1) of a target quaternion that is normalised, not rejected",
               lo=0.0, hi=0.5),
     ParamSpec("min_kci", 0.05, "targets whose kinematic conditioning index is below this are rejected",
               lo=0.0, hi=1.0),
@@ -124,11 +123,16 @@ class IKNode(Node):
             self._reject(exc.reason, str(exc))
             return
         sol = ik_scalar(self._design, q)
-        values = {"target": q, "gamma": sol.gamma, "kci": sol.kci, "violation": sol.violation}
+        values = {"target": q, "gamma": sol.gamma, "kci": sol.kci, "violation": sol.violation,
+                  "assembled": sol.assembled}
         if not sol.reachable:
             legs = [f"gamma_{i + 1} = {g:.6g} rad is {abs(v):.6g} rad {'below' if v < 0 else 'above'} its stroke"
                     for i, (g, v) in enumerate(zip(sol.gamma, sol.violation)) if v != 0.0]
             self._reject("unreachable", "target out of the workspace: " + "; ".join(legs), values)
+            return
+        if not sol.assembled:
+            self._reject("not_assembled", "target is within the strokes but not physically assembled: a slider would"
+                         " sit on a star branch's backward extension (tool axis outside the base triangle)", values)
             return
         min_kci = self.params["min_kci"]
         if sol.kci < min_kci:
@@ -158,15 +162,17 @@ class IKNode(Node):
         return self.params["max_angular_velocity"] / self.params["rate_hz"]
 
     def _check_path(self, path: np.ndarray) -> tuple[str, str] | None:
-        sol = inverse_kinematics(self._design, path)
-        if not np.all(sol.reachable):
-            k = int(np.argmin(sol.reachable))
-            return "path_unreachable", (f"interpolated path leaves the workspace at {k}/{len(path) - 1} of the way"
-                                        f" (violation {np.round(sol.violation[k], 6).tolist()} rad)")
-        k_path = kci(self._design, path)
-        k = int(np.argmin(k_path))
-        if k_path[k] < self.params["min_kci"]:
-            return "path_low_kci", (f"interpolated path passes near a singularity: KCI {k_path[k]:.4g}"
+        sol = ik_kci(self._design, path)
+        feasible = sol.reachable & sol.assembled
+        if not np.all(feasible):
+            k = int(np.argmin(feasible))
+            why = (f"stroke violation {np.round(sol.violation[k], 6).tolist()} rad" if not sol.reachable[k]
+                   else "not assembled")
+            return "path_unreachable", (f"interpolated path leaves the workspace {k}/{len(path) - 1} of the way"
+                                        f" ({why})")
+        k = int(np.argmin(sol.kci))
+        if sol.kci[k] < self.params["min_kci"]:
+            return "path_low_kci", (f"interpolated path passes near a singularity: KCI {sol.kci[k]:.4g}"
                                     f" < min_kci {self.params['min_kci']:g}")
         return None
 
