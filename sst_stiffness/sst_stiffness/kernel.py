@@ -25,7 +25,7 @@ from .errors import SingularConfigurationError
 from .forces import SINGULAR_DET_TOL
 from .integrals import sin2_integral, sin4_half_integral
 from .material import Material
-from .so3_scalar import exp_rotvec, matmul, matmul_transpose, rotation_angle
+from .so3_scalar import exp_rotvec, matmul, rotation_angle
 
 
 @dataclass(frozen=True)
@@ -315,12 +315,15 @@ class ComplianceModel:
         if isinstance(R_target, np.ndarray):
             R_target = R_target.tolist()
         R = R_target
+        d_prev = (0.0, 0.0, 0.0)
         res = math.inf
         it = 0
         for it in range(1, max_iter + 1):  # noqa: B007
             d = self.deflection(R, torque)
-            res = rotation_angle(matmul_transpose(matmul(exp_rotvec(*d), R), R_target))
+            # loaded orientation Exp(d) R = Exp(d) Exp(-d_prev) R_target: residual = angle of Exp(d) Exp(-d_prev)
+            res = rotation_angle(matmul(exp_rotvec(*d), exp_rotvec(-d_prev[0], -d_prev[1], -d_prev[2])))
             if res <= tol:
                 break
+            d_prev = d
             R = matmul(exp_rotvec(-d[0], -d[1], -d[2]), R_target)
         return R, res <= tol, it, res, self.reachable(R)
