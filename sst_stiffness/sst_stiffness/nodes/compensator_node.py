@@ -115,7 +115,7 @@ class CompensatorNode(Node):
     # ------------------------------------------------------------------ compensation
     def _compensate(self, force: bool) -> None:
         R = self._target
-        torque = self._wrench.torque_about_origin(R, np.asarray(self.params["wrench.tool_point"], dtype=float))
+        torque = np.array(self._wrench.torque_about_origin(R.tolist(), self.params["wrench.tool_point"]))
         try:
             if not self.params["enabled"] or not np.any(torque):
                 R_cmd = R  # nothing to compensate: pass through (ik_node checks reachability)

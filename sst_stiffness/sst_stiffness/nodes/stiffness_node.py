@@ -20,20 +20,14 @@ stamped with the triggering message's stamp. ``/diagnostics`` carries the KSI
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
 from geometry_msgs.msg import QuaternionStamped, Vector3Stamped, WrenchStamped
 from rclpy.node import Node
 from sst_kinematics.nodes.design_params import DesignParameters
-from sst_kinematics.rotations import matrix_to_quaternion, quaternion_to_matrix, rotvec_to_matrix
-from sst_msgs_py.conversions import (
-    MessageError,
-    matrix_to_multiarray,
-    quaternion_stamped,
-    validated_quaternion,
-    vector3_stamped,
-)
+from sst_msgs_py.conversions import MessageError, matrix_to_multiarray, validated_quaternion
 from sst_msgs_py.node_support import OK, WARN, Diagnostics, ParameterSet, ParamSpec, run_node
 from std_msgs.msg import Float64MultiArray
 
@@ -41,7 +35,7 @@ from sst_msgs_py import qos, topics
 
 from ..errors import SingularConfigurationError
 from .material_params import MaterialParameters
-from .stiffness_model import StiffnessModel
+from .stiffness_model import StiffnessModel, quaternion_rows
 from .wrench_input import WRENCH_SPECS, ToolWrench, read_wrench
 
 STIFFNESS_SPECS: tuple[ParamSpec, ...] = (
@@ -63,9 +57,10 @@ class StiffnessNode(Node):
         self.design_params = DesignParameters(self, on_change=lambda d: self._model.set_design(d))
         self.material_params = MaterialParameters(self, on_change=lambda m: self._model.set_material(m))
         self._model = StiffnessModel(self.design_params.design, self.material_params.material)
-        self._R: np.ndarray | None = None
+        self._q: tuple[float, float, float, float] | None = None
+        self._R: list[list[float]] | None = None
         self._wrench: ToolWrench | None = None
-        self._last_deflection: np.ndarray | None = None
+        self._last_deflection: tuple[float, float, float] | None = None
         self._last_error = ""
 
         self._defl_pub = self.create_publisher(Vector3Stamped, topics.DEFLECTION.name,
@@ -77,6 +72,7 @@ class StiffnessNode(Node):
         self.create_subscription(QuaternionStamped, topics.MEASURED_ORIENTATION.name, self._on_orientation,
                                  qos.profile(topics.MEASURED_ORIENTATION))
         self.create_subscription(WrenchStamped, topics.WRENCH.name, self._on_wrench, qos.profile(topics.WRENCH))
+        self._k_msg = matrix_to_multiarray(np.eye(3), "row", "col")  # layout built once, data per message
 
     # ------------------------------------------------------------------ inputs
     def _on_orientation(self, msg: QuaternionStamped) -> None:
@@ -91,7 +87,8 @@ class StiffnessNode(Node):
         except MessageError as exc:
             self.diagnostics.reject(exc.reason, f"measured orientation: {exc}")
             return
-        self._R = quaternion_to_matrix(q)
+        self._q = (float(q[0]), float(q[1]), float(q[2]), float(q[3]))
+        self._R = quaternion_rows(self._q)
         if self._wrench is not None and self.params["publish_on_orientation"]:
             self._evaluate(msg.header.stamp)
 
@@ -111,19 +108,27 @@ class StiffnessNode(Node):
     # ------------------------------------------------------------------ model
     def _evaluate(self, stamp: Any) -> None:
         R, wrench = self._R, self._wrench
-        torque = wrench.torque_about_origin(R, np.asarray(self.params["wrench.tool_point"], dtype=float))
+        torque = wrench.torque_about_origin(R, self.params["wrench.tool_point"])
         try:
-            result = self._model.evaluate(R, torque)
+            result = self._model.evaluate(self._q, R, torque)
         except SingularConfigurationError as exc:
             self._last_error = str(exc)
             self.diagnostics.reject("singular", str(exc))
             return
         self._last_error = ""
         base = self.params["base_frame"]
-        self._defl_pub.publish(vector3_stamped(result.deflection, base, stamp))
-        loaded = rotvec_to_matrix(result.deflection) @ R
-        self._orient_pub.publish(quaternion_stamped(matrix_to_quaternion(loaded), base, stamp))
-        self._k_pub.publish(matrix_to_multiarray(result.stiffness, "row", "col"))
+        d = result.deflection
+        defl = Vector3Stamped()
+        defl.header.frame_id, defl.header.stamp = base, stamp
+        defl.vector.x, defl.vector.y, defl.vector.z = d
+        self._defl_pub.publish(defl)
+        loaded = QuaternionStamped()
+        loaded.header = defl.header
+        loaded.quaternion.x, loaded.quaternion.y, loaded.quaternion.z, loaded.quaternion.w = result.loaded
+        self._orient_pub.publish(loaded)
+        K = result.stiffness
+        self._k_msg.data = [K[0][0], K[0][1], K[0][2], K[1][0], K[1][1], K[1][2], K[2][0], K[2][1], K[2][2]]
+        self._k_pub.publish(self._k_msg)
         self._last_deflection = result.deflection
         self.diagnostics.counters["deflections_published"] += 1
 
@@ -136,8 +141,8 @@ class StiffnessNode(Node):
         except SingularConfigurationError as exc:
             return WARN, f"singular configuration: {exc}", vals
         if self._last_deflection is not None:
-            vals["deflection"] = self._last_deflection
-            vals["deflection_norm"] = float(np.linalg.norm(self._last_deflection))
+            vals["deflection"] = list(self._last_deflection)
+            vals["deflection_norm"] = math.sqrt(sum(x * x for x in self._last_deflection))
         if self._last_error:
             return WARN, f"singular configuration: {self._last_error}", vals
         return OK, "loaded" if self._wrench is not None else "no wrench yet", vals

@@ -11,13 +11,13 @@ Any other frame id is rejected (reason ``unknown_frame``), as are NaN/Inf compon
 (``too_large``). The compliance model takes a pure torque about the centre O (the
 paper's assumption 1); the force enters only through its moment about O at the
 ``wrench.tool_point`` p (tool frame, m): M = R tau + (R p) x (R f) for a tool-frame wrench,
-tau + (R p) x f for a base-frame one (:func:`sst_stiffness.wrench_to_torque`). The
+tau + (R p) x f for a base-frame one (as :func:`sst_stiffness.wrench_to_torque`). The
 force resultant through O, which the model leaves out, is not otherwise used.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -28,7 +28,7 @@ from sst_msgs_py.node_support import ParamSpec
 
 from sst_msgs_py import topics
 
-from ..forces import wrench_to_torque
+from .stiffness_model import rotate
 
 WRENCH_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("base_frame", topics.BASE_FRAME, "frame id of the fixed base; outputs use it"),
@@ -46,18 +46,21 @@ WRENCH_SPECS: tuple[ParamSpec, ...] = (
 
 @dataclass(frozen=True)
 class ToolWrench:
-    """A validated wrench: force (3,) N, torque (3,) N m, in the base frame or the tool frame."""
+    """A validated wrench: force (N) and torque (N m) as 3 floats each, in the base or the tool frame."""
 
-    force: np.ndarray
-    torque: np.ndarray
+    force: tuple[float, float, float]
+    torque: tuple[float, float, float]
     in_tool_frame: bool
 
-    def torque_about_origin(self, R: np.ndarray, tool_point: np.ndarray) -> np.ndarray:
-        """Torque M_e (3,) in N m about O, base frame, at platform orientation R (3, 3) (base <- tool)."""
-        p = R @ tool_point
-        if self.in_tool_frame:
-            return wrench_to_torque(R @ self.force, R @ self.torque, p)
-        return wrench_to_torque(self.force, self.torque, p)
+    def torque_about_origin(self, R: Sequence[Sequence[float]], tool_point: Sequence[float]) -> tuple[float, ...]:
+        """Torque M_e in N m about O, base frame, at the orientation R (3x3 rows, base <- tool).
+
+        The plain-float form of :func:`sst_stiffness.wrench_to_torque` (M = tau + p x f) with
+        p = R tool_point, and f, tau rotated by R for a tool-frame wrench (the node's hot path).
+        """
+        p = rotate(R, tool_point)
+        f, t = (rotate(R, self.force), rotate(R, self.torque)) if self.in_tool_frame else (self.force, self.torque)
+        return (t[0] + p[1] * f[2] - p[2] * f[1], t[1] + p[2] * f[0] - p[0] * f[2], t[2] + p[0] * f[1] - p[1] * f[0])
 
 
 def read_wrench(msg: WrenchStamped, params: Mapping[str, Any]) -> ToolWrench:
@@ -77,7 +80,8 @@ def read_wrench(msg: WrenchStamped, params: Mapping[str, Any]) -> ToolWrench:
         raise MessageError("too_large", f"wrench force {fn:.4g} N exceeds wrench.max_force {max_force:g} N")
     if tn > max_torque:
         raise MessageError("too_large", f"wrench torque {tn:.4g} N m exceeds wrench.max_torque {max_torque:g} N m")
-    return ToolWrench(force=force, torque=torque, in_tool_frame=frame == params["tool_frame"])
+    return ToolWrench(force=tuple(float(x) for x in force), torque=tuple(float(x) for x in torque),
+                      in_tool_frame=frame == params["tool_frame"])
 
 
-ZERO_WRENCH = ToolWrench(force=np.zeros(3), torque=np.zeros(3), in_tool_frame=False)
+ZERO_WRENCH = ToolWrench(force=(0.0, 0.0, 0.0), torque=(0.0, 0.0, 0.0), in_tool_frame=False)
