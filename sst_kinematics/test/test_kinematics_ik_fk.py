@@ -4,6 +4,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from sst_kinematics import (
     ForwardKinematicsError,
@@ -125,3 +127,41 @@ def test_ik_rejects_non_rotations(R):
 def test_invalid_designs_raise(kwargs):
     with pytest.raises(ValueError):
         SSTDesign(**kwargs)
+
+
+angles = st.floats(0.05, 3.0)
+
+
+@settings(max_examples=60, deadline=None)
+@given(a1=angles, a2=angles, a3=angles)
+def test_property_design_alpha_validation(a1, a2, a3):
+    """A design is accepted exactly when every alpha_i is in (0, pi) and they sum to 2 pi."""
+    ok = abs(a1 + a2 + a3 - 2 * np.pi) <= 1e-9 and max(a1, a2, a3) < np.pi
+    if ok:
+        SSTDesign(np.eye(3), [a1, a2, a3])
+    else:
+        with pytest.raises(ValueError):
+            SSTDesign(np.eye(3), [a1, a2, a3])
+    # rescaled to sum to 2 pi, accepted iff each is below pi
+    scaled = np.array([a1, a2, a3]) * (2 * np.pi / (a1 + a2 + a3))
+    if scaled.max() < np.pi:
+        d = SSTDesign(np.eye(3), scaled)
+        sol = inverse_kinematics(d, home_pose(d))
+        np.testing.assert_allclose(np.einsum("ij,ij->i", sol.r, sol.t), 0.0, atol=1e-12)
+    else:
+        with pytest.raises(ValueError):
+            SSTDesign(np.eye(3), scaled)
+
+
+@settings(max_examples=60, deadline=None)
+@given(th=st.floats(0.0, np.pi / 2), ph=st.floats(0.0, np.pi / 2), ps=st.floats(-np.pi / 3, np.pi / 3))
+def test_property_fk_ik_roundtrip_in_workspace(th, ph, ps):
+    R = rotation_zyz(th, ph, ps)
+    sol = inverse_kinematics(ISO, R)
+    if not sol.reachable:
+        return
+    Rf, ok = forward_kinematics(ISO, sol.gamma, return_status=True)
+    # poses on the workspace boundary with two legs near a limit can be near-singular; all feasible
+    # poses of the isotropic design have KCI > 0.41, so FK must converge back to R
+    assert ok
+    np.testing.assert_allclose(Rf, R, atol=1e-9)
