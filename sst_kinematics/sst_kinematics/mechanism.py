@@ -20,7 +20,7 @@ from .rrr_design import RRRDesign
 
 
 class MechanismIK(NamedTuple):
-    """q (..., 3) joint angles in rad (NaN where a leg cannot close); reachable (...) bool (limits included)."""
+    """q (..., 3) joint angles in rad (3-RRR: NaN where a leg cannot close); reachable (...) bool, limits included."""
 
     q: np.ndarray
     reachable: np.ndarray
@@ -87,13 +87,17 @@ class SSTMechanism:
         self.design = SSTDesign.isotropic() if design is None else design
 
     def ik(self, R: ArrayLike) -> MechanismIK:
-        from .inverse_kinematics import inverse_kinematics
+        """Actuator angles; reachable = strokes respected and the Eq. 1 branch assembled."""
+        from .conditioning import ik_kci
 
-        sol = inverse_kinematics(self.design, R)
-        return MechanismIK(q=sol.gamma, reachable=sol.reachable)
+        sol = ik_kci(self.design, R)
+        return MechanismIK(q=sol.gamma, reachable=sol.reachable & sol.assembled)
 
     def fk(self, q: ArrayLike, R0: ArrayLike | None = None) -> MechanismFK:
-        return newton_fk(self, q, R0)
+        from .forward_kinematics import forward_kinematics
+
+        R, ok = forward_kinematics(self.design, q, R0, return_status=True)
+        return MechanismFK(R=R, converged=ok)
 
     def jacobian(self, R: ArrayLike) -> np.ndarray:
         from .conditioning import jacobian

@@ -8,7 +8,9 @@ The 3-RRR is also evaluated on the SST's workspace (the same rotations relative 
 home, Delta = R R_home^T), which removes the workspace from the comparison.
 
 Kappa(J) = kappa(J^-1) and kappa(C) = kappa(C^-1) = kappa(J J^T) for both norms, so the
-SST side needs only its J (omega = J gamma_dot, :func:`.conditioning.jacobian`).
+SST side needs only its J (omega = J gamma_dot, :func:`.conditioning.jacobian`). The SST
+workspace is that of :func:`.conditioning.ik_kci`: every stroke respected *and* every r_i
+on its star branch (``reachable & assembled``, s inside the base triangle).
 """
 
 from __future__ import annotations
@@ -47,10 +49,10 @@ class MechanismScores:
 
 
 def _sst_local(design: SSTDesign, R: np.ndarray) -> tuple[np.ndarray, ...]:
-    from .conditioning import jacobian
-    from .inverse_kinematics import _inverse_kinematics
+    from .conditioning import ik_kci, jacobian
 
-    reach = _inverse_kinematics(design, R).reachable
+    ik = ik_kci(design, R, validate=False)
+    reach = ik.reachable & ik.assembled  # strokes and Eq. 1 branch: s inside the base triangle
     with np.errstate(divide="ignore", invalid="ignore"):
         J = jacobian(design, R)
     JJt = J @ np.swapaxes(J, -1, -2)
