@@ -97,3 +97,18 @@ def test_ksi_map_plots(tmp_path):
 def test_gsi_command_bad_material():
     rc, _, err = _run(["gsi", "--step", "10", "--poisson", "0.7", "--no-progress"])
     assert rc == 2 and "Poisson" in err
+
+
+def test_deflection_quaternion_matches_angles():
+    from sst_kinematics import matrix_to_quaternion, rotation_zyz
+
+    q = matrix_to_quaternion(rotation_zyz(math.pi / 4, 44.74 * math.pi / 180, 0.0))
+    rc, out, _ = _run(["deflection", "--quaternion", *(f"{x:.17g}" for x in q), "--json"])
+    assert rc == 0
+    assert json.loads(out)["deflection"] == pytest.approx(EXPECTED[1][0], rel=4e-4)
+
+
+def test_gsi_command_json_terms():
+    rc, out, _ = _run(["gsi", "--step", "6", "--terms", "links", "motors", "--json", "--no-progress"])
+    data = json.loads(out)
+    assert rc == 0 and data["terms"] == ["links", "motors"] and 0.4 < data["gsi_psi0"] < 0.55
