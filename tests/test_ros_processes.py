@@ -102,11 +102,23 @@ def test_other_nodes_run_as_processes_and_stop_on_signal(exe, sig):
     assert "Traceback" not in err
 
 
-def test_invalid_params_file_is_refused_with_the_reason(tmp_path):
-    bad = tmp_path / "bad.yaml"
-    bad.write_text("/**:\n  ros__parameters:\n    min_kci: 1.5\n    design:\n      alpha: [1.0, 1.0, 1.0]\n")
-    proc = subprocess.run([str(BIN / "ik_node"), "--ros-args", "--params-file", str(bad)], capture_output=True,
+BAD_PARAMS = {
+    "out_of_range": ("/**:\n  ros__parameters:\n    min_kci: 1.5\n", "min_kci"),
+    "bad_design": ("/**:\n  ros__parameters:\n    design:\n      alpha: [1.0, 1.0, 1.0]\n", "sum to 2*pi"),
+    "int_for_double": ("/**:\n  ros__parameters:\n    min_kci: 1\n", "decimal point"),
+    "yaml_syntax": ("/**:\n  ros__parameters:\n    min_kci: [1.0\n", "params file"),
+    "missing_file": (None, "params file"),
+}
+
+
+@pytest.mark.parametrize("case", list(BAD_PARAMS))
+def test_invalid_params_file_is_refused_with_the_reason(tmp_path, case):
+    text, needle = BAD_PARAMS[case]
+    path = tmp_path / "bad.yaml"
+    if text is not None:
+        path.write_text(text)
+    proc = subprocess.run([str(BIN / "ik_node"), "--ros-args", "--params-file", str(path)], capture_output=True,
                           text=True, timeout=20, env=os.environ.copy())
     assert proc.returncode == 2
-    assert "invalid parameters" in proc.stderr and "min_kci" in proc.stderr
+    assert "error:" in proc.stderr and needle in proc.stderr
     assert "Traceback" not in proc.stderr

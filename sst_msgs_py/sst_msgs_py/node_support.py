@@ -327,11 +327,15 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None, spin_pe
 
     SIGINT and SIGTERM stop the spin loop within ``spin_period_s`` (see
     :func:`install_stop_signals`); an external shutdown of the context also ends it.
-    An invalid parameter (e.g. from ``--params-file``) is reported on stderr with
-    the reason and gives exit status 2.
+    An invalid parameter (e.g. from ``--params-file``), an unreadable params file or
+    bad ``--ros-args`` are reported on stderr with the reason and give exit status 2.
     """
     stop = install_stop_signals()
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    except RCLError as exc:  # unreadable params file, bad --ros-args
+        print(f"error: cannot start: {exc}", file=sys.stderr)
+        return 2
     node = None
     executor = SingleThreadedExecutor()
     status = 0
@@ -344,7 +348,8 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None, spin_pe
     except (InvalidParameterValueException, InvalidParameterTypeException, ValueError) as exc:
         if node is not None:
             raise
-        print(f"error: invalid parameters: {exc}", file=sys.stderr)
+        hint = " (write doubles with a decimal point, e.g. 1.0)" if "expecting type 'DOUBLE'" in str(exc) else ""
+        print(f"error: invalid parameters: {exc}{hint}", file=sys.stderr)
         status = 2
     finally:
         executor.shutdown(timeout_sec=0.5)

@@ -88,6 +88,24 @@ def test_bad_joint_states_are_rejected_with_a_reason(names, position, velocity, 
     assert info.value.reason == reason
 
 
+_name = st.sampled_from(["gamma_1", "gamma_2", "gamma_3", "x", ""])
+_value = st.floats(allow_nan=True, allow_infinity=True, width=64)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(_name, max_size=5), st.lists(_value, max_size=5), st.lists(_value, max_size=5))
+def test_joint_state_arrays_either_rejects_or_returns_finite_values(names, position, velocity):
+    msg = JointState(name=names, position=position, velocity=velocity)
+    try:
+        pos, vel, _ = joint_state_arrays(msg)
+    except MessageError as exc:
+        assert exc.reason in {"wrong_names", "wrong_length", "missing_field", "nan"}
+        return
+    assert pos.shape == (3,) and np.all(np.isfinite(pos))
+    assert vel is None or (vel.shape == (3,) and np.all(np.isfinite(vel)))
+    assert pos.tolist() == [position[names.index(n)] for n in ("gamma_1", "gamma_2", "gamma_3")]
+
+
 def test_required_velocity():
     msg = JointState(name=["gamma_1", "gamma_2", "gamma_3"], position=[1.0, 2.0, 3.0])
     with pytest.raises(MessageError) as info:
