@@ -76,6 +76,20 @@ def _lin(coeffs: tuple, arrays: tuple) -> np.ndarray | float:
     return 0.0 if out is None else out
 
 
+def _atan2_half(y: np.ndarray, x: np.ndarray, r: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """atan2(y, x) with r = hypot(x, y), by the half-angle tangent (np.arctan is ~3x cheaper than np.arctan2).
+
+    tan(a/2) = y / (r + x) for x >= 0 and (r - x) / y for x < 0 (no cancellation either way);
+    x = -r, y = -0 gives -pi like atan2, and r = 0 gives 0.
+    """
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(x >= 0.0, y / (r + x), (r - x) / y)
+    np.arctan(t, out=out)
+    out *= 2.0
+    out[r == 0.0] = 0.0
+    return out
+
+
 def _kernel(design: SSTDesign, legs: list[tuple], ex: np.ndarray, ey: np.ndarray,
             want_kci: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     """IK (+ KCI) from the columns R e_x, R e_y, each (3, n) component-major.
@@ -94,23 +108,24 @@ def _kernel(design: SSTDesign, legs: list[tuple], ex: np.ndarray, ey: np.ndarray
         t = tuple(_lin((a, -b), (eyc[k], exc[k])) for k in range(3))
         vt = _lin(v, t)
         ut = _lin(u, t)
-        np.arctan2(-vt, ut, out=gamma[i])
+        h = ut * ut + vt * vt
+        _atan2_half(-vt, ut, np.sqrt(h), out=gamma[i])
         # Eq. 1 sign: (s x r_i) . t_i = r_i . (t_i x s) = r_i . (a R e_x + b R e_y) >= 0
         dv = _lin(tuple(a * v[k] for k in range(3)) + tuple(b * v[k] for k in range(3)), exc + eyc)
         du = _lin(tuple(a * u[k] for k in range(3)) + tuple(b * u[k] for k in range(3)), exc + eyc)
         side = ut * dv - vt * du  # h (s x r_i) . t_i
-        assembled &= side >= -ASSEMBLY_TOL * np.sqrt(ut * ut + vt * vt)
+        assembled &= side >= -ASSEMBLY_TOL * np.sqrt(h)
         if not want_kci:
             continue
         # h r_i = ut v - vt u (Eq. 12 with cos/sin of Eq. 15, h = hypot(ut, vt)); the KCI is
         # invariant to the per-leg scale h, so r_i is left unnormalised: n_i = h r_i x t_i.
         r = tuple(_lin((v[k], -u[k]), (ut, vt)) for k in range(3))
-        hs.append(ut * ut + vt * vt)
+        hs.append(h)
         nv = (r[1] * t[2] - r[2] * t[1], r[2] * t[0] - r[0] * t[2], r[0] * t[1] - r[1] * t[0])
         normals.append(nv)
         cs.append(_lin(w, nv))
     violation = gamma - np.clip(gamma, design.strokes[:, 0:1], design.strokes[:, 1:2])
-    violation[np.abs(violation) <= STROKE_TOL] = 0.0
+    violation *= np.abs(violation) > STROKE_TOL
     if not want_kci:
         return gamma, violation, None, assembled
     # Gram matrix of J^-1 = diag(1/c) N (rows n_i / c_i), scaled by (c1 c2 c3)^2 so that a
