@@ -153,11 +153,6 @@ class BagWriter:
         topic = self._topics.get(name)
         return topic.channel_id if topic else None
 
-    def set_offered_qos(self, name: str, profiles: list[dict[str, Any]]) -> None:
-        """Replace the offered QoS profiles stored for ``name`` in metadata.yaml (e.g. more publishers seen)."""
-        with self._lock:
-            self._topics[name].record.offered_qos_profiles = list(profiles)
-
     # -- messages ------------------------------------------------------------------
     def write(self, channel_id: int, data: bytes, log_time_ns: int, publish_time_ns: int | None = None) -> None:
         """Append one serialized (CDR) message to a channel; times in ns."""

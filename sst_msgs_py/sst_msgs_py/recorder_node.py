@@ -2,7 +2,9 @@
 
 :class:`Recorder` attaches to any node (in-process use by the bringup or a test):
 it subscribes with ``raw=True`` (the serialized CDR bytes go straight to the
-:class:`~sst_msgs_py.bag_writer.BagWriter`; nothing is decoded on the hot path),
+:class:`~sst_msgs_py.bag_writer.BagWriter`; nothing is decoded on the hot path;
+each callback also takes the topic's other queued messages directly, without an
+executor round trip per message),
 stamps each message with the receive time of the node's clock (sim time under
 ``use_sim_time``) or, by option, with its header stamp, and records the QoS the
 publishers offer. Reliable topics are subscribed with KEEP_ALL history so a
@@ -22,23 +24,28 @@ Command line (node parameters in brackets)::
     # parameters: bag_dir, topics ("a,b"), regex, exclude, use_header_stamp,
     #             compression, chunk_duration, best_effort_depth
 
-SIGINT/SIGTERM close the bag (summary, metadata.yaml) and print its summary.
+SIGINT/SIGTERM take the messages already delivered (up to 0.6 s), then close the bag
+(summary, metadata.yaml) and print its summary: well within a second.
 """
 
 from __future__ import annotations
 
 import argparse
 import re
+import signal
 import struct
 import sys
+import time
 from collections.abc import Callable, Iterable
 from datetime import UTC, datetime
 from pathlib import Path
 
 import rclpy
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 
 from . import qos as contract_qos
 from .bag_metadata import BagMetadata, qos_dict, qos_dict_from_profile
@@ -165,18 +172,32 @@ class Recorder:
 
     def _make_callback(self, name: str, msgtype: str, header: bool,
                        contract: QoSProfile | None) -> Callable[[bytes], None]:
-        writer, clock, received = self.writer, self._clock, self._received
+        writer, clock, received, subs = self.writer, self._clock, self._received, self._subs
         channel: list[int] = []
 
-        def on_message(data: bytes) -> None:
-            if self.closed:
-                return
+        def record(data: bytes) -> None:
             received[name] += 1
             now = clock.now().nanoseconds
             log_time = (header_stamp_ns(data) or now) if header else now
             if not channel:
                 channel.append(writer.add_topic(name, msgtype, offered_qos_profiles=self._offered(name, contract)))
             writer.write(channel[0], data, log_time, now)
+
+        def on_message(data: bytes) -> None:
+            """Record this message, then take the topic's queued ones directly (no executor round trip each)."""
+            if self.closed:
+                return
+            record(data)
+            sub = subs.get(name)
+            if sub is None:
+                return
+            handle, cls = sub.handle, sub.msg_type
+            for _ in range(10_000):  # bounded: other topics and timers get their turn
+                with handle:
+                    taken = handle.take_message(cls, True)
+                if taken is None:
+                    break
+                record(taken[0])
 
         return on_message
 
@@ -247,10 +268,6 @@ class Recorder:
                     self._node.destroy_subscription(sub)
                 except Exception:  # the context may be shut down already
                     pass
-            for name in list(self.writer.counts):
-                profiles = self._offered(name, self._contract_qos(name)) if rclpy.ok() else None
-                if profiles:
-                    self.writer.set_offered_qos(name, profiles)
         return self.writer.close()
 
     def __enter__(self) -> Recorder:
@@ -320,6 +337,24 @@ def _cli_overrides(argv: list[str]) -> list[str]:
     return out
 
 
+DRAIN_TIMEOUT_S = 0.6
+"""On SIGINT/SIGTERM, keep taking already-delivered messages for at most this long before closing."""
+
+
+def drain(executor: SingleThreadedExecutor, recorder: Recorder, timeout: float) -> int:
+    """Spin until no message arrives for 50 ms (or ``timeout`` s); returns messages taken meanwhile."""
+    start = sum(recorder.received.values())
+    deadline = time.monotonic() + timeout
+    quiet_since = time.monotonic()
+    last = start
+    while time.monotonic() < deadline and time.monotonic() - quiet_since < 0.05:
+        executor.spin_once(timeout_sec=0.01)
+        now_count = sum(recorder.received.values())
+        if now_count != last:
+            last, quiet_since = now_count, time.monotonic()
+    return last - start
+
+
 def main(args: list[str] | None = None) -> int:
     """Console script ``sst_record``."""
     from rclpy.utilities import remove_ros_args
@@ -328,7 +363,14 @@ def main(args: list[str] | None = None) -> int:
     own = remove_ros_args(argv)[1:]
     overrides = _cli_overrides(own)
     ros_part = argv[argv.index("--ros-args"):] if "--ros-args" in argv else []
-    rclpy.init(args=["sst_record", *ros_part, *(["--ros-args", *overrides] if overrides else [])])
+    rclpy.init(args=["sst_record", *ros_part, *(["--ros-args", *overrides] if overrides else [])],
+               signal_handler_options=SignalHandlerOptions.NO)
+    stop: list[int] = []
+
+    def on_signal(signum: int, _frame: object) -> None:
+        stop.append(signum)
+
+    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
     node = None
     executor = SingleThreadedExecutor()
     status = 0
@@ -336,11 +378,13 @@ def main(args: list[str] | None = None) -> int:
         node = RecorderNode()
         executor.add_node(node)
         print(f"sst_record: recording into {node.recorder.bag_dir}", flush=True)
-        while rclpy.ok():
+        while rclpy.ok() and not stop:
             executor.spin_once(timeout_sec=0.05)
+        if stop:
+            drain(executor, node.recorder, DRAIN_TIMEOUT_S)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except (ValueError, FileExistsError) as exc:
+    except (ValueError, FileExistsError, InvalidParameterValueException, InvalidParameterTypeException) as exc:
         print(f"sst_record: error: {exc}", file=sys.stderr)
         status = 2
     finally:
@@ -350,10 +394,12 @@ def main(args: list[str] | None = None) -> int:
                   + ", ".join(f"{t.name}={t.message_count}" for t in metadata.topics), flush=True)
             try:
                 node.destroy_node()
-            except Exception:  # context already shut down by the signal
+            except Exception:  # context already shut down
                 pass
         executor.shutdown(timeout_sec=0.2)
         rclpy.try_shutdown()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     return status
 
 

@@ -1,0 +1,255 @@
+#!/usr/bin/env python3
+"""Recorder throughput and player timing, beside plain mcap-ros2-support writing, in one run.
+
+Usage: bench/bench_recorder.py [--quick] [--seconds S]
+
+1. ``sst_record`` (a subprocess, over DDS on this host) records the loop's topics
+   (targets, wrench, actuator commands, joint states, measured orientation,
+   tracking error, deflection: 7 topics) published by this process at 1 kHz each,
+   then flat out. Printed: published vs recorded counts (must be equal on the
+   reliable topics), sustained messages/s and the recorder's CPU (% of one core,
+   from /proc).
+2. Writing the same messages to MCAP offline: our BagWriter (serialized bytes, as
+   the recorder does) beside plain ``mcap_ros2.writer.Writer`` (encodes each
+   message from Python objects), messages/s and the ratio.
+3. Player timing: a 1 kHz bag replayed by :class:`sst_msgs_py.player.Player`;
+   |publish time - recorded offset| per message, p50/p99/max in ms.
+
+``--quick`` (CI): 1 s phases, a few seconds in all. Full run: 60 s at 1 kHz. Exits 0.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import random
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+os.environ.setdefault("ROS_DOMAIN_ID", str(random.Random(os.getpid()).randint(100, 200)))
+
+BIN = Path(sys.executable).parent
+LOOP = ("target_orientation", "wrench", "actuator_commands", "joint_states", "measured_orientation",
+        "tracking_error", "deflection")
+
+
+def cpu_seconds(pid: int) -> float:
+    """utime + stime of a process (s), from /proc (0.0 where /proc is unavailable)."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    except (OSError, IndexError, ValueError):
+        return 0.0
+
+
+def make_messages():
+    """One message per loop topic (rclpy objects) and their serialized bytes."""
+    from geometry_msgs.msg import Quaternion, QuaternionStamped, Vector3Stamped, WrenchStamped
+    from sensor_msgs.msg import JointState
+
+    from sst_msgs_py import topics
+
+    js = JointState(name=list(topics.JOINT_NAMES), position=[0.1, 0.2, 0.3], velocity=[0.0] * 3, effort=[0.0] * 3)
+    js.header.frame_id = topics.BASE_FRAME
+    msgs = {"target_orientation": Quaternion(w=1.0), "wrench": WrenchStamped(), "actuator_commands": js,
+            "joint_states": js, "measured_orientation": QuaternionStamped(), "tracking_error": Vector3Stamped(),
+            "deflection": Vector3Stamped()}
+    return msgs
+
+
+def _publish_phase(pubs: dict, msgs: dict, seconds: float, rate: float | None) -> tuple[dict, float]:
+    """Publish every loop topic at ``rate`` Hz (None = flat out) for ``seconds``; (sent counts, duration)."""
+    sent = dict.fromkeys(LOOP, 0)
+    t0 = time.perf_counter()
+    k = 0
+    while True:
+        now = time.perf_counter()
+        if now - t0 >= seconds:
+            break
+        if rate is not None:
+            target = t0 + k / rate
+            if now < target:
+                time.sleep(max(0.0, target - now - 0.0002))
+                continue
+        for n in LOOP:
+            pubs[n].publish(msgs[n])
+            sent[n] += 1
+        k += 1
+    return sent, time.perf_counter() - t0
+
+
+def bench_recorder(seconds: float) -> list[dict]:
+    """One sst_record subprocess; phases at 1 kHz/topic then flat out, counted by log-time window."""
+    import rclpy
+    from sst_msgs_py.bag_reader import BagReader
+    from sst_msgs_py.bag_writer import PROGRESS_FILE
+
+    from sst_msgs_py import qos, topics
+
+    tmp = Path(tempfile.mkdtemp(prefix="bench_rec_"))
+    ns = f"b{os.getpid()}"
+    proc = subprocess.Popen([str(BIN / "sst_record"), "-o", str(tmp / "bag"), "--ros-args", "-r", f"__ns:=/{ns}"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node("bench_pub", context=context)
+    msgs = make_messages()
+    pubs = {n: node.create_publisher(type(msgs[n]), f"/{ns}/{n}", qos.profile(topics.BY_NAME[n])) for n in LOOP}
+    deadline = time.monotonic() + 20
+    while any(p.get_subscription_count() == 0 for p in pubs.values()) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    time.sleep(0.3)
+    reliable = [n for n in LOOP if topics.BY_NAME[n].qos == "reliable"]
+    progress = tmp / "bag" / PROGRESS_FILE
+    total = dict.fromkeys(LOOP, 0)
+    phases = []
+    for label, rate in (("1 kHz/topic", 1000.0), ("flat out", None)):
+        cpu0, w0 = cpu_seconds(proc.pid), time.perf_counter()
+        sent, dt = _publish_phase(pubs, msgs, seconds, rate)
+        for n in LOOP:
+            total[n] += sent[n]
+        # wait until the recorder has taken every reliable message (its 10 Hz progress note)
+        caught_up = False
+        end = time.monotonic() + 60
+        while time.monotonic() < end:
+            try:
+                got = {k.rsplit("/", 1)[1]: v for k, v in json.loads(progress.read_text())["received"].items()}
+            except (OSError, ValueError, KeyError):
+                got = {}
+            if all(got.get(n, 0) >= total[n] for n in reliable):
+                caught_up = True
+                break
+            time.sleep(0.02)
+        cpu1, w1 = cpu_seconds(proc.pid), time.perf_counter()
+        phases.append({"label": label, "sent": sum(sent.values()), "publish_rate": sum(sent.values()) / dt,
+                       "sustained": sum(sent.values()) / (w1 - w0), "lag": (w1 - w0) - dt,
+                       "caught_up": caught_up, "cpu": 100.0 * (cpu1 - cpu0) / (w1 - w0)})
+    time.sleep(0.2)
+    t_stop = time.perf_counter()
+    proc.send_signal(signal.SIGINT)
+    proc.wait(timeout=20)
+    stop_s = time.perf_counter() - t_stop
+    node.destroy_node()
+    rclpy.shutdown(context=context)
+    bag = BagReader(tmp / "bag")
+    recorded = {name.rsplit("/", 1)[1]: t.message_count for name, t in bag.topics.items()}
+    summary = {"total_sent": total, "recorded": recorded, "stop_s": stop_s,
+               "reliable_equal": all(recorded.get(n, 0) == total[n] for n in reliable),
+               "best_effort": [(n, recorded.get(n, 0), total[n]) for n in LOOP if n not in reliable]}
+    phases.append(summary)
+    shutil.rmtree(tmp, ignore_errors=True)
+    return phases
+
+
+def bench_offline(n: int) -> dict:
+    """Messages/s writing ``n`` loop messages: BagWriter (bytes) vs plain mcap_ros2 Writer (objects)."""
+    from mcap_ros2.writer import Writer as Ros2Writer
+    from rclpy.serialization import serialize_message
+    from sst_msgs_py.bag_writer import BagWriter
+    from sst_msgs_py.msg_definitions import message_definition
+    from sst_msgs_py.topics import BY_NAME
+
+    msgs = make_messages()
+    data = {name: serialize_message(m) for name, m in msgs.items()}
+    tmp = Path(tempfile.mkdtemp(prefix="bench_off_"))
+    t0 = time.perf_counter()
+    with BagWriter(tmp / "ours") as bag:
+        chans = {name: bag.add_topic(f"/{name}", BY_NAME[name].type) for name in LOOP}
+        for i in range(n):
+            name = LOOP[i % len(LOOP)]
+            bag.write(chans[name], data[name], i * 1000)
+    ours = n / (time.perf_counter() - t0)
+
+    def as_dict(m):
+        if hasattr(m, "get_fields_and_field_types"):
+            return {f: as_dict(getattr(m, f)) for f in m.get_fields_and_field_types()}
+        if isinstance(m, list | tuple) or hasattr(m, "tolist"):
+            return [as_dict(x) for x in m]
+        return m
+
+    dicts = {name: as_dict(m) for name, m in msgs.items()}
+    t0 = time.perf_counter()
+    with (tmp / "plain.mcap").open("wb") as f:
+        writer = Ros2Writer(f)
+        schemas = {name: writer.register_msgdef(BY_NAME[name].type, message_definition(BY_NAME[name].type))
+                   for name in LOOP}
+        for i in range(n):
+            name = LOOP[i % len(LOOP)]
+            writer.write_message(f"/{name}", schemas[name], dicts[name], log_time=i * 1000)
+        writer.finish()
+    plain = n / (time.perf_counter() - t0)
+    shutil.rmtree(tmp, ignore_errors=True)
+    return {"ours": ours, "plain": plain}
+
+
+def bench_player(seconds: float) -> dict:
+    """Player timing at 1 kHz (in process): lateness of each publish vs its recorded offset, ms."""
+    import rclpy
+    from geometry_msgs.msg import Quaternion
+    from rclpy.serialization import serialize_message
+    from sst_msgs_py.bag_reader import BagReader
+    from sst_msgs_py.bag_writer import BagWriter
+    from sst_msgs_py.player import Player
+
+    tmp = Path(tempfile.mkdtemp(prefix="bench_play_"))
+    n = int(1000 * seconds)
+    with BagWriter(tmp / "bag") as bag:
+        ch = bag.add_topic(f"/bp{os.getpid()}", "geometry_msgs/msg/Quaternion")
+        for i in range(n):
+            data = serialize_message(Quaternion(x=float(i), w=1.0))[:-8]  # rclpy pads 8 bytes
+            bag.write(ch, data, 1_000_000_000 + i * 1_000_000)
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node("bench_player", context=context)
+    player = Player(node, BagReader(tmp / "bag"))
+    stats = player.play(context.ok)
+    node.destroy_node()
+    rclpy.shutdown(context=context)
+    shutil.rmtree(tmp, ignore_errors=True)
+    late = np.abs(np.asarray(stats.lateness)) * 1e3
+    return {"published": stats.message_count, "expected": n, "p50": float(np.percentile(late, 50)),
+            "p99": float(np.percentile(late, 99)), "max": float(late.max())}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="1 s phases for CI")
+    ap.add_argument("--seconds", type=float, help="length of each recording phase (default 60, quick 1)")
+    args = ap.parse_args(argv)
+    seconds = args.seconds or (1.0 if args.quick else 60.0)
+    try:
+        print(f"recorder, {len(LOOP)} loop topics, {seconds:g} s per phase (ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']})")
+        *phases, summary = bench_recorder(seconds)
+        for r in phases:
+            print(f"  {r['label']:12s} published {r['sent']:7d} at {r['publish_rate']:7.0f} msg/s; recorder "
+                  f"sustained {r['sustained']:7.0f} msg/s (caught up {r['lag']:5.2f} s after the publisher"
+                  f"{'' if r['caught_up'] else ', NOT within 60 s'}), CPU {r['cpu']:5.1f} % of a core")
+        sent = sum(summary["total_sent"].values())
+        got = sum(summary["recorded"].values())
+        be = ", ".join(f"{n} {g}/{t}" for n, g, t in summary["best_effort"])
+        print(f"  bag: {got} of {sent} messages; reliable topics published = recorded: "
+              f"{'yes' if summary['reliable_equal'] else 'NO'}; best effort: {be}")
+        print(f"  SIGINT to finalised bag: {summary['stop_s']:.2f} s")
+        n = 20_000 if args.quick else 200_000
+        o = bench_offline(n)
+        print(f"offline write of {n} loop messages: BagWriter (serialized bytes) {o['ours']:9.0f} msg/s, plain "
+              f"mcap-ros2-support Writer (objects) {o['plain']:9.0f} msg/s, ratio {o['ours'] / o['plain']:.1f}x")
+        p = bench_player(min(seconds, 10.0))
+        print(f"player at 1 kHz: published {p['published']}/{p['expected']}, |publish time - recorded offset| "
+              f"p50 {p['p50']:.3f} ms  p99 {p['p99']:.3f} ms  max {p['max']:.3f} ms")
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
