@@ -109,12 +109,14 @@ def _kernel(design: SSTDesign, legs: list[tuple], ex: np.ndarray, ey: np.ndarray
         vt = _lin(v, t)
         ut = _lin(u, t)
         h = ut * ut + vt * vt
-        _atan2_half(-vt, ut, np.sqrt(h), out=gamma[i])
+        rh = np.sqrt(h)
+        _atan2_half(-vt, ut, rh, out=gamma[i])
         # Eq. 1 sign: (s x r_i) . t_i = r_i . (t_i x s) = r_i . (a R e_x + b R e_y) >= 0
         dv = _lin(tuple(a * v[k] for k in range(3)) + tuple(b * v[k] for k in range(3)), exc + eyc)
         du = _lin(tuple(a * u[k] for k in range(3)) + tuple(b * u[k] for k in range(3)), exc + eyc)
         side = ut * dv - vt * du  # h (s x r_i) . t_i
-        assembled &= side >= -ASSEMBLY_TOL * np.sqrt(h)
+        rh *= -ASSEMBLY_TOL
+        assembled &= side >= rh
         if not want_kci:
             continue
         # h r_i = ut v - vt u (Eq. 12 with cos/sin of Eq. 15, h = hypot(ut, vt)); the KCI is
