@@ -1,6 +1,7 @@
 """The closed-loop demo (README main command) runs end to end, records its bag and says the loop closed."""
 
 import os
+import signal
 import subprocess
 from pathlib import Path
 
@@ -37,3 +38,18 @@ def test_demo_fails_clearly_when_nothing_answers(tmp_path):
                           text=True, timeout=60, cwd=tmp_path, env=env)
     assert proc.returncode == 2
     assert "no measured_orientation" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_demo_external_drives_a_separate_bringup(tmp_path):
+    bringup = subprocess.Popen([str(ROOT / ".venv" / "bin" / "sst_bringup"), "--compensate", "--no-record"],
+                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=tmp_path)
+    try:
+        assert "running" in bringup.stdout.readline()
+        proc = subprocess.run([str(EXE), "--external", "--quick"], capture_output=True, text=True, timeout=120,
+                              cwd=tmp_path)
+        assert proc.returncode == 0, proc.stdout + proc.stderr
+        on = next(line for line in proc.stdout.splitlines() if line.startswith("compensation on"))
+        assert "not run" not in on  # compensation was switched on through the parameter service
+    finally:
+        bringup.send_signal(signal.SIGINT)
+        assert bringup.wait(timeout=5.0) == 0
