@@ -1,0 +1,58 @@
+"""Recorder as a class inside a process (as the bringup uses it): header stamps, regex discovery."""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from sst_msgs_py.bag_reader import BagReader
+from sst_msgs_py.recorder_node import Recorder
+from std_msgs.msg import String
+
+pytestmark = pytest.mark.ros
+
+
+def test_inprocess_recorder_header_stamp_and_regex(tmp_path):
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        node = rclpy.create_node("inproc_rec", namespace="/ip", context=context)
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        rec = Recorder(node, tmp_path / "bag", topics=["joint_states"], regex=r"^/ip/extra_\w+$",
+                       use_header_stamp=True, discovery_period=0.1)
+        qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+        js_pub = node.create_publisher(JointState, "joint_states", qos)
+        extra_pub = node.create_publisher(String, "/ip/extra_text", qos)
+        ignored = node.create_publisher(String, "/ip/other_text", qos)
+        deadline = time.monotonic() + 10
+        while (js_pub.get_subscription_count() == 0 or extra_pub.get_subscription_count() == 0) \
+                and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        assert extra_pub.get_subscription_count() == 1 and ignored.get_subscription_count() == 0
+        stamps = []
+        for k in range(40):
+            msg = JointState(name=["gamma_1"], position=[float(k)])
+            msg.header.stamp.sec, msg.header.stamp.nanosec = 1234 + k, 5_000 * k
+            stamps.append((1234 + k) * 10**9 + 5_000 * k)
+            js_pub.publish(msg)
+            extra_pub.publish(String(data=f"m{k}"))
+            ignored.publish(String(data="x"))
+            executor.spin_once(timeout_sec=0.001)
+        end = time.monotonic() + 5
+        while sum(rec.counts.values()) < 80 and time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.01)
+        meta = rec.close()
+        assert rec.close() is meta  # idempotent
+    finally:
+        rclpy.shutdown(context=context)
+    assert {t.name: t.message_count for t in meta.topics} == {"/ip/joint_states": 40, "/ip/extra_text": 40}
+    bag = BagReader(tmp_path / "bag")
+    assert bag.topics["/ip/extra_text"].type == "std_msgs/msg/String"
+    assert [m.log_time_ns for m in bag.messages(["/ip/joint_states"])] == stamps
+    texts = [msg.data for _t, _lt, msg in bag.decoded_messages(["/ip/extra_text"])]
+    assert texts == [f"m{k}" for k in range(40)]
