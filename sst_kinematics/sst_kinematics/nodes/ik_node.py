@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import Quaternion, QuaternionStamped
+from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from sst_msgs_py.conversions import MessageError, joint_state, key_values, validated_quaternion, vector_to_multiarray
@@ -45,6 +46,8 @@ IK_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("max_angular_velocity", 1.0, "interpolation speed in rad/s (geodesic)", lo=0.0, hi=100.0,
               lo_open=True),
     ParamSpec("rate_hz", 100.0, "interpolation publish rate in Hz", lo=0.0, hi=5000.0, lo_open=True),
+    ParamSpec("republish_on_match", True, "re-send the current command when a new subscriber (e.g. a restarted"
+              " drive) matches actuator_commands, so the loop resumes without a new target"),
 )
 
 
@@ -66,7 +69,8 @@ class IKNode(Node):
         self._last_rejection = ""
 
         self._cmd_pub = self.create_publisher(JointState, topics.ACTUATOR_COMMANDS.name,
-                                              qos.profile(topics.ACTUATOR_COMMANDS))
+                                              qos.profile(topics.ACTUATOR_COMMANDS),
+                                              event_callbacks=PublisherEventCallbacks(matched=self._on_matched))
         self._status_pub = self.create_publisher(DiagnosticStatus, topics.TARGET_STATUS.name,
                                                  qos.profile(topics.TARGET_STATUS))
         self._fwd_pub = None
@@ -103,6 +107,13 @@ class IKNode(Node):
             self._timer = self.create_timer(1.0 / self.params["rate_hz"], self._step)
         else:
             self._path = None
+
+    def _on_matched(self, info: Any) -> None:
+        """A subscriber (re)connected to actuator_commands: give it the current set-point."""
+        if (info.current_count_change > 0 and self.params["republish_on_match"]
+                and self._commanded_gamma is not None and self._path is None):
+            self._command(self._commanded_gamma, self._commanded_R, self._commanded_kci, None)
+            self.diagnostics.counters["commands_republished"] += 1
 
     # ------------------------------------------------------------------ targets
     def _on_target(self, msg: Quaternion) -> None:
