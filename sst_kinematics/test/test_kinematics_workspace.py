@@ -131,3 +131,32 @@ def test_bad_grid_arguments():
         workspace_slice(ISO, 0.0, resolution=0.0)
     with pytest.raises(ValueError):
         ParameterBox(theta=(1.0, 0.0), phi=(0.0, 1.0))
+
+
+def test_volume_and_gci_invariant_under_rotating_the_base():
+    # rotating the base by Q maps the feasible set {R} to {Q R}; the Haar measure and the KCI are
+    # left-invariant, so the volume and volume GCI must not change (the slices do: psi is frame-bound)
+    Q = rotation_zyz(2.5, 2.0, -0.7)  # moves the triangle across the theta = +-pi seam and a pole region
+    rotated = SSTDesign(Q @ np.eye(3), ISO.alpha)
+    box = parameter_box(rotated)
+    assert box != parameter_box(ISO)
+    res = math.radians(2.0)
+    a = workspace_volume(ISO, resolution=res)
+    b = workspace_volume(rotated, resolution=res)
+    assert b.volume == pytest.approx(a.volume, rel=0.02)
+    assert b.gci == pytest.approx(a.gci, abs=5e-3)
+    assert b.kci_min_all == pytest.approx(a.kci_min_all, abs=0.02)
+
+
+def test_base_rotated_about_z_across_the_seam():
+    # Rz(a) shifts theta by a and keeps phi, psi: the slices must equal the isotropic ones
+    a = 3.0
+    rotated = SSTDesign(rotation_zyz(a, 0.0, 0.0) @ np.eye(3), ISO.alpha)
+    box = parameter_box(rotated)
+    assert box.theta[0] == pytest.approx(a) and box.theta[1] == pytest.approx(a + math.pi / 2)
+    assert box.phi == pytest.approx((0.0, math.pi / 2))
+    for psi in (0.0, math.radians(60)):
+        s_rot = workspace_slice(rotated, psi)
+        s_iso = workspace_slice(ISO, psi)
+        assert s_rot.area == pytest.approx(s_iso.area, abs=1e-9)
+        assert s_rot.gci == pytest.approx(s_iso.gci, abs=1e-9)
