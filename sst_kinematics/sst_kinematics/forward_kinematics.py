@@ -101,8 +101,8 @@ def forward_kinematics(design: SSTDesign, gamma: ArrayLike, initial: ArrayLike |
     Args:
         design: the SST design.
         gamma: (..., 3) actuator angles in rad.
-        initial: start pose(s), (3, 3) or broadcastable to (..., 3, 3) (e.g. the previous
-            pose); default the home pose. The solution is the assembly mode reached from it
+        initial: start pose(s), (..., 3, 3) broadcastable with gamma's batch shape (e.g. the
+            previous pose); default the home pose. The solution is the assembly mode reached from it
             along the straight actuator path (see the module docstring).
         return_status: if True return (R, converged) instead of raising.
         tol: residual tolerance |r_i . t_i| (default 1e-12).
@@ -124,13 +124,13 @@ def forward_kinematics(design: SSTDesign, gamma: ArrayLike, initial: ArrayLike |
         raise ValueError(f"gamma must have shape (..., 3) in rad, got {gamma.shape}")
     if not np.all(np.isfinite(gamma)):
         raise ValueError("gamma contains NaN or Inf")
-    batch = gamma.shape[:-1]
     R0 = home_pose(design) if initial is None else as_rotation_matrix(initial)
     try:
-        R0 = np.broadcast_to(R0, batch + (3, 3))
+        batch = np.broadcast_shapes(gamma.shape[:-1], R0.shape[:-2])
     except ValueError:
-        raise ValueError(f"initial {R0.shape} does not broadcast to gamma's batch shape {batch}") from None
-    g = gamma.reshape(-1, 3)
+        raise ValueError(f"initial {R0.shape} and gamma {gamma.shape} batch shapes do not broadcast") from None
+    R0 = np.broadcast_to(R0, batch + (3, 3))
+    g = np.broadcast_to(gamma, batch + (3,)).reshape(-1, 3)
     R = np.array(R0.reshape(-1, 3, 3), dtype=float)
     g0 = _inverse_kinematics(design, R).gamma
     dg = _wrap(g - g0)

@@ -328,7 +328,7 @@ class ScalarKinematics:
         return ScalarFK(R, _quaternion_from_columns(ex, ey), converged, it)
 
     def jacobian(self, R: Sequence[Sequence[float]], check: bool = True) -> Mat3:
-        """J (3 rows) with omega = J gamma_dot (Eq. 21); raises ZeroDivisionError-free ValueError at det J2 = 0."""
+        """J (3 rows) with omega = J gamma_dot (Eq. 21). Raises ValueError at a parallel singularity (det J2 = 0)."""
         ex, ey = _matrix_columns(R, check)
         ns, cs = [], []
         for a, b, v, u, w in self._legs:

@@ -165,3 +165,12 @@ def test_property_fk_ik_roundtrip_in_workspace(th, ph, ps):
     # poses of the isotropic design have KCI > 0.41, so FK must converge back to R
     assert ok
     np.testing.assert_allclose(Rf, R, atol=1e-9)
+
+
+def test_fk_broadcasts_initial_and_gamma():
+    rng = np.random.default_rng(9)
+    R, g = random_reachable(rng, 50)
+    R = R[:4]
+    out = forward_kinematics(ISO, g[0], initial=R)  # one gamma, four start poses
+    assert out.shape == (4, 3, 3)
+    np.testing.assert_allclose(inverse_kinematics(ISO, out).gamma, np.broadcast_to(g[0], (4, 3)), atol=1e-11)
