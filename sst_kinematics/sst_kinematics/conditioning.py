@@ -152,9 +152,10 @@ def _kernel(design: SSTDesign, legs: list[tuple], ex: np.ndarray, ey: np.ndarray
                                           d23 * c2 * c3 * (c1 * c1), det=detg)
     with np.errstate(divide="ignore", invalid="ignore"):
         kci = lmin / lmax
-    np.clip(kci, 0.0, 1.0, out=kci)
+    # fmax/fmin drop NaN (0/0 for a zero Gram matrix): KCI 0 there
+    np.fmax(kci, 0.0, out=kci)
+    np.fmin(kci, 1.0, out=kci)
     np.sqrt(kci, out=kci)
-    kci[~(lmax > 0.0) | np.isnan(kci)] = 0.0
     return gamma, violation, kci, assembled
 
 
