@@ -86,9 +86,9 @@ def _plot_workspace(path: str, design, slices: list, profile, volume) -> None:
     import matplotlib.pyplot as plt
 
     n = len(slices)
-    fig = plt.figure(figsize=(3.2 * max(n, 3), 7.4))
+    fig = plt.figure(figsize=(3.2 * max(n, 3), 11.0))
     for i, s in enumerate(slices):
-        ax = fig.add_subplot(2, n, i + 1)
+        ax = fig.add_subplot(3, n, i + 1)
         ax.contourf(np.degrees(s.theta), np.degrees(s.phi), s.feasible.T.astype(float), levels=[0.5, 1.5],
                     colors=["tab:blue"], alpha=0.6)
         ax.contour(np.degrees(s.theta), np.degrees(s.phi), s.feasible.T.astype(float), levels=[0.5],
@@ -100,7 +100,24 @@ def _plot_workspace(path: str, design, slices: list, profile, volume) -> None:
         if i == 0:
             ax.set_ylabel("phi [deg]")
         ax.set_aspect("equal")
-    ax = fig.add_subplot(2, 2, 3, projection="3d")
+        # the same slice on the unit sphere, seen from the base triangle's centroid direction (Fig. 10)
+        ax3 = fig.add_subplot(3, n, n + i + 1, projection="3d")
+        TH, PH = np.meshgrid(s.theta, s.phi, indexing="ij")
+        X, Y, Z = np.sin(PH) * np.cos(TH), np.sin(PH) * np.sin(TH), np.cos(PH)
+        colors = np.zeros(TH.shape + (4,))
+        colors[s.feasible] = (0.12, 0.47, 0.71, 0.9)
+        colors[~s.feasible] = (0.85, 0.85, 0.85, 0.35)
+        ax3.plot_surface(X, Y, Z, facecolors=colors, rstride=1, cstride=1, linewidth=0, shade=False)
+        for axis in np.eye(3):
+            ax3.plot(*np.stack([np.zeros(3), 1.15 * axis], axis=1), color="k", lw=0.8)
+        ax3.text(1.2, 0, 0, "x = v1", fontsize=7)
+        ax3.text(0, 1.2, 0, "y = v2", fontsize=7)
+        ax3.text(0, 0, 1.2, "z = v3", fontsize=7)
+        c = design.v.sum(axis=0)
+        ax3.view_init(elev=math.degrees(math.asin(c[2] / np.linalg.norm(c))), azim=math.degrees(math.atan2(c[1], c[0])))
+        ax3.set_box_aspect((1, 1, 1))
+        ax3.set_axis_off()
+    ax = fig.add_subplot(3, 2, 5, projection="3d")
     f = volume.feasible
     # boundary voxels of the feasible set in theta-phi-psi (Fig. 11)
     pad = np.pad(f, 1)
@@ -113,7 +130,7 @@ def _plot_workspace(path: str, design, slices: list, profile, volume) -> None:
     ax.set_ylabel("phi [deg]")
     ax.set_zlabel("psi [deg]")
     ax.set_title("volumetric workspace (Fig. 11)", fontsize=10)
-    ax = fig.add_subplot(2, 2, 4)
+    ax = fig.add_subplot(3, 2, 6)
     ax.plot(np.degrees(profile.psi), profile.area, "o-", ms=3, label="ours")
     ax.axhline(math.pi / 2, color="gray", ls="--", lw=0.8, label="pi/2 (octant)")
     ax.axhline(math.pi / 6, color="gray", ls=":", lw=0.8, label="pi/6")
