@@ -111,13 +111,18 @@ class FKNode(Node):
             return
         self._last_js_time = self.get_clock().now()
         tol, max_iter = self.params["fk_tolerance"], self.params["max_iterations"]
-        sol = scalar_kinematics(self._design).fk(gamma, self._R, tol=tol, max_iter=max_iter)
-        R, converged = np.array(sol.R), sol.converged
-        if not converged:
-            # a jump beyond the warm start's basin: the batched solver continues along the actuator path
-            R, ok = forward_kinematics(self._design, gamma, self._R, return_status=True, tol=tol, max_iter=max_iter)
-            converged = bool(ok)
-            self.diagnostics.counters["fk_continuation_fallbacks"] += 1
+        try:
+            sol = scalar_kinematics(self._design).fk(gamma, self._R, tol=tol, max_iter=max_iter)
+            R, converged = np.array(sol.R), sol.converged
+            if not converged:
+                # a jump beyond the warm start's basin: the batched solver continues along the actuator path
+                R, ok = forward_kinematics(self._design, gamma, self._R, return_status=True, tol=tol,
+                                           max_iter=max_iter)
+                converged = bool(ok)
+                self.diagnostics.counters["fk_continuation_fallbacks"] += 1
+        except ValueError as exc:  # not expected after validation; never let it kill the node
+            self.diagnostics.reject("fk_error", str(exc))
+            return
         self._converging = converged
         if not converged:
             self.diagnostics.reject("no_convergence", f"FK did not converge for gamma = {gamma.tolist()} rad")

@@ -133,7 +133,11 @@ class IKNode(Node):
         except MessageError as exc:
             self._reject(exc.reason, str(exc))
             return
-        sol = ik_scalar(self._design, q)
+        try:
+            sol = ik_scalar(self._design, q)
+        except ValueError as exc:  # not expected after validation; never let it kill the node
+            self._reject("ik_error", str(exc))
+            return
         values = {"target": q, "gamma": sol.gamma, "kci": sol.kci, "violation": sol.violation,
                   "assembled": sol.assembled}
         if not sol.reachable:

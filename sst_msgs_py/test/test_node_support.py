@@ -1,0 +1,54 @@
+"""ParamSpec checks and descriptors (the ROS-level behaviour is tested in tests/test_ros_*.py)."""
+
+import math
+
+import pytest
+from sst_msgs_py.node_support import KeyedThrottle, ParamSpec
+
+
+def test_scalar_ranges_open_and_closed():
+    spec = ParamSpec("rate_hz", 100.0, "rate", lo=0.0, hi=10.0, lo_open=True)
+    assert spec.check(5.0) is None and spec.check(10.0) is None
+    assert "> 0" in spec.check(0.0) and "<= 10" in spec.check(10.5)
+    assert "finite" in spec.check(math.nan)
+    d = spec.descriptor()
+    assert d.floating_point_range[0].from_value == 0.0 and d.floating_point_range[0].to_value == 10.0
+    assert d.additional_constraints == "(0, 10]" and d.description == "rate"
+
+
+def test_arrays_are_checked_whole():
+    spec = ParamSpec("design.alpha", [1.0, 2.0, 3.0], "angles", length=3, lo=0.0, hi=math.pi, lo_open=True)
+    assert spec.check([1.0, 2.0, 3.0]) is None
+    assert "exactly 3" in spec.check([1.0, 2.0])
+    assert spec.check([1.0, 0.0, 2.0]) is not None and spec.check([1.0, 2.0, 4.0]) is not None
+    assert not spec.descriptor().floating_point_range  # ranges apply to scalars only in rclpy
+
+
+def test_integer_and_choice_parameters():
+    spec = ParamSpec("seed", 0, "seed", lo=0, hi=10)
+    assert spec.descriptor().integer_range[0].to_value == 10 and spec.check(11) is not None
+    mode = ParamSpec("mode", "a", "mode", choices=("a", "b"))
+    assert mode.check("b") is None and "one of" in mode.check("c")
+
+
+class _Logger:
+    def __init__(self):
+        self.lines = []
+
+    def warning(self, msg):
+        self.lines.append(msg)
+
+
+def test_keyed_throttle_logs_once_per_period_per_key():
+    log = _Logger()
+    t = KeyedThrottle(log, period_s=60.0)
+    assert t.warn("nan", "a") and not t.warn("nan", "b") and t.warn("zero", "c")
+    assert log.lines == ["a", "c"]
+    t2 = KeyedThrottle(log, period_s=0.0)
+    t2.warn("k", "x")
+    assert t2.warn("k", "y")
+
+
+@pytest.mark.parametrize("value", [[1.0, 2.0], (1.0, 2.0)])
+def test_length_check_accepts_sequences(value):
+    assert ParamSpec("v", [0.0, 0.0], "v", length=2).check(value) is None
