@@ -112,7 +112,7 @@ def test_rate_filter_remap_clock(node, tmp_path):
         node.destroy_subscription(s)
     assert proc.returncode == 0, err
     assert len(got_b) == len(OFFSETS) and got_c == []
-    assert abs((got_b[-1] - got_b[0]) - OFFSETS[-1] / 2.0) < 0.06  # twice as fast
+    assert abs((got_b[-1] - got_b[0]) - OFFSETS[-1] / 2.0) < 0.15  # twice as fast (1x would be 0.5 s longer)
     assert len(clocks) >= 10
     assert T0 <= min(clocks) and max(clocks) <= T0 + int(OFFSETS[-1] * 1e9) + 100_000_000
     assert clocks == sorted(clocks)

@@ -41,6 +41,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 import rclpy
+from rclpy.clock import ClockType
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
@@ -118,10 +119,13 @@ class Recorder:
         self._use_header_stamp = use_header_stamp
         self._best_effort_depth = int(best_effort_depth)
         self._clock = node.get_clock()
+        self._sim_time = [False]
+        self._update_clock_mode()
         self.writer = BagWriter(bag_dir, compression=compression, chunk_duration=chunk_duration,
                                 custom_data=custom_data)
         self.bag_dir = self.writer.path
         self._subs: dict[str, object] = {}
+        self._drains: dict[str, Callable[[], None]] = {}
         self._received: dict[str, int] = {}
         self._wanted: dict[str, str | None] = {}  # fully qualified name -> type (None until discovered)
         self._specs: dict[str, TopicSpec] = {}  # fully qualified name -> contract topic
@@ -172,33 +176,45 @@ class Recorder:
 
     def _make_callback(self, name: str, msgtype: str, header: bool,
                        contract: QoSProfile | None) -> Callable[[bytes], None]:
-        writer, clock, received, subs = self.writer, self._clock, self._received, self._subs
+        writer, clock, received, subs, drains = self.writer, self._clock, self._received, self._subs, self._drains
         channel: list[int] = []
+
+        sim = self._sim_time
 
         def record(data: bytes) -> None:
             received[name] += 1
-            now = clock.now().nanoseconds
+            # the node clock; system time read directly while simulated time is off (3x cheaper)
+            now = clock.now().nanoseconds if sim[0] else time.time_ns()
             log_time = (header_stamp_ns(data) or now) if header else now
             if not channel:
                 channel.append(writer.add_topic(name, msgtype, offered_qos_profiles=self._offered(name, contract)))
             writer.write(channel[0], data, log_time, now)
 
-        def on_message(data: bytes) -> None:
-            """Record this message, then take the topic's queued ones directly (no executor round trip each)."""
-            if self.closed:
-                return
-            record(data)
+        def drain() -> None:
             sub = subs.get(name)
             if sub is None:
                 return
             handle, cls = sub.handle, sub.msg_type
-            for _ in range(10_000):  # bounded: other topics and timers get their turn
+            for _ in range(10_000):  # bounded: timers get their turn
                 with handle:
                     taken = handle.take_message(cls, True)
                 if taken is None:
-                    break
+                    return
                 record(taken[0])
 
+        def on_message(data: bytes) -> None:
+            """Record this message, then take every active topic's queued ones directly.
+
+            One executor wake-up then serves a whole burst (e.g. all loop topics of one
+            control period) instead of one message each.
+            """
+            if self.closed:
+                return
+            record(data)
+            if name not in drains:
+                drains[name] = drain  # active topics only
+            for other in list(drains.values()):
+                other()
         return on_message
 
     def _offered(self, name: str, contract: QoSProfile | None) -> list[dict]:
@@ -232,9 +248,15 @@ class Recorder:
                     offered = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
                 self._subscribe(name, msgtype, offered or self._contract_qos(name))
 
+    def _update_clock_mode(self) -> None:
+        """Read the node clock per message if it is not plain system time (sim time, steady time)."""
+        clock = self._clock
+        self._sim_time[0] = clock.clock_type != ClockType.ROS_TIME or clock.ros_time_is_active
+
     def _tick(self) -> None:
         if self.closed:
             return
+        self._update_clock_mode()
         self.writer.flush_if_due()
         self.writer.write_progress(dict(self._received))
 
