@@ -61,29 +61,32 @@ def test_in_process_bringup_closes_the_loop_on_wall_time():
         assert math.hypot(v.x, v.y, v.z) < 1e-4
 
 
-def sim_run(R):
-    """Joint positions by stamp of a short simulated-time run toward R."""
-    with Bringup(sim_time=True, real_time_factor=0.0, nodes=["ik_node", "motor_driver_node", "fk_node"]) as b:
+def sim_run(targets):
+    """Joint positions by stamp of a short simulated-time run with targets scheduled on the sim clock."""
+    with Bringup(sim_time=True, real_time_factor=0.0, start_paused=True,
+                 nodes=["ik_node", "motor_driver_node", "fk_node"]) as b:
         probe = b.create_node("probe")
         js = {}
         probe.create_subscription(JointState, "joint_states",
                                   lambda m: js.__setitem__(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec,
                                                            tuple(m.position)), qos.RELIABLE)
         pub = probe.create_publisher(Quaternion, "target_orientation", qos.RELIABLE)
-        b.wait_for(lambda: pub.get_subscription_count() >= 2, 10.0, "subscribers")
-        b.wait_sim(0.1)
-        t0 = b.clock.now_ns
-        publish_target(pub, R)
-        b.wait_sim(0.4)
-        assert b.clock.ticks > 200
-    return {t - t0: p for t, p in js.items() if t > t0}
+        b.wait_matched()
+        t0 = b.now_s
+        for dt, R in targets:
+            b.call_at(t0 + dt, lambda R=R: publish_target(pub, R))
+        b.resume()
+        b.wait_until(t0 + 0.5)
+        assert b.clock.ticks >= 250 and b.clock.barrier_timeouts == 0
+    # (the last few may still be in flight to the probe when the run stops)
+    return {t: p for t, p in js.items() if t <= (t0 + 0.45) * 1e9}
 
 
 def test_sim_time_runs_are_deterministic():
-    R = rotation_zyz(0.6, 1.0, 0.3)
-    a, b = sim_run(R), sim_run(R)
-    common = sorted(set(a) & set(b))
-    assert len(common) > 150
+    targets = [(0.05, rotation_zyz(0.6, 1.0, 0.3)), (0.2, rotation_zyz(0.9, 0.7, -0.2))]
+    a, b = sim_run(targets), sim_run(targets)
+    assert set(a) == set(b) and len(a) > 220
+    common = sorted(a)
     moving = [t for t in common if a[t] != a[common[0]]]
     assert moving, "the drive did not move"
     assert all(a[t] == b[t] for t in common)

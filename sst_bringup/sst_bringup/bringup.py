@@ -142,6 +142,8 @@ class Bringup:
         namespace: ROS namespace of every node.
         mechanism: ``sst`` or ``rrr`` (stiffness/compensation are SST-only).
         sim_step, real_time_factor, barrier_timeout: see :class:`SimClock`.
+        start_paused: with ``sim_time``, hold the clock until :meth:`resume` (wait for
+            discovery first, e.g. with :meth:`wait_matched`, for a reproducible run).
         spin_period: ``spin_once`` timeout in s on wall time (bounds the stop latency).
         domain_id: ROS domain id (None = ROS_DOMAIN_ID or 0).
     """
@@ -151,8 +153,8 @@ class Bringup:
                  record: bool = False, bag_dir: str | Path | None = None, nodes: Iterable[str] | None = None,
                  without: Iterable[str] = (), overrides: Mapping[str, Mapping[str, Any]] | None = None,
                  namespace: str = "", mechanism: str = "sst", sim_step: float = 0.002,
-                 real_time_factor: float = 1.0, barrier_timeout: float = 0.05, spin_period: float = 0.05,
-                 domain_id: int | None = None) -> None:
+                 real_time_factor: float = 1.0, barrier_timeout: float = 0.5, spin_period: float = 0.05,
+                 domain_id: int | None = None, start_paused: bool = False) -> None:
         self.params_file = Path(params_file) if params_file is not None else default_params_file()
         if not self.params_file.is_file():
             raise BringupError(f"params file {self.params_file} does not exist")
@@ -171,6 +173,7 @@ class Bringup:
                           "barrier_timeout": barrier_timeout}
         self.spin_period = float(spin_period)
         self.domain_id = domain_id
+        self.start_paused = bool(start_paused)
         self.node_names = self._select(nodes, without)
         self.context: rclpy.Context | None = None
         self.executor = None
@@ -178,6 +181,8 @@ class Bringup:
         self.clock: SimClock | None = None
         self._own_nodes: list[Node] = []
         self._pending: queue.Queue[tuple[Node, threading.Event]] = queue.Queue()
+        self._pending_calls: queue.Queue[Callable[[], None]] = queue.Queue()
+        self._wall_calls: list[tuple[float, Callable[[], None]]] = []
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self.error: BaseException | None = None
@@ -241,6 +246,7 @@ class Bringup:
                 barrier = [t for t, n in (("joint_states", "motor_driver_node"), ("measured_orientation", "fk_node"))
                            if n in self.nodes]
                 self.clock = SimClock(clock_node, barrier=barrier, **self._sim_args)
+                self.clock.paused = self.start_paused
                 self.executor.add_node(clock_node)
         except BaseException as exc:
             self._teardown()
@@ -291,6 +297,17 @@ class Bringup:
                 break
             self.executor.add_node(node)
             done.set()
+        while True:
+            try:
+                self._pending_calls.get_nowait()()
+            except queue.Empty:
+                break
+        if self._wall_calls:
+            now = time.time()
+            due = [c for c in self._wall_calls if c[0] <= now]
+            self._wall_calls = [c for c in self._wall_calls if c[0] > now]
+            for _, fn in sorted(due, key=lambda c: c[0]):
+                fn()
         if self.clock is not None:
             self.clock.step(self.executor)
         else:
@@ -330,6 +347,41 @@ class Bringup:
         if self.clock is not None:
             return self.clock.now_ns * 1e-9
         return time.time()
+
+    def resume(self) -> None:
+        """Let a paused simulated clock run."""
+        if self.clock is not None:
+            self.clock.paused = False
+
+    def wait_matched(self, timeout: float = 10.0) -> None:
+        """Block until every publisher of the process has matched every subscription of the process on its topic."""
+        def matched() -> bool:
+            nodes = [*self.nodes.values(), *self._own_nodes]
+            subs: dict[str, int] = {}
+            for node in nodes:
+                for sub in node.subscriptions:
+                    subs[sub.topic_name] = subs.get(sub.topic_name, 0) + 1
+            return all(pub.get_subscription_count() >= subs.get(pub.topic_name, 0)
+                       for node in nodes for pub in node.publishers)
+
+        self.wait_for(matched, timeout, "publishers and subscriptions to match")
+
+    def call_at(self, t: float, fn: Callable[[], None]) -> None:
+        """Run ``fn`` in the loop thread at time ``t`` s (simulated: exactly before that tick; wall: when due).
+
+        On simulated time this is how a scripted run becomes reproducible (see
+        :meth:`SimClock.call_at`); on wall time ``fn`` runs at the first loop
+        iteration at or after ``t`` (``time.time()``).
+        """
+        if self.clock is not None:
+            t_ns = int(round(t * 1e9))
+            self._pending_calls.put(lambda: self.clock.call_at(t_ns, fn))
+        else:
+            self._pending_calls.put(lambda: self._wall_calls.append((t, fn)))
+
+    def wait_until(self, t: float, wall_timeout: float | None = None) -> None:
+        """Block until the loop's clock reaches ``t`` s."""
+        self.wait_sim(t - self.now_s, wall_timeout)
 
     def wait_sim(self, seconds: float, wall_timeout: float | None = None) -> None:
         """Block (not spinning: the loop thread spins) for ``seconds`` on the loop's clock."""

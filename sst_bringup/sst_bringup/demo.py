@@ -115,8 +115,21 @@ class InProcessRunner:
         self.io = DemoIO(bringup.create_node("sst_demo"))
         self.compensation_available = "compensator_node" in bringup.nodes
 
-    def wait(self, seconds: float) -> None:
-        self.bringup.wait_sim(seconds)
+    def now(self) -> float:
+        return self.bringup.now_s
+
+    def at(self, t: float, fn) -> None:
+        self.bringup.call_at(t, fn)
+
+    def wait_until(self, t: float) -> None:
+        self.bringup.wait_until(t)
+
+    def finish(self, t: float) -> None:
+        """Stop simulated time at t and let the last messages reach the recorder (a reproducible end)."""
+        clock = self.bringup.clock
+        self.bringup.call_at(t, lambda: setattr(clock, "paused", True))
+        self.bringup.wait_for(lambda: clock.paused, 60.0, "the end of the run")
+        time.sleep(0.3)
 
     def set_compensation(self, on: bool) -> bool:
         node = self.bringup.nodes.get("compensator_node")
@@ -125,6 +138,8 @@ class InProcessRunner:
         return bool(node.set_parameters([Parameter("enabled", value=on)])[0].successful)
 
     def wait_ready(self, timeout: float) -> None:
+        self.bringup.wait_matched(timeout)
+        self.bringup.resume()
         self.bringup.wait_for(lambda: bool(self.io.samples.measured), timeout, "measured_orientation")
 
 
@@ -158,8 +173,20 @@ class ExternalRunner:
         except ExternalShutdownException:
             pass
 
-    def wait(self, seconds: float) -> None:
-        time.sleep(seconds)
+    def now(self) -> float:
+        return self.io.now()
+
+    def wait_until(self, t: float) -> None:
+        while (left := t - self.now()) > 0.0:
+            time.sleep(min(left, 0.05))
+
+    def at(self, t: float, fn) -> None:
+        """Wall time: wait until t, then run fn here (inputs are scheduled in increasing time)."""
+        self.wait_until(t)
+        fn()
+
+    def finish(self, t: float) -> None:
+        self.wait_until(t)
 
     def wait_ready(self, timeout: float) -> None:
         end = time.monotonic() + timeout
@@ -196,48 +223,62 @@ class ExternalRunner:
         rclpy.try_shutdown(context=self.context)
 
 
+WRENCH_PERIOD = 0.05
+"""s between wrench samples in the load phases (a slow force/torque sensor)."""
+WINDOW_MARGIN = 0.02
+"""s left out at the end of each window: the next input's effects may be stamped a tick early."""
+
+
 def run_demo(runner: Any, sequence: list[Target], timing: DemoTiming, log=print,
              ready_timeout: float = 20.0) -> DemoSummary:
-    """Drive the scripted sequence and the load phases through ``runner``; returns the summary."""
+    """Drive the scripted sequence and the load phases through ``runner``; returns the summary.
+
+    Every input is put on the runner's time line (``runner.at(t, fn)``): on simulated
+    time the whole run, and so its bag, is reproducible.
+    """
     io = runner.io
     summary = DemoSummary()
     runner.wait_ready(timeout=ready_timeout)
-    runner.set_compensation(False)
+    t = runner.now() + 0.1
+    runner.at(t, lambda: runner.set_compensation(False))
     windows = []
     for target in sequence:
-        t0 = io.now()
-        log(f"  target: {target.label}")
-        io.send_target(target)
+        runner.at(t, lambda target=target: (log(f"  target: {target.label}"), io.send_target(target)))
         summary.targets_sent += 1
         summary.accepted += int(target.reachable)
         summary.expected_rejections += int(not target.reachable)
         hold = timing.hold if target.reachable else timing.hold / 3.0
-        runner.wait(hold)
         if target.reachable:
-            windows.append((t0 + timing.settle, t0 + hold))
-    summary.tracking_max, summary.tracking_rms, summary.tracking_samples = tracking_stats(io.samples, windows)
+            windows.append((t + timing.settle, t + hold - WINDOW_MARGIN))
+        t += hold
 
     final = np.asarray(sequence[-1].quaternion, dtype=float)
     summary.torque, summary.wrench_frame = DEMO_TORQUE, topics.TOOL_FRAME
     summary.predicted = _predicted_deflection(final, DEMO_TORQUE)
+    phases = []
     for on in (False, True):
         if on and not runner.compensation_available:
             break
-        if not runner.set_compensation(on) and on:
-            break
-        log(f"  tool wrench {DEMO_TORQUE} N m, compensation {'on' if on else 'off'}")
-        t0 = io.now()
-        end = t0 + timing.load
-        while io.now() < end:
-            io.send_wrench(DEMO_TORQUE, topics.TOOL_FRAME)
-            runner.wait(0.05)
-        phase = load_phase(io.samples, final, t0 + timing.settle, end, on)
+
+        def start_phase(on: bool = on) -> None:
+            log(f"  tool wrench {DEMO_TORQUE} N m in {topics.TOOL_FRAME}, compensation {'on' if on else 'off'}")
+            runner.set_compensation(on)
+
+        runner.at(t, start_phase)
+        for k in range(round(timing.load / WRENCH_PERIOD)):
+            runner.at(t + k * WRENCH_PERIOD, lambda: io.send_wrench(DEMO_TORQUE, topics.TOOL_FRAME))
+        phases.append((on, t + timing.settle, t + timing.load - WINDOW_MARGIN))
+        t += timing.load
+    runner.at(t, lambda: (io.send_wrench((0.0, 0.0, 0.0), topics.TOOL_FRAME), runner.set_compensation(False)))
+    runner.finish(t + 0.05)
+
+    summary.tracking_max, summary.tracking_rms, summary.tracking_samples = tracking_stats(io.samples, windows)
+    for on, a, b in phases:
+        phase = load_phase(io.samples, final, a, b, on)
         if on:
             summary.load_on = phase
         else:
             summary.load_off = phase
-    io.send_wrench((0.0, 0.0, 0.0), topics.TOOL_FRAME)
-    runner.set_compensation(False)
     with io._lock:
         for _, _, reason in io.samples.statuses:
             if reason != "accepted":
@@ -303,7 +344,7 @@ def main(args: Sequence[str] | None = None) -> int:
         else:
             bag_dir = (ns.bag_dir or _default_bag_dir()) if ns.record else None
             bringup = Bringup(ns.params_file, compensate=True, sim_time=True, record=bag_dir is not None,
-                              bag_dir=bag_dir, real_time_factor=ns.real_time_factor)
+                              bag_dir=bag_dir, real_time_factor=ns.real_time_factor, start_paused=True)
             bringup.start()
             bringup.spin_in_thread()
             runner = InProcessRunner(bringup)
