@@ -164,18 +164,24 @@ def _sweep(design: SSTDesign, theta: np.ndarray, phi: np.ndarray, psi: np.ndarra
         for s0 in starts:
             sl = slice(s0, min(s0 + block, k))
             ex, ey = _columns(theta, phi, psi[sl])
-            _, viol, kci, assembled = _ik_kci_columns(design, ex, ey)
-            feas = (~np.any(viol != 0.0, axis=0) & assembled).reshape(-1, len(theta), len(phi))
-            kc = kci.reshape(feas.shape)
-            area[sl] = (feas * w).sum(axis=(1, 2)) * dth * dph
-            sw[sl] = (feas * w).sum(axis=(1, 2))
+            # pass 1: IK only, for feasibility; pass 2: KCI on the feasible cells only
+            _, viol, _, assembled = _ik_kci_columns(design, ex, ey, want_kci=False)
+            feas_flat = ~np.any(viol != 0.0, axis=0) & assembled
+            kc = np.full(feas_flat.shape, np.nan)
+            if feas_flat.any():
+                kc[feas_flat] = _ik_kci_columns(design, ex[:, feas_flat], ey[:, feas_flat])[2]
+            feas = feas_flat.reshape(-1, len(theta), len(phi))
+            kc = kc.reshape(feas.shape)
+            fw = (feas * w).sum(axis=(1, 2))
+            area[sl] = fw * dth * dph
+            sw[sl] = fw
             skw[sl] = (np.where(feas, kc, 0.0) * w).sum(axis=(1, 2))
             any_f = feas.any(axis=(1, 2))
             kmin[sl] = np.where(any_f, np.where(feas, kc, np.inf).min(axis=(1, 2)), np.nan)
             kmax[sl] = np.where(any_f, np.where(feas, kc, -np.inf).max(axis=(1, 2)), np.nan)
             if maps:
                 feas_all[sl] = feas
-                kci_all[sl] = np.where(feas, kc, np.nan)
+                kci_all[sl] = kc
             if bar is not None:
                 bar.update(sl.stop - sl.start)
     finally:
