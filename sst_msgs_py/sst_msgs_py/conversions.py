@@ -11,6 +11,7 @@ from the recorder, the player, tests and scripts alike.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -46,23 +47,27 @@ def validated_quaternion(msg: Quaternion, norm_tolerance: float = 1e-3) -> np.nd
         MessageError: reason ``"nan"`` (NaN or Inf component), ``"zero_quaternion"``
             (norm < 1e-12) or ``"not_normalised"`` (|norm - 1| > ``norm_tolerance``).
     """
-    q = quaternion_to_array(msg)
-    if not np.all(np.isfinite(q)):
-        raise MessageError("nan", f"quaternion has a NaN or Inf component: {q.tolist()}")
-    with np.errstate(over="ignore"):
-        n = float(np.linalg.norm(q))
+    return np.array(validated_quaternion_tuple(msg, norm_tolerance))
+
+
+def validated_quaternion_tuple(msg: Quaternion, norm_tolerance: float = 1e-3) -> tuple[float, float, float, float]:
+    """:func:`validated_quaternion` as a tuple of floats (no numpy: a few microseconds per message)."""
+    x, y, z, w = msg.x, msg.y, msg.z, msg.w
+    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z) and math.isfinite(w)):
+        raise MessageError("nan", f"quaternion has a NaN or Inf component: {[x, y, z, w]}")
+    n = math.sqrt(x * x + y * y + z * z + w * w)  # overflows to inf for huge components: rejected below
     if n < 1e-12:
         raise MessageError("zero_quaternion", "zero quaternion is not a rotation")
-    if abs(n - 1.0) > norm_tolerance:
+    if not abs(n - 1.0) <= norm_tolerance:
         raise MessageError("not_normalised",
                            f"quaternion norm {n:.6g} is off by {abs(n - 1.0):.3g} > norm_tolerance {norm_tolerance:g}")
-    return q / n
+    return (x / n, y / n, z / n, w / n)
 
 
 def array_to_quaternion(q: ArrayLike) -> Quaternion:
     """geometry_msgs/Quaternion from a (4,) array (x, y, z, w)."""
-    q = np.asarray(q, dtype=float).reshape(4)
-    return Quaternion(x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3]))
+    x, y, z, w = np.asarray(q, dtype=float).reshape(4).tolist() if isinstance(q, np.ndarray) else map(float, q)
+    return Quaternion(x=x, y=y, z=z, w=w)
 
 
 def quaternion_stamped(q: ArrayLike, frame_id: str, stamp: Time | None = None) -> QuaternionStamped:
@@ -83,8 +88,8 @@ def vector3_to_array(msg: Vector3) -> np.ndarray:
 
 def array_to_vector3(v: ArrayLike) -> Vector3:
     """geometry_msgs/Vector3 from a (3,) array."""
-    v = np.asarray(v, dtype=float).reshape(3)
-    return Vector3(x=float(v[0]), y=float(v[1]), z=float(v[2]))
+    x, y, z = np.asarray(v, dtype=float).reshape(3).tolist() if isinstance(v, np.ndarray) else map(float, v)
+    return Vector3(x=x, y=y, z=z)
 
 
 def vector3_stamped(v: ArrayLike, frame_id: str, stamp: Time | None = None) -> Vector3Stamped:
@@ -121,15 +126,21 @@ def joint_state(names: Sequence[str], position: ArrayLike, velocity: ArrayLike |
     """sensor_msgs/JointState; position (n,) rad, velocity (n,) rad/s, effort (n,) N m (optional)."""
     msg = JointState()
     msg.name = list(names)
-    msg.position = [float(x) for x in np.asarray(position, dtype=float).reshape(-1)]
+    msg.position = _floats(position)
     if velocity is not None:
-        msg.velocity = [float(x) for x in np.asarray(velocity, dtype=float).reshape(-1)]
+        msg.velocity = _floats(velocity)
     if effort is not None:
-        msg.effort = [float(x) for x in np.asarray(effort, dtype=float).reshape(-1)]
+        msg.effort = _floats(effort)
     msg.header.frame_id = frame_id
     if stamp is not None:
         msg.header.stamp = stamp
     return msg
+
+
+def _floats(values: ArrayLike) -> list[float]:
+    if isinstance(values, np.ndarray):
+        return values.astype(float).reshape(-1).tolist()
+    return [float(x) for x in values]
 
 
 def joint_state_arrays(msg: JointState, names: Sequence[str] = JOINT_NAMES, *, require_velocity: bool = False,
@@ -148,26 +159,29 @@ def joint_state_arrays(msg: JointState, names: Sequence[str] = JOINT_NAMES, *, r
     """
     msg_names = list(msg.name)
     n = len(msg_names)
-    for want in names:
-        count = msg_names.count(want)
-        if count != 1:
-            raise MessageError("wrong_names", f"joint names {msg_names} must contain {want!r} exactly once"
-                               f" (expected {list(names)})")
-    idx = [msg_names.index(want) for want in names]
+    if msg_names[:len(names)] == list(names) and len(set(msg_names)) == n:
+        idx = list(range(len(names)))
+    else:
+        idx = []
+        for want in names:
+            if msg_names.count(want) != 1:
+                raise MessageError("wrong_names", f"joint names {msg_names} must contain {want!r} exactly once"
+                                   f" (expected {list(names)})")
+            idx.append(msg_names.index(want))
     out: list[np.ndarray | None] = []
     for field, required in (("position", True), ("velocity", require_velocity), ("effort", require_effort)):
-        values = np.asarray(getattr(msg, field), dtype=float)
-        if values.size == 0:
+        values = getattr(msg, field)
+        if len(values) == 0:
             if required:
                 raise MessageError("missing_field", f"JointState has no {field}")
             out.append(None)
             continue
-        if values.size != n:
-            raise MessageError("wrong_length", f"JointState {field} has {values.size} values for {n} names")
-        picked = values[idx]
-        if not np.all(np.isfinite(picked)):
-            raise MessageError("nan", f"JointState {field} has a NaN or Inf value: {picked.tolist()}")
-        out.append(picked)
+        if len(values) != n:
+            raise MessageError("wrong_length", f"JointState {field} has {len(values)} values for {n} names")
+        picked = [float(values[i]) for i in idx]
+        if not all(math.isfinite(x) for x in picked):
+            raise MessageError("nan", f"JointState {field} has a NaN or Inf value: {picked}")
+        out.append(np.array(picked))
     return out[0], out[1], out[2]
 
 
@@ -219,8 +233,10 @@ def key_values(values: dict[str, object]) -> list[KeyValue]:
     """diagnostic_msgs/KeyValue list; floats with repr precision, arrays as comma-separated lists."""
     out = []
     for key, value in values.items():
-        if isinstance(value, np.ndarray | list | tuple):
-            text = ", ".join(_fmt(x) for x in np.asarray(value).reshape(-1).tolist())
+        if isinstance(value, np.ndarray):
+            value = value.reshape(-1).tolist()
+        if isinstance(value, list | tuple):
+            text = ", ".join(_fmt(x) for x in value)
         else:
             text = _fmt(value)
         out.append(KeyValue(key=str(key), value=text))
@@ -228,6 +244,10 @@ def key_values(values: dict[str, object]) -> list[KeyValue]:
 
 
 def _fmt(x: object) -> str:
+    if type(x) is float:
+        return repr(x)
+    if isinstance(x, bool | np.bool_):
+        return str(bool(x))
     if isinstance(x, float | np.floating):
         return repr(float(x))
     return str(x)

@@ -12,6 +12,7 @@ converge publishes nothing and is counted; joint states older than
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -22,7 +23,7 @@ from sst_msgs_py.conversions import (
     MessageError,
     joint_state_arrays,
     quaternion_stamped,
-    validated_quaternion,
+    validated_quaternion_tuple,
     vector3_stamped,
 )
 from sst_msgs_py.node_support import OK, STALE, WARN, Diagnostics, ParameterSet, ParamSpec, run_node
@@ -31,9 +32,10 @@ from sst_msgs_py import qos, topics
 
 from ..design import SSTDesign
 from ..forward_kinematics import forward_kinematics
-from ..rotations import matrix_to_quaternion, matrix_to_rotvec, quaternion_to_matrix, rotation_zyz
+from ..rotations import matrix_to_quaternion, quaternion_to_matrix, rotation_zyz
 from ..scalar import scalar_kinematics
 from .design_params import DesignParameters
+from .quat_math import rotvec_between
 
 FK_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("base_frame", topics.BASE_FRAME, "frame id of the fixed base (of the outputs; stamped targets must"
@@ -58,9 +60,10 @@ class FKNode(Node):
         self.design_params = DesignParameters(self, on_change=self._design_changed)
         self._design: SSTDesign = self.design_params.design
         self._home = rotation_zyz(*self._design.home_orientation_zyz)
-        self._R = self._home.copy()
+        self._home_q = tuple(float(x) for x in matrix_to_quaternion(self._home))
+        self._q = self._home_q  # warm start: last measured orientation (x, y, z, w)
         self._have_pose = False
-        self._target_R: np.ndarray | None = None
+        self._target_q: tuple[float, float, float, float] | None = None
         self._last_js_time: Any = None
         self._last_error = float("nan")
         self._converging = True
@@ -79,22 +82,23 @@ class FKNode(Node):
     def _design_changed(self, design: SSTDesign) -> None:
         self._design = design
         self._home = rotation_zyz(*design.home_orientation_zyz)
-        self._R = self._home.copy()
+        self._home_q = tuple(float(x) for x in matrix_to_quaternion(self._home))
+        self._q = self._home_q
         self._have_pose = False
 
     @property
     def measured_rotation(self) -> np.ndarray | None:
         """The last measured orientation R (3, 3), or None before the first."""
-        return self._R.copy() if self._have_pose else None
+        return quaternion_to_matrix(np.array(self._q)) if self._have_pose else None
 
     # ------------------------------------------------------------------ targets
     def _on_target(self, msg: Quaternion) -> None:
         try:
-            q = validated_quaternion(msg, self.params["norm_tolerance"])
+            q = validated_quaternion_tuple(msg, self.params["norm_tolerance"])
         except MessageError as exc:
             self.diagnostics.counters[f"targets_ignored.{exc.reason}"] += 1
             return
-        self._target_R = quaternion_to_matrix(q)
+        self._target_q = q
 
     def _on_target_stamped(self, msg: QuaternionStamped) -> None:
         if msg.header.frame_id != self.params["base_frame"]:
@@ -112,37 +116,38 @@ class FKNode(Node):
         self._last_js_time = self.get_clock().now()
         tol, max_iter = self.params["fk_tolerance"], self.params["max_iterations"]
         try:
-            sol = scalar_kinematics(self._design).fk(gamma, self._R, tol=tol, max_iter=max_iter)
-            R, converged = np.array(sol.R), sol.converged
+            sol = scalar_kinematics(self._design).fk(gamma, self._q, tol=tol, max_iter=max_iter)
+            q, converged = sol.quaternion, sol.converged
             if not converged:
                 # a jump beyond the warm start's basin: the batched solver continues along the actuator path
-                R, ok = forward_kinematics(self._design, gamma, self._R, return_status=True, tol=tol,
-                                           max_iter=max_iter)
+                R, ok = forward_kinematics(self._design, gamma, quaternion_to_matrix(np.array(self._q)),
+                                           return_status=True, tol=tol, max_iter=max_iter)
                 converged = bool(ok)
+                q = tuple(float(x) for x in matrix_to_quaternion(R)) if converged else q
                 self.diagnostics.counters["fk_continuation_fallbacks"] += 1
         except ValueError as exc:  # not expected after validation; never let it kill the node
             self.diagnostics.reject("fk_error", str(exc))
             return
         self._converging = converged
         if not converged:
-            self.diagnostics.reject("no_convergence", f"FK did not converge for gamma = {gamma.tolist()} rad")
+            self.diagnostics.reject("no_convergence", f"FK did not converge for gamma = {list(gamma)} rad")
             return
-        self._R = R
+        self._q = q
         self._have_pose = True
         frame = self.params["base_frame"]
         stamp = msg.header.stamp
-        self._meas_pub.publish(quaternion_stamped(matrix_to_quaternion(R), frame, stamp))
+        self._meas_pub.publish(quaternion_stamped(q, frame, stamp))
         self.diagnostics.counters["measurements_published"] += 1
-        if self._target_R is not None:
-            err = matrix_to_rotvec(self._target_R @ R.T)
-            self._last_error = float(np.linalg.norm(err))
+        if self._target_q is not None:
+            err = rotvec_between(q, self._target_q)
+            self._last_error = math.sqrt(err[0] * err[0] + err[1] * err[1] + err[2] * err[2])
             self._err_pub.publish(vector3_stamped(err, frame, stamp))
 
     # ------------------------------------------------------------------ diagnostics
     def _diagnostic_state(self) -> tuple[bytes, str, dict[str, object]]:
         values: dict[str, object] = {"tracking_error_rad": self._last_error}
         if self._have_pose:
-            values["measured_orientation"] = matrix_to_quaternion(self._R)
+            values["measured_orientation"] = self._q
         if self._last_js_time is None:
             return STALE, "no joint_states received yet", values
         age = (self.get_clock().now() - self._last_js_time).nanoseconds * 1e-9

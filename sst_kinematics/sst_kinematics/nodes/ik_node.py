@@ -18,7 +18,13 @@ from geometry_msgs.msg import Quaternion, QuaternionStamped
 from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from sst_msgs_py.conversions import MessageError, joint_state, key_values, validated_quaternion, vector_to_multiarray
+from sst_msgs_py.conversions import (
+    MessageError,
+    joint_state,
+    key_values,
+    validated_quaternion_tuple,
+    vector_to_multiarray,
+)
 from sst_msgs_py.node_support import OK, WARN, Diagnostics, ParameterSet, ParamSpec, level_byte, run_node
 from std_msgs.msg import Float64MultiArray
 
@@ -61,8 +67,10 @@ class IKNode(Node):
         self.design_params = DesignParameters(self, on_change=self._design_changed)
         self._design: SSTDesign = self.design_params.design
         self._home = rotation_zyz(*self._design.home_orientation_zyz)
-        self._commanded_R = self._home.copy()
-        self._commanded_gamma: np.ndarray | None = None
+        self._commanded_R: np.ndarray | None = self._home.copy()
+        self._commanded_q: Any = None
+        self._status_name = f"{self.get_name()}: target"
+        self._commanded_gamma: tuple[float, ...] | None = None
         self._commanded_kci = float("nan")
         self._path: tuple[np.ndarray, np.ndarray, float] | None = None  # (R0, R1, angle)
         self._path_s = 0.0
@@ -112,7 +120,7 @@ class IKNode(Node):
         """A subscriber (re)connected to actuator_commands: give it the current set-point."""
         if (info.current_count_change > 0 and self.params["republish_on_match"]
                 and self._commanded_gamma is not None and self._path is None):
-            self._command(self._commanded_gamma, self._commanded_R, self._commanded_kci, None)
+            self._command(self._commanded_gamma, self._commanded_kci, None, R=self._commanded_rotation())
             self.diagnostics.counters["commands_republished"] += 1
 
     # ------------------------------------------------------------------ targets
@@ -129,7 +137,7 @@ class IKNode(Node):
     def _handle(self, msg: Quaternion, stamp: Any) -> None:
         self.diagnostics.counters["targets_received"] += 1
         try:
-            q = validated_quaternion(msg, self.params["norm_tolerance"])
+            q = validated_quaternion_tuple(msg, self.params["norm_tolerance"])
         except MessageError as exc:
             self._reject(exc.reason, str(exc))
             return
@@ -154,9 +162,9 @@ class IKNode(Node):
             self._reject("low_kci", f"target too close to a singularity: KCI {sol.kci:.4g} < min_kci {min_kci:g}",
                          values)
             return
-        R = quaternion_to_matrix(q)
         if self.params["interpolate"]:
-            R0 = self._commanded_R
+            R = quaternion_to_matrix(q)
+            R0 = self._commanded_rotation()
             path = geodesic_samples(R0, R, min(PATH_CHECK_STEP, self._step_angle()))
             reason = self._check_path(path)
             if reason is not None:
@@ -167,11 +175,11 @@ class IKNode(Node):
             self._path_s = 0.0
             self._status("accepted", values, OK)
             if angle == 0.0:
-                self._command(sol.gamma, R, sol.kci, stamp)
+                self._command(sol.gamma, sol.kci, stamp, R=R)
                 self._path = None
             return
         self._status("accepted", values, OK)
-        self._command(sol.gamma, R, sol.kci, stamp)
+        self._command(sol.gamma, sol.kci, stamp, q=q)
 
     def _step_angle(self) -> float:
         return self.params["max_angular_velocity"] / self.params["rate_hz"]
@@ -198,18 +206,27 @@ class IKNode(Node):
         self._path_s = min(1.0, self._path_s + self._step_angle() / angle)
         R = R1 if self._path_s >= 1.0 else geodesic(R0, R1, self._path_s)
         sol = ik_scalar(self._design, matrix_to_quaternion(R))
-        self._command(sol.gamma, R, sol.kci, None)
+        self._command(sol.gamma, sol.kci, None, R=R)
         if self._path_s >= 1.0:
             self._path = None
 
-    def _command(self, gamma: Any, R: np.ndarray, kci_value: float, stamp: Any) -> None:
+    def _commanded_rotation(self) -> np.ndarray:
+        """R (3, 3) of the current set-point (home before the first command)."""
+        if self._commanded_R is None:
+            self._commanded_R = quaternion_to_matrix(np.array(self._commanded_q))
+        return self._commanded_R
+
+    def _command(self, gamma: Any, kci_value: float, stamp: Any, R: np.ndarray | None = None,
+                 q: Any = None) -> None:
+        """Publish one command; the set-point's orientation is given as R (3, 3) or q (x, y, z, w)."""
         msg = joint_state(topics.JOINT_NAMES, gamma, stamp=stamp if stamp is not None else
                           self.get_clock().now().to_msg())
         self._cmd_pub.publish(msg)
         if self.params["publish_forward_commands"] and self._fwd_pub is not None:
             self._fwd_pub.publish(vector_to_multiarray(gamma, label="gamma"))
-        self._commanded_R = np.asarray(R, dtype=float)
-        self._commanded_gamma = np.asarray(gamma, dtype=float)
+        self._commanded_R = None if R is None else np.asarray(R, dtype=float)
+        self._commanded_q = q
+        self._commanded_gamma = tuple(gamma)
         self._commanded_kci = kci_value
         self.diagnostics.counters["commands_published"] += 1
 
@@ -233,7 +250,7 @@ class IKNode(Node):
 
     def _status(self, message: str, values: dict[str, object], level: bytes) -> None:
         """Publish the target_status of one received target."""
-        status = DiagnosticStatus(level=level_byte(level), name=f"{self.get_name()}: target", message=message,
+        status = DiagnosticStatus(level=level_byte(level), name=self._status_name, message=message,
                                   hardware_id="sst", values=key_values(values))
         self._status_pub.publish(status)
 
