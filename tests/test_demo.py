@@ -14,10 +14,24 @@ ROOT = Path(__file__).resolve().parents[1]
 EXE = ROOT / ".venv" / "bin" / "sst_demo"
 
 
+def run_demo(tmp_path, bag):
+    return subprocess.run([str(EXE), "--quick", "--bag-dir", str(bag)], capture_output=True, text=True,
+                          timeout=120, cwd=tmp_path, env=dict(os.environ, PYTHONUNBUFFERED="1"))
+
+
+def bag_messages(bag):
+    from mcap.reader import make_reader
+
+    out = {}
+    with open(next(bag.glob("*.mcap")), "rb") as f:
+        for _, channel, msg in make_reader(f).iter_messages(log_time_order=True):
+            out.setdefault(channel.topic, []).append((msg.log_time, bytes(msg.data)))
+    return out
+
+
 def test_demo_runs_records_and_summarises(tmp_path):
     bag = tmp_path / "run"
-    proc = subprocess.run([str(EXE), "--quick", "--bag-dir", str(bag)], capture_output=True, text=True,
-                          timeout=120, cwd=tmp_path, env=dict(os.environ, PYTHONUNBUFFERED="1"))
+    proc = run_demo(tmp_path, bag)
     out = proc.stdout
     assert proc.returncode == 0, out + proc.stderr
     assert f"recording into {bag}" in out
@@ -29,6 +43,13 @@ def test_demo_runs_records_and_summarises(tmp_path):
     counts = {t["topic_metadata"]["name"]: t["message_count"] for t in meta["topics_with_message_count"]}
     for topic in ("/target_orientation", "/actuator_commands", "/joint_states", "/deflection", "/wrench"):
         assert counts.get(topic, 0) > 0, (topic, counts)
+    # simulated time, inputs on the sim clock, lock-stepped drive: a second run records the same bag
+    again = tmp_path / "again"
+    assert run_demo(tmp_path, again).returncode == 0
+    first, second = bag_messages(bag), bag_messages(again)
+    assert set(first) == set(second)
+    for topic in first:
+        assert first[topic] == second[topic], f"{topic} differs between two identical runs"
 
 
 def test_demo_fails_clearly_when_nothing_answers(tmp_path):
