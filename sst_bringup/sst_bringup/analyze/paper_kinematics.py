@@ -58,6 +58,7 @@ def compute(progress: bool = True) -> dict[str, Any]:
             "area_resolution_deg": AREA_RESOLUTION_DEG,
             "grid_deg": GRID_DEG,
             "kci_min_psi_deg": float(psi_deg[i_min]),
+            "kci_min_at_psi_60": float(prof.kci_min[int(np.argmin(np.abs(psi_deg - 60.0)))]),
             "kci_max_pose_deg": [math.degrees(th), math.degrees(ph), 0.0],
             "kci_max_grid": grid_max,
             "kci_min_volume_midpoints": float(vol.kci_min_all),
@@ -89,7 +90,8 @@ def render(results: dict[str, Any]) -> str:
     lines += [
         _row("max KCI", PAPER["kci_max"], results.get("kci_max"), "at home (45, 54.7356, 0) deg"),
         _row("min KCI", PAPER["kci_min"], results.get("kci_min"),
-             f"at psi = {grid.get('kci_min_psi_deg')} deg, {grid.get('grid_deg')} deg grid"),
+             f"at psi = {grid.get('kci_min_psi_deg')} deg ({grid.get('kci_min_at_psi_60', float('nan')):.5f}"
+             f" at psi = 60 deg), {grid.get('grid_deg')} deg grid"),
         _row("GCI, psi = 0 slice", PAPER["gci"], results.get("gci_psi0"), "measure sin(phi) dtheta dphi"),
         _row("GCI, theta-phi-psi volume", PAPER["gci"], results.get("gci_volume"),
              "measure sin(phi) dtheta dphi dpsi"),
