@@ -193,3 +193,24 @@ def test_diagnostics_carry_ksi_and_rejections(rig):
     values = {kv.key: kv.value for kv in status.values}
     assert abs(float(values["ksi"]) - float(ksi(DESIGN, R, MATERIAL))) < 1e-12
     assert int(values["rejected.unknown_frame"]) >= 2 and int(values["rejected.nan"]) >= 2
+
+
+def test_stale_wrench_stops_predictions_and_is_reported(rig):
+    node = rig.node
+    assert node.set_parameters([Parameter("wrench.timeout", value=0.3),
+                                Parameter("publish_on_orientation", value=True)])[0].successful
+    try:
+        set_orientation(rig, rotation_zyz(0.8, 0.9, 0.0))
+        send_wrench(rig, wrench_msg("sst_base", (0.0, 0.0, 0.0), (1.0, 2.0, 3.0)))
+        n = len(rig.defl)
+        set_orientation(rig, rotation_zyz(0.81, 0.9, 0.0))  # fresh wrench: predicted on the new orientation
+        assert rig.h.spin_until(lambda: len(rig.defl) == n + 1, 2.0)
+        rig.h.spin_for(0.5)
+        skips = node.diagnostics.counters["stale_wrench_skips"]
+        set_orientation(rig, rotation_zyz(0.82, 0.9, 0.0))
+        rig.h.spin_for(0.2)
+        assert len(rig.defl) == n + 1 and node.diagnostics.counters["stale_wrench_skips"] == skips + 1
+        level, message, values = node._diagnostic_state()
+        assert "stale" in message and values["wrench_age_s"] > 0.3
+    finally:
+        node.set_parameters([Parameter("wrench.timeout", value=0.0), Parameter("publish_on_orientation", value=False)])

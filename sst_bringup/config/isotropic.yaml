@@ -31,6 +31,7 @@
       tool_point: [0.0, 0.0, 0.0]   # m, tool frame: where the force acts (its moment about O is added)
       max_force: 10000.0            # N, larger wrenches are rejected
       max_torque: 10000.0           # N m
+      timeout: 0.0                  # s, older wrenches are stale (0 = hold the last one)
 
 /**/ik_node:
   ros__parameters:

@@ -36,7 +36,7 @@ from sst_msgs_py import qos, topics
 
 from .compensation import CompensationError, Compensator
 from .material_params import MaterialParameters
-from .wrench_input import WRENCH_SPECS, ZERO_WRENCH, ToolWrench, read_wrench
+from .wrench_input import WRENCH_SPECS, ZERO_WRENCH, ToolWrench, read_wrench, wrench_age
 
 COMPENSATOR_SPECS: tuple[ParamSpec, ...] = (
     *WRENCH_SPECS,
@@ -65,6 +65,7 @@ class CompensatorNode(Node):
         self._published: np.ndarray | None = None
         self._correction = 0.0
         self._last_failure = ""
+        self._wrench_time: Any = None
 
         self._pub = self.create_publisher(Quaternion, topics.COMPENSATED_TARGET.name,
                                           qos.profile(topics.COMPENSATED_TARGET))
@@ -106,6 +107,7 @@ class CompensatorNode(Node):
         self.diagnostics.counters["wrenches_received"] += 1
         try:
             self._wrench = read_wrench(msg, self.params.values)
+            self._wrench_time = self.get_clock().now()
         except MessageError as exc:
             self.diagnostics.reject(exc.reason, str(exc))
             return
@@ -148,6 +150,13 @@ class CompensatorNode(Node):
         if self._last_failure:
             vals["last_failure"] = self._last_failure
             return WARN, "last target could not be compensated", vals
+        age = wrench_age(self, self._wrench_time)
+        if age is not None:
+            vals["wrench_age_s"] = age
+        timeout = self.params["wrench.timeout"]
+        if timeout > 0.0 and age is not None and age > timeout:
+            # the last wrench is still compensated for: dropping it would move a loaded tool
+            return WARN, f"wrench stale: last one {age:.3g} s ago, still compensating for it", vals
         if self._target is None:
             return OK, "waiting for a target", vals
         return OK, "compensating", vals

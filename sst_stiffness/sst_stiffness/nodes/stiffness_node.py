@@ -36,7 +36,7 @@ from sst_msgs_py import qos, topics
 from ..errors import SingularConfigurationError
 from .material_params import MaterialParameters
 from .stiffness_model import StiffnessModel, quaternion_rows
-from .wrench_input import WRENCH_SPECS, ToolWrench, read_wrench
+from .wrench_input import WRENCH_SPECS, ToolWrench, read_wrench, wrench_age
 
 STIFFNESS_SPECS: tuple[ParamSpec, ...] = (
     *WRENCH_SPECS,
@@ -62,6 +62,7 @@ class StiffnessNode(Node):
         self._wrench: ToolWrench | None = None
         self._last_deflection: tuple[float, float, float] | None = None
         self._last_error = ""
+        self._wrench_time: Any = None
 
         self._defl_pub = self.create_publisher(Vector3Stamped, topics.DEFLECTION.name,
                                                qos.profile(topics.DEFLECTION))
@@ -89,7 +90,7 @@ class StiffnessNode(Node):
             return
         self._q = (float(q[0]), float(q[1]), float(q[2]), float(q[3]))
         self._R = quaternion_rows(self._q)
-        if self._wrench is not None and self.params["publish_on_orientation"]:
+        if self._wrench is not None and self.params["publish_on_orientation"] and not self._wrench_stale():
             self._evaluate(msg.header.stamp)
 
     def _on_wrench(self, msg: WrenchStamped) -> None:
@@ -100,6 +101,7 @@ class StiffnessNode(Node):
             self.diagnostics.reject(exc.reason, str(exc))
             return
         self._wrench = wrench
+        self._wrench_time = self.get_clock().now()
         if self._R is None:
             self.diagnostics.reject("no_orientation", "wrench held, but no measured orientation received yet")
             return
@@ -132,8 +134,19 @@ class StiffnessNode(Node):
         self._last_deflection = result.deflection
         self.diagnostics.counters["deflections_published"] += 1
 
+    def _wrench_stale(self) -> bool:
+        timeout = self.params["wrench.timeout"]
+        age = wrench_age(self, self._wrench_time)
+        if timeout <= 0.0 or age is None or age <= timeout:
+            return False
+        self.diagnostics.counters["stale_wrench_skips"] += 1
+        return True
+
     def _diagnostic_state(self) -> tuple[bytes, str, dict[str, object]]:
         vals: dict[str, object] = {}
+        age = wrench_age(self, self._wrench_time)
+        if age is not None:
+            vals["wrench_age_s"] = age
         if self._R is None:
             return OK, "waiting for measured_orientation", vals
         try:
@@ -145,6 +158,9 @@ class StiffnessNode(Node):
             vals["deflection_norm"] = math.sqrt(sum(x * x for x in self._last_deflection))
         if self._last_error:
             return WARN, f"singular configuration: {self._last_error}", vals
+        timeout = self.params["wrench.timeout"]
+        if timeout > 0.0 and age is not None and age > timeout:
+            return WARN, f"wrench stale: last one {age:.3g} s ago (wrench.timeout {timeout:g} s)", vals
         return OK, "loaded" if self._wrench is not None else "no wrench yet", vals
 
 

@@ -38,6 +38,9 @@ WRENCH_SPECS: tuple[ParamSpec, ...] = (
               "0 = the paper's pure-torque model, force ignored)", length=3, lo=-100.0, hi=100.0),
     ParamSpec("wrench.max_force", 1.0e4, "wrenches with |force| above this (N) are rejected", lo=0.0,
               lo_open=True),
+    ParamSpec("wrench.timeout", 0.0,
+              "a wrench older than this (s, node clock) is stale: reported in diagnostics, and stiffness_node "
+              "stops predicting from it; 0 = hold the last wrench indefinitely", lo=0.0, hi=3600.0),
     ParamSpec("wrench.max_torque", 1.0e4, "wrenches with |torque| above this (N m) are rejected", lo=0.0,
               lo_open=True),
 )
@@ -61,6 +64,13 @@ class ToolWrench:
         p = rotate(R, tool_point)
         f, t = (rotate(R, self.force), rotate(R, self.torque)) if self.in_tool_frame else (self.force, self.torque)
         return (t[0] + p[1] * f[2] - p[2] * f[1], t[1] + p[2] * f[0] - p[0] * f[2], t[2] + p[0] * f[1] - p[1] * f[0])
+
+
+def wrench_age(node: Any, received: Any) -> float | None:
+    """Age in s (node clock) of a wrench received at ``received`` (rclpy Time), None if never."""
+    if received is None:
+        return None
+    return (node.get_clock().now() - received).nanoseconds * 1e-9
 
 
 def read_wrench(msg: WrenchStamped, params: Mapping[str, Any]) -> ToolWrench:
