@@ -18,6 +18,7 @@ Shapes: every per-axis array is (n,), n = number of axes (3 for the SST).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -70,6 +71,9 @@ class ServoModel:
         initial: (n,) start position in rad (clipped to the stops).
         seed: seed of the encoder-noise generator (a run is reproducible).
 
+    The state is kept as Python floats (for n = 3 that is several times faster than
+    numpy per step); the attributes below return fresh (n,) arrays.
+
     Raises:
         ValueError: for mismatched shapes, NaN/Inf or lower > upper.
     """
@@ -87,46 +91,82 @@ class ServoModel:
         if np.any(lower > upper):
             raise ValueError("each lower hard stop must be <= its upper one")
         self.params = params
-        self.lower = lower
-        self.upper = upper
+        self._lo = lower.tolist()
+        self._hi = upper.tolist()
         n = lower.size
-        self.position = np.clip(initial, lower, upper)
-        self.velocity = np.zeros(n)
-        self.acceleration = np.zeros(n)
-        self.effort = np.zeros(n)
-        self.command = self.position.copy()
-        self.stalled = np.zeros(n, dtype=bool)
-        self.dropout = np.zeros(n, dtype=bool)
-        self.at_stop = np.zeros(n, dtype=bool)
+        self._n = n
+        self._q = np.clip(initial, lower, upper).tolist()
+        self._qd = [0.0] * n
+        self._acc = [0.0] * n
+        self._eff = [0.0] * n
+        self._cmd = list(self._q)
+        self._stalled = [False] * n
+        self._dropout = [False] * n
+        self._stop = [False] * n
         self.time = 0.0
         self._rng = np.random.default_rng(seed)
 
+    # ------------------------------------------------------------------ state as arrays
     @property
     def n(self) -> int:
         """Number of axes."""
-        return self.position.size
+        return self._n
 
+    position = property(lambda self: np.array(self._q), doc="(n,) position in rad")
+    velocity = property(lambda self: np.array(self._qd), doc="(n,) velocity in rad/s")
+    acceleration = property(lambda self: np.array(self._acc), doc="(n,) acceleration in rad/s^2")
+    effort = property(lambda self: np.array(self._eff), doc="(n,) effort in N m")
+    command = property(lambda self: np.array(self._cmd), doc="(n,) position set-point in rad")
+    stalled = property(lambda self: np.array(self._stalled), doc="(n,) bool, stall injected")
+    dropout = property(lambda self: np.array(self._dropout), doc="(n,) bool, encoder drop-out injected")
+    at_stop = property(lambda self: np.array(self._stop), doc="(n,) bool, resting against a hard stop")
+
+    @property
+    def lower(self) -> np.ndarray:
+        """(n,) lower hard stops in rad."""
+        return np.array(self._lo)
+
+    @lower.setter
+    def lower(self, value: ArrayLike) -> None:
+        self._lo = np.asarray(value, dtype=float).reshape(self._n).tolist()
+
+    @property
+    def upper(self) -> np.ndarray:
+        """(n,) upper hard stops in rad."""
+        return np.array(self._hi)
+
+    @upper.setter
+    def upper(self, value: ArrayLike) -> None:
+        self._hi = np.asarray(value, dtype=float).reshape(self._n).tolist()
+
+    @property
+    def following_error(self) -> np.ndarray:
+        """(n,) command - position in rad."""
+        return np.array(self._cmd) - np.array(self._q)
+
+    # ------------------------------------------------------------------ inputs
     def set_command(self, command: ArrayLike) -> None:
         """Set the (n,) position set-point in rad (finite); held until the next one."""
         command = np.asarray(command, dtype=float).reshape(-1)
-        if command.shape != (self.n,) or not np.all(np.isfinite(command)):
-            raise ValueError(f"command must be {self.n} finite angles in rad")
-        self.command = command.copy()
+        if command.shape != (self._n,) or not np.all(np.isfinite(command)):
+            raise ValueError(f"command must be {self._n} finite angles in rad")
+        self._cmd = command.tolist()
 
     def set_faults(self, stalled: ArrayLike | None = None, dropout: ArrayLike | None = None) -> None:
         """Inject or clear faults: (n,) bool masks of stalled axes and encoder drop-outs."""
         if stalled is not None:
-            self.stalled = np.asarray(stalled, dtype=bool).reshape(self.n).copy()
+            self._stalled = np.asarray(stalled, dtype=bool).reshape(self._n).tolist()
         if dropout is not None:
-            self.dropout = np.asarray(dropout, dtype=bool).reshape(self.n).copy()
+            self._dropout = np.asarray(dropout, dtype=bool).reshape(self._n).tolist()
 
+    # ------------------------------------------------------------------ dynamics
     def step(self, dt: float) -> None:
         """Advance the model by ``dt`` s (>= 0) in equal sub-steps of at most ``max_substep``."""
-        if not np.isfinite(dt) or dt < 0.0:
+        if not math.isfinite(dt) or dt < 0.0:
             raise ValueError(f"time step must be finite and >= 0 s, got {dt!r}")
         if dt == 0.0:
             return
-        k = int(np.ceil(dt / self.params.max_substep))
+        k = math.ceil(dt / self.params.max_substep)
         h = dt / k
         for _ in range(k):
             self._substep(h)
@@ -134,41 +174,42 @@ class ServoModel:
 
     def _substep(self, h: float) -> None:
         p = self.params
-        wn, z = p.natural_frequency, p.damping
-        q, qd = self.position, self.velocity
-        demand = wn * wn * (self.command - q) - 2.0 * z * wn * qd
-        a = np.clip(demand, -p.max_acceleration, p.max_acceleration)
-        qd_new = np.clip(qd + a * h, -p.max_velocity, p.max_velocity)
-        held = self.stalled | self.dropout
-        qd_new = np.where(held, 0.0, qd_new)
-        q_new = q + qd_new * h
-        below, above = q_new <= self.lower, q_new >= self.upper
-        self.at_stop = (below & (qd_new <= 0.0)) | (above & (qd_new >= 0.0))
-        q_new = np.clip(q_new, self.lower, self.upper)
-        qd_new = np.where(self.at_stop, 0.0, qd_new)
-        self.acceleration = (qd_new - qd) / h
-        effort = p.inertia * self.acceleration
-        # Blocked axes (stall, or pushing into a hard stop) see the drive's full torque.
-        pushing = (below & (demand < 0.0)) | (above & (demand > 0.0)) | (self.stalled & (demand != 0.0))
-        effort = np.where(pushing, np.sign(demand) * p.max_effort, effort)
-        self.effort = np.clip(effort, -p.max_effort, p.max_effort)
-        self.position, self.velocity = q_new, qd_new
+        wn = p.natural_frequency
+        k_p, k_d = wn * wn, 2.0 * p.damping * wn
+        amax, vmax, emax, inertia = p.max_acceleration, p.max_velocity, p.max_effort, p.inertia
+        for i in range(self._n):
+            q, qd = self._q[i], self._qd[i]
+            demand = k_p * (self._cmd[i] - q) - k_d * qd
+            a = amax if demand > amax else (-amax if demand < -amax else demand)
+            v = qd + a * h
+            v = vmax if v > vmax else (-vmax if v < -vmax else v)
+            if self._stalled[i] or self._dropout[i]:
+                v = 0.0
+            q_new = q + v * h
+            lo, hi = self._lo[i], self._hi[i]
+            below, above = q_new <= lo, q_new >= hi
+            stop = (below and v <= 0.0) or (above and v >= 0.0)
+            q_new = lo if q_new < lo else (hi if q_new > hi else q_new)
+            if stop:
+                v = 0.0
+            acc = (v - qd) / h
+            effort = inertia * acc
+            # Blocked axes (stall, or pushing into a hard stop) see the drive's full torque.
+            if (below and demand < 0.0) or (above and demand > 0.0) or (self._stalled[i] and demand != 0.0):
+                effort = math.copysign(emax, demand)
+            effort = emax if effort > emax else (-emax if effort < -emax else effort)
+            self._q[i], self._qd[i], self._acc[i], self._eff[i], self._stop[i] = q_new, v, acc, effort, stop
 
     def measure(self) -> tuple[np.ndarray, np.ndarray]:
         """Encoder reading: (position (n,) rad, quantised, with noise; valid (n,) bool, False on drop-out).
 
         Invalid entries hold NaN; callers must not publish them.
         """
-        q = self.position
+        q = np.array(self._q)
         if self.params.noise_std > 0.0:
-            q = q + self._rng.normal(0.0, self.params.noise_std, size=self.n)
+            q = q + self._rng.normal(0.0, self.params.noise_std, size=self._n)
         res = self.params.encoder_resolution
         if res > 0.0:
             q = np.round(q / res) * res
-        valid = ~self.dropout
+        valid = ~np.array(self._dropout)
         return np.where(valid, q, np.nan), valid
-
-    @property
-    def following_error(self) -> np.ndarray:
-        """(n,) command - position in rad."""
-        return self.command - self.position

@@ -150,27 +150,25 @@ class MotorDriverNode(Node):
         self._advance(self.get_clock().now())
 
     def _advance(self, now: Any) -> None:
-        if self._last_step is None:
-            self._last_step = now
+        t = now.nanoseconds
+        if self._last_step is None or t < self._last_step:
+            # first tick, or time went backwards (sim restart, bag loop): resynchronise, do not integrate
+            self._last_step = t
             self._last_publish = None
-        dt = (now - self._last_step).nanoseconds * 1e-9
-        if dt < 0.0:  # time went backwards (sim restart): resynchronise, do not integrate
-            self._last_step = now
-            self._last_publish = None
-            return
-        dt = min(dt, 1.0)
+        dt = min((t - self._last_step) * 1e-9, 1.0)
         self._check_watchdog(now)
         self.model.step(dt)
-        self._last_step = now
+        self._last_step = t
         period_ns = int(1e9 / self.params["rate_hz"])
-        if self._last_publish is not None and (now - self._last_publish).nanoseconds < period_ns - period_ns // 10:
+        if self._last_publish is not None and t - self._last_publish < period_ns - period_ns // 10:
             return
-        self._last_publish = now
+        self._last_publish = t
         position, valid = self.model.measure()
-        if not np.all(valid):
+        if not valid.all():
             self.diagnostics.counters["joint_states_withheld"] += 1
             return
-        self._pub.publish(joint_state(topics.JOINT_NAMES, position, self.model.velocity, self.model.effort,
+        m = self.model
+        self._pub.publish(joint_state(topics.JOINT_NAMES, position.tolist(), m.velocity.tolist(), m.effort.tolist(),
                                       stamp=now.to_msg()))
         self.diagnostics.counters["joint_states_published"] += 1
 
