@@ -14,7 +14,7 @@ import numpy as np
 from geometry_msgs.msg import Point, QuaternionStamped, Vector3
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from sst_msgs_py.conversions import MessageError, joint_state_arrays, validated_quaternion
+from sst_msgs_py.conversions import MessageError, joint_state_arrays, validated_quaternion_tuple
 from sst_msgs_py.node_support import OK, STALE, Diagnostics, ParameterSet, ParamSpec, run_node
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
@@ -53,7 +53,7 @@ class VizNode(Node):
         self.diagnostics = Diagnostics(self, "markers", self._diagnostic_state)
         self.params = ParameterSet(self, VIZ_SPECS)
         self.design_params = DesignParameters(self)
-        self._R: np.ndarray | None = None
+        self._q: tuple[float, float, float, float] | None = None
         self._gamma: np.ndarray | None = None
         self._dirty = False
         self._last_pub: Any = None
@@ -65,11 +65,10 @@ class VizNode(Node):
 
     def _on_orientation(self, msg: QuaternionStamped) -> None:
         try:
-            q = validated_quaternion(msg.quaternion, 1e-3)
+            self._q = validated_quaternion_tuple(msg.quaternion, 1e-3)
         except MessageError as exc:
             self.diagnostics.reject(exc.reason, str(exc))
             return
-        self._R = quaternion_to_matrix(q)
         self._maybe_publish()
 
     def _on_joint_states(self, msg: JointState) -> None:
@@ -81,13 +80,14 @@ class VizNode(Node):
         self._maybe_publish()
 
     def _maybe_publish(self) -> None:
-        if self._R is None or self._gamma is None:
+        if self._q is None or self._gamma is None:
             return
         now = self.get_clock().now()
-        if self._last_pub is not None and (now - self._last_pub).nanoseconds < 1e9 / self.params["rate_hz"]:
+        t = now.nanoseconds
+        if self._last_pub is not None and t - self._last_pub < 1e9 / self.params["rate_hz"]:
             return
-        self._last_pub = now
-        self._pub.publish(self.markers(self._R, self._gamma, now.to_msg()))
+        self._last_pub = t
+        self._pub.publish(self.markers(quaternion_to_matrix(np.array(self._q)), self._gamma, now.to_msg()))
         self.diagnostics.counters["marker_arrays_published"] += 1
 
     def markers(self, R: np.ndarray, gamma: np.ndarray, stamp: Any = None) -> MarkerArray:
@@ -136,7 +136,7 @@ class VizNode(Node):
         return out
 
     def _diagnostic_state(self) -> tuple[bytes, str, dict[str, object]]:
-        if self._R is None or self._gamma is None:
+        if self._q is None or self._gamma is None:
             return STALE, "waiting for measured_orientation and joint_states", {}
         return OK, "drawing", {}
 
