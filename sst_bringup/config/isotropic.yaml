@@ -41,6 +41,7 @@
     interpolate: false
     max_angular_velocity: 1.0   # rad/s
     rate_hz: 100.0              # Hz, interpolation stream
+    republish_on_match: true    # re-send the set-point to a (re)connecting drive
 
 /**/motor_driver_node:
   ros__parameters:
