@@ -122,3 +122,49 @@ def test_invalid_params_file_is_refused_with_the_reason(tmp_path, case):
     assert proc.returncode == 2
     assert "error:" in proc.stderr and needle in proc.stderr
     assert "Traceback" not in proc.stderr
+
+
+def test_sigkilled_driver_process_is_reported_stale_and_a_restart_resumes_the_loop():
+    """ik_node and fk_node in this process, the drive in another: SIGKILL it, then start a new one."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    from rclpy.parameter import Parameter
+    from sst_kinematics.nodes.fk_node import FKNode
+    from sst_kinematics.nodes.ik_node import IKNode
+    from sst_msgs_py.ros_testing import unique_name
+
+    ns = f"proc_kill_{os.getpid()}"
+    design = SSTDesign.isotropic()
+    R = rotation_zyz(0.7, 0.9, 0.1)
+    q = matrix_to_quaternion(R)
+    gamma = inverse_kinematics(design, R).gamma
+    with RosHarness() as h:
+        ik = h.add(IKNode(unique_name("ik_node"), namespace=ns, context=h.context))
+        fk = h.add(FKNode(unique_name("fk_node"), namespace=ns, context=h.context,
+                          parameter_overrides=[Parameter("stale_timeout", value=0.3)]))
+        js = h.collect(JointState, f"/{ns}/joint_states")
+        diags = h.collect(DiagnosticArray, "/diagnostics")
+        pub = h.publisher(Quaternion, f"/{ns}/target_orientation")
+
+        def fk_level():
+            found = [s for d in diags for s in d.status if s.name.startswith(fk.get_name() + ":")]
+            return found[-1].level if found else None
+
+        drv = start("motor_driver_node", ns)
+        try:
+            assert h.spin_until(lambda: len(js) > 10, 15.0)
+            pub.publish(Quaternion(x=q[0], y=q[1], z=q[2], w=q[3]))
+            assert h.spin_until(lambda: np.max(np.abs(np.array(js[-1].position) - gamma)) < 1e-5, 5.0)
+            drv.kill()  # SIGKILL: no clean-up at all
+            drv.wait(timeout=5.0)
+            t0 = time.monotonic()
+            assert h.spin_until(lambda: fk_level() == DiagnosticStatus.STALE, 3.0)
+            assert time.monotonic() - t0 < 0.3 + 1.5  # stale_timeout + one diagnostics period (+ margin)
+            n = len(js)
+            drv = start("motor_driver_node", ns)
+            assert h.spin_until(lambda: len(js) > n + 10 and np.max(np.abs(np.array(js[-1].position) - gamma)) < 1e-5,
+                                20.0), "the restarted drive did not resume the loop"
+            assert ik.diagnostics.counters["commands_republished"] >= 1
+            assert h.spin_until(lambda: fk_level() == DiagnosticStatus.OK, 3.0)
+        finally:
+            if drv.poll() is None:
+                stop(drv, signal.SIGTERM)
