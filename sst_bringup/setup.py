@@ -28,6 +28,7 @@ setup(
             "sst-analyze = sst_bringup.analyze.cli:main",
             "sst_bringup = sst_bringup.bringup:main",
             "sst_demo = sst_bringup.demo:main",
+            "sst_command = sst_bringup.command_cli:main",
         ],
     },
 )

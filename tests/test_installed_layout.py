@@ -29,7 +29,7 @@ NODES = {
     "sst_msgs_py": ("sst_record",),
     "sst_bringup": ("sst_bringup",),
 }
-TOOLS = {"sst_msgs_py": ("sst_bag", "sst_play"), "sst_bringup": ("sst-analyze", "sst_demo")}
+TOOLS = {"sst_msgs_py": ("sst_bag", "sst_play"), "sst_bringup": ("sst-analyze", "sst_demo", "sst_command")}
 
 pytestmark = pytest.mark.packaging
 
