@@ -98,6 +98,21 @@ def test_closed_loop_settles_on_the_target(loop):
         assert loop.err[-1].header.frame_id == "sst_base"
 
 
+def test_an_infeasible_target_does_not_become_the_tracking_reference(loop):
+    R = rotation_zyz(0.8, 0.95, 0.0)
+    q = matrix_to_quaternion(R)
+    loop.target.publish(Quaternion(x=q[0], y=q[1], z=q[2], w=q[3]))
+    assert settle(loop, inverse_kinematics(DESIGN, R).gamma, tol=1e-5)
+    before = loop.fk.diagnostics.counters["targets_ignored.infeasible"]
+    bad = matrix_to_quaternion(rotation_zyz(-0.5, 0.9, 0.0))  # outside the strokes: ik_node refuses it
+    loop.target.publish(Quaternion(x=bad[0], y=bad[1], z=bad[2], w=bad[3]))
+    assert loop.h.spin_until(lambda: loop.fk.diagnostics.counters["targets_ignored.infeasible"] == before + 1, 3.0)
+    n = len(loop.err)
+    assert loop.h.spin_until(lambda: len(loop.err) > n + 5, 3.0)
+    e = loop.err[-1].vector
+    assert np.linalg.norm([e.x, e.y, e.z]) < 1e-4
+
+
 def test_tracking_error_is_the_rotation_from_measured_to_target(loop):
     R_t = rotation_zyz(0.6, 0.85, 0.0)
     q_t = matrix_to_quaternion(R_t)

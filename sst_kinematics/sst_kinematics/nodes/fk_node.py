@@ -5,7 +5,8 @@ Subscribes ``joint_states`` and the target topics (``target_orientation``,
 kinematics warm-started from the last pose and publishes ``measured_orientation``
 (QuaternionStamped, base frame, the joint state's stamp) and, once a target is
 known, ``tracking_error`` (Vector3Stamped: rotation vector Log(R_target R_measured^T)
-in rad, base frame, from measured to target). A joint state whose FK does not
+in rad, base frame, from measured to target). Targets the device cannot reach (outside the
+strokes or not assembled) are ignored: the previous target stays the reference. A joint state whose FK does not
 converge publishes nothing and is counted; joint states older than
 ``stale_timeout`` make the diagnostics STALE.
 """
@@ -33,7 +34,7 @@ from sst_msgs_py import qos, topics
 from ..design import SSTDesign
 from ..forward_kinematics import forward_kinematics
 from ..rotations import matrix_to_quaternion, quaternion_to_matrix, rotation_zyz
-from ..scalar import scalar_kinematics
+from ..scalar import ik_scalar, scalar_kinematics
 from .design_params import DesignParameters
 from .quat_math import rotvec_between
 
@@ -97,6 +98,10 @@ class FKNode(Node):
             q = validated_quaternion_tuple(msg, self.params["norm_tolerance"])
         except MessageError as exc:
             self.diagnostics.counters[f"targets_ignored.{exc.reason}"] += 1
+            return
+        if not ik_scalar(self._design, q).feasible:
+            # the device cannot go there (ik_node refuses it): the previous target stays the reference
+            self.diagnostics.counters["targets_ignored.infeasible"] += 1
             return
         self._target_q = q
 
