@@ -201,6 +201,7 @@ def test_stale_wrench_stops_predictions_and_is_reported(rig):
                                 Parameter("publish_on_orientation", value=True)])[0].successful
     try:
         set_orientation(rig, rotation_zyz(0.8, 0.9, 0.0))
+        rig.h.spin_for(0.1)  # (the previous test's wrench may still be fresh: let its prediction land)
         send_wrench(rig, wrench_msg("sst_base", (0.0, 0.0, 0.0), (1.0, 2.0, 3.0)))
         n = len(rig.defl)
         set_orientation(rig, rotation_zyz(0.81, 0.9, 0.0))  # fresh wrench: predicted on the new orientation
