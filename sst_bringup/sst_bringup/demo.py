@@ -333,9 +333,10 @@ def main(args: Sequence[str] | None = None) -> int:
     wall0 = time.monotonic()
     bringup = None
     runner: Any = None
-    previous = signal.getsignal(signal.SIGTERM)
+    previous = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
     if threading.current_thread() is threading.main_thread():
-        signal.signal(signal.SIGTERM, _raise_interrupt)
+        for sig in previous:
+            signal.signal(sig, _raise_interrupt)
     try:
         if ns.external:
             print("sst_demo: driving external nodes (wall time)", flush=True)
@@ -356,6 +357,9 @@ def main(args: Sequence[str] | None = None) -> int:
     except BringupError as exc:
         print(f"sst_demo: error: {exc}", file=sys.stderr)
         return 2
+    except _Interrupted as exc:
+        print(f"sst_demo: interrupted by signal {exc.signum}", file=sys.stderr)
+        return 128 + exc.signum
     except KeyboardInterrupt:
         print("sst_demo: interrupted", file=sys.stderr)
         return 130
@@ -365,7 +369,8 @@ def main(args: Sequence[str] | None = None) -> int:
         if isinstance(runner, ExternalRunner):
             runner.close()
         if threading.current_thread() is threading.main_thread():
-            signal.signal(signal.SIGTERM, previous)
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
     summary.bag_dir = str(bag_dir) if bag_dir is not None else None
     summary.wall_time = time.monotonic() - wall0
     print(render(summary), flush=True)
@@ -375,8 +380,14 @@ def main(args: Sequence[str] | None = None) -> int:
     return 0
 
 
+class _Interrupted(KeyboardInterrupt):
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum
+
+
 def _raise_interrupt(signum: int, frame: object) -> None:
-    raise KeyboardInterrupt
+    raise _Interrupted(signum)
 
 
 if __name__ == "__main__":
