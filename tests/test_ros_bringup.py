@@ -112,9 +112,22 @@ def test_compensate_deflection_from_the_params_file(tmp_path):
     assert "-r" in b._node_kwargs("ik_node")["cli_args"]  # the remap to compensated_target
 
 
-def test_bad_params_file_is_a_clear_error(capsys):
-    assert bringup_module.main(["--params-file", "/nonexistent/params.yaml", "--no-record"]) == 2
-    assert "params file" in capsys.readouterr().err
+@pytest.mark.parametrize("edit, expect", [
+    (None, "does not exist"),
+    (("poisson_ratio: 0.27", "poisson_ratio: 0.7"), "material.poisson_ratio"),  # out of range
+    (("radius: 1.0", "radius: 1"), "design.radius"),  # integer for a double
+    (("strokes: [0.0, 1.5707963267948966,", "strokes: [0.0, -1.5,"), "invalid design"),  # lo > hi
+    (("base: [1.0, 0.0, 0.0,", "base: [1.0, 0.0, 0.0 0.0"), "parse params file"),  # mixed types
+])
+def test_bad_params_file_is_a_clear_error(capfd, tmp_path, edit, expect):
+    path = tmp_path / "params.yaml"
+    if edit is not None:
+        text = bringup_module.default_params_file().read_text()
+        assert edit[0] in text
+        path.write_text(text.replace(edit[0], edit[1]))
+    assert bringup_module.main(["--params-file", str(path), "--no-record"]) == 2
+    err = capfd.readouterr().err
+    assert "sst_bringup: error:" in err and expect in err and "Traceback" not in err, err
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])

@@ -236,7 +236,12 @@ class Bringup:
             self.executor = EventsExecutor(context=self.context)
             table = {e.name: e for e in NODE_TABLE}
             for name in self.node_names:
-                node = self._make(table[name])
+                try:
+                    node = self._make(table[name])
+                except BringupError:
+                    raise
+                except Exception as exc:  # invalid parameter (type/range/validation), unparsable params file
+                    raise BringupError(f"{name}: {type(exc).__name__}: {exc}") from exc
                 self.nodes[name] = node
                 self.executor.add_node(node)
             if self.sim_time:
@@ -252,8 +257,8 @@ class Bringup:
             self._teardown()
             if isinstance(exc, BringupError):
                 raise
-            if isinstance(exc, ValueError | TypeError | rclpy.exceptions.ROSInterruptException):
-                raise BringupError(f"could not start the nodes: {exc}") from exc
+            if isinstance(exc, Exception):
+                raise BringupError(f"could not start the nodes: {type(exc).__name__}: {exc}") from exc
             raise
         return self
 
