@@ -118,6 +118,7 @@ def test_compensate_deflection_from_the_params_file(tmp_path):
     (("radius: 1.0", "radius: 1"), "design.radius"),  # integer for a double
     (("strokes: [0.0, 1.5707963267948966,", "strokes: [0.0, -1.5,"), "invalid design"),  # lo > hi
     (("base: [1.0, 0.0, 0.0,", "base: [1.0, 0.0, 0.0 0.0"), "parse params file"),  # mixed types
+    (("/**:", "/**: ["), "cannot read params file"),  # not YAML
 ])
 def test_bad_params_file_is_a_clear_error(capfd, tmp_path, edit, expect):
     path = tmp_path / "params.yaml"
