@@ -98,7 +98,7 @@ def bench_recorder(seconds: float) -> list[dict]:
     tmp = Path(tempfile.mkdtemp(prefix="bench_rec_"))
     ns = f"b{os.getpid()}"
     proc = subprocess.Popen([str(BIN / "sst_record"), "-o", str(tmp / "bag"), "--ros-args", "-r", f"__ns:=/{ns}"],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                            stdout=subprocess.DEVNULL, stderr=open(os.environ.get("SST_BENCH_LOG", os.devnull), "w"))
     context = rclpy.Context()
     rclpy.init(context=context)
     node = rclpy.create_node("bench_pub", context=context)

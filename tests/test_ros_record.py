@@ -147,8 +147,11 @@ def test_sigkill_mid_stream_loss_is_bounded_and_reported(ros_node, tmp_path):
     started = time.perf_counter()
     pubs_ready = threading.Event()
 
+    publishing_since: list[float] = []
+
     def arm() -> None:
         pubs_ready.wait(20)
+        publishing_since.append(time.perf_counter())
         time.sleep(1.6)
         kill()
 
@@ -161,11 +164,12 @@ def test_sigkill_mid_stream_loss_is_bounded_and_reported(ros_node, tmp_path):
     fix = subprocess.run([str(BIN / "sst_bag"), "reindex", str(bag)], capture_output=True, text=True, timeout=30)
     assert fix.returncode == 0, fix.stderr
     recovered = BagReader(bag).topics
-    sent_before_kill = 200.0 * 1.6  # per topic, publishing started when pubs_ready was set
+    # per topic: publishing started when pubs_ready was set (measured, the kill thread may wake late)
+    sent_before_kill = 200.0 * (killed_at[0] - publishing_since[0])
     true_loss = 0.0
     for name in published:
         n = recovered[name].message_count
-        assert n <= sent_before_kill + 5
+        assert n <= sent_before_kill + 5, (name, n, sent_before_kill)
         # at most one chunk (0.5 s) plus one timer period (0.1 s) lost, with slack for a loaded CI host
         assert n >= sent_before_kill - 200.0 * (0.5 + 0.1 + 0.3), (name, n)
         true_loss += sent_before_kill - n

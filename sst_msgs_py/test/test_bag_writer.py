@@ -145,3 +145,25 @@ def test_bad_arguments(tmp_path):
         bag.add_topic("/j", "sensor_msgs/msg/JointState")
         with pytest.raises(ValueError, match="already recorded"):
             bag.add_topic("/j", "geometry_msgs/msg/Quaternion")
+
+
+def test_fast_chunk_path_matches_mcap_public_api(tmp_path):
+    """The recorder's one-pack message path writes what mcap's own Writer.add_message writes."""
+    import test_bag_fixtures as fx
+
+    def run(path, fast: bool):
+        with BagWriter(path, chunk_duration=0.3) as bag:
+            if not fast:
+                bag._fast = None  # mcap's public add_message
+            assert (bag._fast is not None) == fast
+            ch = bag.add_topic("/j", "sensor_msgs/msg/JointState")
+            for i in range(200):
+                bag.write(ch, fx.cdr(fx.joint_state(i), "sensor_msgs/msg/JointState"), fx.T0 + (199 - i % 7) * 1000 + i * 7_000_000)
+        with (path / f"{path.name}_0.mcap").open("rb") as f:
+            reader = make_reader(f)
+            summary = reader.get_summary()
+            msgs = [(m.channel_id, m.sequence, m.log_time, m.publish_time, m.data) for _s, _c, m in reader.iter_messages()]
+            chunks = [(c.message_start_time, c.message_end_time, c.uncompressed_size) for c in summary.chunk_indexes]
+            return msgs, chunks, summary.statistics
+
+    assert run(tmp_path / "fast", True) == run(tmp_path / "slow", False)
