@@ -465,7 +465,6 @@ def main(args: Sequence[str] | None = None) -> int:
         bringup = Bringup(ns.params_file, compensate=ns.compensate, sim_time=ns.sim_time, record=ns.record,
                           bag_dir=ns.bag_dir, without=ns.without, namespace=ns.namespace, mechanism=ns.mechanism,
                           sim_step=ns.sim_step, real_time_factor=ns.real_time_factor)
-        bringup.start()
     except BringupError as exc:
         print(f"sst_bringup: error: {exc}", file=sys.stderr)
         return 2
@@ -473,8 +472,21 @@ def main(args: Sequence[str] | None = None) -> int:
     def on_signal(signum: int, frame: object) -> None:
         bringup.request_stop()
 
-    signal.signal(signal.SIGINT, on_signal)
-    signal.signal(signal.SIGTERM, on_signal)
+    # installed before the nodes start, so a signal during start-up also stops cleanly
+    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        return _serve(bringup, ns)
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+def _serve(bringup: Bringup, ns: argparse.Namespace) -> int:
+    try:
+        bringup.start()
+    except BringupError as exc:
+        print(f"sst_bringup: error: {exc}", file=sys.stderr)
+        return 2
     names = ", ".join(bringup.nodes)
     print(f"sst_bringup: running {names} ({'simulated' if ns.sim_time else 'wall'} time, "
           f"{DISCOVERY_ENV}={os.environ.get(DISCOVERY_ENV)}); Ctrl-C to stop", flush=True)
