@@ -23,7 +23,7 @@ Layout (key order as Jazzy's yaml-cpp emits it)::
       compression_mode: ""
       relative_file_paths: [<bag>_0.mcap]
       files: [{path, starting_time, duration, message_count}]
-      custom_data: ~
+      custom_data: {}                  # a map (rosbag2 reads it with as<map>)
       ros_distro: jazzy
 
 (The MCAP channel's ``offered_qos_profiles`` user-data entry is the same list
@@ -181,7 +181,7 @@ class BagMetadata:
                  "duration": {"nanoseconds": int(f.duration_ns)}, "message_count": int(f.message_count)}
                 for f in self.files
             ],
-            "custom_data": dict(self.custom_data) if self.custom_data else None,
+            "custom_data": dict(self.custom_data or {}),  # yaml-cpp reads a map: never null
             "ros_distro": self.ros_distro,
         }
         return {"rosbag2_bagfile_information": info}
