@@ -124,6 +124,13 @@ class InProcessRunner:
     def wait_until(self, t: float) -> None:
         self.bringup.wait_until(t)
 
+    def model(self) -> tuple[Any, Any]:
+        """(design, material) the stiffness node runs with (parameters of this run)."""
+        node = self.bringup.nodes.get("stiffness_node")
+        if node is None:
+            return None, None
+        return node.design_params.design, node.material_params.material
+
     def finish(self, t: float) -> None:
         """Stop simulated time at t and let the last messages reach the recorder (a reproducible end)."""
         clock = self.bringup.clock
@@ -187,6 +194,9 @@ class ExternalRunner:
 
     def finish(self, t: float) -> None:
         self.wait_until(t)
+
+    def model(self) -> tuple[Any, Any]:
+        return None, None  # the remote parameters are not read: the isotropic design, the paper's steel
 
     def wait_ready(self, timeout: float) -> None:
         end = time.monotonic() + timeout
@@ -254,7 +264,7 @@ def run_demo(runner: Any, sequence: list[Target], timing: DemoTiming, log=print,
 
     final = np.asarray(sequence[-1].quaternion, dtype=float)
     summary.torque, summary.wrench_frame = DEMO_TORQUE, topics.TOOL_FRAME
-    summary.predicted = _predicted_deflection(final, DEMO_TORQUE)
+    summary.predicted = _predicted_deflection(final, DEMO_TORQUE, *runner.model())
     phases = []
     for on in (False, True):
         if on and not runner.compensation_available:
@@ -287,16 +297,18 @@ def run_demo(runner: Any, sequence: list[Target], timing: DemoTiming, log=print,
     return summary
 
 
-def _predicted_deflection(q_target: np.ndarray, tool_torque: Sequence[float]) -> float:
-    """|C(R_target) M_e| for the tool-frame torque at the target (the paper's material and design)."""
+def _predicted_deflection(q_target: np.ndarray, tool_torque: Sequence[float], design: Any = None,
+                          material: Any = None) -> float:
+    """|C(R_target) M_e| for the tool-frame torque at the target (default: isotropic design, paper's steel)."""
     from sst_kinematics.rotations import quaternion_to_matrix
 
     from sst_kinematics import SSTDesign
     from sst_stiffness import Material, deflection
 
     R = quaternion_to_matrix(q_target)
-    return float(np.linalg.norm(deflection(SSTDesign.isotropic(), R, R @ np.asarray(tool_torque, dtype=float),
-                                           Material.steel_paper())))
+    return float(np.linalg.norm(deflection(design or SSTDesign.isotropic(), R,
+                                           R @ np.asarray(tool_torque, dtype=float),
+                                           material or Material.steel_paper())))
 
 
 def build_parser() -> argparse.ArgumentParser:
