@@ -169,6 +169,7 @@ class ExternalRunner:
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
+        self._client = None
         self.compensation_available = False
 
     def _spin(self) -> None:
@@ -207,11 +208,20 @@ class ExternalRunner:
             time.sleep(0.05)
         self.compensation_available = self._compensator_client() is not None
 
-    def _compensator_client(self):
+    def _compensator_client(self, timeout: float = 5.0):
+        """The parameter client of compensator_node, or None if it is not running (looked up once)."""
         from rclpy.parameter_client import AsyncParameterClient
 
-        client = AsyncParameterClient(self.node, "compensator_node")
-        return client if client.wait_for_services(timeout_sec=1.0) else None
+        if self._client is False:
+            return None
+        if self._client is None:
+            end = time.monotonic() + timeout
+            while "compensator_node" not in self.node.get_node_names() and time.monotonic() < end:
+                time.sleep(0.05)
+            client = AsyncParameterClient(self.node, "compensator_node")
+            found = "compensator_node" in self.node.get_node_names() and client.wait_for_services(timeout_sec=timeout)
+            self._client = client if found else False
+        return self._client or None
 
     def set_compensation(self, on: bool) -> bool:
         client = self._compensator_client()
