@@ -1,0 +1,259 @@
+"""Faults injected for real into a running loop with the recorder on.
+
+ik_node, fk_node, stiffness_node and the recorder run in one in-process bringup; the motor driver runs
+as its own process (``motor_driver_node``), so it can be SIGKILLed and restarted, and its fault
+parameters are set through its parameter service as a user would (``ros2 param set``). Detection
+times are bounded by the documented figures: fk_node's ``stale_timeout`` (0.5 s in isotropic.yaml)
+plus one diagnostics period (1 s); the driver's faults within one diagnostics period.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import Quaternion
+from rcl_interfaces.srv import SetParameters
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+from sst_bringup.bringup import Bringup
+from sst_msgs_py.bag_reader import BagReader
+from sst_msgs_py.conversions import joint_state
+
+from sst_kinematics import SSTDesign, inverse_kinematics, matrix_to_quaternion, rotation_zyz
+from sst_msgs_py import qos, topics
+
+pytestmark = pytest.mark.ros
+
+ROOT = Path(__file__).resolve().parents[1]
+BIN = Path(sys.executable).parent
+PARAMS = ROOT / "sst_bringup" / "config" / "isotropic.yaml"
+NS = f"flt_{os.getpid()}"
+DESIGN = SSTDesign.isotropic()
+STALE_TIMEOUT = 0.5  # fk_node, isotropic.yaml
+DIAG_PERIOD = 1.0
+NAMES = list(topics.JOINT_NAMES)
+
+
+def quat(R: np.ndarray) -> Quaternion:
+    q = matrix_to_quaternion(R)
+    return Quaternion(x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3]))
+
+
+def start_driver() -> subprocess.Popen:
+    return subprocess.Popen([str(BIN / "motor_driver_node"), "--ros-args", "--params-file", str(PARAMS),
+                             "-r", f"__ns:=/{NS}"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=os.environ.copy())
+
+
+class Rig:
+    def __init__(self, b: Bringup, bag: Path) -> None:
+        self.b, self.bag = b, bag
+        self.probe = b.create_node("fault_probe")
+        self.js: list[tuple[float, JointState]] = []
+        self.diags: list[tuple[float, DiagnosticStatus]] = []
+        self.status: list[DiagnosticStatus] = []
+        self.cmds: list[JointState] = []
+        p = self.probe
+        p.create_subscription(JointState, "joint_states", lambda m: self.js.append((time.monotonic(), m)),
+                              qos.RELIABLE)
+        p.create_subscription(DiagnosticArray, "/diagnostics",
+                              lambda m: self.diags.extend((time.monotonic(), s) for s in m.status), qos.RELIABLE)
+        p.create_subscription(DiagnosticStatus, "target_status", self.status.append, qos.RELIABLE)
+        p.create_subscription(JointState, "actuator_commands", self.cmds.append, qos.RELIABLE)
+        self.target = p.create_publisher(Quaternion, "target_orientation", qos.profile(topics.TARGET_ORIENTATION))
+        self.command = p.create_publisher(JointState, "actuator_commands", qos.profile(topics.ACTUATOR_COMMANDS))
+        self.params_client = p.create_client(SetParameters, f"/{NS}/motor_driver_node/set_parameters")
+        self.driver = start_driver()
+
+    def position(self) -> np.ndarray:
+        return np.array(self.js[-1][1].position)
+
+    def wait(self, predicate, timeout: float, what: str) -> None:
+        assert self.driver.poll() is None, self.driver.communicate()
+        self.b.wait_for(predicate, timeout, what)
+
+    def settled_on(self, gamma: np.ndarray, tol: float = 1e-5) -> bool:
+        return bool(self.js) and float(np.max(np.abs(self.position() - gamma))) < tol
+
+    def last_status(self, node: str, since: float = 0.0) -> DiagnosticStatus | None:
+        found = [s for t, s in self.diags if t >= since and s.name.startswith(f"{node}:")]
+        return found[-1] if found else None
+
+    def level_since(self, node: str, level: int, since: float, needle: str = "") -> float | None:
+        """Wall time of the first status of ``node`` at ``level`` (with ``needle``) after ``since``."""
+        for t, s in self.diags:
+            if t >= since and s.name.startswith(f"{node}:") and s.level == level and needle in s.message:
+                return t
+        return None
+
+    def set_driver(self, **values) -> None:
+        assert self.params_client.wait_for_service(timeout_sec=10.0)
+        req = SetParameters.Request(parameters=[Parameter(k.replace("__", "."), value=v).to_parameter_msg()
+                                                for k, v in values.items()])
+        future = self.params_client.call_async(req)
+        self.wait(future.done, 10.0, "the driver's parameter service")
+        results = future.result().results
+        assert all(r.successful for r in results), [r.reason for r in results]
+
+    def go(self, R: np.ndarray, timeout: float = 5.0) -> np.ndarray:
+        gamma = inverse_kinematics(DESIGN, R).gamma
+        self.target.publish(quat(R))
+        self.wait(lambda: self.settled_on(gamma), timeout, "the loop to settle on the target")
+        return gamma
+
+
+@pytest.fixture(scope="module")
+def rig(tmp_path_factory):
+    bag = tmp_path_factory.mktemp("faults") / "bag"
+    with Bringup(record=True, bag_dir=bag, namespace=NS, without=("motor_driver_node", "viz_node")) as b:
+        r = Rig(b, bag)
+        try:
+            r.wait(lambda: len(r.js) > 20, 20.0, "joint_states from the driver process")
+            yield r
+        finally:
+            if r.driver.poll() is None:
+                r.driver.send_signal(signal.SIGTERM)
+                r.driver.communicate(timeout=10)
+
+
+def test_stalled_axis_is_reported_the_loop_does_not_run_away_and_recovers(rig, record_property):
+    A = rig.go(rotation_zyz(0.6, 0.7, 0.05))
+    n_cmds = len(rig.cmds)
+    t_fault = time.monotonic()
+    rig.set_driver(fault__stall=[False, True, False])
+    R_b = rotation_zyz(0.9, 0.9, 0.05)
+    B = inverse_kinematics(DESIGN, R_b).gamma
+    rig.target.publish(quat(R_b))
+    rig.wait(lambda: rig.level_since("motor_driver_node", DiagnosticStatus.ERROR, t_fault, "stall gamma_2"),
+             DIAG_PERIOD + 1.5, "ERROR stall gamma_2 in the driver's diagnostics")
+    detected = rig.level_since("motor_driver_node", DiagnosticStatus.ERROR, t_fault, "stall gamma_2") - t_fault
+    assert detected <= DIAG_PERIOD + 0.5
+    record_property("detected_s", round(detected, 3))
+    rig.wait(lambda: abs(rig.position()[0] - B[0]) < 1e-5 and abs(rig.position()[2] - B[2]) < 1e-5, 5.0,
+             "the free axes to reach the command")
+    time.sleep(0.5)
+    # no runaway: exactly one new command (the target's), the drive holds it, the stalled axis stays put,
+    # no axis ever went past its command, every value published was finite
+    assert len(rig.cmds) == n_cmds + 1
+    assert np.max(np.abs(np.array(rig.cmds[-1].position) - B)) < 1e-12
+    during = np.array([m.position for t, m in rig.js if t > t_fault + 0.1])
+    assert np.all(np.isfinite(during))
+    assert np.max(np.abs(during[:, 1] - A[1])) < 1e-5
+    lo, hi = np.minimum(A, B) - 1e-5, np.maximum(A, B) + 1e-5
+    assert np.all((during >= lo) & (during <= hi))
+    status = rig.last_status("motor_driver_node")
+    values = {kv.key: kv.value for kv in status.values}
+    assert "gamma_2" in values["faults"]
+    following = [float(x) for x in values["following_error"].split(",")]
+    assert abs(abs(following[1]) - abs(B[1] - A[1])) < 1e-4  # the stall shows as a following error
+    # the fault clears: the stalled axis finishes the move, diagnostics back to OK
+    t_clear = time.monotonic()
+    rig.set_driver(fault__stall=[False, False, False])
+    rig.wait(lambda: rig.settled_on(B), 5.0, "the axis to recover")
+    rig.wait(lambda: rig.level_since("motor_driver_node", DiagnosticStatus.OK, t_clear), DIAG_PERIOD + 1.5,
+             "driver OK after the stall clears")
+    assert len(rig.cmds) == n_cmds + 1
+
+
+def test_encoder_dropout_withholds_data_fk_reports_stale_and_recovers(rig, record_property):
+    A = rig.go(rotation_zyz(0.7, 0.8, 0.0))
+    t_fault = time.monotonic()
+    rig.set_driver(fault__encoder_dropout=[False, False, True])
+    rig.wait(lambda: rig.level_since("fk_node", DiagnosticStatus.STALE, t_fault), STALE_TIMEOUT + DIAG_PERIOD + 1.0,
+             "fk_node STALE")
+    detected = rig.level_since("fk_node", DiagnosticStatus.STALE, t_fault) - t_fault
+    assert detected <= STALE_TIMEOUT + DIAG_PERIOD + 0.5
+    record_property("detected_s", round(detected, 3))
+    rig.wait(lambda: rig.level_since("motor_driver_node", DiagnosticStatus.ERROR, t_fault, "encoder drop-out gamma_3"),
+             DIAG_PERIOD + 1.5, "driver ERROR encoder drop-out gamma_3")
+    n = len(rig.js)
+    time.sleep(0.4)
+    assert len(rig.js) == n  # nothing (in particular no stale or NaN position) published while the encoder is out
+    # ik_node keeps running: a new target during the drop-out is accepted and commanded
+    R_c = rotation_zyz(0.5, 0.9, 0.1)
+    C = inverse_kinematics(DESIGN, R_c).gamma
+    n_status = len(rig.status)
+    rig.target.publish(quat(R_c))
+    rig.wait(lambda: len(rig.status) > n_status, 3.0, "target_status during the drop-out")
+    assert rig.status[-1].message == "accepted"
+    t_clear = time.monotonic()
+    rig.set_driver(fault__encoder_dropout=[False, False, False])
+    rig.wait(lambda: rig.settled_on(C), 5.0, "the loop to reach the new target once the encoder is back")
+    assert np.all(np.isfinite([m.position for _, m in rig.js]))
+    rig.wait(lambda: rig.level_since("fk_node", DiagnosticStatus.OK, t_clear), DIAG_PERIOD + 1.5, "fk_node OK")
+    assert not np.allclose(A, C)
+
+
+def test_watchdog_holds_and_reports_when_commands_stop(rig, record_property):
+    rig.set_driver(command_timeout=0.3)
+    try:
+        start = rig.position()
+        goal = start + np.array([0.05, -0.05, 0.05])
+        path = [start + (goal - start) * k / 100 for k in range(1, 101)]  # a streamed set-point, 100 Hz
+        for g in path[:50]:
+            rig.command.publish(joint_state(NAMES, g))
+            time.sleep(0.01)
+        t_stop = time.monotonic()  # the stream stops half way
+        rig.wait(lambda: rig.level_since("motor_driver_node", DiagnosticStatus.WARN, t_stop, "stale command"),
+                 0.3 + DIAG_PERIOD + 1.5, "the watchdog's WARN")
+        detected = rig.level_since("motor_driver_node", DiagnosticStatus.WARN, t_stop, "stale command") - t_stop
+        assert detected <= 0.3 + DIAG_PERIOD + 0.5
+        record_property("detected_s", round(detected, 3))
+        held = rig.position()
+        time.sleep(0.3)
+        assert np.max(np.abs(rig.position() - held)) < 1e-5  # holds where it stopped ...
+        assert np.max(np.abs(held - path[-1])) > 0.01  # ... short of the stream's end: no extrapolation
+        values = {kv.key: kv.value for kv in rig.last_status("motor_driver_node").values}
+        assert int(values["watchdog_trips"]) >= 1
+    finally:
+        rig.set_driver(command_timeout=0.0)
+    # a new target resumes the loop
+    rig.go(rotation_zyz(0.7, 0.8, 0.0))
+
+
+def test_sigkilled_driver_is_reported_stale_and_a_restart_resumes_with_the_recorder_running(rig, record_property):
+    A = rig.go(rotation_zyz(0.8, 0.7, 0.05))
+    rig.driver.kill()  # SIGKILL: no clean-up at all
+    rig.driver.communicate(timeout=10)
+    t_kill, t_kill_wall = time.monotonic(), time.time()
+    rig.b.wait_for(lambda: rig.level_since("fk_node", DiagnosticStatus.STALE, t_kill),
+                   STALE_TIMEOUT + DIAG_PERIOD + 1.0, "fk_node STALE after the driver died")
+    detected = rig.level_since("fk_node", DiagnosticStatus.STALE, t_kill) - t_kill
+    assert detected <= STALE_TIMEOUT + DIAG_PERIOD + 0.5
+    record_property("detected_s", round(detected, 3))
+    # ik_node keeps running: a target sent while the drive is down is accepted and commanded
+    R_b = rotation_zyz(0.6, 0.9, 0.0)
+    B = inverse_kinematics(DESIGN, R_b).gamma
+    n_status, n_cmds = len(rig.status), len(rig.cmds)
+    rig.target.publish(quat(R_b))
+    rig.b.wait_for(lambda: len(rig.cmds) > n_cmds and len(rig.status) > n_status, 3.0, "ik_node's answer")
+    assert rig.status[-1].message == "accepted"
+    assert np.max(np.abs(np.array(rig.cmds[-1].position) - B)) < 1e-12
+    time.sleep(0.5)
+    t_restart, t_restart_wall = time.monotonic(), time.time()
+    rig.driver = start_driver()  # nothing else is restarted
+    rig.wait(lambda: rig.settled_on(B), 20.0, "the restarted drive to take the current set-point")
+    record_property("resumed_s", round(time.monotonic() - t_restart, 3))
+    rig.wait(lambda: rig.level_since("fk_node", DiagnosticStatus.OK, t_restart), DIAG_PERIOD + 2.0, "fk_node OK")
+    rig.b.stop()
+    # the recorder kept recording through the outage: joint_states up to the kill, none while the
+    # drive was down, all of them after the restart, and every target, status and command
+    reader = BagReader(rig.bag)
+    stamps = np.array([m.log_time_ns for m in reader.messages([f"/{NS}/joint_states"])]) * 1e-9
+    k = int(np.searchsorted(stamps, t_kill_wall))  # the first joint state after the kill
+    assert t_kill_wall - 0.1 < stamps[k - 1] <= t_kill_wall  # recorded up to the kill ...
+    assert stamps[k] >= t_restart_wall  # ... nothing while the drive was down ...
+    after_restart = sum(1 for t, _ in rig.js if t >= t_restart)
+    assert len(stamps) - k >= after_restart - 5 > 50  # ... and everything since the restart
+    assert reader.topics[f"/{NS}/target_status"].message_count == len(rig.status)
+    assert reader.topics[f"/{NS}/actuator_commands"].message_count == len(rig.cmds)
+    assert not np.allclose(A, B) and math.isfinite(detected)
