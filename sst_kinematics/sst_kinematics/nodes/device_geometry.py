@@ -1,4 +1,5 @@
-"""Geometry of the device for drawing it (pure numpy): great-circle arcs of the base and the star.
+"""Geometry of the device for drawing it (pure numpy): great-circle arcs of the base and the star
+(SST), or the joint axes of the 3-RRR.
 
 Points are unit vectors (base frame); scale by the sphere radius to get metres.
 """
@@ -9,6 +10,7 @@ import numpy as np
 
 from ..design import SSTDesign
 from ..inverse_kinematics import branch_normals
+from ..mechanism import RRRMechanism
 
 
 def great_arc(a: np.ndarray, b: np.ndarray, n: int = 24) -> np.ndarray:
@@ -36,3 +38,16 @@ def star_tips(design: SSTDesign, R: np.ndarray, gamma: np.ndarray) -> tuple[np.n
     """
     s, _ = branch_normals(design, np.asarray(R, dtype=float))
     return s, leg_points(design, gamma)
+
+
+def rrr_axes(mech: RRRMechanism, R: np.ndarray, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(u, w, v), each (3, 3) unit rows: the 3-RRR's base, intermediate and platform joint axes.
+
+    u_i on the base cone, w_i(theta_i) at alpha1 from u_i (the proximal link spans the arc
+    u_i w_i), v_i = R v0_i at alpha2 from w_i when the pose and theta agree (distal link w_i v_i).
+    """
+    from ..rrr_kinematics import intermediate_axes, platform_axes
+
+    d = mech.design
+    return (np.array(d.u), intermediate_axes(d, np.asarray(theta, dtype=float)),
+            platform_axes(d, np.asarray(R, dtype=float)))

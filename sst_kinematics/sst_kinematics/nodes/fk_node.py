@@ -8,7 +8,9 @@ known, ``tracking_error`` (Vector3Stamped: rotation vector Log(R_target R_measur
 in rad, base frame, from measured to target). Targets the device cannot reach (outside the
 strokes or not assembled) are ignored: the previous target stays the reference. A joint state whose FK does not
 converge publishes nothing and is counted; joint states older than
-``stale_timeout`` make the diagnostics STALE.
+``stale_timeout`` make the diagnostics STALE. With ``mechanism: rrr`` the joint
+states are the 3-RRR's actuated angles theta_i (``rrr.*`` design, Newton FK warm-started
+the same way, with continuation along the joint path when a jump leaves its basin).
 """
 
 from __future__ import annotations
@@ -33,10 +35,15 @@ from sst_msgs_py import qos, topics
 
 from ..design import SSTDesign
 from ..forward_kinematics import forward_kinematics
+from ..mechanism import RRRMechanism
 from ..rotations import matrix_to_quaternion, quaternion_to_matrix, rotation_zyz
 from ..scalar import ik_scalar, scalar_kinematics
 from .design_params import DesignParameters
+from .mechanism_params import MechanismParameters
 from .quat_math import rotvec_between
+
+RRR_CONTINUATION_STEPS = 8
+"""Sub-steps of the joint path when the 3-RRR's warm-started FK does not converge in one go."""
 
 FK_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("base_frame", topics.BASE_FRAME, "frame id of the fixed base (of the outputs; stamped targets must"
@@ -59,8 +66,11 @@ class FKNode(Node):
         self.diagnostics = Diagnostics(self, "forward kinematics", self._diagnostic_state)
         self.params = ParameterSet(self, FK_SPECS)
         self.design_params = DesignParameters(self, on_change=self._design_changed)
+        self.mechanism = MechanismParameters(self, on_change=self._rrr_changed)
         self._design: SSTDesign = self.design_params.design
-        self._home = rotation_zyz(*self._design.home_orientation_zyz)
+        self._rrr: RRRMechanism | None = self.mechanism.rrr if self.mechanism.is_rrr else None
+        self._theta: np.ndarray | None = None  # 3-RRR: joint angles of the last measured pose
+        self._home = self._rrr.home() if self._rrr is not None else rotation_zyz(*self._design.home_orientation_zyz)
         self._home_q = tuple(float(x) for x in matrix_to_quaternion(self._home))
         self._q = self._home_q  # warm start: last measured orientation (x, y, z, w)
         self._have_pose = False
@@ -82,9 +92,19 @@ class FKNode(Node):
 
     def _design_changed(self, design: SSTDesign) -> None:
         self._design = design
-        self._home = rotation_zyz(*design.home_orientation_zyz)
+        if self._rrr is None:
+            self._reset_home(rotation_zyz(*design.home_orientation_zyz))
+
+    def _rrr_changed(self, rrr: RRRMechanism) -> None:
+        if self._rrr is not None:
+            self._rrr = rrr
+            self._reset_home(rrr.home())
+
+    def _reset_home(self, home: np.ndarray) -> None:
+        self._home = home
         self._home_q = tuple(float(x) for x in matrix_to_quaternion(self._home))
         self._q = self._home_q
+        self._theta = None
         self._have_pose = False
 
     @property
@@ -99,7 +119,11 @@ class FKNode(Node):
         except MessageError as exc:
             self.diagnostics.counters[f"targets_ignored.{exc.reason}"] += 1
             return
-        if not ik_scalar(self._design, q).feasible:
+        if self._rrr is not None:
+            feasible = bool(self._rrr.ik(quaternion_to_matrix(np.array(q))).reachable)
+        else:
+            feasible = ik_scalar(self._design, q).feasible
+        if not feasible:
             # the device cannot go there (ik_node refuses it): the previous target stays the reference
             self.diagnostics.counters["targets_ignored.infeasible"] += 1
             return
@@ -120,6 +144,14 @@ class FKNode(Node):
             return
         self._last_js_time = self.get_clock().now()
         tol, max_iter = self.params["fk_tolerance"], self.params["max_iterations"]
+        if self._rrr is not None:
+            try:
+                q, converged = self._fk_rrr(gamma, tol, max_iter)
+            except ValueError as exc:  # not expected after validation; never let it kill the node
+                self.diagnostics.reject("fk_error", str(exc))
+                return
+            self._publish_measurement(msg, gamma, q, converged)
+            return
         try:
             sol = scalar_kinematics(self._design).fk(gamma, self._q, tol=tol, max_iter=max_iter)
             q, converged = sol.quaternion, sol.converged
@@ -133,6 +165,29 @@ class FKNode(Node):
         except ValueError as exc:  # not expected after validation; never let it kill the node
             self.diagnostics.reject("fk_error", str(exc))
             return
+        self._publish_measurement(msg, gamma, q, converged)
+
+    def _fk_rrr(self, theta: np.ndarray, tol: float, max_iter: int) -> tuple[tuple[float, ...], bool]:
+        """3-RRR FK warm-started from the last pose; on failure, continuation along the (wrapped) joint path."""
+        R0 = quaternion_to_matrix(np.array(self._q))
+        sol = self._rrr.fk(theta, R0, tol=tol, max_iter=max_iter)
+        R, converged = sol.R, bool(sol.converged)
+        if not converged:
+            self.diagnostics.counters["fk_continuation_fallbacks"] += 1
+            start = self._theta if self._theta is not None else self._rrr.ik(R0).q
+            if np.all(np.isfinite(start)):
+                step = np.angle(np.exp(1j * (theta - start)))  # shortest way round each joint
+                R = R0
+                for s in np.linspace(0.0, 1.0, RRR_CONTINUATION_STEPS + 1)[1:]:
+                    sol = self._rrr.fk(start + s * step, R, tol=tol, max_iter=max_iter)
+                    R = sol.R
+                converged = bool(sol.converged)
+        q = tuple(float(x) for x in matrix_to_quaternion(R)) if converged else self._q
+        if converged:
+            self._theta = np.array(theta, dtype=float)
+        return q, converged
+
+    def _publish_measurement(self, msg: JointState, gamma: np.ndarray, q: Any, converged: bool) -> None:
         self._converging = converged
         if not converged:
             self.diagnostics.reject("no_convergence", f"FK did not converge for gamma = {list(gamma)} rad")

@@ -5,7 +5,9 @@ Subscribes ``target_orientation`` (Quaternion) and ``target_orientation_stamped`
 ``actuator_commands`` JointState per accepted target (or, with ``interpolate``, a
 geodesic stream toward it at ``max_angular_velocity``, ``rate_hz``), optionally
 mirrored on ``forward_position_controller/commands``; one ``target_status`` per
-received target; ``/diagnostics`` at 1 Hz. See docs/ros_interface.md.
+received target; ``/diagnostics`` at 1 Hz. With ``mechanism: rrr`` it drives the
+3-RRR spherical parallel manipulator (``rrr.*``) instead of the SST: the commands are
+its actuated angles theta_i under the same joint names. See docs/ros_interface.md.
 """
 
 from __future__ import annotations
@@ -32,10 +34,12 @@ from sst_msgs_py import qos, topics
 
 from ..conditioning import ik_kci
 from ..design import SSTDesign
+from ..mechanism import RRRMechanism
 from ..rotations import matrix_to_quaternion, quaternion_to_matrix, rotation_zyz
 from ..scalar import ik_scalar
 from .design_params import DesignParameters
 from .geodesic import geodesic, geodesic_samples, relative_rotvec
+from .mechanism_params import MechanismParameters
 
 PATH_CHECK_STEP = np.deg2rad(0.5)
 """Spacing in rad of the reachability/KCI check along an interpolated path."""
@@ -65,8 +69,10 @@ class IKNode(Node):
         self.diagnostics = Diagnostics(self, "inverse kinematics", self._diagnostic_state)
         self.params = ParameterSet(self, IK_SPECS, on_change=self._params_changed)
         self.design_params = DesignParameters(self, on_change=self._design_changed)
+        self.mechanism = MechanismParameters(self, on_change=self._rrr_changed)
         self._design: SSTDesign = self.design_params.design
-        self._home = rotation_zyz(*self._design.home_orientation_zyz)
+        self._rrr: RRRMechanism | None = self.mechanism.rrr if self.mechanism.is_rrr else None
+        self._home = self._rrr.home() if self._rrr is not None else rotation_zyz(*self._design.home_orientation_zyz)
         self._commanded_R: np.ndarray | None = self._home.copy()
         self._commanded_q: Any = None
         self._status_name = f"{self.get_name()}: target"
@@ -99,8 +105,15 @@ class IKNode(Node):
 
     def _design_changed(self, design: SSTDesign) -> None:
         self._design = design
-        self._home = rotation_zyz(*design.home_orientation_zyz)
-        self._path = None
+        if self._rrr is None:
+            self._home = rotation_zyz(*design.home_orientation_zyz)
+            self._path = None
+
+    def _rrr_changed(self, rrr: RRRMechanism) -> None:
+        if self._rrr is not None:
+            self._rrr = rrr
+            self._home = rrr.home()
+            self._path = None
 
     def _update_forward_publisher(self) -> None:
         if self.params["publish_forward_commands"] and self._fwd_pub is None:
@@ -141,6 +154,9 @@ class IKNode(Node):
         except MessageError as exc:
             self._reject(exc.reason, str(exc))
             return
+        if self._rrr is not None:
+            self._handle_rrr(q, stamp)
+            return
         try:
             sol = ik_scalar(self._design, q)
         except ValueError as exc:  # not expected after validation; never let it kill the node
@@ -163,28 +179,62 @@ class IKNode(Node):
                          values)
             return
         if self.params["interpolate"]:
-            R = quaternion_to_matrix(q)
-            R0 = self._commanded_rotation()
-            path = geodesic_samples(R0, R, min(PATH_CHECK_STEP, self._step_angle()))
-            reason = self._check_path(path)
-            if reason is not None:
-                self._reject(reason[0], reason[1], values)
-                return
-            angle = float(np.linalg.norm(relative_rotvec(R0, R)))
-            self._path = (R0.copy(), R, angle)
-            self._path_s = 0.0
-            self._status("accepted", values, OK)
-            if angle == 0.0:
-                self._command(sol.gamma, sol.kci, stamp, R=R)
-                self._path = None
+            self._start_path(quaternion_to_matrix(q), sol.gamma, sol.kci, stamp, values)
             return
         self._status("accepted", values, OK)
         self._command(sol.gamma, sol.kci, stamp, q=q)
+
+    def _handle_rrr(self, q: tuple[float, float, float, float], stamp: Any) -> None:
+        """The 3-RRR path: batched library IK of one pose in the configured working mode."""
+        mech = self._rrr
+        R = quaternion_to_matrix(np.array(q))
+        try:
+            ik = mech.ik(R)
+            kci = float(mech.kci(R))
+        except ValueError as exc:  # not expected after validation; never let it kill the node
+            self._reject("ik_error", str(exc))
+            return
+        theta = tuple(float(x) for x in ik.q)
+        values = {"target": q, "gamma": theta, "kci": kci, "violation": tuple(float(x) for x in ik.violation),
+                  "mode": self.mechanism.params["rrr.mode"]}
+        if not ik.reachable:
+            self._reject("unreachable", "target out of the workspace: " + _rrr_legs(ik.q, ik.violation), values)
+            return
+        min_kci = self.params["min_kci"]
+        if kci < min_kci:
+            self._reject("low_kci", f"target too close to a singularity: KCI {kci:.4g} < min_kci {min_kci:g}",
+                         values)
+            return
+        if self.params["interpolate"]:
+            self._start_path(R, theta, kci, stamp, values)
+            return
+        self._status("accepted", values, OK)
+        self._command(theta, kci, stamp, R=R)
+
+    def _start_path(self, R: np.ndarray, q_end: Any, kci_end: float, stamp: Any,
+                    values: dict[str, object]) -> bool:
+        """Check the geodesic from the current set-point to R and start streaming it; False if rejected."""
+        R0 = self._commanded_rotation()
+        path = geodesic_samples(R0, R, min(PATH_CHECK_STEP, self._step_angle()))
+        reason = self._check_path(path)
+        if reason is not None:
+            self._reject(reason[0], reason[1], values)
+            return False
+        angle = float(np.linalg.norm(relative_rotvec(R0, R)))
+        self._path = (R0.copy(), R, angle)
+        self._path_s = 0.0
+        self._status("accepted", values, OK)
+        if angle == 0.0:
+            self._command(q_end, kci_end, stamp, R=R)
+            self._path = None
+        return True
 
     def _step_angle(self) -> float:
         return self.params["max_angular_velocity"] / self.params["rate_hz"]
 
     def _check_path(self, path: np.ndarray) -> tuple[str, str] | None:
+        if self._rrr is not None:
+            return self._check_path_rrr(path)
         sol = ik_kci(self._design, path)
         feasible = sol.reachable & sol.assembled
         if not np.all(feasible):
@@ -199,14 +249,30 @@ class IKNode(Node):
                                     f" < min_kci {self.params['min_kci']:g}")
         return None
 
+    def _check_path_rrr(self, path: np.ndarray) -> tuple[str, str] | None:
+        ik = self._rrr.ik(path)
+        if not np.all(ik.reachable):
+            k = int(np.argmin(ik.reachable))
+            return "path_unreachable", (f"interpolated path leaves the workspace {k}/{len(path) - 1} of the way"
+                                        f" ({_rrr_legs(ik.q[k], ik.violation[k])})")
+        kci = self._rrr.kci(path)
+        k = int(np.argmin(kci))
+        if kci[k] < self.params["min_kci"]:
+            return "path_low_kci", (f"interpolated path passes near a singularity: KCI {kci[k]:.4g}"
+                                    f" < min_kci {self.params['min_kci']:g}")
+        return None
+
     def _step(self) -> None:
         if self._path is None:
             return
         R0, R1, angle = self._path
         self._path_s = min(1.0, self._path_s + self._step_angle() / angle)
         R = R1 if self._path_s >= 1.0 else geodesic(R0, R1, self._path_s)
-        sol = ik_scalar(self._design, matrix_to_quaternion(R))
-        self._command(sol.gamma, sol.kci, None, R=R)
+        if self._rrr is not None:
+            self._command(tuple(float(x) for x in self._rrr.ik(R).q), float(self._rrr.kci(R)), None, R=R)
+        else:
+            sol = ik_scalar(self._design, matrix_to_quaternion(R))
+            self._command(sol.gamma, sol.kci, None, R=R)
         if self._path_s >= 1.0:
             self._path = None
 
@@ -241,7 +307,7 @@ class IKNode(Node):
         state = "interpolating" if self._path is not None else (
             "holding" if self._commanded_gamma is not None else "idle")
         vals: dict[str, object] = {"state": state, "kci": self._commanded_kci,
-                                   "interpolate": self.params["interpolate"]}
+                                   "interpolate": self.params["interpolate"], "mechanism": self.mechanism.name}
         if self._commanded_gamma is not None:
             vals["gamma"] = self._commanded_gamma
         if self._last_rejection:
@@ -253,6 +319,18 @@ class IKNode(Node):
         status = DiagnosticStatus(level=level_byte(level), name=self._status_name, message=message,
                                   hardware_id="sst", values=key_values(values))
         self._status_pub.publish(status)
+
+
+def _rrr_legs(theta: np.ndarray, violation: np.ndarray) -> str:
+    """Which 3-RRR legs cannot close, and by how much (rad), for a rejection message."""
+    legs = []
+    for i, (t, v) in enumerate(zip(theta, violation)):
+        if v != 0.0:
+            legs.append(f"leg {i + 1} cannot close: angle(u_{i + 1}, v_{i + 1}) is {abs(v):.6g} rad"
+                        f" {'below' if v < 0 else 'above'} what its links span")
+        elif not np.isfinite(t):
+            legs.append(f"leg {i + 1} cannot close: v_{i + 1} on its base axis u_{i + 1} (leg singularity)")
+    return "; ".join(legs) or "a leg cannot close"
 
 
 def main(args: list[str] | None = None) -> int:

@@ -9,6 +9,12 @@ reported stale and the drives stop where they are. Faults are injected with the
 encoder is out, no ``joint_states`` are published (no value is better than a
 wrong one) and diagnostics say so. With ``use_sim_time`` the model is stepped on
 each /clock message, in lock-step with simulated time, so a run is deterministic.
+
+With ``mechanism: rrr`` the axes are the 3-RRR's actuated joints, which have no
+strokes (``Mechanism.limits()`` spans a full turn): they are continuous revolute
+joints. A command (an angle in (-pi, pi]) is then reached the shortest way round, there
+are no hard stops, no ``out_of_stroke`` rejections, and ``joint_states`` report the
+angle wrapped into (-pi, pi]. The start pose is the mechanism's home (R = I).
 """
 
 from __future__ import annotations
@@ -26,9 +32,15 @@ from sst_msgs_py import qos, topics
 
 from ..design import SSTDesign
 from ..inverse_kinematics import inverse_kinematics
+from ..mechanism import continuous_joints
 from ..rotations import rotation_zyz
 from ..servo_model import ServoModel, ServoParams
 from .design_params import DesignParameters
+from .mechanism_params import MechanismParameters
+
+CONTINUOUS_STOP = 1.0e6
+"""|hard stop| in rad of the servo model on a continuous joint: far enough never to be reached."""
+_TWO_PI = 2.0 * np.pi
 
 _DEFAULT_SERVO = ServoParams()
 
@@ -37,7 +49,8 @@ DRIVER_SPECS: tuple[ParamSpec, ...] = (
               lo_open=True),
     ParamSpec("command_timeout", 0.0, "watchdog in s: a command older than this is stale and the drives stop"
               " where they are; 0 = off (hold the last command indefinitely)", lo=0.0, hi=3600.0),
-    ParamSpec("start_at_home", True, "start at the IK of the design's home pose (else at initial_position)"),
+    ParamSpec("start_at_home", True, "start at the IK of the design's home pose (else at initial_position);"
+              " with mechanism rrr the 3-RRR's home R = I"),
     ParamSpec("initial_position", [float(np.pi / 4)] * 3, "start positions gamma_1..gamma_3 in rad", length=3,
               lo=-float(np.pi), hi=float(np.pi)),
     ParamSpec("servo.natural_frequency", _DEFAULT_SERVO.natural_frequency, "position-loop natural frequency, rad/s",
@@ -83,13 +96,26 @@ class MotorDriverNode(Node):
         self.diagnostics = Diagnostics(self, "servo drives", self._diagnostic_state)
         self.params = ParameterSet(self, DRIVER_SPECS, checks=[_check_servo], on_change=self._params_changed)
         self.design_params = DesignParameters(self, on_change=self._design_changed)
+        self.mechanism = MechanismParameters(self)
         self._sim_time = bool(self.get_parameter("use_sim_time").value)
         design = self.design_params.design
+        if self.mechanism.is_rrr:
+            rrr = self.mechanism.rrr
+            self._continuous = continuous_joints(rrr.limits())
+            lower = np.where(self._continuous, -CONTINUOUS_STOP, rrr.limits()[:, 0])
+            upper = np.where(self._continuous, CONTINUOUS_STOP, rrr.limits()[:, 1])
+            home = rrr.ik(rrr.home()).q
+        else:
+            self._continuous = np.zeros(3, dtype=bool)
+            lower, upper = design.strokes[:, 0], design.strokes[:, 1]
+            home = None
+        self._wrap = bool(self._continuous.any())
         if self.params["start_at_home"]:
-            initial = inverse_kinematics(design, rotation_zyz(*design.home_orientation_zyz)).gamma
+            initial = home if home is not None else inverse_kinematics(
+                design, rotation_zyz(*design.home_orientation_zyz)).gamma
         else:
             initial = np.asarray(self.params["initial_position"], dtype=float)
-        self.model = ServoModel(servo_params_from(self.params.values), design.strokes[:, 0], design.strokes[:, 1],
+        self.model = ServoModel(servo_params_from(self.params.values), lower, upper,
                                 initial, seed=int(self.params["servo.seed"]))
         self._apply_faults()
         self._last_command_time: Any = None
@@ -117,6 +143,8 @@ class MotorDriverNode(Node):
             self._timer = self.create_timer(1.0 / self.params["rate_hz"], self._tick)
 
     def _design_changed(self, design: SSTDesign) -> None:
+        if self.mechanism.is_rrr:
+            return
         self.model.lower = design.strokes[:, 0].copy()
         self.model.upper = design.strokes[:, 1].copy()
 
@@ -130,7 +158,9 @@ class MotorDriverNode(Node):
         except MessageError as exc:
             self.diagnostics.reject(exc.reason, str(exc))
             return
-        strokes = self.design_params.design.strokes
+        if self._wrap:
+            position = self._unwrap_command(position)
+        strokes = self.model_limits()
         outside = (position < strokes[:, 0] - 1e-9) | (position > strokes[:, 1] + 1e-9)
         if np.any(outside):
             axes = ", ".join(f"{topics.JOINT_NAMES[i]} = {position[i]:.6g} rad" for i in np.flatnonzero(outside))
@@ -140,6 +170,23 @@ class MotorDriverNode(Node):
         self._last_command_time = self.get_clock().now()
         self._stale = False
         self.diagnostics.counters["commands_accepted"] += 1
+
+    def model_limits(self) -> np.ndarray:
+        """(3, 2) lo, hi in rad that commands must respect: the strokes (SST) or the model's far stops (3-RRR)."""
+        if self.mechanism.is_rrr:
+            return np.stack([self.model.lower, self.model.upper], axis=1)
+        return self.design_params.design.strokes
+
+    def _unwrap_command(self, position: np.ndarray) -> np.ndarray:
+        """Continuous joints: the representative of each commanded angle nearest the current set-point."""
+        cmd = self.model.command
+        near = cmd + np.remainder(position - cmd + np.pi, _TWO_PI) - np.pi
+        return np.where(self._continuous, near, position)
+
+    def _wrapped(self, q: np.ndarray) -> np.ndarray:
+        """Angles of continuous joints wrapped into (-pi, pi] (others unchanged)."""
+        w = np.pi - np.remainder(np.pi - q, _TWO_PI)
+        return np.where(self._continuous, w, q)
 
     # ------------------------------------------------------------------ stepping
     def _on_clock(self, msg: Clock) -> None:
@@ -168,6 +215,8 @@ class MotorDriverNode(Node):
             self.diagnostics.counters["joint_states_withheld"] += 1
             return
         m = self.model
+        if self._wrap:
+            position = self._wrapped(position)
         self._pub.publish(joint_state(topics.JOINT_NAMES, position.tolist(), m.velocity.tolist(), m.effort.tolist(),
                                       stamp=now.to_msg()))
         self.diagnostics.counters["joint_states_published"] += 1
@@ -187,8 +236,10 @@ class MotorDriverNode(Node):
         m = self.model
         faults = [f"stall {topics.JOINT_NAMES[i]}" for i in np.flatnonzero(m.stalled)]
         faults += [f"encoder drop-out {topics.JOINT_NAMES[i]}" for i in np.flatnonzero(m.dropout)]
+        position, command = (self._wrapped(m.position), self._wrapped(m.command)) if self._wrap else (
+            m.position, m.command)
         values: dict[str, object] = {
-            "position": m.position, "velocity": m.velocity, "effort": m.effort, "command": m.command,
+            "position": position, "velocity": m.velocity, "effort": m.effort, "command": command,
             "following_error": m.following_error, "at_hard_stop": m.at_stop.astype(int),
             "faults": ", ".join(faults) or "none", "sim_time": self._sim_time,
         }

@@ -3,7 +3,10 @@
 From ``measured_orientation`` and ``joint_states`` it draws, in ``base_frame``: the
 sphere (translucent), the base triangle's arcs P_iP_{i+1}, the moving star (arcs
 from the star centre E to each slider R_i), the actuator links (arc P_i -> R_i, the
-travelled stroke gamma_i) and the tool axis O E, at most ``rate_hz``.
+travelled stroke gamma_i) and the tool axis O E, at most ``rate_hz``. With
+``mechanism: rrr`` it draws the 3-RRR instead: the base joint axes u_i (lines from
+O on the base cone), the proximal links (arcs u_i w_i), the distal links (arcs
+w_i v_i), the platform (arcs v_1 v_2 v_3) and the platform axis R e_z.
 """
 
 from __future__ import annotations
@@ -23,7 +26,8 @@ from sst_msgs_py import qos, topics
 
 from ..rotations import quaternion_to_matrix
 from .design_params import DesignParameters
-from .device_geometry import great_arc, leg_points, star_tips
+from .device_geometry import great_arc, leg_points, rrr_axes, star_tips
+from .mechanism_params import MechanismParameters
 
 VIZ_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("base_frame", topics.BASE_FRAME, "frame id of the markers"),
@@ -33,7 +37,7 @@ VIZ_SPECS: tuple[ParamSpec, ...] = (
 )
 
 _COLOURS = {"sphere": (0.6, 0.6, 0.7, 0.25), "base": (0.2, 0.2, 0.9, 1.0), "star": (0.9, 0.4, 0.1, 1.0),
-            "link": (0.1, 0.7, 0.2, 1.0), "tool": (0.9, 0.1, 0.1, 1.0)}
+            "link": (0.1, 0.7, 0.2, 1.0), "tool": (0.9, 0.1, 0.1, 1.0), "distal": (0.6, 0.2, 0.8, 1.0)}
 
 
 def _colour(name: str) -> ColorRGBA:
@@ -53,6 +57,7 @@ class VizNode(Node):
         self.diagnostics = Diagnostics(self, "markers", self._diagnostic_state)
         self.params = ParameterSet(self, VIZ_SPECS)
         self.design_params = DesignParameters(self)
+        self.mechanism = MechanismParameters(self)
         self._q: tuple[float, float, float, float] | None = None
         self._gamma: np.ndarray | None = None
         self._dirty = False
@@ -113,6 +118,9 @@ class VizNode(Node):
         sphere = marker("sphere", 0, Marker.SPHERE, "sphere")
         sphere.scale = Vector3(x=2 * radius, y=2 * radius, z=2 * radius)
         out.markers.append(sphere)
+        if self.mechanism.is_rrr:
+            self._rrr_markers(out, marker, R, gamma, radius, width, star_r)
+            return out
         v = design.v
         for i in range(3):
             m = marker("base_arcs", i, Marker.LINE_STRIP, "base")
@@ -134,6 +142,33 @@ class VizNode(Node):
         tool.points = _points(np.array([[0.0, 0.0, 0.0], star_r * s]))
         out.markers.append(tool)
         return out
+
+    def _rrr_markers(self, out: MarkerArray, marker: Any, R: np.ndarray, theta: np.ndarray, radius: float,
+                     width: float, star_r: float) -> None:
+        """The 3-RRR: base axes (O -> u_i), proximal (u_i w_i) and distal (w_i v_i) links, platform, its axis."""
+        u, w, v = rrr_axes(self.mechanism.rrr, R, theta)
+        origin = np.zeros(3)
+        for i in range(3):
+            m = marker("base_axes", i, Marker.LINE_STRIP, "base")
+            m.points = _points(np.array([origin, radius * u[i]]))
+            out.markers.append(m)
+        for i in range(3):
+            m = marker("proximal_links", i, Marker.LINE_STRIP, "link")
+            m.scale = Vector3(x=2 * width, y=2 * width, z=2 * width)
+            m.points = _points(radius * great_arc(u[i], w[i]))
+            out.markers.append(m)
+        for i in range(3):
+            m = marker("distal_links", i, Marker.LINE_STRIP, "distal")
+            m.scale = Vector3(x=2 * width, y=2 * width, z=2 * width)
+            m.points = _points(radius * great_arc(w[i], v[i]))
+            out.markers.append(m)
+        m = marker("platform", 0, Marker.LINE_STRIP, "star")
+        m.points = _points(radius * np.concatenate([great_arc(v[i], v[(i + 1) % 3]) for i in range(3)]))
+        out.markers.append(m)
+        tool = marker("tool_axis", 0, Marker.ARROW, "tool")
+        tool.scale = Vector3(x=width, y=2 * width, z=3 * width)
+        tool.points = _points(np.array([origin, star_r * np.asarray(R, dtype=float)[:, 2]]))
+        out.markers.append(tool)
 
     def _diagnostic_state(self) -> tuple[bytes, str, dict[str, object]]:
         if self._q is None or self._gamma is None:

@@ -1,0 +1,233 @@
+"""The node suite driving the 3-RRR (``mechanism: rrr``) over real DDS: IK commands, the closed loop, rejections,
+parameter validation, markers."""
+
+import math
+import re
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticStatus
+from geometry_msgs.msg import Quaternion, QuaternionStamped
+from rcl_interfaces.srv import SetParameters
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+from sst_kinematics.nodes.fk_node import FKNode
+from sst_kinematics.nodes.ik_node import IKNode
+from sst_kinematics.nodes.motor_driver_node import MotorDriverNode
+from sst_kinematics.nodes.viz_node import VizNode
+from sst_kinematics.rrr_design import RRRDesign
+from sst_kinematics.rrr_kinematics import inverse_kinematics
+from sst_msgs_py.ros_testing import RosHarness, unique_name
+from visualization_msgs.msg import MarkerArray
+
+from sst_kinematics import matrix_to_quaternion, rotvec_to_matrix
+
+pytestmark = pytest.mark.ros
+
+AGILE = RRRDesign.agile_eye()
+MIXED = RRRDesign.from_degrees(80, 95, 50, 60)
+SHORT = RRRDesign.from_degrees(60, 60, 45, 45)  # angle(u_i, v_i) <= 120 deg: big tilts open a leg
+
+
+def rrr_params(design: RRRDesign, mode: str = "+++", **extra) -> list[Parameter]:
+    out = [Parameter("mechanism", value="rrr"), Parameter("rrr.mode", value=mode)]
+    out += [Parameter(f"rrr.{k}", value=float(getattr(design, k))) for k in ("alpha1", "alpha2", "beta1", "beta2")]
+    return out + [Parameter(k, value=v) for k, v in extra.items()]
+
+
+def quat_msg(R) -> Quaternion:
+    q = matrix_to_quaternion(R)
+    return Quaternion(x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3]))
+
+
+def q_of(msg) -> np.ndarray:
+    q = msg.quaternion
+    return np.array([q.x, q.y, q.z, q.w])
+
+
+def quat_angle(a, b) -> float:
+    """Rotation angle in rad between two unit quaternions, independent of the library."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    if np.dot(a, b) < 0:
+        b = -b
+    return 4.0 * math.asin(min(1.0, float(np.linalg.norm(a - b)) / 2.0))
+
+
+def closure_residual(design: RRRDesign, R, theta) -> float:
+    """max |w_i . v_i - cos alpha2| from the geometry written out here (not the library's IK)."""
+    worst = 0.0
+    for i in range(3):
+        eta = 2 * math.pi * i / 3
+        u = np.array([math.sin(design.beta1) * math.cos(eta), math.sin(design.beta1) * math.sin(eta),
+                      math.cos(design.beta1)])
+        t = np.array([-math.sin(eta), math.cos(eta), 0.0])
+        e = np.cross(u, t)
+        w = math.cos(design.alpha1) * u + math.sin(design.alpha1) * (math.cos(theta[i]) * t + math.sin(theta[i]) * e)
+        v = np.asarray(R) @ design.v0[i]
+        worst = max(worst, abs(float(w @ v) - math.cos(design.alpha2)))
+    return worst
+
+
+def value_of(status: DiagnosticStatus, key: str) -> str:
+    return next(kv.value for kv in status.values if kv.key == key)
+
+
+@pytest.fixture(scope="module")
+def h():
+    with RosHarness() as harness:
+        yield harness
+
+
+def test_commands_equal_the_library_ik_in_the_set_working_mode(h):
+    ik = h.add(IKNode(unique_name("ik_node"), context=h.context, parameter_overrides=rrr_params(MIXED, "+-+")))
+    cmds = h.collect(JointState, "actuator_commands")
+    status = h.collect(DiagnosticStatus, "target_status")
+    pub = h.publisher(Quaternion, "target_orientation")
+    assert h.wait_for_subscribers(pub, 1)
+    for rv in ([0.1, 0.2, 0.05], [0.3, -0.1, 0.2], [-0.2, 0.1, -0.3]):
+        R = rotvec_to_matrix(rv)
+        n = len(cmds)
+        pub.publish(quat_msg(R))
+        assert h.spin_until(lambda n=n: len(cmds) > n, 3.0)
+        expected = inverse_kinematics(MIXED, R, "+-+").theta
+        got = np.array(cmds[-1].position)
+        assert list(cmds[-1].name) == ["gamma_1", "gamma_2", "gamma_3"]
+        assert np.max(np.abs(got - expected)) < 1e-12
+        assert closure_residual(MIXED, R, got) < 1e-9
+        # the other working mode of leg 2 is a different command: the mode really is the one set
+        assert abs(inverse_kinematics(MIXED, R, "+++").theta[1] - got[1]) > 0.1
+    assert h.spin_until(lambda: len(status) >= 3, 2.0)
+    assert all(s.level == DiagnosticStatus.OK for s in status[-3:])
+    h.remove(ik)
+
+
+def test_unreachable_target_rejected_with_the_leg_named(h):
+    ik = h.add(IKNode(unique_name("ik_node"), context=h.context, parameter_overrides=rrr_params(SHORT)))
+    cmds = h.collect(JointState, "actuator_commands")
+    status = h.collect(DiagnosticStatus, "target_status")
+    pub = h.publisher(Quaternion, "target_orientation")
+    assert h.wait_for_subscribers(pub, 1)
+    R_bad = rotvec_to_matrix([2.0, 0.0, 0.0])
+    # independent: leg 2's axes u_2, v_2 are further apart than the two links can reach (120 deg)
+    v2 = R_bad @ SHORT.v0[1]
+    u2 = np.array([math.sin(SHORT.beta1) * math.cos(2 * math.pi / 3), math.sin(SHORT.beta1) * math.sin(2 * math.pi / 3),
+                   math.cos(SHORT.beta1)])
+    excess = math.acos(float(u2 @ v2)) - math.radians(120.0)
+    assert excess > 0.01
+    pub.publish(quat_msg(R_bad))
+    assert h.spin_until(lambda: len(status) >= 1, 3.0)
+    h.spin_for(0.2)
+    s = status[-1]
+    assert s.level == DiagnosticStatus.WARN and value_of(s, "reason") == "unreachable"
+    assert "leg 2 cannot close" in s.message and "above" in s.message and "leg 1" not in s.message, s.message
+    said = float(re.search(r"is ([0-9.eE+-]+) rad above", s.message).group(1))
+    assert said == pytest.approx(excess, rel=1e-5)
+    assert not cmds
+    assert ik.diagnostics.rejections["unreachable"] == 1
+    # a good target afterwards gives exactly one command
+    pub.publish(quat_msg(rotvec_to_matrix([0.2, 0.1, 0.0])))
+    assert h.spin_until(lambda: len(cmds) == 1, 3.0)
+    h.spin_for(0.2)
+    assert len(cmds) == 1 and status[-1].level == DiagnosticStatus.OK
+    h.remove(ik)
+
+
+def call_set(h, node_name: str, params: list[Parameter]):
+    client = h.probe.create_client(SetParameters, f"/{node_name}/set_parameters")
+    assert client.wait_for_service(timeout_sec=3.0)
+    fut = client.call_async(SetParameters.Request(parameters=[p.to_parameter_msg() for p in params]))
+    assert h.spin_until(fut.done, 3.0)
+    h.probe.destroy_client(client)
+    return fut.result().results
+
+
+def test_invalid_rrr_parameters_refused_old_values_kept(h):
+    design = RRRDesign(1.5, 0.1, 0.9553, 0.9553)  # the dyad closes only [1.4, 1.6] rad
+    name = unique_name("ik_node")
+    ik = h.add(IKNode(name, context=h.context, parameter_overrides=rrr_params(design)))
+    before = ik.mechanism.rrr
+    bad = [
+        [Parameter("rrr.beta1", value=0.2)],  # each in range, but no coaxial pose closes the legs (Eq. 2)
+        [Parameter("rrr.alpha1", value=3.5)],  # out of (0, pi)
+        [Parameter("rrr.mode", value="+x+")],
+        [Parameter("mechanism", value="sst")],  # read-only
+    ]
+    for params in bad:
+        (res,) = call_set(h, name, params)
+        assert not res.successful and res.reason, params
+        assert ik.mechanism.rrr.design == before.design and list(ik.mechanism.rrr.mode) == [1, 1, 1]
+    assert ik.get_parameter("rrr.beta1").value == pytest.approx(0.9553)
+    assert ik.get_parameter("mechanism").value == "rrr"
+    assert "Eq. 2" in call_set(h, name, bad[0])[0].reason
+    # a valid change is taken
+    (res,) = call_set(h, name, [Parameter("rrr.mode", value="-++")])
+    assert res.successful and list(ik.mechanism.rrr.mode) == [-1, 1, 1]
+    h.remove(ik)
+
+
+def test_invalid_rrr_design_at_start_is_refused():
+    from rclpy.exceptions import InvalidParameterValueException
+
+    with RosHarness() as h2, pytest.raises(InvalidParameterValueException, match="rrr"):
+        IKNode(unique_name("ik_node"), context=h2.context,
+               parameter_overrides=rrr_params(AGILE) + [Parameter("rrr.mode", value="++")])
+
+
+def test_closed_loop_settles_on_rrr_targets_across_the_angle_wrap(h):
+    fast = {"servo.max_velocity": 6.0}
+    ik = h.add(IKNode(unique_name("ik_node"), context=h.context, parameter_overrides=rrr_params(AGILE)))
+    drv = h.add(MotorDriverNode(unique_name("motor_driver_node"), context=h.context,
+                                parameter_overrides=rrr_params(AGILE, **fast, rate_hz=250.0)))
+    fk = h.add(FKNode(unique_name("fk_node"), context=h.context, parameter_overrides=rrr_params(AGILE)))
+    viz = h.add(VizNode(unique_name("viz_node"), context=h.context, parameter_overrides=rrr_params(AGILE)))
+    js = h.collect(JointState, "joint_states")
+    meas = h.collect(QuaternionStamped, "measured_orientation")
+    markers = h.collect(MarkerArray, "markers")
+    pub = h.publisher(Quaternion, "target_orientation")
+    assert h.wait_for_subscribers(pub, 2)
+    # the drive starts at the home pose R = I, where the Agile Eye's theta_i = 3 pi / 4
+    assert h.spin_until(lambda: len(meas) > 0, 5.0)
+    assert quat_angle(q_of(meas[-1]), [0, 0, 0, 1]) < 1e-5
+    assert np.allclose(js[-1].position, 3 * math.pi / 4, atol=1e-5)
+    # targets whose theta_i cross +-pi: the drive goes the short way (no jump of ~2 pi through the home angles)
+    for rv in ([0.4, -0.3, 0.2], [0.3, 0.2, 1.0], [0.2, -0.2, 0.9], [0.0, 0.0, -0.6]):
+        R = rotvec_to_matrix(rv)
+        q_t = matrix_to_quaternion(R)
+        n_js = len(js)
+        pub.publish(quat_msg(R))
+        ok = h.spin_until(lambda q_t=q_t: meas and quat_angle(q_of(meas[-1]), q_t) < 1e-4
+                          and fk.diagnostics.counters["measurements_published"] > 0, 6.0)
+        assert ok, f"{rv}: did not settle, error {quat_angle(q_of(meas[-1]), q_t)}"
+        h.spin_for(0.1)
+        assert quat_angle(q_of(meas[-1]), q_t) < 1e-4
+        theta = inverse_kinematics(AGILE, R).theta
+        wrapped = np.angle(np.exp(1j * (np.array(js[-1].position) - theta)))
+        assert np.max(np.abs(wrapped)) < 1e-4
+        assert all(-math.pi < p <= math.pi for m in js[n_js:] for p in m.position)
+        speeds = np.abs([v for m in js[n_js:] for v in m.velocity])
+        assert speeds.max() <= 6.0 + 1e-9
+        # the short way round: about the wrapped distance travelled (the long way would be 2 pi minus it)
+        path = np.array([m.position for m in js[n_js - 1:]])
+        travelled = np.sum(np.abs(np.angle(np.exp(1j * np.diff(path, axis=0)))), axis=0)
+        shortest = np.abs(np.angle(np.exp(1j * (path[-1] - path[0]))))
+        assert np.all(travelled < shortest + 0.3), (travelled, shortest)  # servo overshoot allowed
+    assert fk.diagnostics.rejections["no_convergence"] == 0
+    assert drv.diagnostics.rejections.total() == 0 and ik.diagnostics.rejections.total() == 0
+    # the markers draw the 3-RRR at the measured pose: distal links end on v_i = R v0_i
+    assert h.spin_until(lambda: len(markers) > 0, 2.0)
+    h.spin_for(0.1)
+    by_ns = {}
+    for m in markers[-1].markers:
+        by_ns.setdefault(m.ns, []).append(m)
+    assert {"sphere", "base_axes", "proximal_links", "distal_links", "platform", "tool_axis"} <= set(by_ns)
+    R_meas = rotvec_to_matrix([0.0, 0.0, -0.6])
+    for i, m in enumerate(sorted(by_ns["distal_links"], key=lambda m: m.id)):
+        end = np.array([m.points[-1].x, m.points[-1].y, m.points[-1].z])
+        assert np.allclose(end, R_meas @ AGILE.v0[i], atol=1e-3)
+        start = np.array([m.points[0].x, m.points[0].y, m.points[0].z])
+        assert math.degrees(math.acos(np.clip(start @ end, -1, 1))) == pytest.approx(90.0, abs=0.1)
+    for m in by_ns["base_axes"]:
+        tip = np.array([m.points[-1].x, m.points[-1].y, m.points[-1].z])
+        assert math.degrees(math.acos(tip[2])) == pytest.approx(math.degrees(AGILE.beta1), abs=1e-6)
+    for node in (viz, fk, drv, ik):
+        h.remove(node)
