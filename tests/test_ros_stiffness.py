@@ -215,3 +215,22 @@ def test_stale_wrench_stops_predictions_and_is_reported(rig):
         assert "stale" in message and values["wrench_age_s"] > 0.3
     finally:
         node.set_parameters([Parameter("wrench.timeout", value=0.0), Parameter("publish_on_orientation", value=False)])
+
+
+def test_orientation_rate_limits_orientation_triggered_predictions(rig):
+    node = rig.node
+    assert node.set_parameters([Parameter("publish_on_orientation", value=True),
+                                Parameter("orientation_rate_hz", value=2.0)])[0].successful
+    try:
+        set_orientation(rig, rotation_zyz(0.8, 0.9, 0.0))
+        rig.h.spin_for(0.1)  # (this orientation may itself trigger a prediction from the held wrench)
+        send_wrench(rig, wrench_msg("sst_base", (0.0, 0.0, 0.0), (1.0, 2.0, 3.0)))
+        rig.h.spin_for(0.6)  # past the 0.5 s period
+        n = len(rig.defl)
+        for k in range(10):  # ten orientations within well under 0.5 s: one prediction
+            set_orientation(rig, rotation_zyz(0.8 + 0.001 * k, 0.9, 0.0))
+        rig.h.spin_for(0.1)
+        assert len(rig.defl) == n + 1
+    finally:
+        node.set_parameters([Parameter("orientation_rate_hz", value=0.0),
+                             Parameter("publish_on_orientation", value=False)])

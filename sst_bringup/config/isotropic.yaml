@@ -79,6 +79,7 @@
   ros__parameters:
     norm_tolerance: 0.001
     publish_on_orientation: true   # also publish on each measured orientation once a wrench is held
+    orientation_rate_hz: 0.0       # Hz, cap on those (0 = every orientation)
 
 /**/compensator_node:
   ros__parameters:

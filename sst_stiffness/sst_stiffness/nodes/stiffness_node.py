@@ -44,6 +44,9 @@ STIFFNESS_SPECS: tuple[ParamSpec, ...] = (
               lo=0.0, hi=0.5),
     ParamSpec("publish_on_orientation", True,
               "also publish on every measured orientation once a wrench is held (else only on wrenches)"),
+    ParamSpec("orientation_rate_hz", 0.0,
+              "at most this many orientation-triggered publications per s (node clock); 0 = every orientation",
+              lo=0.0, hi=100000.0),
 )
 
 
@@ -63,6 +66,7 @@ class StiffnessNode(Node):
         self._last_deflection: tuple[float, float, float] | None = None
         self._last_error = ""
         self._wrench_time: Any = None
+        self._last_orientation_ns: int | None = None
 
         self._defl_pub = self.create_publisher(Vector3Stamped, topics.DEFLECTION.name,
                                                qos.profile(topics.DEFLECTION))
@@ -90,7 +94,8 @@ class StiffnessNode(Node):
             return
         self._q = (float(q[0]), float(q[1]), float(q[2]), float(q[3]))
         self._R = quaternion_rows(self._q)
-        if self._wrench is not None and self.params["publish_on_orientation"] and not self._wrench_stale():
+        if self._wrench is not None and self.params["publish_on_orientation"] and self._orientation_due() \
+                and not self._wrench_stale():
             self._evaluate(msg.header.stamp)
 
     def _on_wrench(self, msg: WrenchStamped) -> None:
@@ -133,6 +138,16 @@ class StiffnessNode(Node):
         self._k_pub.publish(self._k_msg)
         self._last_deflection = result.deflection
         self.diagnostics.counters["deflections_published"] += 1
+
+    def _orientation_due(self) -> bool:
+        rate = self.params["orientation_rate_hz"]
+        if rate <= 0.0:
+            return True
+        now = self.get_clock().now().nanoseconds
+        if self._last_orientation_ns is not None and now - self._last_orientation_ns < 1e9 / rate:
+            return False
+        self._last_orientation_ns = now
+        return True
 
     def _wrench_stale(self) -> bool:
         timeout = self.params["wrench.timeout"]
