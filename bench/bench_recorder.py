@@ -87,7 +87,7 @@ def _publish_phase(pubs: dict, msgs: dict, seconds: float, rate: float | None) -
     return sent, time.perf_counter() - t0
 
 
-def bench_recorder(seconds: float) -> list[dict]:
+def bench_recorder(seconds: float, publisher_depth: int | None = None) -> list[dict]:
     """One sst_record subprocess; phases at 1 kHz/topic then flat out, counted by log-time window."""
     import rclpy
     from sst_msgs_py.bag_reader import BagReader
@@ -103,7 +103,11 @@ def bench_recorder(seconds: float) -> list[dict]:
     rclpy.init(context=context)
     node = rclpy.create_node("bench_pub", context=context)
     msgs = make_messages()
-    pubs = {n: node.create_publisher(type(msgs[n]), f"/{ns}/{n}", qos.profile(topics.BY_NAME[n])) for n in LOOP}
+    profiles = {n: qos.profile(topics.BY_NAME[n]) for n in LOOP}
+    if publisher_depth is not None:  # a deeper publisher history than the contract's (what-if)
+        profiles = {n: rclpy.qos.QoSProfile(depth=publisher_depth, reliability=p.reliability, history=p.history,
+                                            durability=p.durability) for n, p in profiles.items()}
+    pubs = {n: node.create_publisher(type(msgs[n]), f"/{ns}/{n}", profiles[n]) for n in LOOP}
     deadline = time.monotonic() + 20
     while any(p.get_subscription_count() == 0 for p in pubs.values()) and time.monotonic() < deadline:
         time.sleep(0.05)
@@ -224,11 +228,14 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="1 s phases for CI")
     ap.add_argument("--seconds", type=float, help="length of each recording phase (default 60, quick 1)")
+    ap.add_argument("--publisher-depth", type=int, help="publisher KEEP_LAST depth (default: the contract QoS)")
     args = ap.parse_args(argv)
     seconds = args.seconds or (1.0 if args.quick else 60.0)
     try:
-        print(f"recorder, {len(LOOP)} loop topics, {seconds:g} s per phase (ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']})")
-        *phases, summary = bench_recorder(seconds)
+        depth = args.publisher_depth or "contract QoS"
+        print(f"recorder, {len(LOOP)} loop topics, {seconds:g} s per phase, publisher depth {depth} "
+              f"(ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']})")
+        *phases, summary = bench_recorder(seconds, args.publisher_depth)
         for r in phases:
             print(f"  {r['label']:12s} published {r['sent']:7d} at {r['publish_rate']:7.0f} msg/s; recorder "
                   f"sustained {r['sustained']:7.0f} msg/s (caught up {r['lag']:5.2f} s after the publisher"
