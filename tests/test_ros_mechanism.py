@@ -231,3 +231,27 @@ def test_closed_loop_settles_on_rrr_targets_across_the_angle_wrap(h):
         assert math.degrees(math.acos(tip[2])) == pytest.approx(math.degrees(AGILE.beta1), abs=1e-6)
     for node in (viz, fk, drv, ik):
         h.remove(node)
+
+
+def test_interpolated_stream_follows_the_geodesic_from_home(h):
+    rate, speed = 200.0, 2.0
+    ik = h.add(IKNode(unique_name("ik_node"), context=h.context,
+                      parameter_overrides=rrr_params(MIXED, "+-+", interpolate=True, rate_hz=rate,
+                                                     max_angular_velocity=speed)))
+    cmds = h.collect(JointState, "actuator_commands")
+    pub = h.publisher(Quaternion, "target_orientation")
+    assert h.wait_for_subscribers(pub, 1)
+    rv = np.array([0.25, -0.1, 0.2])  # from home R = I the geodesic is Exp(s rv)
+    angle = float(np.linalg.norm(rv))
+    pub.publish(quat_msg(rotvec_to_matrix(rv)))
+    n_expected = math.ceil(angle / (speed / rate) - 1e-9)
+    assert h.spin_until(lambda: len(cmds) >= n_expected, 5.0)
+    h.spin_for(0.2)
+    assert len(cmds) == n_expected
+    for k, msg in enumerate(cmds, start=1):
+        s = min(1.0, k * (speed / rate) / angle)
+        expected = inverse_kinematics(MIXED, rotvec_to_matrix(s * rv), "+-+").theta
+        assert np.max(np.abs(np.array(msg.position) - expected)) < 1e-9, k
+    assert np.max(np.abs(np.array(cmds[-1].position) - inverse_kinematics(MIXED, rotvec_to_matrix(rv), "+-+").theta)) \
+        < 1e-12
+    h.remove(ik)

@@ -41,6 +41,7 @@ from ..scalar import ik_scalar, scalar_kinematics
 from .design_params import DesignParameters
 from .mechanism_params import MechanismParameters
 from .quat_math import rotvec_between
+from .rrr_scalar import ScalarRRR
 
 RRR_CONTINUATION_STEPS = 8
 """Sub-steps of the joint path when the 3-RRR's warm-started FK does not converge in one go."""
@@ -69,6 +70,7 @@ class FKNode(Node):
         self.mechanism = MechanismParameters(self, on_change=self._rrr_changed)
         self._design: SSTDesign = self.design_params.design
         self._rrr: RRRMechanism | None = self.mechanism.rrr if self.mechanism.is_rrr else None
+        self._rrr_kin = ScalarRRR(self._rrr) if self._rrr is not None else None
         self._theta: np.ndarray | None = None  # 3-RRR: joint angles of the last measured pose
         self._home = self._rrr.home() if self._rrr is not None else rotation_zyz(*self._design.home_orientation_zyz)
         self._home_q = tuple(float(x) for x in matrix_to_quaternion(self._home))
@@ -98,6 +100,7 @@ class FKNode(Node):
     def _rrr_changed(self, rrr: RRRMechanism) -> None:
         if self._rrr is not None:
             self._rrr = rrr
+            self._rrr_kin = ScalarRRR(rrr)
             self._reset_home(rrr.home())
 
     def _reset_home(self, home: np.ndarray) -> None:
@@ -120,7 +123,7 @@ class FKNode(Node):
             self.diagnostics.counters[f"targets_ignored.{exc.reason}"] += 1
             return
         if self._rrr is not None:
-            feasible = bool(self._rrr.ik(quaternion_to_matrix(np.array(q))).reachable)
+            feasible = self._rrr_kin.solve_quaternion(q).reachable
         else:
             feasible = ik_scalar(self._design, q).feasible
         if not feasible:
@@ -168,24 +171,26 @@ class FKNode(Node):
         self._publish_measurement(msg, gamma, q, converged)
 
     def _fk_rrr(self, theta: np.ndarray, tol: float, max_iter: int) -> tuple[tuple[float, ...], bool]:
-        """3-RRR FK warm-started from the last pose; on failure, continuation along the (wrapped) joint path."""
-        R0 = quaternion_to_matrix(np.array(self._q))
-        sol = self._rrr.fk(theta, R0, tol=tol, max_iter=max_iter)
-        R, converged = sol.R, bool(sol.converged)
+        """3-RRR FK warm-started from the last pose (scalar Newton); if that fails, continuation along the
+        joint path from the last measured theta, each joint the short way round (batched library FK)."""
+        fast = self._rrr_kin.fk(theta, self._q, tol=tol, max_iter=max_iter)
+        if fast.converged:
+            self._theta = theta
+            return fast.quaternion, True
+        self.diagnostics.counters["fk_continuation_fallbacks"] += 1
+        R = quaternion_to_matrix(np.array(self._q))
+        start = self._theta if self._theta is not None else self._rrr.ik(R).q
+        if not np.all(np.isfinite(start)):
+            return self._q, False
+        step = np.angle(np.exp(1j * (theta - start)))
+        converged = False
+        for s in np.linspace(0.0, 1.0, RRR_CONTINUATION_STEPS + 1)[1:]:
+            sol = self._rrr.fk(start + s * step, R, tol=tol, max_iter=max_iter)
+            R, converged = sol.R, bool(sol.converged)
         if not converged:
-            self.diagnostics.counters["fk_continuation_fallbacks"] += 1
-            start = self._theta if self._theta is not None else self._rrr.ik(R0).q
-            if np.all(np.isfinite(start)):
-                step = np.angle(np.exp(1j * (theta - start)))  # shortest way round each joint
-                R = R0
-                for s in np.linspace(0.0, 1.0, RRR_CONTINUATION_STEPS + 1)[1:]:
-                    sol = self._rrr.fk(start + s * step, R, tol=tol, max_iter=max_iter)
-                    R = sol.R
-                converged = bool(sol.converged)
-        q = tuple(float(x) for x in matrix_to_quaternion(R)) if converged else self._q
-        if converged:
-            self._theta = np.array(theta, dtype=float)
-        return q, converged
+            return self._q, False
+        self._theta = theta
+        return tuple(float(x) for x in matrix_to_quaternion(R)), True
 
     def _publish_measurement(self, msg: JointState, gamma: np.ndarray, q: Any, converged: bool) -> None:
         self._converging = converged

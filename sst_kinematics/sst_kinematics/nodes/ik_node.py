@@ -12,6 +12,7 @@ its actuated angles theta_i under the same joint names. See docs/ros_interface.m
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -40,6 +41,7 @@ from ..scalar import ik_scalar
 from .design_params import DesignParameters
 from .geodesic import geodesic, geodesic_samples, relative_rotvec
 from .mechanism_params import MechanismParameters
+from .rrr_scalar import ScalarRRR
 
 PATH_CHECK_STEP = np.deg2rad(0.5)
 """Spacing in rad of the reachability/KCI check along an interpolated path."""
@@ -72,6 +74,7 @@ class IKNode(Node):
         self.mechanism = MechanismParameters(self, on_change=self._rrr_changed)
         self._design: SSTDesign = self.design_params.design
         self._rrr: RRRMechanism | None = self.mechanism.rrr if self.mechanism.is_rrr else None
+        self._rrr_kin = ScalarRRR(self._rrr) if self._rrr is not None else None
         self._home = self._rrr.home() if self._rrr is not None else rotation_zyz(*self._design.home_orientation_zyz)
         self._commanded_R: np.ndarray | None = self._home.copy()
         self._commanded_q: Any = None
@@ -112,6 +115,7 @@ class IKNode(Node):
     def _rrr_changed(self, rrr: RRRMechanism) -> None:
         if self._rrr is not None:
             self._rrr = rrr
+            self._rrr_kin = ScalarRRR(rrr)
             self._home = rrr.home()
             self._path = None
 
@@ -185,20 +189,17 @@ class IKNode(Node):
         self._command(sol.gamma, sol.kci, stamp, q=q)
 
     def _handle_rrr(self, q: tuple[float, float, float, float], stamp: Any) -> None:
-        """The 3-RRR path: batched library IK of one pose in the configured working mode."""
-        mech = self._rrr
-        R = quaternion_to_matrix(np.array(q))
+        """The 3-RRR path: scalar IK and KCI of one pose in the configured working mode."""
         try:
-            ik = mech.ik(R)
-            kci = float(mech.kci(R))
+            sol = self._rrr_kin.solve_quaternion(q)
         except ValueError as exc:  # not expected after validation; never let it kill the node
             self._reject("ik_error", str(exc))
             return
-        theta = tuple(float(x) for x in ik.q)
-        values = {"target": q, "gamma": theta, "kci": kci, "violation": tuple(float(x) for x in ik.violation),
+        theta, kci = sol.theta, sol.kci
+        values = {"target": q, "gamma": theta, "kci": kci, "violation": sol.violation,
                   "mode": self.mechanism.params["rrr.mode"]}
-        if not ik.reachable:
-            self._reject("unreachable", "target out of the workspace: " + _rrr_legs(ik.q, ik.violation), values)
+        if not sol.reachable:
+            self._reject("unreachable", "target out of the workspace: " + _rrr_legs(theta, sol.violation), values)
             return
         min_kci = self.params["min_kci"]
         if kci < min_kci:
@@ -206,10 +207,10 @@ class IKNode(Node):
                          values)
             return
         if self.params["interpolate"]:
-            self._start_path(R, theta, kci, stamp, values)
+            self._start_path(quaternion_to_matrix(np.array(q)), theta, kci, stamp, values)
             return
         self._status("accepted", values, OK)
-        self._command(theta, kci, stamp, R=R)
+        self._command(theta, kci, stamp, q=q)
 
     def _start_path(self, R: np.ndarray, q_end: Any, kci_end: float, stamp: Any,
                     values: dict[str, object]) -> bool:
@@ -269,7 +270,8 @@ class IKNode(Node):
         self._path_s = min(1.0, self._path_s + self._step_angle() / angle)
         R = R1 if self._path_s >= 1.0 else geodesic(R0, R1, self._path_s)
         if self._rrr is not None:
-            self._command(tuple(float(x) for x in self._rrr.ik(R).q), float(self._rrr.kci(R)), None, R=R)
+            sol = self._rrr_kin.solve_quaternion(matrix_to_quaternion(R))
+            self._command(sol.theta, sol.kci, None, R=R)
         else:
             sol = ik_scalar(self._design, matrix_to_quaternion(R))
             self._command(sol.gamma, sol.kci, None, R=R)
@@ -321,14 +323,14 @@ class IKNode(Node):
         self._status_pub.publish(status)
 
 
-def _rrr_legs(theta: np.ndarray, violation: np.ndarray) -> str:
+def _rrr_legs(theta: Any, violation: Any) -> str:
     """Which 3-RRR legs cannot close, and by how much (rad), for a rejection message."""
     legs = []
     for i, (t, v) in enumerate(zip(theta, violation)):
         if v != 0.0:
             legs.append(f"leg {i + 1} cannot close: angle(u_{i + 1}, v_{i + 1}) is {abs(v):.6g} rad"
                         f" {'below' if v < 0 else 'above'} what its links span")
-        elif not np.isfinite(t):
+        elif not math.isfinite(t):
             legs.append(f"leg {i + 1} cannot close: v_{i + 1} on its base axis u_{i + 1} (leg singularity)")
     return "; ".join(legs) or "a leg cannot close"
 
