@@ -6,7 +6,8 @@
 
 Arguments:
     namespace     ROS namespace for every node (default: none)
-    mechanism     sst (default) or rrr; the stiffness and compensator nodes are SST-only
+    mechanism     sst (default) or rrr (e.g. with params_file:=.../config/agile_eye.yaml); passed to
+                  every node; the stiffness and compensator nodes are SST-only and left out for rrr
     params_file   parameters for all nodes (default: share/sst_bringup/config/isotropic.yaml)
     compensate    true: run compensator_node and feed ik_node the compensated target
     record        true (default): record every topic of the suite with sst_record
@@ -57,15 +58,15 @@ def generate_launch_description() -> LaunchDescription:
              parameters=[params_file, mech], remappings=[("target_orientation", "compensated_target")],
              condition=IfCondition(compensating), **common),
         Node(package="sst_kinematics", executable="motor_driver_node", name="motor_driver_node",
-             parameters=[params_file], **common),
+             parameters=[params_file, mech], **common),
         Node(package="sst_kinematics", executable="fk_node", name="fk_node",
              parameters=[params_file, mech], **common),
         Node(package="sst_kinematics", executable="viz_node", name="viz_node",
              parameters=[params_file, mech], **common),
         Node(package="sst_stiffness", executable="stiffness_node", name="stiffness_node",
-             parameters=[params_file], condition=IfCondition(is_sst), **common),
+             parameters=[params_file, mech], condition=IfCondition(is_sst), **common),
         Node(package="sst_stiffness", executable="compensator_node", name="compensator_node",
-             parameters=[params_file], condition=IfCondition(compensating), **common),
+             parameters=[params_file, mech], condition=IfCondition(compensating), **common),
         Node(package="sst_msgs_py", executable="sst_record", name="sst_record",
              parameters=[params_file, {"bag_dir": bag_dir}], condition=IfCondition(record), **common),
     ])

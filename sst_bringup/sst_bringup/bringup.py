@@ -14,7 +14,7 @@ In-process API (tests, the demo, bag generation)::
         bringup.wait_sim(2.0)                     # 2 s of simulated time
 
 Nodes: ik_node, motor_driver_node, fk_node, viz_node, stiffness_node (SST only),
-compensator_node (``compensate``, or ``compensate_deflection: true`` in the params
+compensator_node (SST only; ``compensate``, or ``compensate_deflection: true`` in the params
 file's ``sst_bringup`` section: ik_node's ``target_orientation`` is remapped to
 ``compensated_target``), sst_record (``record``). Each node gets the params file
 (default: ``share/sst_bringup/config/isotropic.yaml``, else the source tree's),
@@ -77,8 +77,9 @@ NODE_TABLE: tuple[NodeEntry, ...] = (
     NodeEntry("sst_record", "sst_msgs_py.recorder_node", "RecorderNode"),
 )
 NODE_NAMES = tuple(e.name for e in NODE_TABLE)
-MECHANISM_NODES = ("ik_node", "fk_node", "viz_node")
-"""Nodes that take the ``mechanism`` parameter (as in the launch file)."""
+MECHANISM_NODES = ("ik_node", "motor_driver_node", "fk_node", "viz_node")
+"""Nodes that model either mechanism (``mechanism`` parameter; the SST-only nodes declare it to refuse ``rrr``)."""
+MECHANISMS = ("sst", "rrr")
 
 
 def default_params_file() -> Path:
@@ -117,6 +118,23 @@ def bringup_settings(params_file: str | Path) -> dict[str, Any]:
     return {}
 
 
+def params_file_mechanism(params_file: str | Path) -> str | None:
+    """The ``mechanism`` a params file sets (``sst_bringup`` section, else ``/**``), or None.
+
+    Raises:
+        BringupError: the file is not valid YAML.
+    """
+    import yaml
+
+    value = bringup_settings(params_file).get("mechanism")
+    if value is None:
+        data = yaml.safe_load(Path(params_file).read_text()) or {}
+        section = data.get("/**") if isinstance(data, dict) else None
+        if isinstance(section, dict) and isinstance(section.get("ros__parameters"), dict):
+            value = section["ros__parameters"].get("mechanism")
+    return None if value is None else str(value)
+
+
 def keep_discovery_local(environ: dict[str, str] | Any = os.environ) -> str:
     """Set ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST unless already set; returns the value in effect."""
     return environ.setdefault(DISCOVERY_ENV, "LOCALHOST")
@@ -140,7 +158,9 @@ class Bringup:
         overrides: per-node parameter overrides {node name: {parameter: value}}, applied
             over the params file.
         namespace: ROS namespace of every node.
-        mechanism: ``sst`` or ``rrr`` (stiffness/compensation are SST-only).
+        mechanism: ``sst`` or ``rrr`` (None = the params file's ``mechanism``, else ``sst``); passed
+            to every node that declares it; stiffness_node and compensator_node (SST-only) are left
+            out for ``rrr`` and ``compensate`` is ignored.
         sim_step, real_time_factor, barrier_timeout: see :class:`SimClock`.
         start_paused: with ``sim_time``, hold the clock until :meth:`resume` (wait for
             discovery first, e.g. with :meth:`wait_matched`, for a reproducible run).
@@ -152,13 +172,15 @@ class Bringup:
                  sim_time: bool = False,
                  record: bool = False, bag_dir: str | Path | None = None, nodes: Iterable[str] | None = None,
                  without: Iterable[str] = (), overrides: Mapping[str, Mapping[str, Any]] | None = None,
-                 namespace: str = "", mechanism: str = "sst", sim_step: float = 0.002,
+                 namespace: str = "", mechanism: str | None = None, sim_step: float = 0.002,
                  real_time_factor: float = 1.0, barrier_timeout: float = 0.5, spin_period: float = 0.05,
                  domain_id: int | None = None, start_paused: bool = False) -> None:
         self.params_file = Path(params_file) if params_file is not None else default_params_file()
         if not self.params_file.is_file():
             raise BringupError(f"params file {self.params_file} does not exist")
-        if mechanism not in ("sst", "rrr"):
+        if mechanism is None:
+            mechanism = params_file_mechanism(self.params_file) or "sst"
+        if mechanism not in MECHANISMS:
             raise BringupError(f"mechanism must be sst or rrr, got {mechanism!r}")
         if compensate is None:
             compensate = bool(bringup_settings(self.params_file).get("compensate_deflection", False))
@@ -208,7 +230,7 @@ class Bringup:
         params = dict(self.overrides.get(name, {}))
         if self.sim_time:
             params.setdefault("use_sim_time", True)
-        if name in MECHANISM_NODES and self.mechanism != "sst":
+        if name in MECHANISM_NODES or {e.name: e for e in NODE_TABLE}[name].sst_only:
             params.setdefault("mechanism", self.mechanism)
         if name == "sst_record" and self.bag_dir is not None:
             params.setdefault("bag_dir", str(self.bag_dir))
@@ -452,7 +474,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-record", dest="record", action="store_false", help="do not record")
     p.add_argument("--bag-dir", type=Path, default=None, help="bag directory (default runs/<YYYYMMDDTHHMMSSZ>)")
     p.add_argument("--namespace", default="", help="ROS namespace of every node")
-    p.add_argument("--mechanism", choices=("sst", "rrr"), default="sst", help="manipulator model (default sst)")
+    p.add_argument("--mechanism", choices=MECHANISMS, default=None,
+                   help="manipulator model: sst or rrr (default: the params file's mechanism, else sst); "
+                        "rrr leaves out the SST-only stiffness_node and compensator_node")
     p.add_argument("--without", nargs="+", default=[], choices=NODE_NAMES, metavar="NODE",
                    help="leave these nodes out (e.g. motor_driver_node to use a real drive)")
     return p
@@ -488,7 +512,8 @@ def _serve(bringup: Bringup, ns: argparse.Namespace) -> int:
         print(f"sst_bringup: error: {exc}", file=sys.stderr)
         return 2
     names = ", ".join(bringup.nodes)
-    print(f"sst_bringup: running {names} ({'simulated' if ns.sim_time else 'wall'} time, "
+    print(f"sst_bringup: running {names} (mechanism {bringup.mechanism}, {'simulated' if ns.sim_time else 'wall'}"
+          " time, "
           f"{DISCOVERY_ENV}={os.environ.get(DISCOVERY_ENV)}); Ctrl-C to stop", flush=True)
     recorder = bringup.nodes.get("sst_record")
     if recorder is not None:

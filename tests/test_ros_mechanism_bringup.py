@@ -1,0 +1,67 @@
+"""The bringup with mechanism rrr: SST-only nodes left out, every kinematics node on the 3-RRR, the loop closes."""
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import Quaternion, QuaternionStamped
+from sensor_msgs.msg import JointState
+from sst_bringup.bringup import Bringup, params_file_mechanism
+from sst_kinematics.rrr_design import RRRDesign
+from sst_kinematics.rrr_kinematics import inverse_kinematics
+
+from sst_kinematics import matrix_to_quaternion, rotvec_to_matrix
+from sst_msgs_py import qos
+
+pytestmark = pytest.mark.ros
+
+ROOT = Path(__file__).resolve().parents[1]
+AGILE_EYE = ROOT / "sst_bringup" / "config" / "agile_eye.yaml"
+ISOTROPIC = ROOT / "sst_bringup" / "config" / "isotropic.yaml"
+KINEMATICS = {"ik_node", "motor_driver_node", "fk_node", "viz_node"}
+
+
+def quat_angle(a, b) -> float:
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    if np.dot(a, b) < 0:
+        b = -b
+    return 4.0 * math.asin(min(1.0, float(np.linalg.norm(a - b)) / 2.0))
+
+
+def test_params_file_mechanism():
+    assert params_file_mechanism(AGILE_EYE) == "rrr"
+    assert params_file_mechanism(ISOTROPIC) is None
+
+
+def test_agile_eye_file_selects_rrr_and_leaves_the_sst_only_nodes_out():
+    b = Bringup(AGILE_EYE, record=False, compensate=True)
+    assert b.mechanism == "rrr" and not b.compensate
+    assert set(b.node_names) == KINEMATICS
+    b2 = Bringup(ISOTROPIC, record=False, compensate=True, mechanism="rrr")
+    assert set(b2.node_names) == KINEMATICS
+    assert Bringup(ISOTROPIC, record=False).mechanism == "sst"
+
+
+def test_bringup_closes_the_loop_on_the_agile_eye_in_simulated_time():
+    R = rotvec_to_matrix([0.3, 0.2, 1.0])  # theta_1, theta_2 beyond -pi .. pi from home 3 pi / 4
+    q_t = matrix_to_quaternion(R)
+    with Bringup(AGILE_EYE, sim_time=True, real_time_factor=0.0, start_paused=True, record=False) as b:
+        assert set(b.nodes) == KINEMATICS
+        assert all(node.get_parameter("mechanism").value == "rrr" for node in b.nodes.values())
+        probe = b.create_node("probe")
+        meas, js = [], []
+        probe.create_subscription(QuaternionStamped, "measured_orientation", meas.append, qos.RELIABLE)
+        probe.create_subscription(JointState, "joint_states", js.append, qos.RELIABLE)
+        pub = probe.create_publisher(Quaternion, "target_orientation", qos.RELIABLE)
+        b.wait_matched()
+        t0 = b.now_s
+        x, y, z, w = (float(v) for v in q_t)
+        b.call_at(t0 + 0.05, lambda: pub.publish(Quaternion(x=x, y=y, z=z, w=w)))
+        b.resume()
+        b.wait_until(t0 + 1.5)
+        assert quat_angle([meas[-1].quaternion.x, meas[-1].quaternion.y, meas[-1].quaternion.z,
+                           meas[-1].quaternion.w], q_t) < 1e-4
+        theta = inverse_kinematics(RRRDesign.agile_eye(), R).theta
+        assert np.max(np.abs(np.angle(np.exp(1j * (np.array(js[-1].position) - theta))))) < 1e-4
+        assert b.nodes["fk_node"].diagnostics.rejections.total() == 0
