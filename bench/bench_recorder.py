@@ -87,7 +87,7 @@ def _publish_phase(pubs: dict, msgs: dict, seconds: float, rate: float | None) -
     return sent, time.perf_counter() - t0
 
 
-def bench_recorder(seconds: float, publisher_depth: int | None = None) -> list[dict]:
+def bench_recorder(seconds: float, publisher_depth: int | None = None, catch_up_timeout: float = 60.0) -> list[dict]:
     """One sst_record subprocess; phases at 1 kHz/topic then flat out, counted by log-time window."""
     import rclpy
     from sst_msgs_py.bag_reader import BagReader
@@ -123,7 +123,7 @@ def bench_recorder(seconds: float, publisher_depth: int | None = None) -> list[d
             total[n] += sent[n]
         # wait until the recorder has taken every reliable message (its 10 Hz progress note)
         caught_up = False
-        end = time.monotonic() + 60
+        end = time.monotonic() + catch_up_timeout
         while time.monotonic() < end:
             try:
                 got = {k.rsplit("/", 1)[1]: v for k, v in json.loads(progress.read_text())["received"].items()}
@@ -235,11 +235,11 @@ def main(argv: list[str] | None = None) -> int:
         depth = args.publisher_depth or "contract QoS"
         print(f"recorder, {len(LOOP)} loop topics, {seconds:g} s per phase, publisher depth {depth} "
               f"(ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']})")
-        *phases, summary = bench_recorder(seconds, args.publisher_depth)
+        *phases, summary = bench_recorder(seconds, args.publisher_depth, 5.0 if args.quick else 60.0)
         for r in phases:
             print(f"  {r['label']:12s} published {r['sent']:7d} at {r['publish_rate']:7.0f} msg/s; recorder "
                   f"sustained {r['sustained']:7.0f} msg/s (caught up {r['lag']:5.2f} s after the publisher"
-                  f"{'' if r['caught_up'] else ', NOT within 60 s'}), CPU {r['cpu']:5.1f} % of a core")
+                  f"{'' if r['caught_up'] else ', NEVER: messages lost'}), CPU {r['cpu']:5.1f} % of a core")
         sent = sum(summary["total_sent"].values())
         got = sum(summary["recorded"].values())
         be = ", ".join(f"{n} {g}/{t}" for n, g, t in summary["best_effort"])
