@@ -1,0 +1,322 @@
+#!/usr/bin/env python3
+"""Soak: targets and wrenches at 1 kHz through the whole loop (``sst_bringup`` with the recorder) for 60 s.
+
+Usage: bench/soak_loop.py [--rate HZ] [--duration S] [--warmup S] [--json FILE]
+
+``sst_bringup`` (ik, driver, fk, stiffness, recorder; viz left out) runs as its own process, started
+with its drives' encoders out (fault.encoder_dropout) so the loop is quiet while every subscription
+matches; the encoders are then switched on over the driver's parameter service, and this script streams
+stamped targets (``target_orientation_stamped``, header stamp = send time) and tool wrenches at
+``--rate`` for ``--duration`` s. At the end the encoders drop out again, the nodes' counters are read
+from their last /diagnostics and the bringup is stopped with SIGINT (bag finalised). Printed:
+
+* loss on every reliable topic: published (node counters / sent) vs received here vs the bag's count;
+* latency target -> actuator_commands (the command carries the target's stamp): p50 / p99 / max;
+* CPU of the bringup process (fraction of one core) over the measured window;
+* RSS of the bringup process after the warm-up and at the end (memory must stay flat).
+
+Progress (tqdm) on stderr; Ctrl-C stops the stream early and still reports (and stops the bringup).
+Not run by ``bench/run`` (a soak, not a benchmark); ``scripts/reliability-report`` runs it bounded.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+if "ROS_DOMAIN_ID" not in os.environ:  # a domain of its own: /diagnostics of other runs must not mix in
+    os.environ["ROS_DOMAIN_ID"] = str(150 + os.getpid() % 80)
+ROOT = Path(__file__).resolve().parents[1]
+BIN = Path(sys.executable).parent
+NS = f"soak_{os.getpid()}"
+RELIABLE = ("target_orientation_stamped", "target_status", "actuator_commands", "joint_states",
+            "measured_orientation", "deflection")
+
+
+def params_file(tmp: Path) -> Path:
+    """isotropic.yaml with the drives' encoders out at start."""
+    import yaml
+
+    data = yaml.safe_load((ROOT / "sst_bringup" / "config" / "isotropic.yaml").read_text())
+    section = data.setdefault("/**/motor_driver_node", {}).setdefault("ros__parameters", {})
+    section.setdefault("fault", {})["encoder_dropout"] = [True, True, True]
+    path = tmp / "soak_params.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+class Load:
+    """The load generator and listener (its own rclpy context, spun in a thread)."""
+
+    def __init__(self) -> None:
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+        from geometry_msgs.msg import QuaternionStamped, WrenchStamped
+        from rcl_interfaces.srv import SetParameters
+        from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+        from sensor_msgs.msg import JointState
+
+        from sst_msgs_py import qos, topics
+
+        self.rclpy = rclpy
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node(f"soak_load_{os.getpid()}", namespace=NS, context=self.context)
+        deep = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_ALL, depth=1)
+        self.lat: list[float] = []
+        self.commands = 0
+        self.statuses = 0
+        self.counters: dict[str, dict[str, str]] = {}
+        self.lock = threading.Lock()
+        self.node.create_subscription(JointState, "actuator_commands", self._on_command, deep)
+        self.node.create_subscription(DiagnosticStatus, "target_status", self._on_status, deep)
+        self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, deep)
+        self.target = self.node.create_publisher(QuaternionStamped, "target_orientation_stamped",
+                                                 qos.profile(topics.TARGET_ORIENTATION_STAMPED))
+        self.wrench = self.node.create_publisher(WrenchStamped, "wrench", qos.profile(topics.WRENCH))
+        self.params = self.node.create_client(SetParameters, "motor_driver_node/set_parameters")
+        self.msgs = (QuaternionStamped, WrenchStamped)
+        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.stop = threading.Event()
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+
+    def _spin(self) -> None:
+        while not self.stop.is_set():
+            try:
+                self.executor.spin_once(timeout_sec=0.05)
+            except Exception:  # context shut down at exit
+                return
+
+    def _on_command(self, msg) -> None:
+        now = time.time_ns()
+        s = msg.header.stamp
+        with self.lock:
+            self.commands += 1
+            if s.sec or s.nanosec:
+                self.lat.append((now - (s.sec * 10**9 + s.nanosec)) * 1e-9)
+
+    def _on_status(self, _msg) -> None:
+        with self.lock:
+            self.statuses += 1
+
+    def _on_diag(self, msg) -> None:
+        for s in msg.status:
+            node = s.name.split(":")[0]
+            with self.lock:
+                self.counters[node] = {kv.key: kv.value for kv in s.values}
+
+    def set_dropout(self, on: bool, timeout: float = 10.0) -> None:
+        from rcl_interfaces.srv import SetParameters
+        from rclpy.parameter import Parameter
+
+        if not self.params.wait_for_service(timeout_sec=timeout):
+            raise RuntimeError("the driver's parameter service did not appear")
+        req = SetParameters.Request(parameters=[Parameter("fault.encoder_dropout", value=[on] * 3).to_parameter_msg()])
+        future = self.params.call_async(req)
+        end = time.monotonic() + timeout
+        while not future.done():
+            if time.monotonic() > end:
+                raise RuntimeError("the driver's parameter service did not answer")
+            time.sleep(0.01)
+
+    def publish(self, k: int, q: np.ndarray) -> None:
+        Q, W = self.msgs
+        now = time.time_ns()
+        m = Q()
+        m.header.frame_id = "sst_base"
+        m.header.stamp.sec, m.header.stamp.nanosec = divmod(now, 10**9)
+        m.quaternion.x, m.quaternion.y, m.quaternion.z, m.quaternion.w = (float(x) for x in q)
+        self.target.publish(m)
+        w = W()
+        w.header.frame_id = "sst_tool"
+        w.header.stamp = m.header.stamp
+        w.wrench.torque.y, w.wrench.torque.z = 5.0, 2.0 + 1e-4 * (k % 1000)
+        self.wrench.publish(w)
+
+    def close(self) -> None:
+        self.stop.set()
+        self.thread.join(timeout=2.0)
+        self.executor.shutdown(timeout_sec=1.0)
+        self.node.destroy_node()
+        self.rclpy.try_shutdown(context=self.context)
+
+
+def counter(load: Load, node: str, key: str) -> int:
+    with load.lock:
+        return int(load.counters.get(node, {}).get(key, 0))
+
+
+def run(rate: float, duration: float, warmup: float, progress: bool = True) -> dict:
+    import psutil
+    from sst_msgs_py.bag_reader import BagReader
+    from tqdm import tqdm
+
+    from sst_kinematics import matrix_to_quaternion, rotation_zyz
+
+    tmp = Path(tempfile.mkdtemp(prefix="sst_soak_"))
+    bag = tmp / "bag"
+    proc = subprocess.Popen([str(BIN / "sst_bringup"), "--params-file", str(params_file(tmp)), "--bag-dir", str(bag),
+                             "--namespace", NS, "--without", "viz_node"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=os.environ.copy())
+    ps = psutil.Process(proc.pid)
+    load = Load()
+    result: dict = {"rate_hz": rate, "duration_s": duration, "warmup_s": warmup, "interrupted": False}
+    qs = [matrix_to_quaternion(rotation_zyz(0.7 + 0.2 * math.sin(2 * math.pi * k / 500.0), 0.8, 0.05))
+          for k in range(1000)]
+    sent = 0
+    try:
+        end = time.monotonic() + 30.0
+        while load.target.get_subscription_count() < 3 or load.wrench.get_subscription_count() < 2:
+            if proc.poll() is not None or time.monotonic() > end:
+                raise RuntimeError(f"sst_bringup did not come up: {proc.communicate()[1][-2000:]}")
+            time.sleep(0.05)
+        time.sleep(1.5)  # the recorder's discovery and the other side of every match
+        load.set_dropout(False)
+        time.sleep(0.5)
+        total = int(rate * (warmup + duration))
+        n_warm = int(rate * warmup)
+        bar = tqdm(total=total, desc=f"soak {rate:g} Hz", unit="msg", file=sys.stderr, disable=not progress,
+                   mininterval=0.5)
+        t0 = time.perf_counter()
+        cpu0 = rss_warm = None
+        try:
+            for k in range(total):
+                target_t = t0 + k / rate
+                while True:
+                    d = target_t - time.perf_counter()
+                    if d <= 0:
+                        break
+                    if d > 0.002:
+                        time.sleep(d - 0.001)
+                load.publish(k, qs[k % len(qs)])
+                sent += 1
+                if k == n_warm:
+                    t_meas = time.perf_counter()
+                    c = ps.cpu_times()
+                    cpu0 = c.user + c.system
+                    rss_warm = ps.memory_info().rss
+                    with load.lock:
+                        lat_start = len(load.lat)
+                if k % 200 == 0:
+                    bar.update(200 if k else 1)
+        except KeyboardInterrupt:
+            result["interrupted"] = True
+            print("\ninterrupted: stopping the stream, reporting what ran", file=sys.stderr)
+        bar.close()
+        t_end = time.perf_counter()
+        if cpu0 is not None:
+            c = ps.cpu_times()
+            result["cpu_core_fraction"] = (c.user + c.system - cpu0) / (t_end - t_meas)
+            result["rss_after_warmup_mb"] = rss_warm / 2**20
+            result["rss_end_mb"] = ps.memory_info().rss / 2**20
+        result["achieved_rate_hz"] = sent / (t_end - t0)
+        end = time.monotonic() + 15.0
+        while load.statuses < sent and time.monotonic() < end:
+            time.sleep(0.05)
+        load.set_dropout(True)  # quiet loop: every counter final
+        time.sleep(2.5)  # > one diagnostics period after the last message
+        published = {
+            "target_orientation_stamped": sent,
+            "target_status": counter(load, "ik_node", "targets_received"),
+            "actuator_commands": counter(load, "ik_node", "commands_published")
+            + counter(load, "ik_node", "commands_republished"),
+            "joint_states": counter(load, "motor_driver_node", "joint_states_published"),
+            "measured_orientation": counter(load, "fk_node", "measurements_published"),
+            "deflection": counter(load, "stiffness_node", "deflections_published"),
+        }
+        with load.lock:
+            lat = np.array(load.lat[lat_start:] if cpu0 is not None else load.lat)
+            received = {"target_status": load.statuses, "actuator_commands": load.commands}
+    finally:
+        load.close()
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+        try:
+            _, err = proc.communicate(timeout=20)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            _, err = proc.communicate()
+        result["bringup_exit"] = proc.returncode
+    reader = BagReader(bag)
+    in_bag = {name: reader.topics[f"/{NS}/{name}"].message_count if f"/{NS}/{name}" in reader.topics else 0
+              for name in RELIABLE}
+    result["wrench_sent"] = sent
+    result["wrench_in_bag"] = reader.topics.get(f"/{NS}/wrench").message_count if f"/{NS}/wrench" in reader.topics \
+        else 0
+    result["published"], result["received"], result["in_bag"] = published, received, in_bag
+    result["lost"] = {name: published[name] - in_bag[name] for name in RELIABLE}
+    # end to end: every target sent must come back as a target_status (ik_node's promise)
+    result["targets_without_status"] = sent - received["target_status"]
+    result["targets_not_received_by_ik_node"] = sent - published["target_status"]
+    if lat.size:
+        result["latency_ms"] = {"p50": float(np.percentile(lat, 50) * 1e3), "p99": float(np.percentile(lat, 99) * 1e3),
+                                "max": float(lat.max() * 1e3)}
+    result["bag_mb"] = reader.size_bytes / 2**20
+    result["bag_dir"] = str(bag)
+    return result
+
+
+def render(r: dict) -> str:
+    lines = [f"soak: {r['rate_hz']:g} Hz targets + wrenches for {r['duration_s']:g} s (+{r['warmup_s']:g} s warm-up)"
+             f"{' INTERRUPTED' if r['interrupted'] else ''}; achieved {r['achieved_rate_hz']:.1f} Hz",
+             f"{'reliable topic':32s} {'published':>10s} {'received':>10s} {'in bag':>10s} {'lost':>6s}"]
+    for name in RELIABLE:
+        got = r["received"].get(name, "")
+        lines.append(f"{name:32s} {r['published'][name]:10d} {got!s:>10s} {r['in_bag'][name]:10d} "
+                     f"{r['lost'][name]:6d}")
+    lines.append(f"targets sent {r['wrench_sent']}: {r['targets_not_received_by_ik_node']} never reached ik_node, "
+                 f"{r['targets_without_status']} got no target_status")
+    lines.append(f"wrench (best effort): sent {r['wrench_sent']}, in bag {r['wrench_in_bag']}")
+    if "latency_ms" in r:
+        L = r["latency_ms"]
+        lines.append(f"latency target -> command: p50 {L['p50']:.3f} ms, p99 {L['p99']:.3f} ms, max {L['max']:.3f} ms")
+    if "cpu_core_fraction" in r:
+        lines.append(f"bringup CPU: {r['cpu_core_fraction']:.2f} core; RSS after warm-up {r['rss_after_warmup_mb']:.1f} MB, "
+                     f"at the end {r['rss_end_mb']:.1f} MB ({r['rss_end_mb'] - r['rss_after_warmup_mb']:+.1f} MB)")
+    lines.append(f"bag {r['bag_dir']} ({r['bag_mb']:.1f} MiB), bringup exit status {r['bringup_exit']}")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--rate", type=float, default=1000.0, help="targets (and wrenches) per second (default 1000)")
+    p.add_argument("--duration", type=float, default=60.0, help="measured seconds (default 60)")
+    p.add_argument("--warmup", type=float, default=5.0, help="seconds before measuring (default 5)")
+    p.add_argument("--json", type=Path, default=None, help="also write the results as JSON")
+    p.add_argument("--no-progress", action="store_true")
+    ns = p.parse_args(argv)
+    if not (0 < ns.rate <= 5000 and 0 < ns.duration <= 3600 and 0 <= ns.warmup <= 600):
+        p.error("need 0 < rate <= 5000, 0 < duration <= 3600, 0 <= warmup <= 600")
+    previous = signal.getsignal(signal.SIGINT)
+    try:
+        r = run(ns.rate, ns.duration, ns.warmup, progress=not ns.no_progress)
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+    except RuntimeError as exc:
+        print(f"soak_loop: error: {exc}", file=sys.stderr)
+        return 1
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    print(render(r))
+    if ns.json is not None:
+        ns.json.write_text(json.dumps(r, indent=2))
+    return 130 if r["interrupted"] else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
