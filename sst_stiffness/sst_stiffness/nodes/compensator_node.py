@@ -16,6 +16,7 @@ wrench re-publishes the compensated current target when it moves it by more than
 ``update_threshold`` rad. When the library finds no (reachable) solution nothing is
 published: the failure is counted in ``/diagnostics`` (reason ``compensation_failed``)
 and reported on ``target_status``, so the user learns what became of the target.
+SST only: started with ``mechanism: rrr`` it logs an error and refuses to start (exit status 2).
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from geometry_msgs.msg import Quaternion, QuaternionStamped, WrenchStamped
 from rclpy.node import Node
 from sst_kinematics.nodes.design_params import DesignParameters
 from sst_kinematics.nodes.geodesic import relative_rotvec
+from sst_kinematics.nodes.mechanism_params import require_sst
 from sst_kinematics.rotations import matrix_to_quaternion, quaternion_to_matrix
 from sst_msgs_py.conversions import MessageError, array_to_quaternion, key_values, validated_quaternion
 from sst_msgs_py.node_support import OK, WARN, Diagnostics, ParameterSet, ParamSpec, level_byte, run_node
@@ -37,6 +39,10 @@ from sst_msgs_py import qos, topics
 from .compensation import CompensationError, Compensator
 from .material_params import MaterialParameters
 from .wrench_input import WRENCH_SPECS, ZERO_WRENCH, ToolWrench, read_wrench, wrench_age
+
+SST_ONLY = ("the compliance model (Enferadi & Akbarzadeh) is the SST's (3-RRP); there is none for the"
+            " 3-RRR here")
+"""Why this node refuses ``mechanism: rrr`` (it declares ``mechanism`` only to say so)."""
 
 COMPENSATOR_SPECS: tuple[ParamSpec, ...] = (
     *WRENCH_SPECS,
@@ -55,6 +61,7 @@ class CompensatorNode(Node):
 
     def __init__(self, node_name: str = "compensator_node", **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
+        require_sst(self, SST_ONLY)  # the SST's compliance model; refuse mechanism rrr
         self.diagnostics = Diagnostics(self, "deflection compensation", self._diagnostic_state)
         self.params = ParameterSet(self, COMPENSATOR_SPECS, on_change=self._params_changed)
         self.design_params = DesignParameters(self, on_change=lambda d: self._rebuild())

@@ -16,6 +16,7 @@ stamped with the triggering message's stamp. ``/diagnostics`` carries the KSI
 ``too_large``, ``unknown_frame``, ``wrong_frame``, ``not_normalised``,
 ``zero_quaternion``, ``no_orientation``, ``singular``). Parameters: the design
 (``design.*``), the material (``material.*``) and the wrench ones. See docs/bringup.md.
+SST only: started with ``mechanism: rrr`` it logs an error and refuses to start (exit status 2).
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ import numpy as np
 from geometry_msgs.msg import QuaternionStamped, Vector3Stamped, WrenchStamped
 from rclpy.node import Node
 from sst_kinematics.nodes.design_params import DesignParameters
+from sst_kinematics.nodes.mechanism_params import require_sst
 from sst_msgs_py.conversions import MessageError, matrix_to_multiarray, validated_quaternion
 from sst_msgs_py.node_support import OK, WARN, Diagnostics, ParameterSet, ParamSpec, run_node
 from std_msgs.msg import Float64MultiArray
@@ -37,6 +39,10 @@ from ..errors import SingularConfigurationError
 from .material_params import MaterialParameters
 from .stiffness_model import StiffnessModel, quaternion_rows
 from .wrench_input import WRENCH_SPECS, ToolWrench, read_wrench, wrench_age
+
+SST_ONLY = ("the compliance model (Enferadi & Akbarzadeh) is the SST's (3-RRP); there is none for the"
+            " 3-RRR here")
+"""Why this node refuses ``mechanism: rrr`` (it declares ``mechanism`` only to say so)."""
 
 STIFFNESS_SPECS: tuple[ParamSpec, ...] = (
     *WRENCH_SPECS,
@@ -55,6 +61,7 @@ class StiffnessNode(Node):
 
     def __init__(self, node_name: str = "stiffness_node", **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
+        require_sst(self, SST_ONLY)  # the SST's compliance model; refuse mechanism rrr
         self.diagnostics = Diagnostics(self, "stiffness", self._diagnostic_state)
         self.params = ParameterSet(self, STIFFNESS_SPECS)
         self.design_params = DesignParameters(self, on_change=lambda d: self._model.set_design(d))
