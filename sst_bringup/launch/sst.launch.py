@@ -55,7 +55,9 @@ def generate_launch_description() -> LaunchDescription:
         Node(package="sst_kinematics", executable="ik_node", name="ik_node",
              parameters=[params_file, mech], condition=UnlessCondition(compensating), **common),
         Node(package="sst_kinematics", executable="ik_node", name="ik_node",
-             parameters=[params_file, mech], remappings=[("target_orientation", "compensated_target")],
+             parameters=[params_file, mech], remappings=[("target_orientation", "compensated_target"),
+                         # stamped targets go through the compensator too, never around it
+                         ("target_orientation_stamped", "compensated_target_stamped")],
              condition=IfCondition(compensating), **common),
         Node(package="sst_kinematics", executable="motor_driver_node", name="motor_driver_node",
              parameters=[params_file, mech], **common),
