@@ -257,3 +257,58 @@ def test_sigkilled_driver_is_reported_stale_and_a_restart_resumes_with_the_recor
     assert reader.topics[f"/{NS}/target_status"].message_count == len(rig.status)
     assert reader.topics[f"/{NS}/actuator_commands"].message_count == len(rig.cmds)
     assert not np.allclose(A, B) and math.isfinite(detected)
+
+
+def test_sigkilled_bringup_recording_the_loop_is_recovered_by_reindex(tmp_path, record_property):
+    """The whole loop with its recorder in one sst_bringup process, SIGKILLed while targets stream at 200 Hz."""
+    import rclpy
+
+    bag = tmp_path / "killed"
+    ns = f"kill_rec_{os.getpid()}"
+    proc = subprocess.Popen([str(BIN / "sst_bringup"), "--bag-dir", str(bag), "--namespace", ns,
+                             "--without", "viz_node"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=os.environ.copy())
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node("kill_rec_probe", namespace=ns, context=context)
+    try:
+        pub = node.create_publisher(Quaternion, "target_orientation", qos.profile(topics.TARGET_ORIENTATION))
+        deadline = time.monotonic() + 30
+        while pub.get_subscription_count() < 3:  # ik_node, fk_node, the recorder
+            assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+            time.sleep(0.05)
+        time.sleep(1.0)
+        rate, sent = 200.0, 0
+        t0 = time.perf_counter()
+        while time.perf_counter() - t0 < 2.5:
+            while time.perf_counter() < t0 + sent / rate:
+                time.sleep(0.0005)
+            pub.publish(quat(rotation_zyz(0.7 + 0.001 * (sent % 100), 0.8, 0.05)))
+            sent += 1
+        proc.kill()  # SIGKILL mid-stream: no summary, no metadata.yaml
+        proc.communicate(timeout=10)
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+    assert not (bag / "metadata.yaml").exists()
+    info = subprocess.run([str(BIN / "sst_bag"), "info", str(bag)], capture_output=True, text=True, timeout=60)
+    assert info.returncode != 0 and "sst_bag reindex" in info.stderr and "Traceback" not in info.stderr
+    fix = subprocess.run([str(BIN / "sst_bag"), "reindex", str(bag)], capture_output=True, text=True, timeout=60)
+    assert fix.returncode == 0, fix.stderr
+    recovered = BagReader(bag).topics[f"/{ns}/target_orientation"].message_count
+    chunk = 1.0  # the recorder's default chunk_duration
+    assert sent - rate * (chunk + 0.1 + 0.4) <= recovered <= sent, (recovered, sent)
+    true_loss = sent - recovered
+    assert "lost " in fix.stdout
+    # per topic "<topic>: <recovered> of <received by the last progress note> received": the reported loss
+    # of the targets is a lower bound of the real one (the note is at most 0.1 s old)
+    line = next(x for x in fix.stdout.splitlines() if x.strip().startswith(f"/{ns}/target_orientation:"))
+    noted = int(line.split(" of ")[1].split()[0])
+    reported = noted - recovered
+    assert 0 <= reported <= true_loss, (reported, true_loss, line)
+    assert noted >= sent - rate * 0.1 - 5  # the note lagged the kill by at most one 0.1 s period
+    record_property("targets_lost", true_loss)
+    record_property("targets_sent", sent)
+    record_property("loss_reported", reported)
+    info = subprocess.run([str(BIN / "sst_bag"), "info", str(bag)], capture_output=True, text=True, timeout=60)
+    assert info.returncode == 0, info.stderr
