@@ -2,10 +2,10 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 2800000000
+    nanoseconds: 3700000000
   starting_time:
     nanoseconds_since_epoch: 1000000000
-  message_count: 796
+  message_count: 1046
   topics_with_message_count:
   - topic_metadata:
       name: /target_orientation
@@ -94,7 +94,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
-    message_count: 281
+    message_count: 371
   - topic_metadata:
       name: /measured_orientation
       type: geometry_msgs/msg/QuaternionStamped
@@ -116,7 +116,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_381add86c6c3160644d228ca342182c7fd6c7fab11c7a85ad817a9cc22dbac6e
-    message_count: 281
+    message_count: 371
   - topic_metadata:
       name: /tracking_error
       type: geometry_msgs/msg/Vector3Stamped
@@ -138,7 +138,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_d4829622288cbb443886e7ea94ea5671a3b1be6bab4ad04224432a65f7d7887a
-    message_count: 211
+    message_count: 281
   compression_format: ''
   compression_mode: ''
   relative_file_paths:
@@ -148,11 +148,11 @@ rosbag2_bagfile_information:
     starting_time:
       nanoseconds_since_epoch: 1000000000
     duration:
-      nanoseconds: 2800000000
-    message_count: 796
+      nanoseconds: 3700000000
+    message_count: 1046
   custom_data:
     scenario: psi_sweep
-    description: psi sweep -100..100 deg at the home tilt, 0.3 s per target; the unreachable
+    description: psi sweep -100..100 deg at the home tilt, 0.4 s per target; the unreachable
       ones are rejected on target_status
     sim_step: '0.01'
     generated_by: scripts/regenerate-bags (sst_bringup.bag_scenarios)

@@ -118,11 +118,11 @@ PSI_SWEEP_DEG = (-100.0, -75.0, -50.0, -25.0, 0.0, 25.0, 50.0, 75.0, 100.0)
 
 
 def _psi_sweep() -> Scenario:
-    inputs = tuple(_target(0.1 + 0.3 * k, 45.0, HOME_PHI, psi, f"psi = {psi:g} deg")
+    inputs = tuple(_target(0.1 + 0.4 * k, 45.0, HOME_PHI, psi, f"psi = {psi:g} deg")
                    for k, psi in enumerate(PSI_SWEEP_DEG))
-    return Scenario("psi_sweep", "psi sweep -100..100 deg at the home tilt, 0.3 s per target; "
+    return Scenario("psi_sweep", "psi sweep -100..100 deg at the home tilt, 0.4 s per target; "
                     "the unreachable ones are rejected on target_status", inputs,
-                    duration=0.1 + 0.3 * len(PSI_SWEEP_DEG), seed=22)
+                    duration=0.1 + 0.4 * len(PSI_SWEEP_DEG), seed=22)
 
 
 def _loaded() -> Scenario:
@@ -383,7 +383,7 @@ def input_schedule(bag: str | Path) -> list[tuple[int, str, bytes]]:
         out = []
         for m in reader.messages(INPUT_TOPICS):
             stamped = m.topic == "/" + topics.WRENCH.name
-            out.append((m.log_time if stamped else m.log_time + step_ns, m.topic, bytes(m.data)))
+            out.append((m.log_time_ns if stamped else m.log_time_ns + step_ns, m.topic, bytes(m.data)))
     return out
 
 
@@ -435,9 +435,8 @@ def replay(bag: str | Path, scenario: Scenario | None = None, *, progress: bool 
             probe.create_subscription(cls, spec.name, cb, qos.profile(spec))
         # inputs are published as the recorded bytes
         items = [(t, lambda topic=topic, data=data: pubs[topic].publish(data)) for t, topic, data in schedule]
-        # the bag's last output is at most one step before the recorded run stopped
-        step_ns = int(round(float(custom.get("sim_step", SIM_STEP)) * 1e9))
-        _run(bringup, [probe], items, end_ns + step_ns + int(round(extra_time * 1e9)), progress, f"replay {scenario.name}")
+        # the recorded run's last tick (its end time) stamped the bag's last outputs
+        _run(bringup, [probe], items, end_ns + int(round(extra_time * 1e9)), progress, f"replay {scenario.name}")
     finally:
         bringup.stop()
     return out
