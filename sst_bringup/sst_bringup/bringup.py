@@ -246,6 +246,8 @@ class Bringup:
         kwargs = self._node_kwargs(entry.name)
         if entry.name == "sst_record":
             return cls(**kwargs)
+        if entry.name == "stiffness_node":
+            kwargs["allow_fem"] = False  # never an FE solve in this executor: model fem is refused, with why
         return cls(entry.name, **kwargs)
 
     def start(self) -> Bringup:

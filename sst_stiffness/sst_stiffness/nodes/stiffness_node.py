@@ -15,7 +15,11 @@ stamped with the triggering message's stamp. ``/diagnostics`` carries the KSI
 (sigma_min / sigma_max of K, Eq. 87) and the rejections by reason (``nan``,
 ``too_large``, ``unknown_frame``, ``wrong_frame``, ``not_normalised``,
 ``zero_quaternion``, ``no_orientation``, ``singular``). Parameters: the design
-(``design.*``), the material (``material.*``) and the wrench ones. See docs/bringup.md.
+(``design.*``), the material (``material.*``), the wrench ones and ``model``:
+``castigliano`` (default) or ``fem``, the OpenSees frame model solved in a worker thread one
+at a time (:mod:`.fem_worker`; wrenches arriving meanwhile are dropped and counted as
+``dropped_while_solving``; allowed only in the node's own process, ``allow_fem``). See
+docs/bringup.md.
 SST only: started with ``mechanism: rrr`` it logs an error and refuses to start (exit status 2).
 """
 
@@ -36,8 +40,9 @@ from std_msgs.msg import Float64MultiArray
 from sst_msgs_py import qos, topics
 
 from ..errors import SingularConfigurationError
+from .fem_worker import FEM_SPECS, FEMJob, FEMWorker, model_check
 from .material_params import MaterialParameters
-from .stiffness_model import StiffnessModel, quaternion_rows
+from .stiffness_model import StiffnessModel, StiffnessResult, quaternion_product, quaternion_rows, rotvec_quaternion
 from .wrench_input import WRENCH_SPECS, ToolWrench, read_wrench, wrench_age
 
 SST_ONLY = ("the compliance model (Enferadi & Akbarzadeh) is the SST's (3-RRP); there is none for the"
@@ -57,13 +62,24 @@ STIFFNESS_SPECS: tuple[ParamSpec, ...] = (
 
 
 class StiffnessNode(Node):
-    """The stiffness node. ``kwargs`` go to ``rclpy.node.Node``."""
+    """The stiffness node. ``kwargs`` go to ``rclpy.node.Node``.
 
-    def __init__(self, node_name: str = "stiffness_node", **kwargs: Any) -> None:
+    ``allow_fem``: accept ``model: fem`` (the console script sets it: the node then has its own
+    process). False (the default, e.g. inside sst_bringup's executor) refuses ``model: fem``
+    with the reason, at construction (InvalidParameterValueException) and on a later set.
+    """
+
+    def __init__(self, node_name: str = "stiffness_node", *, allow_fem: bool = False, **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
         require_sst(self, SST_ONLY)  # the SST's compliance model; refuse mechanism rrr
         self.diagnostics = Diagnostics(self, "stiffness", self._diagnostic_state)
         self.params = ParameterSet(self, STIFFNESS_SPECS)
+        self._fem: FEMWorker | None = None
+        self._fem_guard: Any = None
+        self._fem_last_solve_s: float | None = None
+        self._fem_last_diff: float | None = None
+        self.fem_params = ParameterSet(self, FEM_SPECS, checks=[model_check(allow_fem)],
+                                       on_change=lambda names: self._start_fem_if_needed())
         self.design_params = DesignParameters(self, on_change=lambda d: self._model.set_design(d))
         self.material_params = MaterialParameters(self, on_change=lambda m: self._model.set_material(m))
         self._model = StiffnessModel(self.design_params.design, self.material_params.material)
@@ -85,6 +101,18 @@ class StiffnessNode(Node):
                                  qos.profile(topics.MEASURED_ORIENTATION))
         self.create_subscription(WrenchStamped, topics.WRENCH.name, self._on_wrench, qos.profile(topics.WRENCH))
         self._k_msg = matrix_to_multiarray(np.eye(3), "row", "col")  # layout built once, data per message
+        self._start_fem_if_needed()
+
+    def _start_fem_if_needed(self) -> None:
+        if self.fem_params["model"] == "fem" and self._fem is None:
+            self.diagnostics.counters["dropped_while_solving"] += 0  # listed in diagnostics from the start
+            self._fem_guard = self.create_guard_condition(self._on_fem_done)
+            self._fem = FEMWorker(self._fem_guard.trigger)
+
+    def destroy_node(self) -> None:
+        if self._fem is not None:
+            self._fem.stop()
+        super().destroy_node()
 
     # ------------------------------------------------------------------ inputs
     def _on_orientation(self, msg: QuaternionStamped) -> None:
@@ -103,7 +131,7 @@ class StiffnessNode(Node):
         self._R = quaternion_rows(self._q)
         if self._wrench is not None and self.params["publish_on_orientation"] and self._orientation_due() \
                 and not self._wrench_stale():
-            self._evaluate(msg.header.stamp)
+            self._evaluate(msg.header.stamp, from_wrench=False)
 
     def _on_wrench(self, msg: WrenchStamped) -> None:
         self.diagnostics.counters["wrenches_received"] += 1
@@ -120,17 +148,57 @@ class StiffnessNode(Node):
         self._evaluate(msg.header.stamp)
 
     # ------------------------------------------------------------------ model
-    def _evaluate(self, stamp: Any) -> None:
+    def _evaluate(self, stamp: Any, from_wrench: bool = True) -> None:
         R, wrench = self._R, self._wrench
         torque = wrench.torque_about_origin(R, self.params["wrench.tool_point"])
+        fem = self._fem is not None and self.fem_params["model"] == "fem"
+        if fem and self._fem.busy:  # one solve at a time: drop (the wrench stays held)
+            self.diagnostics.counters["dropped_while_solving" if from_wrench else "orientations_skipped_while_solving"] += 1
+            return
         try:
-            result = self._model.evaluate(self._q, R, torque)
+            result = self._model.evaluate(self._q, R, torque)  # fem: its K is published, singular poses refused
         except SingularConfigurationError as exc:
             self._last_error = str(exc)
             self.diagnostics.reject("singular", str(exc))
             return
         self._last_error = ""
-        base = self.params["base_frame"]
+        if fem:
+            self._fem.submit(FEMJob(design=self.design_params.design, material=self.material_params.material,
+                                    n_elements=self.fem_params["fem.n_elements"], q=self._q, R=R,
+                                    torque=tuple(torque), stiffness=result.stiffness,
+                                    closed_form=result.deflection, stamp=stamp,
+                                    base_frame=self.params["base_frame"], from_wrench=from_wrench))
+            return
+        self._publish(stamp, self.params["base_frame"], result)
+
+    def _on_fem_done(self) -> None:
+        """Guard-condition callback (executor thread): publish the worker's outcome."""
+        out = self._fem.take() if self._fem is not None else None
+        if out is None:
+            return
+        self._fem_last_solve_s = out.solve_s
+        job = out.job
+        if out.error is not None:
+            from ..fem_session import FEMBusyError, FEMUnavailableError
+
+            err = out.error
+            reason = ("singular" if isinstance(err, SingularConfigurationError) else "fem_busy"
+                      if isinstance(err, FEMBusyError) else "fem_unavailable" if isinstance(err, FEMUnavailableError)
+                      else "fem_failed")
+            self._last_error = str(err) if reason == "singular" else self._last_error
+            self.diagnostics.reject(reason, f"FE solve: {type(err).__name__}: {err}")
+            return
+        if self.fem_params["model"] != "fem":
+            return  # switched back to castigliano while solving
+        self.diagnostics.counters["fem_solves"] += 1
+        d = out.deflection
+        c = job.closed_form
+        cn = math.sqrt(sum(x * x for x in c))
+        self._fem_last_diff = math.sqrt(sum((a - b) ** 2 for a, b in zip(d, c, strict=True))) / cn if cn > 0 else None
+        self._publish(job.stamp, job.base_frame, StiffnessResult(
+            deflection=d, loaded=quaternion_product(rotvec_quaternion(d), job.q), stiffness=job.stiffness))
+
+    def _publish(self, stamp: Any, base: str, result: StiffnessResult) -> None:
         d = result.deflection
         defl = Vector3Stamped()
         defl.header.frame_id, defl.header.stamp = base, stamp
@@ -165,7 +233,15 @@ class StiffnessNode(Node):
         return True
 
     def _diagnostic_state(self) -> tuple[bytes, str, dict[str, object]]:
-        vals: dict[str, object] = {}
+        vals: dict[str, object] = {"model": self.fem_params["model"]}
+        if self._fem is not None:
+            self._on_fem_done()  # (safety net: an outcome whose guard trigger was missed)
+            vals["fem.n_elements"] = self.fem_params["fem.n_elements"]
+            vals["fem_solving"] = self._fem.busy
+            if self._fem_last_solve_s is not None:
+                vals["fem_last_solve_s"] = self._fem_last_solve_s
+            if self._fem_last_diff is not None:
+                vals["fem_vs_castigliano"] = self._fem_last_diff
         age = wrench_age(self, self._wrench_time)
         if age is not None:
             vals["wrench_age_s"] = age
@@ -188,7 +264,7 @@ class StiffnessNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Console script ``stiffness_node``."""
-    return run_node(lambda: StiffnessNode(), args)
+    return run_node(lambda: StiffnessNode(allow_fem=True), args)  # own process: model fem allowed
 
 
 if __name__ == "__main__":

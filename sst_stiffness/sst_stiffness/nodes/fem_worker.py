@@ -1,0 +1,188 @@
+"""``model: fem`` of the stiffness node: the OpenSees FE solve in a worker thread, one at a time.
+
+The executor callback never solves: it hands the latest wrench torque and orientation to
+:class:`FEMWorker` (:meth:`FEMWorker.submit`) and returns. The worker thread runs one
+:func:`sst_stiffness.fem.solve_fem` (the frame model of section 7 of Enferadi & Akbarzadeh,
+"Accuracy and stiffness analysis of a 3-RRP spherical parallel manipulator"; see docs/fem.md),
+stores the outcome and calls ``on_done`` (the node triggers a guard condition there, so the
+outcome is taken and published back in the executor thread). While a job is pending, solving or
+not yet taken, :meth:`FEMWorker.submit` refuses new ones: the node drops and counts them.
+
+``fem`` is allowed only where :func:`model_check` is built with ``allow_fem=True``: the
+``stiffness_node`` console script (the node in its own process). The in-process bringup never
+runs the FE model in its executor thread (a solve takes 5-170 ms, and OpenSees keeps one global
+model per process), so there ``model: fem`` is refused with the reason.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from sst_msgs_py.node_support import ParamSpec
+
+from sst_kinematics import SSTDesign
+
+from ..material import Material
+from .stiffness_model import Quat, Rows, Vec3
+
+MODELS = ("castigliano", "fem")
+
+FEM_SPECS: tuple[ParamSpec, ...] = (
+    ParamSpec("model", "castigliano",
+              "compliance model: castigliano (closed form, Eq. 37, every message) or fem (OpenSees frame model, "
+              "one solve at a time in a worker thread; only when stiffness_node runs in its own process)",
+              choices=MODELS),
+    ParamSpec("fem.n_elements", 32, "model fem: Timoshenko beam elements per moving-star branch "
+              "(16-32 give 1e-4, 64 give 1e-5 relative; cost grows linearly)", lo=1, hi=1024),
+)
+"""Parameters of the model choice (declared by the stiffness node)."""
+
+IN_PROCESS_REFUSAL = ("model fem is refused here: the OpenSees FE model never runs inside an in-process "
+                      "executor (sst_bringup runs every node in one thread, a solve takes 5-170 ms and OpenSees "
+                      "keeps one global model per process); run the stiffness node in its own process: "
+                      "stiffness_node --ros-args --params-file <file> -p model:=fem")
+
+
+def model_check(allow_fem: bool) -> Callable[[Mapping[str, Any]], str | None]:
+    """Cross-check of :data:`FEM_SPECS`: refuse ``model: fem`` unless allowed and openseespy loads."""
+
+    def check(values: Mapping[str, Any]) -> str | None:
+        if values["model"] != "fem":
+            return None
+        if not allow_fem:
+            return IN_PROCESS_REFUSAL
+        from ..fem_session import FEMUnavailableError, load_opensees
+
+        try:
+            load_opensees()
+        except FEMUnavailableError as exc:
+            return f"model fem is unavailable: {exc}"
+        return None
+
+    return check
+
+
+@dataclass(frozen=True)
+class FEMJob:
+    """One FE request: everything the solve and the publication need, captured in the callback.
+
+    Attributes:
+        q, R: measured orientation (x, y, z, w) and its rotation rows (base <- tool).
+        torque: M_e about O, N m, base frame.
+        stiffness: closed-form K = C^-1 at R (N m/rad rows), published with the FE deflection.
+        closed_form: closed-form delta phi (rad), for the diagnostics' comparison.
+        stamp, base_frame: header of the outputs; from_wrench: triggered by a wrench (else orientation).
+    """
+
+    design: SSTDesign
+    material: Material
+    n_elements: int
+    q: Quat
+    R: Rows
+    torque: Vec3
+    stiffness: Rows
+    closed_form: Vec3
+    stamp: Any
+    base_frame: str
+    from_wrench: bool = True
+
+
+@dataclass(frozen=True)
+class FEMOutcome:
+    """Result of one job: the FE rotation of E (rad, base frame) or the error, and the solve time (s)."""
+
+    job: FEMJob
+    deflection: Vec3 | None
+    error: Exception | None
+    solve_s: float
+
+
+def solve_job(job: FEMJob) -> Vec3:
+    """Rotation of E (rad, base frame) of one FE solve (``solve_fem`` defaults: Timoshenko, shear on).
+
+    Raises:
+        the errors of :func:`sst_stiffness.fem.solve_fem` (``FEMBusyError`` if the session is busy).
+    """
+    from ..fem import FEMOptions, solve_fem
+
+    res = solve_fem(job.design, np.array(job.R, dtype=float), np.array(job.torque, dtype=float), job.material,
+                    FEMOptions(n_elements=int(job.n_elements)), blocking=False)
+    return (float(res.rotation[0]), float(res.rotation[1]), float(res.rotation[2]))
+
+
+class FEMWorker:
+    """A daemon thread that runs one :class:`FEMJob` at a time.
+
+    Args:
+        on_done: called in the worker thread after each job (e.g. ``GuardCondition.trigger``).
+        solve: the solve function (job -> rotation); :func:`solve_job` by default.
+    """
+
+    def __init__(self, on_done: Callable[[], None], solve: Callable[[FEMJob], Vec3] = solve_job) -> None:
+        self._on_done = on_done
+        self._solve = solve
+        self._cv = threading.Condition()
+        self._job: FEMJob | None = None
+        self._outcome: FEMOutcome | None = None
+        self._busy = False
+        self._stop = False
+        self._thread = threading.Thread(target=self._run, name="stiffness_fem_worker", daemon=True)
+        self._thread.start()
+
+    @property
+    def busy(self) -> bool:
+        """True from :meth:`submit` until the outcome is taken."""
+        return self._busy
+
+    def submit(self, job: FEMJob) -> bool:
+        """Hand ``job`` to the worker; False (job not taken) while another one is in flight or stopped."""
+        with self._cv:
+            if self._busy or self._stop:
+                return False
+            self._busy = True
+            self._job = job
+            self._cv.notify()
+        return True
+
+    def take(self) -> FEMOutcome | None:
+        """The finished outcome (once), freeing the worker for the next job; None if none is ready."""
+        with self._cv:
+            out, self._outcome = self._outcome, None
+            if out is not None:
+                self._busy = False
+            return out
+
+    def stop(self, timeout: float = 5.0) -> bool:
+        """Stop the thread (a running solve finishes first); True if it ended within ``timeout`` s."""
+        with self._cv:
+            self._stop = True
+            self._cv.notify()
+        if self._thread is not threading.current_thread():
+            self._thread.join(timeout)
+        return not self._thread.is_alive()
+
+    def _run(self) -> None:
+        while True:
+            with self._cv:
+                while self._job is None and not self._stop:
+                    self._cv.wait()
+                if self._stop:
+                    return
+                job, self._job = self._job, None
+            t0 = time.perf_counter()
+            try:
+                d, err = self._solve(job), None
+            except Exception as exc:  # reported by the node; the worker lives on
+                d, err = None, exc
+            outcome = FEMOutcome(job=job, deflection=d, error=err, solve_s=time.perf_counter() - t0)
+            with self._cv:
+                self._outcome = outcome
+            try:
+                self._on_done()
+            except Exception:  # the node is being destroyed: nothing to notify
+                pass
