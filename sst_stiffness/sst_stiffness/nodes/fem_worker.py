@@ -120,12 +120,12 @@ class FEMWorker:
 
     Args:
         on_done: called in the worker thread after each job (e.g. ``GuardCondition.trigger``).
-        solve: the solve function (job -> rotation); :func:`solve_job` by default.
+        solve: the solve function (job -> rotation); None: :func:`solve_job`.
     """
 
-    def __init__(self, on_done: Callable[[], None], solve: Callable[[FEMJob], Vec3] = solve_job) -> None:
+    def __init__(self, on_done: Callable[[], None], solve: Callable[[FEMJob], Vec3] | None = None) -> None:
         self._on_done = on_done
-        self._solve = solve
+        self._solve = solve if solve is not None else solve_job
         self._cv = threading.Condition()
         self._job: FEMJob | None = None
         self._outcome: FEMOutcome | None = None

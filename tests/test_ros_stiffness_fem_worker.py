@@ -1,0 +1,178 @@
+"""The FE worker of stiffness_node ``model: fem``: one job at a time, errors reported, never dead.
+
+The node here is built with ``allow_fem=True`` on the test's own executor (the node's own process
+in all but name); the solve is replaced by slow or failing stand-ins where the test needs control
+over timing, and is the real OpenSees solve otherwise.
+"""
+
+import math
+import threading
+import time
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import QuaternionStamped, Vector3Stamped, WrenchStamped
+from rclpy.parameter import Parameter
+from sst_kinematics.rotations import matrix_to_quaternion, quaternion_to_matrix, rotation_zyz
+from sst_msgs_py.ros_testing import RosHarness, unique_name
+from sst_stiffness.fem import FEMSolveError, fem_available, fem_deflection
+from sst_stiffness.nodes import fem_worker
+from sst_stiffness.nodes.fem_worker import FEMJob, FEMWorker
+
+from sst_kinematics import SSTDesign
+from sst_stiffness import Material, deflection
+
+pytestmark = pytest.mark.ros
+
+DESIGN = SSTDesign.isotropic()
+MATERIAL = Material.steel_paper()
+
+
+def job(k=0):
+    R = rotation_zyz(0.8, 0.9, 0.1).tolist()
+    return FEMJob(design=DESIGN, material=MATERIAL, n_elements=8, q=(0.0, 0.0, 0.0, 1.0), R=R,
+                  torque=(float(k), 0.0, 1.0), stiffness=[[1.0, 0.0, 0.0]] * 3, closed_form=(0.0, 0.0, 1.0),
+                  stamp=None, base_frame="sst_base")
+
+
+def test_worker_runs_one_job_at_a_time_and_survives_errors():
+    gate = threading.Event()
+    done = threading.Semaphore(0)
+    calls = []
+
+    def solve(j):
+        calls.append(j.torque[0])
+        gate.wait(5.0)
+        if j.torque[0] == 1.0:
+            raise FEMSolveError("did not converge")
+        return (j.torque[0], 0.0, 0.0)
+
+    w = FEMWorker(done.release, solve=solve)
+    try:
+        assert w.submit(job(0)) and w.busy
+        assert not w.submit(job(5)), "a second job while the first one solves must be refused"
+        assert w.take() is None  # nothing finished yet
+        gate.set()
+        assert done.acquire(timeout=5.0)
+        assert not w.submit(job(6)), "busy until the outcome is taken"
+        out = w.take()
+        assert out.deflection == (0.0, 0.0, 0.0) and out.error is None and out.solve_s >= 0.0
+        assert not w.busy and w.take() is None
+        assert w.submit(job(1)) and done.acquire(timeout=5.0)
+        out = w.take()
+        assert out.deflection is None and isinstance(out.error, FEMSolveError)
+        assert w.submit(job(2)) and done.acquire(timeout=5.0)  # alive after the error
+        assert w.take().deflection == (2.0, 0.0, 0.0)
+        assert calls == [0.0, 1.0, 2.0]
+    finally:
+        assert w.stop(timeout=5.0)
+    assert not w.submit(job(3))
+
+
+@pytest.mark.skipif(not fem_available(), reason="openseespy unavailable")
+def test_worker_solve_is_the_fe_library():
+    done = threading.Semaphore(0)
+    w = FEMWorker(done.release)
+    try:
+        j = job(3)
+        assert w.submit(j) and done.acquire(timeout=10.0)
+        got = np.array(w.take().deflection)
+        want = fem_deflection(DESIGN, np.array(j.R), np.array(j.torque), MATERIAL, n_elements=8)
+        assert np.linalg.norm(got - want) <= 1e-9 * np.linalg.norm(want)
+    finally:
+        w.stop()
+
+
+@pytest.fixture
+def node_rig(monkeypatch):
+    """A stiffness node with model fem whose solve sleeps 0.2 s, then returns the closed form x 2
+    (or raises for a torque x component of 13)."""
+
+    def slow(j):
+        time.sleep(0.2)
+        if j.torque[0] == 13.0:
+            raise FEMSolveError("element 7: did not converge")
+        return tuple(2.0 * x for x in j.closed_form)
+
+    from sst_stiffness.nodes import stiffness_node
+    from sst_stiffness.nodes.stiffness_node import StiffnessNode
+
+    monkeypatch.setattr(fem_worker, "solve_job", slow)
+    monkeypatch.setattr(stiffness_node, "model_check", lambda allow: (lambda values: None))  # no openseespy needed
+
+    with RosHarness() as h:
+        node = h.add(StiffnessNode(unique_name("stiffness_fem_worker"), allow_fem=True, context=h.context,
+                                   parameter_overrides=[Parameter("model", value="fem"),
+                                                        Parameter("publish_on_orientation", value=True)]))
+        rig = type("Rig", (), {})()
+        rig.h, rig.node = h, node
+        rig.defl = h.collect(Vector3Stamped, "deflection")
+        rig.orient = h.publisher(QuaternionStamped, "measured_orientation")
+        rig.wrench = h.publisher(WrenchStamped, "wrench")
+        assert h.wait_for_subscribers(rig.orient) and h.wait_for_subscribers(rig.wrench)
+        yield rig
+
+
+def send(rig, topic_pub, msg, counter, timeout=3.0):
+    c = rig.node.diagnostics.counters
+    before = c[counter]
+    topic_pub.publish(msg)
+    assert rig.h.spin_until(lambda: c[counter] > before, timeout)
+
+
+def orientation(R):
+    q = matrix_to_quaternion(R)
+    msg = QuaternionStamped()
+    msg.header.frame_id = "sst_base"
+    msg.quaternion.x, msg.quaternion.y, msg.quaternion.z, msg.quaternion.w = (float(x) for x in q)
+    return msg, quaternion_to_matrix(q / np.linalg.norm(q))
+
+
+def wrench(tx, ty=0.0, tz=1.0):
+    msg = WrenchStamped()
+    msg.header.frame_id = "sst_base"
+    msg.wrench.torque.x, msg.wrench.torque.y, msg.wrench.torque.z = tx, ty, tz
+    return msg
+
+
+def test_node_drops_during_a_solve_publishes_the_worker_result_and_reports_failures(node_rig):
+    rig = node_rig
+    c, rej = rig.node.diagnostics.counters, rig.node.diagnostics.rejections
+    msg, R = orientation(rotation_zyz(0.7, 0.9, 0.0))
+    send(rig, rig.orient, msg, "orientations_received")
+    t0 = time.monotonic()
+    send(rig, rig.wrench, wrench(2.0), "wrenches_received")
+    assert time.monotonic() - t0 < 0.15, "the callback must not wait for the 0.2 s solve"
+    assert rig.node.fem_params["model"] == "fem" and rig.node._fem.busy
+    send(rig, rig.wrench, wrench(3.0), "dropped_while_solving")  # mid-solve: dropped
+    send(rig, rig.orient, msg, "orientations_skipped_while_solving")  # orientation trigger skipped too
+    assert rig.h.spin_until(lambda: len(rig.defl) == 1, 3.0)
+    rig.h.spin_for(0.1)
+    assert len(rig.defl) == 1 and c["fem_solves"] == 1
+    got = np.array([rig.defl[0].vector.x, rig.defl[0].vector.y, rig.defl[0].vector.z])
+    assert np.allclose(got, 2.0 * deflection(DESIGN, R, [2.0, 0.0, 1.0], MATERIAL), rtol=1e-12, atol=0.0)
+    # a failing solve: rejected with its reason, nothing published, the next one works
+    send(rig, rig.wrench, wrench(13.0), "wrenches_received")
+    assert rig.h.spin_until(lambda: rej["fem_failed"] == 1, 3.0)
+    assert rig.h.spin_until(lambda: not rig.node._fem.busy, 1.0)
+    assert len(rig.defl) == 1
+    status = {kv.key: kv.value for kv in rig.node.diagnostics.status_msg().values}
+    assert status["model"] == "fem" and status["rejected.fem_failed"] == "1" and status["dropped_while_solving"] == "1"
+    assert 0.19 < float(status["fem_last_solve_s"]) < 1.0
+    # orientation-triggered solve (the held wrench is 13 -> would fail; hold a good one first)
+    send(rig, rig.wrench, wrench(4.0), "wrenches_received")
+    assert rig.h.spin_until(lambda: len(rig.defl) == 2, 3.0)
+    msg2, R2 = orientation(rotation_zyz(0.5, 1.1, 0.2))
+    send(rig, rig.orient, msg2, "orientations_received")
+    assert rig.h.spin_until(lambda: len(rig.defl) == 3, 3.0)
+    got = np.array([rig.defl[2].vector.x, rig.defl[2].vector.y, rig.defl[2].vector.z])
+    assert np.allclose(got, 2.0 * deflection(DESIGN, R2, [4.0, 0.0, 1.0], MATERIAL), rtol=1e-12, atol=0.0)
+
+
+def test_node_singular_pose_refused_before_any_solve(node_rig):
+    rig = node_rig
+    msg, _ = orientation(rotation_zyz(0.0, math.pi / 2, 0.0))  # E at the base vertex v1
+    send(rig, rig.orient, msg, "orientations_received")
+    send(rig, rig.wrench, wrench(1.0), "wrenches_received")
+    assert rig.node.diagnostics.rejections["singular"] == 1
+    assert not rig.node._fem.busy and rig.node.diagnostics.counters["fem_solves"] == 0
