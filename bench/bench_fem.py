@@ -26,6 +26,42 @@ def _mean_time(fn, reps: int) -> float:
     return (time.perf_counter() - t0) / reps
 
 
+def _node_level(design, R, M, mat, n: int, reps: int) -> None:
+    """stiffness_node ``model: fem`` per message: the worker round trip (submit, solve in the worker
+    thread, wake-up, take) beside a direct ``solve_fem`` in the calling thread, measured alternately."""
+    import threading
+
+    from sst_stiffness.fem import FEMOptions, solve_fem
+    from sst_stiffness.nodes.fem_worker import FEMJob, FEMWorker
+
+    done = threading.Semaphore(0)
+    worker = FEMWorker(done.release)
+    job = FEMJob(design=design, material=mat, n_elements=n, q=(0.0, 0.0, 0.0, 1.0), R=R.tolist(),
+                 torque=tuple(float(x) for x in M), stiffness=[], closed_form=(0.0, 0.0, 0.0), stamp=None,
+                 base_frame="")
+
+    def round_trip() -> None:
+        worker.submit(job)
+        done.acquire()
+        worker.take()
+
+    opt = FEMOptions(n_elements=n)
+    try:
+        t_rt = t_direct = 0.0
+        round_trip()  # warm-up
+        for _ in range(reps):
+            t0 = time.perf_counter()
+            round_trip()
+            t1 = time.perf_counter()
+            solve_fem(design, R, M, mat, opt)
+            t_rt, t_direct = t_rt + (t1 - t0), t_direct + (time.perf_counter() - t1)
+    finally:
+        worker.stop()
+    t_rt, t_direct = t_rt / reps, t_direct / reps
+    print(f"stiffness_node model fem, {n}/branch: worker round trip {1e3 * t_rt:.2f} ms vs direct solve "
+          f"{1e3 * t_direct:.2f} ms (hand-off {1e3 * (t_rt - t_direct):+.2f} ms; ratio {t_rt / t_direct:.2f})")
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="tiny sizes for CI")
@@ -61,6 +97,7 @@ def main(argv: list[str] | None = None) -> int:
         res = solve_fem(design, R, M, mat, opt)
         t_fe = _mean_time(lambda opt=opt: solve_fem(design, R, M, mat, opt), reps_fe)
         print(f" {n:8d} | {res.n_nodes:5d} | {1e3 * t_fe:13.2f} | {t_fe / t_cf:27.0f} | {t_fe / t_batch:26.0f}")
+    _node_level(design, R, M, mat, n=8 if args.quick else 32, reps=reps_fe)
     sys.stdout.flush()
     return 0
 
