@@ -463,6 +463,10 @@ def main(args: Sequence[str] | None = None) -> int:
     names = ns.only or list(SCENARIOS)
     domain = ns.domain_id if ns.domain_id is not None else random.SystemRandom().randrange(150, 200)
     ns.out.mkdir(parents=True, exist_ok=True)
+    import rclpy.logging
+
+    # the recorder's per-topic "recording ..." lines would bury the progress bars; warnings still show
+    rclpy.logging.set_logger_level("sst_record", rclpy.logging.LoggingSeverity.WARN)
     try:
         for name in names:
             target = ns.out / name
