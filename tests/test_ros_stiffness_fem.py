@@ -217,3 +217,56 @@ def test_bringup_refuses_model_fem_with_a_clear_message():
     with pytest.raises(BringupError, match="stiffness_node.*in-process"):
         bringup.start()
     assert time.monotonic() - t0 < 10.0
+
+
+def test_streaming_orientation_solves_back_to_back_and_sigint_mid_solve_exits_cleanly():
+    """publish_on_orientation with a 1 kHz-ish orientation stream: solves back to back on the latest
+    data, the rest skipped and counted; SIGINT (almost surely during a solve) ends the process cleanly."""
+    ns, name = f"fem_stream_{os.getpid()}", unique_name("stiffness_fem_stream")
+    cmd = [str(BIN / "stiffness_node"), "--ros-args", "--params-file", str(PARAMS), "-r", f"__ns:=/{ns}",
+           "-r", f"__node:={name}", "-p", "model:=fem", "-p", "fem.n_elements:=1024"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=os.environ.copy())
+    try:
+        with RosHarness() as h:
+            rig = type("Rig", (), {})()
+            rig.h, rig.name = h, name
+            rig.defl = h.collect(Vector3Stamped, f"/{ns}/deflection")
+            rig.diags = h.collect(DiagnosticArray, "/diagnostics")
+            orient = h.probe.create_publisher(QuaternionStamped, f"/{ns}/measured_orientation",
+                                              qos.profile(topics.MEASURED_ORIENTATION))
+            wrench = h.probe.create_publisher(WrenchStamped, f"/{ns}/wrench", qos.profile(topics.WRENCH))
+            assert h.wait_for_subscribers(wrench, timeout=20.0) and h.wait_for_subscribers(orient, timeout=5.0)
+            rig.orient = orient
+            set_orientation(rig, rotation_zyz(0.7, 0.9, 0.1))
+            wrench.publish(wrench_msg([1.0, 2.0, 3.0]))
+            assert h.spin_until(lambda: len(rig.defl) >= 1, 10.0)
+            t_end = time.monotonic() + 1.5
+            k = 0
+            while time.monotonic() < t_end:
+                R = rotation_zyz(0.7 + 1e-3 * (k % 100), 0.9, 0.1)
+                q = matrix_to_quaternion(R)
+                msg = QuaternionStamped()
+                msg.header.frame_id = "sst_base"
+                msg.header.stamp.nanosec = k
+                msg.quaternion.x, msg.quaternion.y, msg.quaternion.z, msg.quaternion.w = (float(x) for x in q)
+                orient.publish(msg)
+                k += 1
+                h.spin_for(0.002)
+            vals = last_status(rig)
+            assert int(vals["fem_solves"]) >= 2 and int(vals["orientations_skipped_while_solving"]) >= 10, vals
+            assert len(rig.defl) - int(vals["fem_solves"]) in (0, 1)  # one publication per solve (+1 since)
+            assert float(vals["fem_last_solve_s"]) > 0.02
+            orient.publish(msg)  # one more to start a solve right before the signal
+            h.spin_for(0.05)
+    finally:
+        t0 = time.monotonic()
+        proc.send_signal(signal.SIGINT)
+        try:
+            _, err = proc.communicate(timeout=10.0)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.communicate()
+            pytest.fail("stiffness_node (model fem) ignored SIGINT during a solve")
+    assert proc.returncode == 0, err
+    assert time.monotonic() - t0 < 3.0
+    assert "Traceback" not in err
