@@ -191,3 +191,43 @@ def test_ctrl_c_stops_regeneration_cleanly(tmp_path):
     assert b"interrupted" in err and b"Traceback" not in err
     assert sorted(p.name for p in out.iterdir()) == ["loaded_compensated"]
     assert [p.name for p in (out / "loaded_compensated").iterdir()] == ["sentinel"]
+
+
+def test_canonical_copy_depends_only_on_the_messages(tmp_path):
+    # the same messages recorded in another interleaving of topics, with other chunk boundaries and topic
+    # registration order, give the same canonical file byte for byte, holding exactly those messages
+    from geometry_msgs.msg import Vector3Stamped
+    from rclpy.serialization import serialize_message
+    from sst_bringup.bag_scenarios import canonical_copy
+    from sst_msgs_py.bag_writer import BagWriter
+
+    def msg(t_ns: int, x: float) -> bytes:
+        m = Vector3Stamped()
+        m.header.stamp.sec, m.header.stamp.nanosec = divmod(t_ns, 10**9)
+        m.vector.x = x
+        return serialize_message(m)
+
+    rng = np.random.default_rng(5)
+    items = [(topic, 10**9 + 10**7 * k, msg(10**9 + 10**7 * k, float(rng.normal())))
+             for k in range(300) for topic in ("/deflection", "/tracking_error")]
+    shuffled = list(items)
+    for k in range(0, len(shuffled) - 1, 2):  # swap the two topics of each instant
+        if rng.random() < 0.5:
+            shuffled[k], shuffled[k + 1] = shuffled[k + 1], shuffled[k]
+    for name, order, flush_every in (("a", items, 0), ("b", shuffled, 37)):
+        with BagWriter(tmp_path / name / "run", chunk_duration=0.3) as w:
+            topics_order = ["/tracking_error", "/deflection"] if name == "b" else ["/deflection", "/tracking_error"]
+            ch = {t: w.add_topic(t, "geometry_msgs/msg/Vector3Stamped") for t in topics_order}
+            for k, (topic, t, data) in enumerate(order):
+                w.write(ch[topic], data, t)
+                if flush_every and k % flush_every == 0:
+                    w.flush()
+        canonical_copy(tmp_path / name / "run", tmp_path / name / "canon" / "run", custom_data={"k": "v"})
+    a, b = tmp_path / "a" / "canon" / "run", tmp_path / "b" / "canon" / "run"
+    for f in ("metadata.yaml", "run_0.mcap"):
+        assert (a / f).read_bytes() == (b / f).read_bytes(), f
+    from mcap.reader import make_reader
+
+    with open(a / "run_0.mcap", "rb") as f:
+        got = sorted((c.topic, m.log_time, bytes(m.data)) for _s, c, m in make_reader(f).iter_messages())
+    assert got == sorted(items)
