@@ -9,8 +9,11 @@ returns what they publish (the regression tests compare it with the bag).
 
 Regeneration is byte-identical run to run:
 
-* every input is put on the simulated time line (``Bringup.call_at``), so the
-  nodes see the same messages at the same simulated times;
+* every input is put on the simulated time line (``Bringup.call_at``), and before
+  and after each input the loop waits until every message published in the
+  process has been handled by every subscription on its topic (:class:`Delivery`),
+  so the nodes see the same messages at the same simulated times whatever the
+  DDS latencies;
 * the recorder logs stamped messages at their header stamp (``use_header_stamp``)
   and unstamped ones (targets, ``target_status``) at their receive time, which
   for an input and what it triggers is the tick before it is due (the loop
@@ -22,7 +25,7 @@ Regeneration is byte-identical run to run:
 
 Command line (``scripts/regenerate-bags``)::
 
-    python -m sst_bringup.bag_scenarios [--out bags] [--only NAME ...] [--no-progress]
+    python -m sst_bringup.bag_scenarios [--out bags] [--only NAME ...] [--no-progress] [--domain-id N]
 """
 
 from __future__ import annotations
