@@ -27,8 +27,8 @@ def _mean_time(fn, reps: int) -> float:
 
 
 def _node_level(design, R, M, mat, n: int, reps: int) -> None:
-    """stiffness_node ``model: fem`` per message: the worker round trip (submit, solve in the worker
-    thread, wake-up, take) beside a direct ``solve_fem`` in the calling thread, measured alternately."""
+    """stiffness_node ``model: fem`` per message: the worker round trip (submit, pipe to the solver
+    child process, solve there, reply, wake-up, take) beside a direct ``solve_fem`` here, alternately."""
     import threading
 
     from sst_stiffness.fem import FEMOptions, solve_fem

@@ -258,6 +258,8 @@ def test_streaming_orientation_solves_back_to_back_and_sigint_mid_solve_exits_cl
             assert float(vals["fem_last_solve_s"]) > 0.02
             orient.publish(msg)  # one more to start a solve right before the signal
             h.spin_for(0.05)
+            children = child_pids(proc.pid)
+            assert children, "the FE solver runs in a child process of the node"
     finally:
         t0 = time.monotonic()
         proc.send_signal(signal.SIGINT)
@@ -270,3 +272,13 @@ def test_streaming_orientation_solves_back_to_back_and_sigint_mid_solve_exits_cl
     assert proc.returncode == 0, err
     assert time.monotonic() - t0 < 3.0
     assert "Traceback" not in err
+    time.sleep(0.2)
+    assert not [c for c in children if Path(f"/proc/{c}").exists() and "zombie" not in
+                Path(f"/proc/{c}/status").read_text().lower()], "FE solver process left behind"
+
+
+def child_pids(pid: int) -> list[int]:
+    out: list[int] = []
+    for f in Path(f"/proc/{pid}/task").glob("*/children"):
+        out += [int(x) for x in f.read_text().split()]
+    return out

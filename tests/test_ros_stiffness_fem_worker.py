@@ -5,7 +5,10 @@ in all but name); the solve is replaced by slow or failing stand-ins where the t
 over timing, and is the real OpenSees solve otherwise.
 """
 
+import dataclasses
 import math
+import os
+import signal
 import threading
 import time
 
@@ -17,10 +20,10 @@ from sst_kinematics.rotations import matrix_to_quaternion, quaternion_to_matrix,
 from sst_msgs_py.ros_testing import RosHarness, unique_name
 from sst_stiffness.fem import FEMSolveError, fem_available, fem_deflection
 from sst_stiffness.nodes import fem_worker
-from sst_stiffness.nodes.fem_worker import FEMJob, FEMWorker
+from sst_stiffness.nodes.fem_worker import FEMJob, FEMProcessError, FEMWorker
 
 from sst_kinematics import SSTDesign
-from sst_stiffness import Material, deflection
+from sst_stiffness import Material, SingularConfigurationError, deflection
 
 pytestmark = pytest.mark.ros
 
@@ -69,18 +72,61 @@ def test_worker_runs_one_job_at_a_time_and_survives_errors():
     assert not w.submit(job(3))
 
 
+def run(w, done, j, timeout=20.0):
+    assert w.submit(j) and done.acquire(timeout=timeout)
+    return w.take()
+
+
 @pytest.mark.skipif(not fem_available(), reason="openseespy unavailable")
-def test_worker_solve_is_the_fe_library():
+def test_worker_process_solves_the_fe_library_without_holding_the_gil_and_recovers_from_a_crash():
     done = threading.Semaphore(0)
     w = FEMWorker(done.release)
     try:
         j = job(3)
-        assert w.submit(j) and done.acquire(timeout=10.0)
-        got = np.array(w.take().deflection)
+        got = np.array(run(w, done, j).deflection)
         want = fem_deflection(DESIGN, np.array(j.R), np.array(j.torque), MATERIAL, n_elements=8)
         assert np.linalg.norm(got - want) <= 1e-9 * np.linalg.norm(want)
+        # the executor thread stays responsive: openseespy holds the GIL through most of a solve in
+        # this process (measured here side by side), not when the solve runs in the child
+        big = dataclasses.replace(j, n_elements=1024)
+        ticks, stop = [], threading.Event()
+
+        def tick():
+            while not stop.is_set():
+                ticks.append(time.perf_counter())
+                time.sleep(0.001)
+
+        def max_gap(fn):
+            ticks.clear()
+            stop.clear()
+            t = threading.Thread(target=tick)
+            t.start()
+            t0 = time.perf_counter()
+            fn()
+            elapsed = time.perf_counter() - t0
+            stop.set()
+            t.join()
+            return max(np.diff(ticks)), elapsed
+
+        gap_child, t_child = max_gap(lambda: run(w, done, big))
+        gap_here, t_here = max_gap(lambda: fem_deflection(DESIGN, np.array(j.R), np.array(j.torque), MATERIAL,
+                                                          n_elements=1024))
+        assert gap_child < 0.25 * t_child, (gap_child, t_child, gap_here, t_here)
+        assert gap_child < gap_here
+        # errors come back with their type; a killed child is reported, then restarted
+        singular = dataclasses.replace(j, R=rotation_zyz(0.0, math.pi / 2, 0.0).tolist())
+        assert isinstance(run(w, done, singular).error, SingularConfigurationError)
+        pid = w.process.pid
+        os.kill(pid, signal.SIGKILL)
+        out = run(w, done, j)
+        assert isinstance(out.error, FEMProcessError) and "died" in str(out.error)
+        out = run(w, done, j)
+        assert out.error is None and np.linalg.norm(np.array(out.deflection) - want) <= 1e-9 * np.linalg.norm(want)
+        assert w.process.pid != pid
+        child = w.process._proc
     finally:
-        w.stop()
+        assert w.stop(timeout=10.0)
+    assert child.poll() is not None and w.process.pid is None
 
 
 @pytest.fixture
@@ -97,7 +143,19 @@ def node_rig(monkeypatch):
     from sst_stiffness.nodes import stiffness_node
     from sst_stiffness.nodes.stiffness_node import StiffnessNode
 
-    monkeypatch.setattr(fem_worker, "solve_job", slow)
+    class SlowSolver:  # in place of the FE child process
+        pid = None
+
+        def start(self):
+            pass
+
+        def close(self, timeout=2.0):
+            pass
+
+        def solve(self, j):
+            return slow(j)
+
+    monkeypatch.setattr(fem_worker, "FEMProcess", SlowSolver)
     monkeypatch.setattr(stiffness_node, "model_check", lambda allow: (lambda values: None))  # no openseespy needed
 
     with RosHarness() as h:

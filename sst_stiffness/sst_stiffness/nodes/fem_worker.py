@@ -1,12 +1,20 @@
-"""``model: fem`` of the stiffness node: the OpenSees FE solve in a worker thread, one at a time.
+"""``model: fem`` of the stiffness node: the OpenSees FE solve off the executor, one at a time.
 
 The executor callback never solves: it hands the latest wrench torque and orientation to
-:class:`FEMWorker` (:meth:`FEMWorker.submit`) and returns. The worker thread runs one
+:class:`FEMWorker` (:meth:`FEMWorker.submit`) and returns. The worker thread sends the job to
+:class:`FEMProcess`, a child process (:mod:`.fem_solver_process`) that runs one
 :func:`sst_stiffness.fem.solve_fem` (the frame model of section 7 of Enferadi & Akbarzadeh,
-"Accuracy and stiffness analysis of a 3-RRP spherical parallel manipulator"; see docs/fem.md),
-stores the outcome and calls ``on_done`` (the node triggers a guard condition there, so the
-outcome is taken and published back in the executor thread). While a job is pending, solving or
-not yet taken, :meth:`FEMWorker.submit` refuses new ones: the node drops and counts them.
+"Accuracy and stiffness analysis of a 3-RRP spherical parallel manipulator"; see docs/fem.md), waits for the answer, stores the outcome and
+calls ``on_done`` (the node triggers a guard condition there, so the outcome is taken and
+published back in the executor thread). While a job is pending, solving or not yet taken,
+:meth:`FEMWorker.submit` refuses new ones: the node drops and counts them.
+
+Why a child process and not just a thread: openseespy holds the GIL through most of a solve
+(a ticking Python thread stalls for up to ~60 % of it), so an in-process solve would stall the
+executor anyway. The child has its own interpreter and its own OpenSees globals; the worker
+thread waits on a pipe, which releases the GIL. The child ignores SIGINT (Ctrl-C reaches the
+whole process group; the node stops it), exits when the pipe closes (also if the node is
+killed), and is restarted on the next job if it dies (that job is reported as failed).
 
 ``fem`` is allowed only where :func:`model_check` is built with ``allow_fem=True``: the
 ``stiffness_node`` console script (the node in its own process). The in-process bringup never
@@ -16,18 +24,23 @@ model per process), so there ``model: fem`` is refused with the reason.
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 import threading
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from multiprocessing.connection import Connection
+from pathlib import Path
 from typing import Any
 
-import numpy as np
 from sst_msgs_py.node_support import ParamSpec
 
 from sst_kinematics import SSTDesign
 
 from ..material import Material
+from .fem_solver_process import fe_rotation
 from .stiffness_model import Quat, Rows, Vec3
 
 MODELS = ("castigliano", "fem")
@@ -103,16 +116,100 @@ class FEMOutcome:
 
 
 def solve_job(job: FEMJob) -> Vec3:
-    """Rotation of E (rad, base frame) of one FE solve (``solve_fem`` defaults: Timoshenko, shear on).
+    """:func:`~.fem_solver_process.fe_rotation` of a job, in the calling process (rad, base frame)."""
+    return fe_rotation((job.design, job.material, job.n_elements, job.R, job.torque))
 
-    Raises:
-        the errors of :func:`sst_stiffness.fem.solve_fem` (``FEMBusyError`` if the session is busy).
+
+class FEMProcessError(RuntimeError):
+    """The FE solver process died or could not be started (it is restarted on the next job)."""
+
+
+class FEMProcess:
+    """OpenSees in a child process (:mod:`.fem_solver_process`): :meth:`solve` sends a job, waits.
+
+    Not thread-safe: one caller (the :class:`FEMWorker` thread).
     """
-    from ..fem import FEMOptions, solve_fem
 
-    res = solve_fem(job.design, np.array(job.R, dtype=float), np.array(job.torque, dtype=float), job.material,
-                    FEMOptions(n_elements=int(job.n_elements)), blocking=False)
-    return (float(res.rotation[0]), float(res.rotation[1]), float(res.rotation[2]))
+    def __init__(self) -> None:
+        self._proc: subprocess.Popen | None = None
+        self._send: Connection | None = None
+        self._recv: Connection | None = None
+
+    @property
+    def pid(self) -> int | None:
+        """Process id of the child, None when none is running."""
+        return None if self._proc is None else self._proc.pid
+
+    def start(self) -> None:
+        """Start the child if none is running (it imports openseespy: about a second)."""
+        if self._proc is not None and self._proc.poll() is None:
+            return
+        self._discard()
+        req_r, req_w = os.pipe()
+        rep_r, rep_w = os.pipe()
+        env = dict(os.environ)
+        root = str(Path(__file__).resolve().parents[2])  # the directory holding the sst_stiffness package
+        env["PYTHONPATH"] = os.pathsep.join(x for x in (root, env.get("PYTHONPATH", "")) if x)
+        try:
+            proc = subprocess.Popen([sys.executable, "-m", "sst_stiffness.nodes.fem_solver_process", str(req_r),
+                                     str(rep_w)], pass_fds=(req_r, rep_w), stdin=subprocess.DEVNULL, env=env)
+        except OSError as exc:
+            os.close(req_w)
+            os.close(rep_r)
+            raise FEMProcessError(f"cannot start the FE solver process: {exc}") from exc
+        finally:
+            os.close(req_r)
+            os.close(rep_w)
+        self._proc = proc
+        self._send, self._recv = Connection(req_w, readable=False), Connection(rep_r, writable=False)
+
+    def solve(self, job: FEMJob) -> Vec3:
+        """Rotation of E (rad) for ``job``, solved in the child.
+
+        Raises:
+            the child's exception (e.g. ``SingularConfigurationError``, ``FEMSolveError``), or
+            FEMProcessError if the child died (it is restarted on the next call).
+        """
+        self.start()
+        try:
+            self._send.send((job.design, job.material, job.n_elements, job.R, job.torque))
+            ok, value = self._recv.recv()
+        except (EOFError, OSError) as exc:
+            code = self._proc.poll() if self._proc is not None else None
+            self._discard()
+            raise FEMProcessError(f"the FE solver process died (exit status {code}); it is restarted on the "
+                                  "next solve") from exc
+        if ok:
+            return value
+        raise value
+
+    def close(self, timeout: float = 2.0) -> None:
+        """Ask the child to exit; terminate it after ``timeout`` s."""
+        if self._proc is None:
+            return
+        try:
+            self._send.send(None)
+        except (OSError, ValueError):
+            pass
+        try:
+            self._proc.wait(timeout)
+        except subprocess.TimeoutExpired:
+            pass
+        self._discard()
+
+    def _discard(self) -> None:
+        for conn in (self._send, self._recv):
+            if conn is not None:
+                conn.close()
+        proc = self._proc
+        if proc is not None and proc.poll() is None:
+            proc.terminate()
+            try:
+                proc.wait(1.0)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait(1.0)
+        self._proc, self._send, self._recv = None, None, None
 
 
 class FEMWorker:
@@ -120,12 +217,14 @@ class FEMWorker:
 
     Args:
         on_done: called in the worker thread after each job (e.g. ``GuardCondition.trigger``).
-        solve: the solve function (job -> rotation); None: :func:`solve_job`.
+        solve: the solve function (job -> rotation), run in the worker thread; None: a
+            :class:`FEMProcess` (started at once, so the first job does not wait for it).
     """
 
     def __init__(self, on_done: Callable[[], None], solve: Callable[[FEMJob], Vec3] | None = None) -> None:
         self._on_done = on_done
-        self._solve = solve if solve is not None else solve_job
+        self._process = FEMProcess() if solve is None else None
+        self._solve = solve if solve is not None else self._process.solve
         self._cv = threading.Condition()
         self._job: FEMJob | None = None
         self._outcome: FEMOutcome | None = None
@@ -166,7 +265,24 @@ class FEMWorker:
             self._thread.join(timeout)
         return not self._thread.is_alive()
 
+    @property
+    def process(self) -> FEMProcess | None:
+        """The solver process (None with a custom ``solve``)."""
+        return self._process
+
     def _run(self) -> None:
+        if self._process is not None:
+            try:
+                self._process.start()
+            except FEMProcessError:
+                pass  # reported with the first job, which retries
+        try:
+            self._loop()
+        finally:
+            if self._process is not None:
+                self._process.close()
+
+    def _loop(self) -> None:
         while True:
             with self._cv:
                 while self._job is None and not self._stop:

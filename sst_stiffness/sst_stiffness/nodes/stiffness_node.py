@@ -16,8 +16,8 @@ stamped with the triggering message's stamp. ``/diagnostics`` carries the KSI
 ``too_large``, ``unknown_frame``, ``wrong_frame``, ``not_normalised``,
 ``zero_quaternion``, ``no_orientation``, ``singular``). Parameters: the design
 (``design.*``), the material (``material.*``), the wrench ones and ``model``:
-``castigliano`` (default) or ``fem``, the OpenSees frame model solved in a worker thread one
-at a time (:mod:`.fem_worker`; wrenches arriving meanwhile are dropped and counted as
+``castigliano`` (default) or ``fem``, the OpenSees frame model solved off the executor, one
+at a time, in a child process (:mod:`.fem_worker`; wrenches arriving meanwhile are dropped and counted as
 ``dropped_while_solving``; allowed only in the node's own process, ``allow_fem``). See
 docs/bringup.md.
 SST only: started with ``mechanism: rrr`` it logs an error and refuses to start (exit status 2).
