@@ -234,3 +234,44 @@ def test_node_singular_pose_refused_before_any_solve(node_rig):
     send(rig, rig.wrench, wrench(1.0), "wrenches_received")
     assert rig.node.diagnostics.rejections["singular"] == 1
     assert not rig.node._fem.busy and rig.node.diagnostics.counters["fem_solves"] == 0
+
+
+def test_switch_to_fem_at_run_time_starts_the_worker(monkeypatch):
+    from sst_stiffness.nodes import stiffness_node
+    from sst_stiffness.nodes.stiffness_node import StiffnessNode
+
+    class Doubling:
+        pid = None
+
+        def start(self):
+            pass
+
+        def close(self, timeout=2.0):
+            pass
+
+        def solve(self, j):
+            return tuple(2.0 * x for x in j.closed_form)
+
+    monkeypatch.setattr(fem_worker, "FEMProcess", Doubling)
+    monkeypatch.setattr(stiffness_node, "model_check", lambda allow: (lambda values: None))
+    with RosHarness() as h:
+        node = h.add(StiffnessNode(unique_name("stiffness_switch"), allow_fem=True, context=h.context))
+        rig = type("Rig", (), {})()
+        rig.h, rig.node = h, node
+        rig.defl = h.collect(Vector3Stamped, "deflection")
+        rig.orient = h.publisher(QuaternionStamped, "measured_orientation")
+        rig.wrench = h.publisher(WrenchStamped, "wrench")
+        assert h.wait_for_subscribers(rig.orient) and h.wait_for_subscribers(rig.wrench)
+        assert node._fem is None and node.get_parameter("model").value == "castigliano"
+        msg, R = orientation(rotation_zyz(0.8, 1.0, 0.1))
+        send(rig, rig.orient, msg, "orientations_received")
+        send(rig, rig.wrench, wrench(1.0), "wrenches_received")
+        assert h.spin_until(lambda: len(rig.defl) == 1, 3.0)
+        closed = deflection(DESIGN, R, [1.0, 0.0, 1.0], MATERIAL)
+        assert np.allclose([rig.defl[0].vector.x, rig.defl[0].vector.y, rig.defl[0].vector.z], closed, rtol=1e-12)
+        assert node.set_parameters([Parameter("model", value="fem")])[0].successful
+        assert node._fem is not None
+        send(rig, rig.wrench, wrench(1.0), "wrenches_received")
+        assert h.spin_until(lambda: len(rig.defl) == 2, 3.0)
+        got = [rig.defl[1].vector.x, rig.defl[1].vector.y, rig.defl[1].vector.z]
+        assert np.allclose(got, 2.0 * closed, rtol=1e-12)
