@@ -160,7 +160,27 @@ def counter(load: Load, node: str, key: str) -> int:
         return int(load.counters.get(node, {}).get(key, 0))
 
 
-def run(rate: float, duration: float, warmup: float, progress: bool = True) -> dict:
+LAYOUTS = ("bringup", "recorder-apart", "processes")
+"""bringup: every node and the recorder in one sst_bringup process; recorder-apart: sst_bringup without
+the recorder plus an sst_record process; processes: one process per node (the launch file's layout)."""
+
+
+def start_suite(layout: str, params: Path, bag: Path) -> list[subprocess.Popen]:
+    def popen(cmd: list[str]) -> subprocess.Popen:
+        return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=os.environ.copy())
+
+    record = [str(BIN / "sst_record"), "-o", str(bag), "--ros-args", "-r", f"__ns:=/{NS}"]
+    if layout == "processes":
+        nodes = ("ik_node", "motor_driver_node", "fk_node", "stiffness_node")
+        return [popen([str(BIN / n), "--ros-args", "--params-file", str(params), "-r", f"__ns:=/{NS}"]) for n in nodes] \
+            + [popen(record)]
+    bringup = [str(BIN / "sst_bringup"), "--params-file", str(params), "--namespace", NS, "--without", "viz_node"]
+    if layout == "recorder-apart":
+        return [popen([*bringup, "--no-record"]), popen(record)]
+    return [popen([*bringup, "--bag-dir", str(bag)])]
+
+
+def run(rate: float, duration: float, warmup: float, progress: bool = True, layout: str = "bringup") -> dict:
     import psutil
     from sst_msgs_py.bag_reader import BagReader
     from tqdm import tqdm
@@ -169,20 +189,31 @@ def run(rate: float, duration: float, warmup: float, progress: bool = True) -> d
 
     tmp = Path(tempfile.mkdtemp(prefix="sst_soak_"))
     bag = tmp / "bag"
-    proc = subprocess.Popen([str(BIN / "sst_bringup"), "--params-file", str(params_file(tmp)), "--bag-dir", str(bag),
-                             "--namespace", NS, "--without", "viz_node"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=os.environ.copy())
-    ps = psutil.Process(proc.pid)
+    suite = start_suite(layout, params_file(tmp), bag)
+    procs = [psutil.Process(p.pid) for p in suite]
+
+    def cpu() -> float:
+        return sum(c.user + c.system for c in (p.cpu_times() for p in procs))
+
+    def rss() -> int:
+        return sum(p.memory_info().rss for p in procs)
+
     load = Load()
-    result: dict = {"rate_hz": rate, "duration_s": duration, "warmup_s": warmup, "interrupted": False}
+    result: dict = {"rate_hz": rate, "duration_s": duration, "warmup_s": warmup, "interrupted": False,
+                    "layout": layout}
     qs = [matrix_to_quaternion(rotation_zyz(0.7 + 0.2 * math.sin(2 * math.pi * k / 500.0), 0.8, 0.05))
           for k in range(1000)]
     sent = 0
     try:
         end = time.monotonic() + 30.0
         while load.target.get_subscription_count() < 3 or load.wrench.get_subscription_count() < 2:
-            if proc.poll() is not None or time.monotonic() > end:
-                raise RuntimeError(f"sst_bringup did not come up: {proc.communicate()[1][-2000:]}")
+            dead = [p for p in suite if p.poll() is not None]
+            if dead or time.monotonic() > end:
+                for p in suite:
+                    if p.poll() is None:
+                        p.kill()
+                err = (dead or suite)[0].communicate()[1][-2000:]
+                raise RuntimeError(f"the suite ({layout}) did not come up: {err}")
             time.sleep(0.05)
         time.sleep(1.5)  # the recorder's discovery and the other side of every match
         load.set_dropout(False)
@@ -206,9 +237,8 @@ def run(rate: float, duration: float, warmup: float, progress: bool = True) -> d
                 sent += 1
                 if k == n_warm:
                     t_meas = time.perf_counter()
-                    c = ps.cpu_times()
-                    cpu0 = c.user + c.system
-                    rss_warm = ps.memory_info().rss
+                    cpu0 = cpu()
+                    rss_warm = rss()
                     with load.lock:
                         lat_start = len(load.lat)
                 if k % 200 == 0:
@@ -219,10 +249,9 @@ def run(rate: float, duration: float, warmup: float, progress: bool = True) -> d
         bar.close()
         t_end = time.perf_counter()
         if cpu0 is not None:
-            c = ps.cpu_times()
-            result["cpu_core_fraction"] = (c.user + c.system - cpu0) / (t_end - t_meas)
+            result["cpu_core_fraction"] = (cpu() - cpu0) / (t_end - t_meas)
             result["rss_after_warmup_mb"] = rss_warm / 2**20
-            result["rss_end_mb"] = ps.memory_info().rss / 2**20
+            result["rss_end_mb"] = rss() / 2**20
         result["achieved_rate_hz"] = sent / (t_end - t0)
         end = time.monotonic() + 15.0
         while load.statuses < sent and time.monotonic() < end:
@@ -243,14 +272,16 @@ def run(rate: float, duration: float, warmup: float, progress: bool = True) -> d
             received = {"target_status": load.statuses, "actuator_commands": load.commands}
     finally:
         load.close()
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGINT)
-        try:
-            _, err = proc.communicate(timeout=20)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            _, err = proc.communicate()
-        result["bringup_exit"] = proc.returncode
+        for p in suite:
+            if p.poll() is None:
+                p.send_signal(signal.SIGINT)
+        for p in suite:
+            try:
+                p.communicate(timeout=20)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.communicate()
+        result["exit_status"] = [p.returncode for p in suite]
     reader = BagReader(bag)
     in_bag = {name: reader.topics[f"/{NS}/{name}"].message_count if f"/{NS}/{name}" in reader.topics else 0
               for name in RELIABLE}
@@ -271,7 +302,8 @@ def run(rate: float, duration: float, warmup: float, progress: bool = True) -> d
 
 
 def render(r: dict) -> str:
-    lines = [f"soak: {r['rate_hz']:g} Hz targets + wrenches for {r['duration_s']:g} s (+{r['warmup_s']:g} s warm-up)"
+    lines = [f"soak ({r['layout']}): {r['rate_hz']:g} Hz targets + wrenches for {r['duration_s']:g} s "
+             f"(+{r['warmup_s']:g} s warm-up)"
              f"{' INTERRUPTED' if r['interrupted'] else ''}; achieved {r['achieved_rate_hz']:.1f} Hz",
              f"{'reliable topic':32s} {'published':>10s} {'received':>10s} {'in bag':>10s} {'lost':>6s}"]
     for name in RELIABLE:
@@ -285,9 +317,9 @@ def render(r: dict) -> str:
         L = r["latency_ms"]
         lines.append(f"latency target -> command: p50 {L['p50']:.3f} ms, p99 {L['p99']:.3f} ms, max {L['max']:.3f} ms")
     if "cpu_core_fraction" in r:
-        lines.append(f"bringup CPU: {r['cpu_core_fraction']:.2f} core; RSS after warm-up {r['rss_after_warmup_mb']:.1f} MB, "
+        lines.append(f"CPU of the suite: {r['cpu_core_fraction']:.2f} core; RSS after warm-up {r['rss_after_warmup_mb']:.1f} MB, "
                      f"at the end {r['rss_end_mb']:.1f} MB ({r['rss_end_mb'] - r['rss_after_warmup_mb']:+.1f} MB)")
-    lines.append(f"bag {r['bag_dir']} ({r['bag_mb']:.1f} MiB), bringup exit status {r['bringup_exit']}")
+    lines.append(f"bag {r['bag_dir']} ({r['bag_mb']:.1f} MiB), exit status {r['exit_status']}")
     return "\n".join(lines)
 
 
@@ -297,13 +329,16 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--duration", type=float, default=60.0, help="measured seconds (default 60)")
     p.add_argument("--warmup", type=float, default=5.0, help="seconds before measuring (default 5)")
     p.add_argument("--json", type=Path, default=None, help="also write the results as JSON")
+    p.add_argument("--layout", choices=LAYOUTS, default="bringup",
+                   help="bringup (default): one sst_bringup process with the recorder; recorder-apart: the recorder "
+                        "as its own process; processes: one process per node")
     p.add_argument("--no-progress", action="store_true")
     ns = p.parse_args(argv)
     if not (0 < ns.rate <= 5000 and 0 < ns.duration <= 3600 and 0 <= ns.warmup <= 600):
         p.error("need 0 < rate <= 5000, 0 < duration <= 3600, 0 <= warmup <= 600")
     previous = signal.getsignal(signal.SIGINT)
     try:
-        r = run(ns.rate, ns.duration, ns.warmup, progress=not ns.no_progress)
+        r = run(ns.rate, ns.duration, ns.warmup, progress=not ns.no_progress, layout=ns.layout)
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
