@@ -39,8 +39,6 @@ def target_sequence(n: int) -> list[np.ndarray]:
             for k in range(n)]
 
 
-@pytest.mark.xfail(reason="ik_node subscribes target_orientation with KEEP_LAST 10: a busy executor drops "
-                   "targets (test_busy_consumer_loses_no_input); fix due after 20:50", strict=False)
 def test_whole_loop_at_200hz_loses_nothing_on_reliable_topics(tmp_path, record_property):
     bag = tmp_path / "load_bag"
     n = int(RATE_HZ * DURATION_S)
@@ -165,12 +163,12 @@ BUSY_CASES = {
 }
 
 
-@pytest.mark.xfail(reason="the nodes subscribe their reliable inputs with the publishers' KEEP_LAST 10: a consumer "
-                          "busy for 0.2 s at 1 kHz keeps only the last 10 (a lost target never gets its "
-                          "target_status); fix due after 20:50", strict=True)
 @pytest.mark.parametrize("case", list(BUSY_CASES))
 def test_busy_consumer_loses_no_input(case):
-    """200 inputs at 1 kHz while the node's executor is busy (not spinning): every one is handled afterwards."""
+    """200 inputs at 1 kHz while the node's executor is busy (not spinning): every one is handled afterwards.
+
+    Regression test: with the contract's KEEP_LAST 10 as subscription depth only the last 10 survived
+    (DDS acknowledges a sample once it is queued); the nodes now use ``qos.input_profile``."""
     import importlib
 
     from sst_msgs_py.ros_testing import RosHarness, unique_name

@@ -93,9 +93,9 @@ class IKNode(Node):
         self._fwd_pub = None
         self._update_forward_publisher()
         self.create_subscription(Quaternion, topics.TARGET_ORIENTATION.name, self._on_target,
-                                 qos.profile(topics.TARGET_ORIENTATION))
+                                 qos.input_profile(topics.TARGET_ORIENTATION))
         self.create_subscription(QuaternionStamped, topics.TARGET_ORIENTATION_STAMPED.name, self._on_target_stamped,
-                                 qos.profile(topics.TARGET_ORIENTATION_STAMPED))
+                                 qos.input_profile(topics.TARGET_ORIENTATION_STAMPED))
         self._timer = None
         self._update_timer()
 

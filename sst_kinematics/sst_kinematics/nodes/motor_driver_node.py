@@ -125,7 +125,7 @@ class MotorDriverNode(Node):
 
         self._pub = self.create_publisher(JointState, topics.JOINT_STATES.name, qos.profile(topics.JOINT_STATES))
         self.create_subscription(JointState, topics.ACTUATOR_COMMANDS.name, self._on_command,
-                                 qos.profile(topics.ACTUATOR_COMMANDS))
+                                 qos.input_profile(topics.ACTUATOR_COMMANDS))
         self._timer = None
         if self._sim_time:
             self.create_subscription(Clock, topics.CLOCK.name, self._on_clock, qos.profile(topics.CLOCK))

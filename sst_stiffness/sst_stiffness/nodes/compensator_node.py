@@ -79,9 +79,9 @@ class CompensatorNode(Node):
         self._status_pub = self.create_publisher(DiagnosticStatus, topics.TARGET_STATUS.name,
                                                  qos.profile(topics.TARGET_STATUS))
         self.create_subscription(Quaternion, topics.TARGET_ORIENTATION.name, self._on_target,
-                                 qos.profile(topics.TARGET_ORIENTATION))
+                                 qos.input_profile(topics.TARGET_ORIENTATION))
         self.create_subscription(QuaternionStamped, topics.TARGET_ORIENTATION_STAMPED.name, self._on_target_stamped,
-                                 qos.profile(topics.TARGET_ORIENTATION_STAMPED))
+                                 qos.input_profile(topics.TARGET_ORIENTATION_STAMPED))
         self.create_subscription(WrenchStamped, topics.WRENCH.name, self._on_wrench, qos.profile(topics.WRENCH))
 
     def _rebuild(self) -> None:
