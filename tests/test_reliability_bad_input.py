@@ -132,7 +132,8 @@ def test_burst_of_targets_the_device_cannot_take(rig):
              (plain, q_msg(unreachable * 1.0005))]  # slightly off unit: normalised, then still unreachable
     burst(h, lambda it: it[0].publish(it[1]), items)
     rej = ik.diagnostics.rejections
-    received = sum(rej.values())  # (targets_received misses wrong-frame ones: see the xfail below)
+    received = sum(rej.values())
+    assert ik.diagnostics.counters["targets_received"] == received
     assert received > 0 and cmds == []
     assert {"unreachable", "low_kci", "wrong_frame"} <= set(rej)
     # a target_status per handled target; at 10^4 messages/s some statuses can be lost at their
@@ -147,9 +148,6 @@ def test_burst_of_targets_the_device_cannot_take(rig):
     assert np.max(np.abs(np.array(cmds[0].position) - inverse_kinematics(DESIGN, GOOD_R).gamma)) < 1e-12
 
 
-@pytest.mark.xfail(reason="ik_node and compensator_node count targets_received after the stamped target's frame "
-                          "check, so wrong-frame targets are rejected but not counted as received; fix due after "
-                          "20:50", strict=True)
 @pytest.mark.parametrize("node", ["ik", "comp"])
 def test_wrong_frame_targets_are_counted_as_received(rig, node):
     h, nodes = rig

@@ -147,6 +147,7 @@ class IKNode(Node):
     def _on_target_stamped(self, msg: QuaternionStamped) -> None:
         base = self.params["base_frame"]
         if msg.header.frame_id != base:
+            self.diagnostics.counters["targets_received"] += 1
             self._reject("wrong_frame", f"target frame_id {msg.header.frame_id!r} is not the base frame {base!r}")
             return
         self._handle(msg.quaternion, msg.header.stamp)
