@@ -68,8 +68,6 @@ def test_invalid_params_file_exits_2_naming_the_parameter(results, case):
     assert "Traceback" not in err, err
 
 
-@pytest.mark.xfail(reason="node_support.run_node adds the int-for-double hint to any DOUBLE type error; "
-                          "fix due after 20:50", strict=True)
 def test_a_string_for_a_double_is_not_told_to_add_a_decimal_point(results):
     _, err = results["compensator string for a double"]
     assert "'STRING'" in err and "decimal point" not in err, err

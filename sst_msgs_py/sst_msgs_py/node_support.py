@@ -348,7 +348,8 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None, spin_pe
     except (InvalidParameterValueException, InvalidParameterTypeException, ValueError) as exc:
         if node is not None:
             raise
-        hint = " (write doubles with a decimal point, e.g. 1.0)" if "expecting type 'DOUBLE'" in str(exc) else ""
+        hint = " (write doubles with a decimal point, e.g. 1.0)" if ("of type 'INTEGER" in str(exc)
+                                                                 and "expecting type 'DOUBLE" in str(exc)) else ""
         print(f"error: invalid parameters: {exc}{hint}", file=sys.stderr)
         status = 2
     finally:
