@@ -212,9 +212,6 @@ def test_reindex_drops_a_corrupted_chunk_and_keeps_the_rest(bags, tmp_path):
     assert "dropped 1 corrupted chunk" in fix.stdout
 
 
-@pytest.mark.xfail(reason="bag_reindex reports 'lost: unknown' without a recorder progress note although the "
-                          "bag's metadata.yaml / MCAP statistics hold the original counts; fix due after 20:50",
-                   strict=True)
 def test_reindex_reports_how_many_a_corrupted_chunk_lost(bags, tmp_path):
     fix, recovered = _recovered_after_corrupt_chunk(bags, tmp_path)
     assert f"lost {N - recovered} messages" in fix.stdout, fix.stdout

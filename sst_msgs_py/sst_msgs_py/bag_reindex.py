@@ -32,7 +32,9 @@ class ReindexReport:
     mcap_file: Path
     recovered: dict[str, int] = field(default_factory=dict)
     received: dict[str, int] | None = None
-    """Per-topic counts the recorder had received at its last progress note (None if unknown)."""
+    """Per-topic counts the recorder had received at its last progress note, else those of the bag's
+    readable metadata.yaml (``received_from``); None if unknown."""
+    received_from: str = "progress"
     dropped_chunks: int = 0
     truncated_bytes: int = 0
     orphaned: int = 0
@@ -60,6 +62,8 @@ class ReindexReport:
             lines.append(f"  {topic}: {n}{got}")
         if self.was_sound:
             lines.append("the file was complete: nothing lost (metadata.yaml rebuilt)")
+        elif self.lost is not None and self.received_from == "metadata":
+            lines.append(f"lost {self.lost} messages (counted in the bag's {METADATA_FILE}, in no readable chunk)")
         elif self.lost is not None:
             lines.append(f"lost {self.lost} messages (received by the recorder by its last progress note, <= 0.1 s "
                          "before it stopped, but not in any complete chunk; any received later are not counted)")
@@ -113,6 +117,9 @@ def reindex(path: str | os.PathLike[str], *, keep_damaged: bool = True, compress
             report.received = {str(k): int(v) for k, v in json.loads(progress.read_text())["received"].items()}
         except (ValueError, KeyError, TypeError):
             report.received = None
+    if report.received is None:
+        report.received = _metadata_counts(bag_dir)
+        report.received_from = "metadata"
 
     messages.sort(key=lambda m: m[1])
     dst_name = storage_file_name(bag_dir) if src.parent == bag_dir else src.name
@@ -167,6 +174,15 @@ def reindex(path: str | os.PathLike[str], *, keep_damaged: bool = True, compress
     report.mcap_file = dst
     report.recovered = {t.name: t.message_count for t in topics}
     return report
+
+
+def _metadata_counts(bag_dir: Path) -> dict[str, int] | None:
+    """Per-topic message counts of a readable metadata.yaml (a finished bag damaged later), else None."""
+    try:
+        doc = yaml.safe_load((bag_dir / METADATA_FILE).read_text())["rosbag2_bagfile_information"]
+        return {str(t["topic_metadata"]["name"]): int(t["message_count"]) for t in doc["topics_with_message_count"]}
+    except Exception:  # missing or unreadable metadata
+        return None
 
 
 def _old_custom_data(bag_dir: Path) -> dict[str, str] | None:
