@@ -17,11 +17,13 @@ closed, 1 with the reason otherwise (2 for a start-up error).
 from __future__ import annotations
 
 import argparse
+import os
+import random
 import signal
 import sys
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -153,7 +155,7 @@ class InProcessRunner:
 class ExternalRunner:
     """Runs the demo against nodes running elsewhere (wall time), from a node of its own."""
 
-    def __init__(self) -> None:
+    def __init__(self, domain_id: int | None = None) -> None:
         import rclpy
         from rclpy.experimental import EventsExecutor
 
@@ -161,7 +163,7 @@ class ExternalRunner:
 
         keep_discovery_local()
         self.context = rclpy.Context()
-        rclpy.init(context=self.context)
+        rclpy.init(context=self.context, domain_id=domain_id)
         self.node = Node("sst_demo", context=self.context)
         self.io = DemoIO(self.node)
         self.executor = EventsExecutor(context=self.context)
@@ -336,7 +338,30 @@ def build_parser() -> argparse.ArgumentParser:
                    help="s to wait for the first measured_orientation before giving up (default 20)")
     p.add_argument("--real-time-factor", type=float, default=0.0,
                    help="simulated s per wall s (default 0 = as fast as possible)")
+    p.add_argument("--domain-id", type=int, default=None,
+                   help="ROS domain of the demo's nodes (default: ROS_DOMAIN_ID if set, else a private "
+                   f"domain in {PRIVATE_DOMAINS.start}..{PRIVATE_DOMAINS.stop - 1}, so that another suite running "
+                   "on this host cannot cross-talk with the scripted run)")
     return p
+
+
+PRIVATE_DOMAINS = range(150, 200)
+"""Where the demo runs when no ROS_DOMAIN_ID is set (valid Fast DDS domains, clear of the default 0)."""
+
+
+def demo_domain(requested: int | None, environ: Mapping[str, str]) -> int:
+    """The demo's ROS domain: ``requested``, else ROS_DOMAIN_ID, else a random private one.
+
+    Raises:
+        ValueError: for a domain outside 0..232 (the range Fast DDS maps to UDP ports).
+    """
+    if requested is None and environ.get("ROS_DOMAIN_ID", "").strip():
+        requested = int(environ["ROS_DOMAIN_ID"])
+    if requested is None:
+        return random.choice(PRIVATE_DOMAINS)
+    if not 0 <= requested <= 232:
+        raise ValueError(f"ROS domain id must be in 0..232, got {requested}")
+    return requested
 
 
 def _default_bag_dir() -> Path | None:
@@ -350,6 +375,11 @@ def _default_bag_dir() -> Path | None:
 def main(args: Sequence[str] | None = None) -> int:
     """Console script ``sst_demo``: 0 if the loop closed, 1 if not, 2 if it could not start."""
     ns = build_parser().parse_args(args)
+    try:
+        domain = demo_domain(ns.domain_id, os.environ)
+    except ValueError as exc:
+        print(f"sst_demo: error: {exc}", file=sys.stderr)
+        return 2
     sequence = demo_sequence(quick=ns.quick)
     timing = DemoTiming.quick() if ns.quick else DemoTiming()
     wall0 = time.monotonic()
@@ -362,12 +392,14 @@ def main(args: Sequence[str] | None = None) -> int:
     try:
         if ns.external:
             print("sst_demo: driving external nodes (wall time)", flush=True)
-            runner = ExternalRunner()
+            runner = ExternalRunner(domain_id=ns.domain_id)  # external nodes: ROS_DOMAIN_ID unless given
             bag_dir = None
         else:
             bag_dir = (ns.bag_dir or _default_bag_dir()) if ns.record else None
+            print(f"sst_demo: ROS domain {domain} (ROS_DOMAIN_ID={domain} to watch it live)", flush=True)
             bringup = Bringup(ns.params_file, compensate=True, sim_time=True, record=bag_dir is not None,
-                              bag_dir=bag_dir, real_time_factor=ns.real_time_factor, start_paused=True)
+                              bag_dir=bag_dir, real_time_factor=ns.real_time_factor, start_paused=True,
+                              domain_id=domain)
             bringup.start()
             bringup.spin_in_thread()
             runner = InProcessRunner(bringup)
