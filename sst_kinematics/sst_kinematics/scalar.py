@@ -19,6 +19,7 @@ import math
 from collections.abc import Sequence
 from typing import NamedTuple
 
+from .codegen import linear_source
 from .conditioning import ASSEMBLY_TOL
 from .design import SSTDesign
 from .eigen3 import _PAIR_MIN
@@ -122,24 +123,8 @@ def _wrap(a: float) -> float:
 
 
 def _lin_src(coeffs: Sequence[float], names: Sequence[str]) -> str:
-    """Source of sum_k coeffs[k] * names[k], skipping exact zeros and unit factors (exact float reprs)."""
-    terms = []
-    for c, nm in zip(coeffs, names):
-        c = float(c)
-        if c == 0.0:
-            continue
-        if c == 1.0:
-            terms.append(f"+ {nm}")
-        elif c == -1.0:
-            terms.append(f"- {nm}")
-        elif c < 0.0:
-            terms.append(f"- {-c!r} * {nm}")
-        else:
-            terms.append(f"+ {c!r} * {nm}")
-    if not terms:
-        return "0.0"
-    src = " ".join(terms)
-    return src[2:] if src.startswith("+ ") else "-" + src[2:]
+    """Source of sum_k coeffs[k] * names[k] (see :func:`.codegen.linear_source`)."""
+    return linear_source(zip(coeffs, names))
 
 
 _QUAT_PROLOGUE = """

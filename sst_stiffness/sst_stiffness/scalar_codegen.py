@@ -12,32 +12,14 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
+from sst_kinematics.codegen import linear_source
+
 from .forces import SINGULAR_DET_TOL
 from .kernel import KernelConstants
 
 
 def _num(c: float) -> str:
     return repr(float(c))
-
-
-def _lin(terms: list[tuple[float, str]]) -> str:
-    """sum c * name, skipping zeros, folding +-1; '0.0' if empty."""
-    out = []
-    for c, name in terms:
-        if c == 0.0:
-            continue
-        if c == 1.0:
-            out.append(f"+ {name}")
-        elif c == -1.0:
-            out.append(f"- {name}")
-        elif c < 0:
-            out.append(f"- {_num(-c)} * {name}")
-        else:
-            out.append(f"+ {_num(c)} * {name}")
-    if not out:
-        return "0.0"
-    expr = " ".join(out)
-    return expr[2:] if expr.startswith("+ ") else "-" + expr[2:]
 
 
 def build_scalar_kernel(k: KernelConstants) -> Callable:
@@ -49,23 +31,23 @@ def build_scalar_kernel(k: KernelConstants) -> Callable:
     ez = ("r02", "r12", "r22")
     for i, (a, b, v, u, w) in enumerate(k.legs):
         for c in range(3):
-            L.append(f"    t{i}{c} = {_lin([(a, ey[c]), (-b, ex[c])])}")
+            L.append(f"    t{i}{c} = {linear_source([(a, ey[c]), (-b, ex[c])])}")
         t = [f"t{i}{c}" for c in range(3)]
-        L.append(f"    vt = {_lin([(v[c], t[c]) for c in range(3)])}")
-        L.append(f"    ut = {_lin([(u[c], t[c]) for c in range(3)])}")
+        L.append(f"    vt = {linear_source([(v[c], t[c]) for c in range(3)])}")
+        L.append(f"    ut = {linear_source([(u[c], t[c]) for c in range(3)])}")
         L.append("    h = sqrt(ut * ut + vt * vt)")
         L.append("    if h == 0.0:")
         L.append("        return None, (0.0, 0.0)")
         L.append("    cg = ut / h")
         L.append("    sg = -vt / h")
         for c in range(3):
-            L.append(f"    q{i}{c} = {_lin([(v[c], 'cg'), (u[c], 'sg')])}")
+            L.append(f"    q{i}{c} = {linear_source([(v[c], 'cg'), (u[c], 'sg')])}")
         q = [f"q{i}{c}" for c in range(3)]
         L.append(f"    n{i}0 = {q[1]} * {t[2]} - {q[2]} * {t[1]}")
         L.append(f"    n{i}1 = {q[2]} * {t[0]} - {q[0]} * {t[2]}")
         L.append(f"    n{i}2 = {q[0]} * {t[1]} - {q[1]} * {t[0]}")
         n = [f"n{i}{c}" for c in range(3)]
-        L.append(f"    c{i} = {_lin([(w[c], n[c]) for c in range(3)])}")
+        L.append(f"    c{i} = {linear_source([(w[c], n[c]) for c in range(3)])}")
         L.append(f"    cb = {q[0]} * r02 + {q[1]} * r12 + {q[2]} * r22")
         L.append(f"    beta{i} = acos(1.0 if cb > 1.0 else (-1.0 if cb < -1.0 else cb))")
     del ez
