@@ -8,13 +8,12 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 import pytest
 from geometry_msgs.msg import Quaternion, QuaternionStamped, Vector3Stamped
 from sensor_msgs.msg import JointState
 from sst_bringup.bringup import Bringup, keep_discovery_local
 from sst_kinematics.rotations import matrix_to_quaternion, rotation_zyz
-from sst_msgs_py.ros_testing import RosHarness
+from sst_msgs_py.ros_testing import RosHarness, q_of, quat_angle
 
 from sst_bringup import bringup as bringup_module
 from sst_msgs_py import qos
@@ -23,18 +22,6 @@ pytestmark = pytest.mark.ros
 
 ROOT = Path(__file__).resolve().parents[1]
 EXE = ROOT / ".venv" / "bin" / "sst_bringup"
-
-
-def quat_angle(a, b) -> float:
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    if np.dot(a, b) < 0:
-        b = -b
-    return 4.0 * math.asin(min(1.0, float(np.linalg.norm(a - b)) / 2.0))
-
-
-def q_of(msg) -> np.ndarray:
-    q = msg.quaternion
-    return np.array([q.x, q.y, q.z, q.w])
 
 
 def publish_target(pub, R):

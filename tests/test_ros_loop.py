@@ -15,7 +15,7 @@ from sst_kinematics.nodes.motor_driver_node import MotorDriverNode
 from sst_kinematics.nodes.viz_node import VizNode
 from sst_kinematics.servo_model import ServoModel, ServoParams
 from sst_msgs_py.conversions import joint_state
-from sst_msgs_py.ros_testing import RosHarness, unique_name
+from sst_msgs_py.ros_testing import RosHarness, q_of, quat_angle, unique_name
 from visualization_msgs.msg import MarkerArray
 
 from sst_kinematics import SSTDesign, inverse_kinematics, matrix_to_quaternion, rotation_zyz
@@ -24,19 +24,6 @@ pytestmark = pytest.mark.ros
 
 DESIGN = SSTDesign.isotropic()
 NAMES = ["gamma_1", "gamma_2", "gamma_3"]
-
-
-def quat_angle(a, b) -> float:
-    """Rotation angle in rad between two unit quaternions (x, y, z, w), independent of the library."""
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    if np.dot(a, b) < 0:
-        b = -b
-    return 4.0 * math.asin(min(1.0, float(np.linalg.norm(a - b)) / 2.0))
-
-
-def q_of(msg) -> np.ndarray:
-    q = msg.quaternion
-    return np.array([q.x, q.y, q.z, q.w])
 
 
 def latest_status(diags, name):

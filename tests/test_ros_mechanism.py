@@ -17,7 +17,7 @@ from sst_kinematics.nodes.motor_driver_node import MotorDriverNode
 from sst_kinematics.nodes.viz_node import VizNode
 from sst_kinematics.rrr_design import RRRDesign
 from sst_kinematics.rrr_kinematics import inverse_kinematics
-from sst_msgs_py.ros_testing import RosHarness, unique_name
+from sst_msgs_py.ros_testing import RosHarness, q_of, quat_angle, unique_name
 from visualization_msgs.msg import MarkerArray
 
 from sst_kinematics import matrix_to_quaternion, rotvec_to_matrix
@@ -38,19 +38,6 @@ def rrr_params(design: RRRDesign, mode: str = "+++", **extra) -> list[Parameter]
 def quat_msg(R) -> Quaternion:
     q = matrix_to_quaternion(R)
     return Quaternion(x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3]))
-
-
-def q_of(msg) -> np.ndarray:
-    q = msg.quaternion
-    return np.array([q.x, q.y, q.z, q.w])
-
-
-def quat_angle(a, b) -> float:
-    """Rotation angle in rad between two unit quaternions, independent of the library."""
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    if np.dot(a, b) < 0:
-        b = -b
-    return 4.0 * math.asin(min(1.0, float(np.linalg.norm(a - b)) / 2.0))
 
 
 def closure_residual(design: RRRDesign, R, theta) -> float:

@@ -1,6 +1,5 @@
 """The bringup with mechanism rrr: SST-only nodes left out, every kinematics node on the 3-RRR, the loop closes."""
 
-import math
 from pathlib import Path
 
 import numpy as np
@@ -10,6 +9,7 @@ from sensor_msgs.msg import JointState
 from sst_bringup.bringup import Bringup, params_file_mechanism
 from sst_kinematics.rrr_design import RRRDesign
 from sst_kinematics.rrr_kinematics import inverse_kinematics
+from sst_msgs_py.ros_testing import quat_angle
 
 from sst_kinematics import matrix_to_quaternion, rotvec_to_matrix
 from sst_msgs_py import qos
@@ -20,13 +20,6 @@ ROOT = Path(__file__).resolve().parents[1]
 AGILE_EYE = ROOT / "sst_bringup" / "config" / "agile_eye.yaml"
 ISOTROPIC = ROOT / "sst_bringup" / "config" / "isotropic.yaml"
 KINEMATICS = {"ik_node", "motor_driver_node", "fk_node", "viz_node"}
-
-
-def quat_angle(a, b) -> float:
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    if np.dot(a, b) < 0:
-        b = -b
-    return 4.0 * math.asin(min(1.0, float(np.linalg.norm(a - b)) / 2.0))
 
 
 def test_params_file_mechanism():

@@ -8,7 +8,7 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import Quaternion, QuaternionStamped, WrenchStamped
 from sst_bringup.bringup import Bringup
 from sst_kinematics.rotations import matrix_to_quaternion, rotation_zyz
-from sst_msgs_py.ros_testing import RosHarness, unique_name
+from sst_msgs_py.ros_testing import RosHarness, quat_angle, unique_name
 from sst_stiffness.nodes.compensator_node import CompensatorNode
 
 from sst_kinematics import SSTDesign
@@ -20,14 +20,6 @@ pytestmark = pytest.mark.ros
 DESIGN = SSTDesign.isotropic()
 MATERIAL = Material.steel_paper()
 TORQUE = np.array([12.0, -20.0, 15.0])  # N m, base frame
-
-
-def quat_angle(a, b) -> float:
-    """Rotation angle in rad between two unit quaternions (x, y, z, w), by the chord formula."""
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    if np.dot(a, b) < 0:
-        b = -b
-    return 4.0 * math.asin(min(1.0, float(np.linalg.norm(a - b)) / 2.0))
 
 
 def wrench(torque, frame="sst_base"):

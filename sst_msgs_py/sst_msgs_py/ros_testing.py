@@ -8,11 +8,13 @@ single-threaded executor spun from the calling thread (``spin_until`` /
 from __future__ import annotations
 
 import itertools
+import math
 import os
 import time
 from collections.abc import Callable
 from typing import Any
 
+import numpy as np
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -104,3 +106,20 @@ class RosHarness:
         self._nodes.clear()
         self.executor.shutdown(timeout_sec=1.0)
         rclpy.try_shutdown(context=self.context)
+
+
+def quat_angle(a: Any, b: Any) -> float:
+    """Rotation angle in rad between two unit quaternions (x, y, z, w), by the chord formula.
+
+    Independent of the libraries under test: tests compare orientations with it.
+    """
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if np.dot(a, b) < 0:
+        b = -b
+    return 4.0 * math.asin(min(1.0, float(np.linalg.norm(a - b)) / 2.0))
+
+
+def q_of(msg: Any) -> np.ndarray:
+    """(x, y, z, w) array of a QuaternionStamped message."""
+    q = msg.quaternion
+    return np.array([q.x, q.y, q.z, q.w])
