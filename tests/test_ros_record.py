@@ -17,6 +17,7 @@ from rclpy.duration import Duration
 from rosbags.rosbag2 import Reader
 from sensor_msgs.msg import JointState
 from sst_msgs_py.bag_reader import BagReader
+from sst_msgs_py.ros_testing import unique_name
 
 from sst_msgs_py import qos, topics
 
@@ -110,8 +111,9 @@ def test_counts_equal_published_and_signal_finalises(ros_node, tmp_path, sig, ra
 
 def test_sigkill_idle_then_reindex_loses_nothing(ros_node, tmp_path):
     bag = tmp_path / "killed"
-    proc = start_recorder(bag, "idle_kill", "--chunk-duration", "0.5")
-    published = publish(ros_node, "idle_kill", 200.0, 2.5, proc)
+    ns = unique_name("idle_kill")  # fresh per attempt: a rerun must not match the killed recorder's ghost
+    proc = start_recorder(bag, ns, "--chunk-duration", "0.5")
+    published = publish(ros_node, ns, 200.0, 2.5, proc)
     time.sleep(0.8)  # > one chunk duration: the timer has closed the last chunk
     proc.send_signal(signal.SIGKILL)
     proc.communicate(timeout=10)
@@ -129,7 +131,7 @@ def test_sigkill_idle_then_reindex_loses_nothing(ros_node, tmp_path):
             counts[conn.topic] += 1
     # everything published had been received and flushed before the kill
     for name in RELIABLE_TOPICS:
-        assert counts["/idle_kill" + name] == published["/idle_kill" + name]
+        assert counts[f"/{ns}" + name] == published[f"/{ns}" + name]
     assert "lost 0 messages" in fix.stdout
     assert BagReader(bag).message_count == sum(counts.values())
 
@@ -137,7 +139,8 @@ def test_sigkill_idle_then_reindex_loses_nothing(ros_node, tmp_path):
 def test_sigkill_mid_stream_loss_is_bounded_and_reported(ros_node, tmp_path):
     """Kill while publishing at 200 Hz: at most one chunk (0.5 s) plus one timer period is lost."""
     bag = tmp_path / "midstream"
-    proc = start_recorder(bag, "mid_kill", "--chunk-duration", "0.5")
+    ns = unique_name("mid_kill")  # fresh per attempt: a rerun must not match the killed recorder's ghost
+    proc = start_recorder(bag, ns, "--chunk-duration", "0.5")
     killed_at: list[float] = []
 
     def kill() -> None:
@@ -157,7 +160,7 @@ def test_sigkill_mid_stream_loss_is_bounded_and_reported(ros_node, tmp_path):
 
     timer = threading.Thread(target=arm, daemon=True)
     timer.start()
-    published = publish(ros_node, "mid_kill", 200.0, 1.8, proc, on_start=pubs_ready.set, ack_timeout=0.1)
+    published = publish(ros_node, ns, 200.0, 1.8, proc, on_start=pubs_ready.set, ack_timeout=0.1)
     timer.join(5)
     proc.communicate(timeout=10)
     assert killed_at and killed_at[0] > started
