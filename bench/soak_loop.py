@@ -57,10 +57,17 @@ def params_file(tmp: Path) -> Path:
     return path
 
 
+def driver_rate_hz(params: Path) -> float:
+    """The drive's joint_states rate (rate_hz) in the params file."""
+    import yaml
+
+    return float(yaml.safe_load(params.read_text())["/**/motor_driver_node"]["ros__parameters"]["rate_hz"])
+
+
 class Load:
     """The load generator and listener (its own rclpy context, spun in a thread)."""
 
-    def __init__(self) -> None:
+    def __init__(self, probe_commands: bool = False) -> None:
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
         from geometry_msgs.msg import QuaternionStamped, WrenchStamped
@@ -80,7 +87,8 @@ class Load:
         self.statuses = 0
         self.counters: dict[str, dict[str, str]] = {}
         self.lock = threading.Lock()
-        self.node.create_subscription(JointState, "actuator_commands", self._on_command, deep)
+        if probe_commands:  # a remote consumer of the commands (as a drive in another process); costs the loop
+            self.node.create_subscription(JointState, "actuator_commands", self._on_command, deep)
         self.node.create_subscription(DiagnosticStatus, "target_status", self._on_status, deep)
         self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, deep)
         self.target = self.node.create_publisher(QuaternionStamped, "target_orientation_stamped",
@@ -88,7 +96,9 @@ class Load:
         self.wrench = self.node.create_publisher(WrenchStamped, "wrench", qos.profile(topics.WRENCH))
         self.params = self.node.create_client(SetParameters, "motor_driver_node/set_parameters")
         self.msgs = (QuaternionStamped, WrenchStamped)
-        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
+        from rclpy.experimental import EventsExecutor
+
+        self.executor = EventsExecutor(context=self.context)  # cheap dispatch: the generator must not be the bottleneck
         self.executor.add_node(self.node)
         self.stop = threading.Event()
         self.thread = threading.Thread(target=self._spin, daemon=True)
@@ -180,7 +190,27 @@ def start_suite(layout: str, params: Path, bag: Path) -> list[subprocess.Popen]:
     return [popen([*bringup, "--bag-dir", str(bag)])]
 
 
-def run(rate: float, duration: float, warmup: float, progress: bool = True, layout: str = "bringup") -> dict:
+def bag_timing(reader, t0_ns: int, t1_ns: int) -> tuple[np.ndarray, int]:
+    """From the bag, for messages logged in [t0_ns, t1_ns): latencies in s of ``actuator_commands`` (recorder's
+    receive time - the header stamp, which is the target's send time) and the number of ``joint_states``."""
+    from sst_msgs_py.recorder_node import header_stamp_ns
+
+    lat, js = [], 0
+    cmd, jst = f"/{NS}/actuator_commands", f"/{NS}/joint_states"
+    for m in reader.messages([cmd, jst]):
+        if not t0_ns <= m.log_time_ns < t1_ns:
+            continue
+        if m.topic == jst:
+            js += 1
+            continue
+        stamp = header_stamp_ns(m.data)
+        if stamp:
+            lat.append((m.log_time_ns - stamp) * 1e-9)
+    return np.array(lat), js
+
+
+def run(rate: float, duration: float, warmup: float, progress: bool = True, layout: str = "bringup",
+        probe_commands: bool = False) -> dict:
     import psutil
     from sst_msgs_py.bag_reader import BagReader
     from tqdm import tqdm
@@ -189,18 +219,22 @@ def run(rate: float, duration: float, warmup: float, progress: bool = True, layo
 
     tmp = Path(tempfile.mkdtemp(prefix="sst_soak_"))
     bag = tmp / "bag"
-    suite = start_suite(layout, params_file(tmp), bag)
+    params = params_file(tmp)
+    suite = start_suite(layout, params, bag)
     procs = [psutil.Process(p.pid) for p in suite]
 
+    def cpu_each() -> list[float]:
+        return [c.user + c.system for c in (p.cpu_times() for p in procs)]
+
     def cpu() -> float:
-        return sum(c.user + c.system for c in (p.cpu_times() for p in procs))
+        return sum(cpu_each())
 
     def rss() -> int:
         return sum(p.memory_info().rss for p in procs)
 
-    load = Load()
+    load = Load(probe_commands)
     result: dict = {"rate_hz": rate, "duration_s": duration, "warmup_s": warmup, "interrupted": False,
-                    "layout": layout}
+                    "layout": layout, "probe_commands": probe_commands, "driver_rate_hz": driver_rate_hz(params)}
     qs = [matrix_to_quaternion(rotation_zyz(0.7 + 0.2 * math.sin(2 * math.pi * k / 500.0), 0.8, 0.05))
           for k in range(1000)]
     sent = 0
@@ -227,17 +261,17 @@ def run(rate: float, duration: float, warmup: float, progress: bool = True, layo
         try:
             for k in range(total):
                 target_t = t0 + k / rate
-                while True:
-                    d = target_t - time.perf_counter()
-                    if d <= 0:
-                        break
-                    if d > 0.002:
-                        time.sleep(d - 0.001)
+                d = target_t - time.perf_counter()
+                if d > 0:  # sleep, never spin: a busy wait would take the GIL from the listener thread
+                    time.sleep(d)
                 load.publish(k, qs[k % len(qs)])
                 sent += 1
                 if k == n_warm:
                     t_meas = time.perf_counter()
+                    t_meas_ns = time.time_ns()
                     cpu0 = cpu()
+                    cpu0_each = cpu_each()
+                    load_cpu0 = sum(os.times()[:2])
                     rss_warm = rss()
                     with load.lock:
                         lat_start = len(load.lat)
@@ -248,8 +282,14 @@ def run(rate: float, duration: float, warmup: float, progress: bool = True, layo
             print("\ninterrupted: stopping the stream, reporting what ran", file=sys.stderr)
         bar.close()
         t_end = time.perf_counter()
+        t_end_ns = time.time_ns()
         if cpu0 is not None:
             result["cpu_core_fraction"] = (cpu() - cpu0) / (t_end - t_meas)
+            names = [Path(p.args[0]).name for p in suite]
+            result["cpu_by_process"] = {f"{n}[{i}]": (c1 - c0) / (t_end - t_meas)
+                                        for i, (n, c0, c1) in enumerate(zip(names, cpu0_each, cpu_each()))}
+            load_cpu = sum(os.times()[:2])
+            result["cpu_load_generator"] = (load_cpu - load_cpu0) / (t_end - t_meas)
             result["rss_after_warmup_mb"] = rss_warm / 2**20
             result["rss_end_mb"] = rss() / 2**20
         result["achieved_rate_hz"] = sent / (t_end - t0)
@@ -268,8 +308,10 @@ def run(rate: float, duration: float, warmup: float, progress: bool = True, layo
             "deflection": counter(load, "stiffness_node", "deflections_published"),
         }
         with load.lock:
-            lat = np.array(load.lat[lat_start:] if cpu0 is not None else load.lat)
-            received = {"target_status": load.statuses, "actuator_commands": load.commands}
+            probe_lat = np.array(load.lat[lat_start:] if cpu0 is not None else load.lat)
+            received = {"target_status": load.statuses}
+            if probe_commands:
+                received["actuator_commands"] = load.commands
     finally:
         load.close()
         for p in suite:
@@ -293,9 +335,15 @@ def run(rate: float, duration: float, warmup: float, progress: bool = True, layo
     # end to end: every target sent must come back as a target_status (ik_node's promise)
     result["targets_without_status"] = sent - received["target_status"]
     result["targets_not_received_by_ik_node"] = sent - published["target_status"]
-    if lat.size:
-        result["latency_ms"] = {"p50": float(np.percentile(lat, 50) * 1e3), "p99": float(np.percentile(lat, 99) * 1e3),
-                                "max": float(lat.max() * 1e3)}
+    if cpu0 is not None:
+        lat, js = bag_timing(reader, t_meas_ns, t_end_ns)
+        result["joint_states_rate_hz"] = js / ((t_end_ns - t_meas_ns) * 1e-9)
+    else:
+        lat = np.array([])
+    for key, values in (("latency_ms", lat), ("probe_latency_ms", probe_lat)):
+        if values.size:
+            result[key] = {"p50": float(np.percentile(values, 50) * 1e3), "p99": float(np.percentile(values, 99) * 1e3),
+                           "max": float(values.max() * 1e3)}
     result["bag_mb"] = reader.size_bytes / 2**20
     result["bag_dir"] = str(bag)
     return result
@@ -315,10 +363,20 @@ def render(r: dict) -> str:
     lines.append(f"wrench (best effort): sent {r['wrench_sent']}, in bag {r['wrench_in_bag']}")
     if "latency_ms" in r:
         L = r["latency_ms"]
-        lines.append(f"latency target -> command: p50 {L['p50']:.3f} ms, p99 {L['p99']:.3f} ms, max {L['max']:.3f} ms")
+        lines.append(f"latency target -> command (bag: recorder's receive time - target stamp): p50 {L['p50']:.3f} ms, "
+                     f"p99 {L['p99']:.3f} ms, max {L['max']:.3f} ms")
+    if "probe_latency_ms" in r:
+        L = r["probe_latency_ms"]
+        lines.append(f"latency target -> command at this probe: p50 {L['p50']:.3f} ms, p99 {L['p99']:.3f} ms, "
+                     f"max {L['max']:.3f} ms")
+    if "joint_states_rate_hz" in r:
+        lines.append(f"joint_states rate in the measured window: {r['joint_states_rate_hz']:.1f} Hz "
+                     f"(the driver's rate_hz: {r['driver_rate_hz']:g} Hz)")
     if "cpu_core_fraction" in r:
         lines.append(f"CPU of the suite: {r['cpu_core_fraction']:.2f} core; RSS after warm-up {r['rss_after_warmup_mb']:.1f} MB, "
                      f"at the end {r['rss_end_mb']:.1f} MB ({r['rss_end_mb'] - r['rss_after_warmup_mb']:+.1f} MB)")
+        lines.append("CPU by process (core): " + ", ".join(f"{k} {v:.2f}" for k, v in r["cpu_by_process"].items())
+                     + f"; this load generator {r['cpu_load_generator']:.2f}")
     lines.append(f"bag {r['bag_dir']} ({r['bag_mb']:.1f} MiB), exit status {r['exit_status']}")
     return "\n".join(lines)
 
@@ -332,13 +390,16 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--layout", choices=LAYOUTS, default="bringup",
                    help="bringup (default): one sst_bringup process with the recorder; recorder-apart: the recorder "
                         "as its own process; processes: one process per node")
+    p.add_argument("--probe-commands", action="store_true",
+                   help="also subscribe to actuator_commands here (a remote consumer: costs the loop ~0.1 ms per command)")
     p.add_argument("--no-progress", action="store_true")
     ns = p.parse_args(argv)
     if not (0 < ns.rate <= 5000 and 0 < ns.duration <= 3600 and 0 <= ns.warmup <= 600):
         p.error("need 0 < rate <= 5000, 0 < duration <= 3600, 0 <= warmup <= 600")
     previous = signal.getsignal(signal.SIGINT)
     try:
-        r = run(ns.rate, ns.duration, ns.warmup, progress=not ns.no_progress, layout=ns.layout)
+        r = run(ns.rate, ns.duration, ns.warmup, progress=not ns.no_progress, layout=ns.layout,
+                probe_commands=ns.probe_commands)
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130

@@ -51,6 +51,7 @@ from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
 
 from .sim_clock import SimClock
 
@@ -205,6 +206,7 @@ class Bringup:
         self._pending: queue.Queue[tuple[Node, threading.Event]] = queue.Queue()
         self._pending_calls: queue.Queue[Callable[[], None]] = queue.Queue()
         self._wall_calls: list[tuple[float, Callable[[], None]]] = []
+        self._wake: Future | None = None  # completed by other threads to end the current wall-time spin early
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self.error: BaseException | None = None
@@ -313,12 +315,30 @@ class Bringup:
             return
         done = threading.Event()
         self._pending.put((node, done))
+        self._wake_loop()
         if not done.wait(timeout):
             raise BringupError(f"the loop did not take node {node.get_name()} within {timeout} s")
 
     # ------------------------------------------------------------------ spinning
+    def _wake_loop(self) -> None:
+        """Make a wall-time :meth:`spin_once` return now (new nodes or calls queued by another thread)."""
+        wake = self._wake
+        if wake is not None and not wake.done():
+            wake.set_result(None)
+
     def spin_once(self) -> None:
-        """One loop iteration: a sim-clock tick, or ``spin_once(spin_period)`` on wall time."""
+        """One loop iteration: a sim-clock tick, or up to ``spin_period`` of events on wall time.
+
+        On wall time the EventsExecutor runs ``spin_until_future_complete`` for at most
+        ``spin_period`` (less when a :meth:`call_at` is due sooner): every event of that
+        span is dispatched in C++, with no Python round trip per message (at 1 kHz the
+        round trips cost a third of the loop's CPU; docs/reliability.md). Another
+        thread queueing a node or a call completes the wake future to end it early; the
+        future is made before the queues are read, so nothing queued is left waiting.
+        """
+        wake = None
+        if self.clock is None:
+            wake = self._wake = Future()
         while True:
             try:
                 node, done = self._pending.get_nowait()
@@ -339,8 +359,11 @@ class Bringup:
                 fn()
         if self.clock is not None:
             self.clock.step(self.executor)
-        else:
-            self.executor.spin_once(timeout_sec=self.spin_period)
+            return
+        timeout = self.spin_period
+        if self._wall_calls:
+            timeout = min(timeout, max(0.0, min(c[0] for c in self._wall_calls) - time.time()))
+        self.executor.spin_until_future_complete(wake, timeout_sec=timeout)
 
     def run(self, until: Callable[[], bool] | None = None) -> None:
         """Spin in this thread until :meth:`request_stop`, the context shuts down, or ``until()`` is true."""
@@ -407,6 +430,7 @@ class Bringup:
             self._pending_calls.put(lambda: self.clock.call_at(t_ns, fn))
         else:
             self._pending_calls.put(lambda: self._wall_calls.append((t, fn)))
+        self._wake_loop()
 
     def wait_until(self, t: float, wall_timeout: float | None = None) -> None:
         """Block until the loop's clock reaches ``t`` s."""
@@ -435,6 +459,7 @@ class Bringup:
     def stop(self) -> None:
         """Stop the loop, destroy every node (the recorder finalises its bag), shut the context down."""
         self._stop.set()
+        self._wake_loop()
         if self._thread is not None:
             self._thread.join(timeout=5.0)
         self._teardown()

@@ -147,10 +147,13 @@ class ServoModel:
     # ------------------------------------------------------------------ inputs
     def set_command(self, command: ArrayLike) -> None:
         """Set the (n,) position set-point in rad (finite); held until the next one."""
-        command = np.asarray(command, dtype=float).reshape(-1)
-        if command.shape != (self._n,) or not np.all(np.isfinite(command)):
+        if type(command) is tuple or type(command) is list:  # plain floats (the drive's hot path)
+            cmd = [float(x) for x in command]
+        else:
+            cmd = np.asarray(command, dtype=float).reshape(-1).tolist()
+        if len(cmd) != self._n or not all(math.isfinite(x) for x in cmd):
             raise ValueError(f"command must be {self._n} finite angles in rad")
-        self._cmd = command.tolist()
+        self._cmd = cmd
 
     def set_faults(self, stalled: ArrayLike | None = None, dropout: ArrayLike | None = None) -> None:
         """Inject or clear faults: (n,) bool masks of stalled axes and encoder drop-outs."""
@@ -205,11 +208,26 @@ class ServoModel:
 
         Invalid entries hold NaN; callers must not publish them.
         """
-        q = np.array(self._q)
+        q = self.reading()
+        valid = ~np.array(self._dropout)
+        return (np.array(q) if q is not None else np.where(valid, np.array(self._read()), np.nan)), valid
+
+    def velocity_effort(self) -> tuple[list[float], list[float]]:
+        """(velocity rad/s, effort N m) as plain float lists (copies)."""
+        return list(self._qd), list(self._eff)
+
+    def reading(self) -> list[float] | None:
+        """:meth:`measure` on plain floats for the drive's publish path: the positions in rad, or None
+        if any encoder is out (a drive publishes all axes or none)."""
+        if any(self._dropout):
+            return None
+        return self._read()
+
+    def _read(self) -> list[float]:
+        q = self._q
         if self.params.noise_std > 0.0:
-            q = q + self._rng.normal(0.0, self.params.noise_std, size=self._n)
+            q = [a + b for a, b in zip(q, self._rng.normal(0.0, self.params.noise_std, size=self._n).tolist())]
         res = self.params.encoder_resolution
         if res > 0.0:
-            q = np.round(q / res) * res
-        valid = ~np.array(self._dropout)
-        return np.where(valid, q, np.nan), valid
+            return [round(a / res) * res for a in q]
+        return list(q)

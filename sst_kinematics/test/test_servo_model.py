@@ -1,5 +1,7 @@
 """The simulated servo drive against closed-form responses and its limits."""
 
+import math
+
 import numpy as np
 import pytest
 from sst_kinematics.servo_model import ServoModel, ServoParams
@@ -151,3 +153,29 @@ def test_bad_inputs_raise():
         m.step(-1.0)
     with pytest.raises(ValueError):
         ServoModel(ServoParams(), [1.0, 0, 0], [0.0, 1, 1], [0, 0, 0])
+
+
+def test_plain_float_reading_is_the_encoder_reading():
+    """reading() (the drive's publish path) = measure() of an identically seeded model, None on any drop-out."""
+    p = ServoParams(noise_std=2e-4, encoder_resolution=2 * np.pi / 2**20)
+    a = ServoModel(p, LO, HI, [0.3, 0.7, 1.1], seed=3)
+    b = ServoModel(p, LO, HI, [0.3, 0.7, 1.1], seed=3)
+    for m in (a, b):
+        m.set_command((0.5, 0.9, 1.0))  # a tuple: the drive's hot path
+    for _ in range(50):
+        a.step(2e-3)
+        b.step(2e-3)
+        got, (want, valid) = a.reading(), b.measure()
+        assert np.all(valid) and got == want.tolist()
+        v, e = a.velocity_effort()
+        assert v == a.velocity.tolist() and e == a.effort.tolist()
+    a.set_faults(dropout=[False, True, False])
+    assert a.reading() is None
+
+
+@pytest.mark.parametrize("bad", [(0.1, 0.2), (0.1, math.nan, 0.2), [0.1, 0.2, math.inf], np.array([0.1, 0.2])])
+def test_set_command_rejects_wrong_length_or_non_finite(bad):
+    m = ServoModel(ServoParams(), LO, HI, np.full(3, 0.5))
+    with pytest.raises(ValueError, match="finite angles"):
+        m.set_command(bad)
+    assert m.command.tolist() == [0.5, 0.5, 0.5]

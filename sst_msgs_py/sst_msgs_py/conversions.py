@@ -108,15 +108,31 @@ def wrench_to_arrays(msg: Wrench | WrenchStamped, max_magnitude: float = np.inf)
         MessageError: reason ``"nan"`` for a NaN/Inf component, ``"too_large"`` when
             |force| or |torque| exceeds ``max_magnitude``.
     """
-    w = msg.wrench if isinstance(msg, WrenchStamped) else msg
-    force = vector3_to_array(w.force)
-    torque = vector3_to_array(w.torque)
-    if not (np.all(np.isfinite(force)) and np.all(np.isfinite(torque))):
-        raise MessageError("nan", "wrench has a NaN or Inf component")
-    big = max(float(np.linalg.norm(force)), float(np.linalg.norm(torque)))
+    force, torque, fn, tn = wrench_floats(msg)
+    big = max(fn, tn)
     if big > max_magnitude:
         raise MessageError("too_large", f"wrench magnitude {big:.3g} exceeds {max_magnitude:g}")
-    return force, torque
+    return np.array(force), np.array(torque)
+
+
+def wrench_floats(msg: Wrench | WrenchStamped) -> tuple[tuple[float, float, float], tuple[float, float, float],
+                                                       float, float]:
+    """(force N, torque N m, |force|, |torque|) of a Wrench or WrenchStamped as plain floats (a node's hot path).
+
+    The norms are ``inf`` when a finite component's square overflows (so a limit rejects them).
+
+    Raises:
+        MessageError: reason ``"nan"`` for a NaN/Inf component.
+    """
+    w = msg.wrench if isinstance(msg, WrenchStamped) else msg
+    f, t = w.force, w.torque
+    force, torque = (f.x, f.y, f.z), (t.x, t.y, t.z)
+    fx, fy, fz = force
+    tx, ty, tz = torque
+    if not (math.isfinite(fx) and math.isfinite(fy) and math.isfinite(fz) and math.isfinite(tx)
+            and math.isfinite(ty) and math.isfinite(tz)):
+        raise MessageError("nan", "wrench has a NaN or Inf component")
+    return force, torque, math.sqrt(fx * fx + fy * fy + fz * fz), math.sqrt(tx * tx + ty * ty + tz * tz)
 
 
 # --------------------------------------------------------------------------- joint states
@@ -147,6 +163,17 @@ def joint_state_arrays(msg: JointState, names: Sequence[str] = JOINT_NAMES, *, r
                        require_effort: bool = False) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
     """(position, velocity or None, effort or None), each (len(names),), reordered to ``names``.
 
+    :func:`joint_state_floats` (same validation, same errors) as numpy arrays.
+    """
+    p, v, e = joint_state_floats(msg, names, require_velocity=require_velocity, require_effort=require_effort)
+    return np.array(p), (None if v is None else np.array(v)), (None if e is None else np.array(e))
+
+
+def joint_state_floats(msg: JointState, names: Sequence[str] = JOINT_NAMES, *, require_velocity: bool = False,
+                       require_effort: bool = False) -> tuple[tuple[float, ...], tuple[float, ...] | None,
+                                                              tuple[float, ...] | None]:
+    """(position rad, velocity rad/s or None, effort N m or None) as tuples of floats, reordered to ``names``.
+
     The message may list the joints in any order (and carry extra joints); every
     name in ``names`` must appear exactly once. Empty velocity/effort arrays mean
     "not given" (None) unless required.
@@ -159,18 +186,18 @@ def joint_state_arrays(msg: JointState, names: Sequence[str] = JOINT_NAMES, *, r
     """
     msg_names = list(msg.name)
     n = len(msg_names)
-    if msg_names[:len(names)] == list(names) and len(set(msg_names)) == n:
-        idx = list(range(len(names)))
-    else:
+    k = len(names)
+    idx: list[int] | None = None  # None: the first k entries, in order (the usual message)
+    if msg_names[:k] != list(names) or len(set(msg_names)) != n:
         idx = []
         for want in names:
             if msg_names.count(want) != 1:
                 raise MessageError("wrong_names", f"joint names {msg_names} must contain {want!r} exactly once"
                                    f" (expected {list(names)})")
             idx.append(msg_names.index(want))
-    out: list[np.ndarray | None] = []
-    for field, required in (("position", True), ("velocity", require_velocity), ("effort", require_effort)):
-        values = getattr(msg, field)
+    out: list[tuple[float, ...] | None] = []
+    for field, values, required in (("position", msg.position, True), ("velocity", msg.velocity, require_velocity),
+                                    ("effort", msg.effort, require_effort)):
         if len(values) == 0:
             if required:
                 raise MessageError("missing_field", f"JointState has no {field}")
@@ -178,10 +205,11 @@ def joint_state_arrays(msg: JointState, names: Sequence[str] = JOINT_NAMES, *, r
             continue
         if len(values) != n:
             raise MessageError("wrong_length", f"JointState {field} has {len(values)} values for {n} names")
-        picked = [float(values[i]) for i in idx]
-        if not all(math.isfinite(x) for x in picked):
-            raise MessageError("nan", f"JointState {field} has a NaN or Inf value: {picked}")
-        out.append(np.array(picked))
+        picked = tuple(values[:k]) if idx is None else tuple(values[i] for i in idx)
+        for x in picked:
+            if not math.isfinite(x):
+                raise MessageError("nan", f"JointState {field} has a NaN or Inf value: {list(picked)}")
+        out.append(picked)
     return out[0], out[1], out[2]
 
 
@@ -231,16 +259,18 @@ def vector_to_multiarray(v: ArrayLike, label: str = "") -> Float64MultiArray:
 
 def key_values(values: dict[str, object]) -> list[KeyValue]:
     """diagnostic_msgs/KeyValue list; floats with repr precision, arrays as comma-separated lists."""
-    out = []
-    for key, value in values.items():
-        if isinstance(value, np.ndarray):
-            value = value.reshape(-1).tolist()
-        if isinstance(value, list | tuple):
-            text = ", ".join(_fmt(x) for x in value)
-        else:
-            text = _fmt(value)
-        out.append(KeyValue(key=str(key), value=text))
-    return out
+    return [KeyValue(key=str(key), value=format_value(value)) for key, value in values.items()]
+
+
+def format_value(value: object) -> str:
+    """The KeyValue text of one value: repr of a float (full precision), ", "-joined for sequences and arrays."""
+    if type(value) is float:
+        return repr(value)
+    if isinstance(value, np.ndarray):
+        value = value.reshape(-1).tolist()
+    if isinstance(value, list | tuple):
+        return ", ".join(repr(x) if type(x) is float else _fmt(x) for x in value)
+    return _fmt(value)
 
 
 def _fmt(x: object) -> str:

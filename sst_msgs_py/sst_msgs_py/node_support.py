@@ -10,8 +10,9 @@
   the node's state, its counters and its rejected inputs by reason; logs each
   rejection with a per-reason throttle.
 * :func:`run_node`: the ``main()`` body of every node: init, spin with
-  ``spin_once(timeout_sec=...)``, clean exit on SIGINT/SIGTERM
-  (:func:`install_stop_signals`, :func:`spin_until_stopped` for custom mains).
+  ``spin_once(timeout_sec=...)`` on the executor :func:`executor_for` picks, clean exit
+  on SIGINT/SIGTERM (:func:`install_stop_signals`, :func:`spin_until_stopped` for
+  custom mains).
 """
 
 from __future__ import annotations
@@ -308,12 +309,57 @@ def install_stop_signals() -> threading.Event:
     return stop
 
 
+def uses_sim_time(node: Node) -> bool:
+    """True if the node's ``use_sim_time`` parameter is set."""
+    return node.has_parameter("use_sim_time") and bool(node.get_parameter("use_sim_time").value)
+
+
+def executor_for(nodes: Sequence[Node], context: Context | None = None) -> Executor:
+    """The executor a node process spins: rclpy's EventsExecutor, SingleThreadedExecutor under simulated time.
+
+    The EventsExecutor dispatches each ready entity from a C++ event queue instead of
+    rebuilding a wait set in Python per ``spin_once``: at 1 kHz it halves a node's CPU
+    (``bench/soak_loop.py``; docs/reliability.md). It is only ever spun with
+    ``spin_once(timeout_sec=...)`` (its ``spin()`` without a timeout never dispatches in
+    rclpy 7.1.6). Its timers follow the steady/system clock, so a node on simulated time
+    (``use_sim_time``, timers driven by ``/clock``) gets the SingleThreadedExecutor, as does
+    a node that has or may create guard conditions (the EventsExecutor of rclpy 7.1.6 raises
+    "Guard conditions not supported"): it says so with a true ``needs_wait_set_executor``
+    attribute (stiffness_node with ``allow_fem``).
+    """
+    from rclpy.experimental import EventsExecutor
+
+    if any(uses_sim_time(n) or getattr(n, "needs_wait_set_executor", False) or list(n.guards) for n in nodes):
+        return SingleThreadedExecutor(context=context)
+    return EventsExecutor(context=context)
+
+
+def is_events_executor(executor: object) -> bool:
+    """True for rclpy's EventsExecutor (a C++ class that only looks like an ``Executor``)."""
+    from rclpy.impl.implementation_singleton import rclpy_implementation
+
+    return isinstance(executor, rclpy_implementation.EventsExecutor)
+
+
 def spin_until_stopped(executor: Executor, stop: threading.Event, context: Context | None = None,
                        spin_period_s: float = 0.1) -> None:
-    """``executor.spin_once(timeout_sec=spin_period_s)`` until ``stop`` is set or the context shuts down."""
+    """Spin ``executor`` until ``stop`` is set or the context shuts down, returning to Python every ``spin_period_s``.
+
+    An EventsExecutor runs ``spin_until_future_complete`` on a future that never
+    completes, with ``timeout_sec=spin_period_s``: it dispatches every event of that
+    period in C++ (a ``spin_once`` loop would pay a Python round trip per message);
+    any other executor runs ``spin_once(timeout_sec=spin_period_s)``. Either way no
+    call blocks longer than ``spin_period_s``, so a stop request is seen within it.
+    """
+    from rclpy.task import Future
+
+    never = Future() if is_events_executor(executor) else None
     while not stop.is_set() and rclpy.ok(context=context):
         try:
-            executor.spin_once(timeout_sec=spin_period_s)
+            if never is not None:
+                executor.spin_until_future_complete(never, timeout_sec=spin_period_s)
+            else:
+                executor.spin_once(timeout_sec=spin_period_s)
         except (KeyboardInterrupt, ExternalShutdownException):
             return
         except RCLError:
@@ -337,10 +383,11 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None, spin_pe
         print(f"error: cannot start: {exc}", file=sys.stderr)
         return 2
     node = None
-    executor = SingleThreadedExecutor()
+    executor: Executor | None = None
     status = 0
     try:
         node = factory()
+        executor = executor_for([node])
         executor.add_node(node)
         spin_until_stopped(executor, stop, spin_period_s=spin_period_s)
     except (KeyboardInterrupt, ExternalShutdownException):
@@ -353,7 +400,8 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None, spin_pe
         print(f"error: invalid parameters: {exc}{hint}", file=sys.stderr)
         status = 2
     finally:
-        executor.shutdown(timeout_sec=0.5)
+        if executor is not None:
+            executor.shutdown(timeout_sec=0.5)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()

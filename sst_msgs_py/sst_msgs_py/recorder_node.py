@@ -43,7 +43,7 @@ from pathlib import Path
 import rclpy
 from rclpy.clock import ClockType
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import Executor, ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
@@ -52,7 +52,7 @@ from . import qos as contract_qos
 from .bag_metadata import BagMetadata, qos_dict, qos_dict_from_profile
 from .bag_writer import BagWriter
 from .msg_definitions import UnknownMessageTypeError, has_header_first, message_definition
-from .node_support import ParameterSet, ParamSpec
+from .node_support import ParameterSet, ParamSpec, executor_for, is_events_executor
 from .topics import ALL_TOPICS, BY_NAME, TopicSpec
 
 DEFAULT_RUNS_DIR = "runs"
@@ -126,6 +126,10 @@ class Recorder:
         self.bag_dir = self.writer.path
         self._subs: dict[str, object] = {}
         self._drains: dict[str, Callable[[], None]] = {}
+        self.drain_bursts = False
+        """Take every active topic's queued messages on each callback (set for a SingleThreadedExecutor, whose
+        per-wake-up cost is high; with the EventsExecutor each message is its own cheap event and draining
+        would only add failed takes)."""
         self._received: dict[str, int] = {}
         self._wanted: dict[str, str | None] = {}  # fully qualified name -> type (None until discovered)
         self._specs: dict[str, TopicSpec] = {}  # fully qualified name -> contract topic
@@ -203,7 +207,7 @@ class Recorder:
                 record(taken[0])
 
         def on_message(data: bytes) -> None:
-            """Record this message, then take every active topic's queued ones directly.
+            """Record this message; with ``drain_bursts``, then take every active topic's queued ones directly.
 
             One executor wake-up then serves a whole burst (e.g. all loop topics of one
             control period) instead of one message each.
@@ -211,6 +215,8 @@ class Recorder:
             if self.closed:
                 return
             record(data)
+            if not self.drain_bursts:
+                return
             if name not in drains:
                 drains[name] = drain  # active topics only
             for other in list(drains.values()):
@@ -363,7 +369,7 @@ DRAIN_TIMEOUT_S = 0.6
 """On SIGINT/SIGTERM, keep taking already-delivered messages for at most this long before closing."""
 
 
-def drain(executor: SingleThreadedExecutor, recorder: Recorder, timeout: float) -> int:
+def drain(executor: Executor, recorder: Recorder, timeout: float) -> int:
     """Spin until no message arrives for 50 ms (or ``timeout`` s); returns messages taken meanwhile."""
     start = sum(recorder.received.values())
     deadline = time.monotonic() + timeout
@@ -394,10 +400,12 @@ def main(args: list[str] | None = None) -> int:
 
     previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
     node = None
-    executor = SingleThreadedExecutor()
+    executor: Executor | None = None
     status = 0
     try:
         node = RecorderNode()
+        executor = executor_for([node])
+        node.recorder.drain_bursts = not is_events_executor(executor)
         executor.add_node(node)
         print(f"sst_record: recording into {node.recorder.bag_dir}", flush=True)
         while rclpy.ok() and not stop:
@@ -418,7 +426,8 @@ def main(args: list[str] | None = None) -> int:
                 node.destroy_node()
             except Exception:  # context already shut down
                 pass
-        executor.shutdown(timeout_sec=0.2)
+        if executor is not None:
+            executor.shutdown(timeout_sec=0.2)
         rclpy.try_shutdown()
         for sig, handler in previous.items():
             signal.signal(sig, handler)

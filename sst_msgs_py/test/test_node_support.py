@@ -52,3 +52,38 @@ def test_keyed_throttle_logs_once_per_period_per_key():
 @pytest.mark.parametrize("value", [[1.0, 2.0], (1.0, 2.0)])
 def test_length_check_accepts_sequences(value):
     assert ParamSpec("v", [0.0, 0.0], "v", length=2).check(value) is None
+
+
+def test_node_processes_get_the_events_executor_unless_on_simulated_time():
+    """executor_for: the EventsExecutor for wall-time nodes, the SingleThreadedExecutor under use_sim_time;
+    spin_until_stopped dispatches on either and returns within its period once stopped."""
+    import threading
+    import time
+
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+    from sst_msgs_py.node_support import executor_for, is_events_executor, spin_until_stopped
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    try:
+        wall = rclpy.create_node("exec_wall", context=ctx)
+        sim = rclpy.create_node("exec_sim", context=ctx, parameter_overrides=[Parameter("use_sim_time", value=True)])
+        for nodes, events in (([wall], True), ([sim], False), ([wall, sim], False)):
+            ex = executor_for(nodes, context=ctx)
+            assert is_events_executor(ex) is events
+            assert isinstance(ex, SingleThreadedExecutor) is (not events)
+            ex.shutdown(timeout_sec=0.5)
+        ex = executor_for([wall], context=ctx)
+        ex.add_node(wall)
+        ticks, stop = [], threading.Event()
+        wall.create_timer(0.01, lambda: ticks.append(time.monotonic()) or (len(ticks) >= 5 and stop.set()))
+        t0 = time.monotonic()
+        spin_until_stopped(ex, stop, context=ctx, spin_period_s=0.1)
+        assert len(ticks) >= 5 and time.monotonic() - t0 < 2.0  # dispatched, and returned once stopped
+        ex.shutdown(timeout_sec=0.5)
+        wall.destroy_node()
+        sim.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)

@@ -24,10 +24,8 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from sst_msgs_py.conversions import (
     MessageError,
-    joint_state_arrays,
-    quaternion_stamped,
+    joint_state_floats,
     validated_quaternion_tuple,
-    vector3_stamped,
 )
 from sst_msgs_py.node_support import OK, STALE, WARN, Diagnostics, ParameterSet, ParamSpec, run_node
 
@@ -81,6 +79,8 @@ class FKNode(Node):
         self._last_error = float("nan")
         self._converging = True
 
+        self._meas_msg = QuaternionStamped()
+        self._err_msg = Vector3Stamped()
         self._meas_pub = self.create_publisher(QuaternionStamped, topics.MEASURED_ORIENTATION.name,
                                                qos.profile(topics.MEASURED_ORIENTATION))
         self._err_pub = self.create_publisher(Vector3Stamped, topics.TRACKING_ERROR.name,
@@ -141,7 +141,7 @@ class FKNode(Node):
     # ------------------------------------------------------------------ joint states
     def _on_joint_states(self, msg: JointState) -> None:
         try:
-            gamma, _, _ = joint_state_arrays(msg, topics.JOINT_NAMES)
+            gamma, _, _ = joint_state_floats(msg, topics.JOINT_NAMES)
         except MessageError as exc:
             self.diagnostics.reject(exc.reason, str(exc))
             return
@@ -149,7 +149,7 @@ class FKNode(Node):
         tol, max_iter = self.params["fk_tolerance"], self.params["max_iterations"]
         if self._rrr is not None:
             try:
-                q, converged = self._fk_rrr(gamma, tol, max_iter)
+                q, converged = self._fk_rrr(np.array(gamma), tol, max_iter)
             except ValueError as exc:  # not expected after validation; never let it kill the node
                 self.diagnostics.reject("fk_error", str(exc))
                 return
@@ -160,7 +160,7 @@ class FKNode(Node):
             q, converged = sol.quaternion, sol.converged
             if not converged:
                 # a jump beyond the warm start's basin: the batched solver continues along the actuator path
-                R, ok = forward_kinematics(self._design, gamma, quaternion_to_matrix(np.array(self._q)),
+                R, ok = forward_kinematics(self._design, np.array(gamma), quaternion_to_matrix(np.array(self._q)),
                                            return_status=True, tol=tol, max_iter=max_iter)
                 converged = bool(ok)
                 q = tuple(float(x) for x in matrix_to_quaternion(R)) if converged else q
@@ -201,12 +201,20 @@ class FKNode(Node):
         self._have_pose = True
         frame = self.params["base_frame"]
         stamp = msg.header.stamp
-        self._meas_pub.publish(quaternion_stamped(q, frame, stamp))
+        meas = self._meas_msg  # built once, fields set here (publish serialises synchronously)
+        meas.header.frame_id, meas.header.stamp = frame, stamp
+        mq = meas.quaternion
+        mq.x, mq.y, mq.z, mq.w = (float(x) for x in q)
+        self._meas_pub.publish(meas)
         self.diagnostics.counters["measurements_published"] += 1
         if self._target_q is not None:
             err = rotvec_between(q, self._target_q)
             self._last_error = math.sqrt(err[0] * err[0] + err[1] * err[1] + err[2] * err[2])
-            self._err_pub.publish(vector3_stamped(err, frame, stamp))
+            out = self._err_msg
+            out.header.frame_id, out.header.stamp = frame, stamp
+            v = out.vector
+            v.x, v.y, v.z = (float(x) for x in err)
+            self._err_pub.publish(out)
 
     # ------------------------------------------------------------------ diagnostics
     def _diagnostic_state(self) -> tuple[bytes, str, dict[str, object]]:

@@ -16,15 +16,15 @@ import math
 from typing import Any
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Quaternion, QuaternionStamped
 from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from sst_msgs_py.conversions import (
     MessageError,
+    format_value,
     joint_state,
-    key_values,
     validated_quaternion_tuple,
     vector_to_multiarray,
 )
@@ -85,6 +85,9 @@ class IKNode(Node):
         self._path_s = 0.0
         self._last_rejection = ""
 
+        self._cmd_msg = joint_state(topics.JOINT_NAMES, [0.0] * len(topics.JOINT_NAMES))
+        self._status_msg = DiagnosticStatus(name=self._status_name, hardware_id="sst")
+        self._status_kvs: dict[str, KeyValue] = {}
         self._cmd_pub = self.create_publisher(JointState, topics.ACTUATOR_COMMANDS.name,
                                               qos.profile(topics.ACTUATOR_COMMANDS),
                                               event_callbacks=PublisherEventCallbacks(matched=self._on_matched))
@@ -288,8 +291,9 @@ class IKNode(Node):
     def _command(self, gamma: Any, kci_value: float, stamp: Any, R: np.ndarray | None = None,
                  q: Any = None) -> None:
         """Publish one command; the set-point's orientation is given as R (3, 3) or q (x, y, z, w)."""
-        msg = joint_state(topics.JOINT_NAMES, gamma, stamp=stamp if stamp is not None else
-                          self.get_clock().now().to_msg())
+        msg = self._cmd_msg  # fields set here; publish() serialises synchronously
+        msg.position = [float(g) for g in gamma]
+        msg.header.stamp = stamp if stamp is not None else self.get_clock().now().to_msg()
         self._cmd_pub.publish(msg)
         if self.params["publish_forward_commands"] and self._fwd_pub is not None:
             self._fwd_pub.publish(vector_to_multiarray(gamma, label="gamma"))
@@ -319,8 +323,18 @@ class IKNode(Node):
 
     def _status(self, message: str, values: dict[str, object], level: bytes) -> None:
         """Publish the target_status of one received target."""
-        status = DiagnosticStatus(level=level_byte(level), name=self._status_name, message=message,
-                                  hardware_id="sst", values=key_values(values))
+        status = self._status_msg  # reused, as its KeyValues (one per key): publish() serialises synchronously
+        status.level = level_byte(level)
+        status.message = message
+        kvs = self._status_kvs
+        out = []
+        for key, value in values.items():
+            kv = kvs.get(key)
+            if kv is None:
+                kv = kvs[key] = KeyValue(key=key)
+            kv.value = format_value(value)
+            out.append(kv)
+        status.values = out
         self._status_pub.publish(status)
 
 

@@ -25,7 +25,7 @@ import numpy as np
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from sst_msgs_py.conversions import MessageError, joint_state, joint_state_arrays
+from sst_msgs_py.conversions import MessageError, joint_state, joint_state_floats
 from sst_msgs_py.node_support import ERROR, OK, WARN, Diagnostics, ParameterSet, ParamSpec, run_node
 
 from sst_msgs_py import qos, topics
@@ -122,6 +122,8 @@ class MotorDriverNode(Node):
         self._stale = False
         self._last_step: Any = None
         self._last_publish: Any = None
+        self._limits: tuple[tuple[float, float], ...] | None = None  # model_limits() as floats (None: recompute)
+        self._js_msg = joint_state(topics.JOINT_NAMES, [0.0] * 3, [0.0] * 3, [0.0] * 3)  # reused per publication
 
         self._pub = self.create_publisher(JointState, topics.JOINT_STATES.name, qos.profile(topics.JOINT_STATES))
         self.create_subscription(JointState, topics.ACTUATOR_COMMANDS.name, self._on_command,
@@ -145,6 +147,7 @@ class MotorDriverNode(Node):
     def _design_changed(self, design: SSTDesign) -> None:
         if self.mechanism.is_rrr:
             return
+        self._limits = None
         self.model.lower = design.strokes[:, 0].copy()
         self.model.upper = design.strokes[:, 1].copy()
 
@@ -154,22 +157,27 @@ class MotorDriverNode(Node):
     # ------------------------------------------------------------------ commands
     def _on_command(self, msg: JointState) -> None:
         try:
-            position, _, _ = joint_state_arrays(msg, topics.JOINT_NAMES)
+            position, _, _ = joint_state_floats(msg, topics.JOINT_NAMES)
         except MessageError as exc:
             self.diagnostics.reject(exc.reason, str(exc))
             return
         if self._wrap:
-            position = self._unwrap_command(position)
-        strokes = self.model_limits()
-        outside = (position < strokes[:, 0] - 1e-9) | (position > strokes[:, 1] + 1e-9)
-        if np.any(outside):
-            axes = ", ".join(f"{topics.JOINT_NAMES[i]} = {position[i]:.6g} rad" for i in np.flatnonzero(outside))
+            position = tuple(self._unwrap_command(np.array(position)).tolist())
+        limits = self._limits if self._limits is not None else self._update_limits()
+        outside = [i for i, (x, (lo, hi)) in enumerate(zip(position, limits)) if x < lo - 1e-9 or x > hi + 1e-9]
+        if outside:
+            axes = ", ".join(f"{topics.JOINT_NAMES[i]} = {position[i]:.6g} rad" for i in outside)
             self.diagnostics.reject("out_of_stroke", f"command outside the strokes: {axes}")
             return
         self.model.set_command(position)
         self._last_command_time = self.get_clock().now()
         self._stale = False
         self.diagnostics.counters["commands_accepted"] += 1
+
+    def _update_limits(self) -> tuple[tuple[float, float], ...]:
+        """:meth:`model_limits` as plain floats, kept until the design changes."""
+        self._limits = tuple((float(lo), float(hi)) for lo, hi in self.model_limits())
+        return self._limits
 
     def model_limits(self) -> np.ndarray:
         """(3, 2) lo, hi in rad that commands must respect: the strokes (SST) or the model's far stops (3-RRR)."""
@@ -210,15 +218,18 @@ class MotorDriverNode(Node):
         if self._last_publish is not None and t - self._last_publish < period_ns - period_ns // 10:
             return
         self._last_publish = t
-        position, valid = self.model.measure()
-        if not valid.all():
+        position = self.model.reading()
+        if position is None:  # an encoder is out: publish nothing rather than a stale or NaN position
             self.diagnostics.counters["joint_states_withheld"] += 1
             return
         m = self.model
         if self._wrap:
-            position = self._wrapped(position)
-        self._pub.publish(joint_state(topics.JOINT_NAMES, position.tolist(), m.velocity.tolist(), m.effort.tolist(),
-                                      stamp=now.to_msg()))
+            position = self._wrapped(np.array(position)).tolist()
+        js = self._js_msg  # fields set here; publish() serialises synchronously
+        js.position = position
+        js.velocity, js.effort = m.velocity_effort()
+        js.header.stamp = now.to_msg()
+        self._pub.publish(js)
         self.diagnostics.counters["joint_states_published"] += 1
 
     def _check_watchdog(self, now: Any) -> None:

@@ -71,6 +71,7 @@ class StiffnessNode(Node):
 
     def __init__(self, node_name: str = "stiffness_node", *, allow_fem: bool = False, **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
+        self.needs_wait_set_executor = allow_fem  # model fem signals results with a guard condition
         require_sst(self, SST_ONLY)  # the SST's compliance model; refuse mechanism rrr
         self.diagnostics = Diagnostics(self, "stiffness", self._diagnostic_state)
         self.params = ParameterSet(self, STIFFNESS_SPECS)
@@ -100,7 +101,11 @@ class StiffnessNode(Node):
         self.create_subscription(QuaternionStamped, topics.MEASURED_ORIENTATION.name, self._on_orientation,
                                  qos.profile(topics.MEASURED_ORIENTATION))
         self.create_subscription(WrenchStamped, topics.WRENCH.name, self._on_wrench, qos.profile(topics.WRENCH))
-        self._k_msg = matrix_to_multiarray(np.eye(3), "row", "col")  # layout built once, data per message
+        # outgoing messages built once, their fields set per publication (publish() serialises synchronously,
+        # so reuse is safe; constructing three stamped messages per wrench cost more than the model)
+        self._k_msg = matrix_to_multiarray(np.eye(3), "row", "col")
+        self._defl_msg = Vector3Stamped()
+        self._loaded_msg = QuaternionStamped()
         self._start_fem_if_needed()
 
     def _start_fem_if_needed(self) -> None:
@@ -200,13 +205,14 @@ class StiffnessNode(Node):
 
     def _publish(self, stamp: Any, base: str, result: StiffnessResult) -> None:
         d = result.deflection
-        defl = Vector3Stamped()
+        defl, loaded = self._defl_msg, self._loaded_msg
         defl.header.frame_id, defl.header.stamp = base, stamp
-        defl.vector.x, defl.vector.y, defl.vector.z = d
+        v = defl.vector
+        v.x, v.y, v.z = d
         self._defl_pub.publish(defl)
-        loaded = QuaternionStamped()
-        loaded.header = defl.header
-        loaded.quaternion.x, loaded.quaternion.y, loaded.quaternion.z, loaded.quaternion.w = result.loaded
+        loaded.header.frame_id, loaded.header.stamp = base, stamp
+        lq = loaded.quaternion
+        lq.x, lq.y, lq.z, lq.w = result.loaded
         self._orient_pub.publish(loaded)
         K = result.stiffness
         self._k_msg.data = [K[0][0], K[0][1], K[0][2], K[1][0], K[1][1], K[1][2], K[2][0], K[2][1], K[2][2]]

@@ -21,9 +21,8 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
 from geometry_msgs.msg import WrenchStamped
-from sst_msgs_py.conversions import MessageError, wrench_to_arrays
+from sst_msgs_py.conversions import MessageError, wrench_floats
 from sst_msgs_py.node_support import ParamSpec
 
 from sst_msgs_py import topics
@@ -83,15 +82,13 @@ def read_wrench(msg: WrenchStamped, params: Mapping[str, Any]) -> ToolWrench:
     if frame not in (params["base_frame"], params["tool_frame"]):
         raise MessageError("unknown_frame", f"wrench frame_id {frame!r} is neither {params['base_frame']!r} "
                                             f"nor {params['tool_frame']!r}")
-    force, torque = wrench_to_arrays(msg)
-    fn, tn = float(np.linalg.norm(force)), float(np.linalg.norm(torque))
+    force, torque, fn, tn = wrench_floats(msg)
     max_force, max_torque = params["wrench.max_force"], params["wrench.max_torque"]
     if fn > max_force:
         raise MessageError("too_large", f"wrench force {fn:.4g} N exceeds wrench.max_force {max_force:g} N")
     if tn > max_torque:
         raise MessageError("too_large", f"wrench torque {tn:.4g} N m exceeds wrench.max_torque {max_torque:g} N m")
-    return ToolWrench(force=tuple(float(x) for x in force), torque=tuple(float(x) for x in torque),
-                      in_tool_frame=frame == params["tool_frame"])
+    return ToolWrench(force=force, torque=torque, in_tool_frame=frame == params["tool_frame"])
 
 
 ZERO_WRENCH = ToolWrench(force=(0.0, 0.0, 0.0), torque=(0.0, 0.0, 0.0), in_tool_frame=False)
