@@ -88,6 +88,11 @@ def _check_servo(values: Any) -> str | None:
     return None
 
 
+LATE_FRACTION = 0.5
+"""On wall time, diagnostics WARN when the model updates at less than this fraction of ``rate_hz`` (an executor
+saturated by messages runs its timers late: docs/reliability.md); on simulated time the clock's step sets it."""
+
+
 class MotorDriverNode(Node):
     """The simulated drives. ``kwargs`` go to ``rclpy.node.Node`` (parameter_overrides, cli_args, context, ...)."""
 
@@ -122,6 +127,8 @@ class MotorDriverNode(Node):
         self._stale = False
         self._last_step: Any = None
         self._last_publish: Any = None
+        self._ticks = 0  # model updates since the last diagnostics: the achieved update rate
+        self._rate_window: tuple[int, int] | None = None  # (node-clock ns, ticks) at the last diagnostics
         self._limits: tuple[tuple[float, float], ...] | None = None  # model_limits() as floats (None: recompute)
         self._js_msg = joint_state(topics.JOINT_NAMES, [0.0] * 3, [0.0] * 3, [0.0] * 3)  # reused per publication
 
@@ -211,6 +218,7 @@ class MotorDriverNode(Node):
             self._last_step = t
             self._last_publish = None
         dt = min((t - self._last_step) * 1e-9, 1.0)
+        self._ticks += 1
         self._check_watchdog(now)
         self.model.step(dt)
         self._last_step = t
@@ -256,13 +264,34 @@ class MotorDriverNode(Node):
         }
         if self._last_command_time is not None:
             values["command_age_s"] = (self.get_clock().now() - self._last_command_time).nanoseconds * 1e-9
+        rate = self._achieved_rate()
+        if rate is not None:
+            values["update_rate_hz"] = rate
         if faults:
             return ERROR, "fault: " + ", ".join(faults), values
         if self._stale:
             return WARN, f"stale command (no command for > {self.params['command_timeout']:g} s): holding", values
+        wanted = self.params["rate_hz"]
+        if rate is not None and not self._sim_time and rate < LATE_FRACTION * wanted:  # (sim: the clock's step)
+            return WARN, (f"running late: {rate:.0f} Hz of rate_hz {wanted:g} Hz (the executor is saturated;"
+                          " joint_states come at that rate)"), values
         if self._last_command_time is None:
             return OK, "holding start position (no command yet)", values
         return OK, "following", values
+
+
+    def _achieved_rate(self) -> float | None:
+        """Model updates per s (node clock) since the previous call, or None over less than 0.5 s."""
+        now, ticks = self.get_clock().now().nanoseconds, self._ticks
+        last = self._rate_window
+        if last is None or now < last[0]:
+            self._rate_window = (now, ticks)
+            return None
+        span = (now - last[0]) * 1e-9
+        if span < 0.5:
+            return None
+        self._rate_window = (now, ticks)
+        return (ticks - last[1]) / span
 
 
 def main(args: list[str] | None = None) -> int:
