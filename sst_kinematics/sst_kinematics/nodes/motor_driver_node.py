@@ -126,7 +126,7 @@ class MotorDriverNode(Node):
         self._last_command_time: Any = None
         self._stale = False
         self._last_step: Any = None
-        self._last_publish: Any = None
+        self._next_publish: int | None = None  # node-clock ns of the next joint_states on the rate_hz grid
         self._ticks = 0  # model updates since the last diagnostics: the achieved update rate
         self._rate_window: tuple[int, int] | None = None  # (node-clock ns, ticks) at the last diagnostics
         self._limits: tuple[tuple[float, float], ...] | None = None  # model_limits() as floats (None: recompute)
@@ -216,16 +216,19 @@ class MotorDriverNode(Node):
         if self._last_step is None or t < self._last_step:
             # first tick, or time went backwards (sim restart, bag loop): resynchronise, do not integrate
             self._last_step = t
-            self._last_publish = None
+            self._next_publish = None
         dt = min((t - self._last_step) * 1e-9, 1.0)
         self._ticks += 1
         self._check_watchdog(now)
         self.model.step(dt)
         self._last_step = t
         period_ns = int(1e9 / self.params["rate_hz"])
-        if self._last_publish is not None and t - self._last_publish < period_ns - period_ns // 10:
+        due = self._next_publish
+        if due is not None and t < due - period_ns // 10:  # (a tick up to a tenth of a period early counts)
             return
-        self._last_publish = t
+        # the next one a period after this one's slot on a fixed grid: a late tick followed by an on-time one
+        # publishes both (the rate stays rate_hz), and a drive more than a period behind resynchronises
+        self._next_publish = due + period_ns if due is not None and t - due < period_ns else t + period_ns
         position = self.model.reading()
         if position is None:  # an encoder is out: publish nothing rather than a stale or NaN position
             self.diagnostics.counters["joint_states_withheld"] += 1
