@@ -189,8 +189,8 @@ class IKNode(Node):
         if self.params["interpolate"]:
             self._start_path(quaternion_to_matrix(q), sol.gamma, sol.kci, stamp, values)
             return
+        self._command(sol.gamma, sol.kci, stamp, q=q)  # the command first: the drive need not wait for the status
         self._status("accepted", values, OK)
-        self._command(sol.gamma, sol.kci, stamp, q=q)
 
     def _handle_rrr(self, q: tuple[float, float, float, float], stamp: Any) -> None:
         """The 3-RRR path: scalar IK and KCI of one pose in the configured working mode."""
@@ -213,8 +213,8 @@ class IKNode(Node):
         if self.params["interpolate"]:
             self._start_path(quaternion_to_matrix(np.array(q)), theta, kci, stamp, values)
             return
-        self._status("accepted", values, OK)
         self._command(theta, kci, stamp, q=q)
+        self._status("accepted", values, OK)
 
     def _start_path(self, R: np.ndarray, q_end: Any, kci_end: float, stamp: Any,
                     values: dict[str, object]) -> bool:
