@@ -143,9 +143,9 @@ class SSTMechanism:
 
     def home(self) -> np.ndarray:
         """The design's home pose: tool axis on the base triangle's centroid direction, psi = 0."""
-        from .rotations import rotation_zyz
+        from .forward_kinematics import home_pose
 
-        return rotation_zyz(*self.design.home_orientation_zyz)
+        return home_pose(self.design)
 
 
 class RRRMechanism:

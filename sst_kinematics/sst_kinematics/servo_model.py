@@ -208,9 +208,8 @@ class ServoModel:
 
         Invalid entries hold NaN; callers must not publish them.
         """
-        q = self.reading()
         valid = ~np.array(self._dropout)
-        return (np.array(q) if q is not None else np.where(valid, np.array(self._read()), np.nan)), valid
+        return np.where(valid, np.array(self._read()), np.nan), valid
 
     def velocity_effort(self) -> tuple[list[float], list[float]]:
         """(velocity rad/s, effort N m) as plain float lists (copies)."""
@@ -219,9 +218,8 @@ class ServoModel:
     def reading(self) -> list[float] | None:
         """:meth:`measure` on plain floats for the drive's publish path: the positions in rad, or None
         if any encoder is out (a drive publishes all axes or none)."""
-        if any(self._dropout):
-            return None
-        return self._read()
+        q = self._read()  # (the noise is drawn either way: one draw per reading, as measure())
+        return None if any(self._dropout) else q
 
     def _read(self) -> list[float]:
         q = self._q

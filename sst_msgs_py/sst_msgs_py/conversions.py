@@ -257,19 +257,30 @@ def vector_to_multiarray(v: ArrayLike, label: str = "") -> Float64MultiArray:
 
 # --------------------------------------------------------------------------- diagnostics
 
-def key_values(values: dict[str, object]) -> list[KeyValue]:
-    """diagnostic_msgs/KeyValue list; floats with repr precision, arrays as comma-separated lists."""
-    return [KeyValue(key=str(key), value=format_value(value)) for key, value in values.items()]
+def key_values(values: dict[str, object], cache: dict[str, KeyValue] | None = None) -> list[KeyValue]:
+    """diagnostic_msgs/KeyValue list; floats with repr precision, arrays as comma-separated lists.
+
+    ``cache`` (a dict kept by the caller): reuse one KeyValue per key instead of building new ones, for a
+    message published per input (the KeyValues are then shared with the previous list: publish it first).
+    """
+    if cache is None:
+        return [KeyValue(key=str(key), value=format_value(value)) for key, value in values.items()]
+    out = []
+    for key, value in values.items():
+        kv = cache.get(key)
+        if kv is None:
+            kv = cache[key] = KeyValue(key=str(key))
+        kv.value = format_value(value)
+        out.append(kv)
+    return out
 
 
 def format_value(value: object) -> str:
     """The KeyValue text of one value: repr of a float (full precision), ", "-joined for sequences and arrays."""
-    if type(value) is float:
-        return repr(value)
     if isinstance(value, np.ndarray):
         value = value.reshape(-1).tolist()
     if isinstance(value, list | tuple):
-        return ", ".join(repr(x) if type(x) is float else _fmt(x) for x in value)
+        return ", ".join(_fmt(x) for x in value)
     return _fmt(value)
 
 

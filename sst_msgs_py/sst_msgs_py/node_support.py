@@ -9,8 +9,8 @@
 * :class:`Diagnostics`: publishes ``/diagnostics`` (DiagnosticArray) at ~1 Hz with
   the node's state, its counters and its rejected inputs by reason; logs each
   rejection with a per-reason throttle.
-* :func:`run_node`: the ``main()`` body of every node: init, spin with
-  ``spin_once(timeout_sec=...)`` on the executor :func:`executor_for` picks, clean exit
+* :func:`run_node`: the ``main()`` body of every node: init, spin in 0.1 s slices
+  (:func:`spin_until_stopped`) on the executor :func:`executor_for` picks, clean exit
   on SIGINT/SIGTERM (:func:`install_stop_signals`, :func:`spin_until_stopped` for
   custom mains).
 """
@@ -319,9 +319,9 @@ def executor_for(nodes: Sequence[Node], context: Context | None = None) -> Execu
 
     The EventsExecutor dispatches each ready entity from a C++ event queue instead of
     rebuilding a wait set in Python per ``spin_once``: at 1 kHz it halves a node's CPU
-    (``bench/soak_loop.py``; docs/reliability.md). It is only ever spun with
-    ``spin_once(timeout_sec=...)`` (its ``spin()`` without a timeout never dispatches in
-    rclpy 7.1.6). Its timers follow the steady/system clock, so a node on simulated time
+    (``bench/soak_loop.py``; docs/reliability.md). It is only ever spun with a timeout
+    (:func:`spin_until_stopped`; its ``spin()`` without one never dispatches in rclpy
+    7.1.6). Its timers follow the steady/system clock, so a node on simulated time
     (``use_sim_time``, timers driven by ``/clock``) gets the SingleThreadedExecutor, as does
     a node that has or may create guard conditions (the EventsExecutor of rclpy 7.1.6 raises
     "Guard conditions not supported"): it says so with a true ``needs_wait_set_executor``

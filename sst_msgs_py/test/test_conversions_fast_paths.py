@@ -127,3 +127,16 @@ def test_format_value_of_arrays_and_numpy_scalars():
     assert format_value(np.array([[0.1, 2.0], [3.0, 4.5]])) == "0.1, 2.0, 3.0, 4.5"
     assert format_value(np.float64(0.1)) == "0.1" and format_value(np.bool_(True)) == "True"
     assert format_value((1, 2.5, False)) == "1, 2.5, False"
+
+
+def test_key_values_with_a_cache_match_and_reuse_one_keyvalue_per_key():
+    cache: dict = {}
+    texts = []
+    lists = []
+    for values in ({"gamma": (0.1, 0.2, 0.3), "kci": 0.5}, {"kci": 0.25, "reason": "low_kci"}):
+        got = key_values(values, cache=cache)
+        # read before the next call: the cached KeyValues are rewritten by it (the node publishes first)
+        texts.append([(kv.key, kv.value) for kv in got])
+        assert texts[-1] == [(kv.key, kv.value) for kv in key_values(values)]
+        lists.append(got)
+    assert lists[1][0] is lists[0][1] and set(cache) == {"gamma", "kci", "reason"}

@@ -32,9 +32,9 @@ from sst_msgs_py.node_support import OK, STALE, WARN, Diagnostics, ParameterSet,
 from sst_msgs_py import qos, topics
 
 from ..design import SSTDesign
-from ..forward_kinematics import forward_kinematics
+from ..forward_kinematics import forward_kinematics, home_pose
 from ..mechanism import RRRMechanism
-from ..rotations import matrix_to_quaternion, quaternion_to_matrix, rotation_zyz
+from ..rotations import matrix_to_quaternion, quaternion_to_matrix
 from ..scalar import ik_scalar, scalar_kinematics
 from .design_params import DesignParameters
 from .mechanism_params import MechanismParameters
@@ -70,7 +70,7 @@ class FKNode(Node):
         self._rrr: RRRMechanism | None = self.mechanism.rrr if self.mechanism.is_rrr else None
         self._rrr_kin = ScalarRRR(self._rrr) if self._rrr is not None else None
         self._theta: np.ndarray | None = None  # 3-RRR: joint angles of the last measured pose
-        self._home = self._rrr.home() if self._rrr is not None else rotation_zyz(*self._design.home_orientation_zyz)
+        self._home = self._rrr.home() if self._rrr is not None else home_pose(self._design)
         self._home_q = tuple(float(x) for x in matrix_to_quaternion(self._home))
         self._q = self._home_q  # warm start: last measured orientation (x, y, z, w)
         self._have_pose = False
@@ -95,7 +95,7 @@ class FKNode(Node):
     def _design_changed(self, design: SSTDesign) -> None:
         self._design = design
         if self._rrr is None:
-            self._reset_home(rotation_zyz(*design.home_orientation_zyz))
+            self._reset_home(home_pose(design))
 
     def _rrr_changed(self, rrr: RRRMechanism) -> None:
         if self._rrr is not None:

@@ -23,8 +23,8 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from sst_msgs_py.conversions import (
     MessageError,
-    format_value,
     joint_state,
+    key_values,
     validated_quaternion_tuple,
     vector_to_multiarray,
 )
@@ -35,8 +35,9 @@ from sst_msgs_py import qos, topics
 
 from ..conditioning import ik_kci
 from ..design import SSTDesign
+from ..forward_kinematics import home_pose
 from ..mechanism import RRRMechanism
-from ..rotations import matrix_to_quaternion, quaternion_to_matrix, rotation_zyz
+from ..rotations import matrix_to_quaternion, quaternion_to_matrix
 from ..scalar import ik_scalar
 from .design_params import DesignParameters
 from .geodesic import geodesic, geodesic_samples, relative_rotvec
@@ -75,7 +76,7 @@ class IKNode(Node):
         self._design: SSTDesign = self.design_params.design
         self._rrr: RRRMechanism | None = self.mechanism.rrr if self.mechanism.is_rrr else None
         self._rrr_kin = ScalarRRR(self._rrr) if self._rrr is not None else None
-        self._home = self._rrr.home() if self._rrr is not None else rotation_zyz(*self._design.home_orientation_zyz)
+        self._home = self._rrr.home() if self._rrr is not None else home_pose(self._design)
         self._commanded_R: np.ndarray | None = self._home.copy()
         self._commanded_q: Any = None
         self._status_name = f"{self.get_name()}: target"
@@ -112,7 +113,7 @@ class IKNode(Node):
     def _design_changed(self, design: SSTDesign) -> None:
         self._design = design
         if self._rrr is None:
-            self._home = rotation_zyz(*design.home_orientation_zyz)
+            self._home = home_pose(design)
             self._path = None
 
     def _rrr_changed(self, rrr: RRRMechanism) -> None:
@@ -228,10 +229,10 @@ class IKNode(Node):
         angle = float(np.linalg.norm(relative_rotvec(R0, R)))
         self._path = (R0.copy(), R, angle)
         self._path_s = 0.0
-        self._status("accepted", values, OK)
-        if angle == 0.0:
+        if angle == 0.0:  # already there: one command, before the status as for a jump
             self._command(q_end, kci_end, stamp, R=R)
             self._path = None
+        self._status("accepted", values, OK)
         return True
 
     def _step_angle(self) -> float:
@@ -323,18 +324,10 @@ class IKNode(Node):
 
     def _status(self, message: str, values: dict[str, object], level: bytes) -> None:
         """Publish the target_status of one received target."""
-        status = self._status_msg  # reused, as its KeyValues (one per key): publish() serialises synchronously
+        status = self._status_msg  # reused, as its KeyValues: publish() serialises synchronously
         status.level = level_byte(level)
         status.message = message
-        kvs = self._status_kvs
-        out = []
-        for key, value in values.items():
-            kv = kvs.get(key)
-            if kv is None:
-                kv = kvs[key] = KeyValue(key=key)
-            kv.value = format_value(value)
-            out.append(kv)
-        status.values = out
+        status.values = key_values(values, cache=self._status_kvs)
         self._status_pub.publish(status)
 
 

@@ -31,9 +31,9 @@ from sst_msgs_py.node_support import ERROR, OK, WARN, Diagnostics, ParameterSet,
 from sst_msgs_py import qos, topics
 
 from ..design import SSTDesign
+from ..forward_kinematics import home_pose
 from ..inverse_kinematics import inverse_kinematics
 from ..mechanism import continuous_joints
-from ..rotations import rotation_zyz
 from ..servo_model import ServoModel, ServoParams
 from .design_params import DesignParameters
 from .mechanism_params import MechanismParameters
@@ -117,7 +117,7 @@ class MotorDriverNode(Node):
         self._wrap = bool(self._continuous.any())
         if self.params["start_at_home"]:
             initial = home if home is not None else inverse_kinematics(
-                design, rotation_zyz(*design.home_orientation_zyz)).gamma
+                design, home_pose(design)).gamma
         else:
             initial = np.asarray(self.params["initial_position"], dtype=float)
         self.model = ServoModel(servo_params_from(self.params.values), lower, upper,
@@ -129,7 +129,7 @@ class MotorDriverNode(Node):
         self._next_publish: int | None = None  # node-clock ns of the next joint_states on the rate_hz grid
         self._ticks = 0  # model updates since the last diagnostics: the achieved update rate
         self._rate_window: tuple[int, int] | None = None  # (node-clock ns, ticks) at the last diagnostics
-        self._limits: tuple[tuple[float, float], ...] | None = None  # model_limits() as floats (None: recompute)
+        self._limits = self._float_limits()  # for the per-command check
         self._js_msg = joint_state(topics.JOINT_NAMES, [0.0] * 3, [0.0] * 3, [0.0] * 3)  # reused per publication
 
         self._pub = self.create_publisher(JointState, topics.JOINT_STATES.name, qos.profile(topics.JOINT_STATES))
@@ -154,9 +154,9 @@ class MotorDriverNode(Node):
     def _design_changed(self, design: SSTDesign) -> None:
         if self.mechanism.is_rrr:
             return
-        self._limits = None
         self.model.lower = design.strokes[:, 0].copy()
         self.model.upper = design.strokes[:, 1].copy()
+        self._limits = self._float_limits()
 
     def _apply_faults(self) -> None:
         self.model.set_faults(stalled=self.params["fault.stall"], dropout=self.params["fault.encoder_dropout"])
@@ -170,8 +170,7 @@ class MotorDriverNode(Node):
             return
         if self._wrap:
             position = tuple(self._unwrap_command(np.array(position)).tolist())
-        limits = self._limits if self._limits is not None else self._update_limits()
-        outside = [i for i, (x, (lo, hi)) in enumerate(zip(position, limits)) if x < lo - 1e-9 or x > hi + 1e-9]
+        outside = [i for i, (x, (lo, hi)) in enumerate(zip(position, self._limits)) if x < lo - 1e-9 or x > hi + 1e-9]
         if outside:
             axes = ", ".join(f"{topics.JOINT_NAMES[i]} = {position[i]:.6g} rad" for i in outside)
             self.diagnostics.reject("out_of_stroke", f"command outside the strokes: {axes}")
@@ -181,16 +180,10 @@ class MotorDriverNode(Node):
         self._stale = False
         self.diagnostics.counters["commands_accepted"] += 1
 
-    def _update_limits(self) -> tuple[tuple[float, float], ...]:
-        """:meth:`model_limits` as plain floats, kept until the design changes."""
-        self._limits = tuple((float(lo), float(hi)) for lo, hi in self.model_limits())
-        return self._limits
-
-    def model_limits(self) -> np.ndarray:
-        """(3, 2) lo, hi in rad that commands must respect: the strokes (SST) or the model's far stops (3-RRR)."""
-        if self.mechanism.is_rrr:
-            return np.stack([self.model.lower, self.model.upper], axis=1)
-        return self.design_params.design.strokes
+    def _float_limits(self) -> tuple[tuple[float, float], ...]:
+        """(lo, hi) in rad per axis that commands must respect: the model's stops, i.e. the strokes (SST, kept
+        equal to the design's in :meth:`_design_changed`) or the far stops (3-RRR)."""
+        return tuple(zip(self.model.lower.tolist(), self.model.upper.tolist()))
 
     def _unwrap_command(self, position: np.ndarray) -> np.ndarray:
         """Continuous joints: the representative of each commanded angle nearest the current set-point."""
@@ -281,7 +274,6 @@ class MotorDriverNode(Node):
         if self._last_command_time is None:
             return OK, "holding start position (no command yet)", values
         return OK, "following", values
-
 
     def _achieved_rate(self) -> float | None:
         """Model updates per s (node clock) since the previous call, or None over less than 0.5 s."""
