@@ -2,9 +2,7 @@
 
 :class:`Recorder` attaches to any node (in-process use by the bringup or a test):
 it subscribes with ``raw=True`` (the serialized CDR bytes go straight to the
-:class:`~sst_msgs_py.bag_writer.BagWriter`; nothing is decoded on the hot path;
-each callback also takes the topic's other queued messages directly, without an
-executor round trip per message),
+:class:`~sst_msgs_py.bag_writer.BagWriter`; nothing is decoded on the hot path),
 stamps each message with the receive time of the node's clock (sim time under
 ``use_sim_time``) or, by option, with its header stamp, and records the QoS the
 publishers offer. Reliable topics are subscribed with KEEP_ALL history so a
@@ -52,7 +50,7 @@ from . import qos as contract_qos
 from .bag_metadata import BagMetadata, qos_dict, qos_dict_from_profile
 from .bag_writer import BagWriter
 from .msg_definitions import UnknownMessageTypeError, has_header_first, message_definition
-from .node_support import ParameterSet, ParamSpec, executor_for, is_events_executor
+from .node_support import ParameterSet, ParamSpec, executor_for, install_stop_signals, spin_until_stopped
 from .topics import ALL_TOPICS, BY_NAME, TopicSpec
 
 DEFAULT_RUNS_DIR = "runs"
@@ -125,11 +123,6 @@ class Recorder:
                                 custom_data=custom_data)
         self.bag_dir = self.writer.path
         self._subs: dict[str, object] = {}
-        self._drains: dict[str, Callable[[], None]] = {}
-        self.drain_bursts = False
-        """Take every active topic's queued messages on each callback (set for a SingleThreadedExecutor, whose
-        per-wake-up cost is high; with the EventsExecutor each message is its own cheap event and draining
-        would only add failed takes)."""
         self._received: dict[str, int] = {}
         self._wanted: dict[str, str | None] = {}  # fully qualified name -> type (None until discovered)
         self._specs: dict[str, TopicSpec] = {}  # fully qualified name -> contract topic
@@ -180,7 +173,7 @@ class Recorder:
 
     def _make_callback(self, name: str, msgtype: str, header: bool,
                        contract: QoSProfile | None) -> Callable[[bytes], None]:
-        writer, clock, received, subs, drains = self.writer, self._clock, self._received, self._subs, self._drains
+        writer, clock, received = self.writer, self._clock, self._received
         channel: list[int] = []
 
         sim = self._sim_time
@@ -194,33 +187,9 @@ class Recorder:
                 channel.append(writer.add_topic(name, msgtype, offered_qos_profiles=self._offered(name, contract)))
             writer.write(channel[0], data, log_time, now)
 
-        def drain() -> None:
-            sub = subs.get(name)
-            if sub is None:
-                return
-            handle, cls = sub.handle, sub.msg_type
-            for _ in range(10_000):  # bounded: timers get their turn
-                with handle:
-                    taken = handle.take_message(cls, True)
-                if taken is None:
-                    return
-                record(taken[0])
-
         def on_message(data: bytes) -> None:
-            """Record this message; with ``drain_bursts``, then take every active topic's queued ones directly.
-
-            One executor wake-up then serves a whole burst (e.g. all loop topics of one
-            control period) instead of one message each.
-            """
-            if self.closed:
-                return
-            record(data)
-            if not self.drain_bursts:
-                return
-            if name not in drains:
-                drains[name] = drain  # active topics only
-            for other in list(drains.values()):
-                other()
+            if not self.closed:
+                record(data)
         return on_message
 
     def _offered(self, name: str, contract: QoSProfile | None) -> list[dict]:
@@ -393,24 +362,18 @@ def main(args: list[str] | None = None) -> int:
     ros_part = argv[argv.index("--ros-args"):] if "--ros-args" in argv else []
     rclpy.init(args=["sst_record", *ros_part, *(["--ros-args", *overrides] if overrides else [])],
                signal_handler_options=SignalHandlerOptions.NO)
-    stop: list[int] = []
-
-    def on_signal(signum: int, _frame: object) -> None:
-        stop.append(signum)
-
-    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+    previous = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+    stop = install_stop_signals()
     node = None
     executor: Executor | None = None
     status = 0
     try:
         node = RecorderNode()
         executor = executor_for([node])
-        node.recorder.drain_bursts = not is_events_executor(executor)
         executor.add_node(node)
         print(f"sst_record: recording into {node.recorder.bag_dir}", flush=True)
-        while rclpy.ok() and not stop:
-            executor.spin_once(timeout_sec=0.05)
-        if stop:
+        spin_until_stopped(executor, stop, spin_period_s=0.05)
+        if stop.is_set():
             drain(executor, node.recorder, DRAIN_TIMEOUT_S)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
