@@ -37,12 +37,8 @@ from sst_msgs_py.node_support import OK, WARN, Diagnostics, ParameterSet, ParamS
 from sst_msgs_py import qos, topics
 
 from .compensation import CompensationError, Compensator
-from .material_params import MaterialParameters
-from .wrench_input import WRENCH_SPECS, ZERO_WRENCH, ToolWrench, read_wrench, wrench_age
-
-SST_ONLY = ("the compliance model (Enferadi & Akbarzadeh) is the SST's (3-RRP); there is none for the"
-            " 3-RRR here")
-"""Why this node refuses ``mechanism: rrr`` (it declares ``mechanism`` only to say so)."""
+from .material_params import SST_ONLY, MaterialParameters
+from .wrench_input import WRENCH_SPECS, ZERO_WRENCH, ToolWrench, read_wrench, wrench_age, wrench_is_stale
 
 COMPENSATOR_SPECS: tuple[ParamSpec, ...] = (
     *WRENCH_SPECS,
@@ -162,7 +158,7 @@ class CompensatorNode(Node):
         if age is not None:
             vals["wrench_age_s"] = age
         timeout = self.params["wrench.timeout"]
-        if timeout > 0.0 and age is not None and age > timeout:
+        if wrench_is_stale(age, timeout):
             # the last wrench is still compensated for: dropping it would move a loaded tool
             return WARN, f"wrench stale: last one {age:.3g} s ago, still compensating for it", vals
         if self._target is None:

@@ -40,7 +40,6 @@ from sst_msgs_py.node_support import ParamSpec
 from sst_kinematics import SSTDesign
 
 from ..material import Material
-from .fem_solver_process import fe_rotation
 from .stiffness_model import Quat, Rows, Vec3
 
 MODELS = ("castigliano", "fem")
@@ -113,11 +112,6 @@ class FEMOutcome:
     deflection: Vec3 | None
     error: Exception | None
     solve_s: float
-
-
-def solve_job(job: FEMJob) -> Vec3:
-    """:func:`~.fem_solver_process.fe_rotation` of a job, in the calling process (rad, base frame)."""
-    return fe_rotation((job.design, job.material, job.n_elements, job.R, job.torque))
 
 
 class FEMProcessError(RuntimeError):

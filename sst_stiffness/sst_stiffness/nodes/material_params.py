@@ -22,6 +22,10 @@ from ..material import Material, Section
 
 _PAPER = Material.steel_paper()
 
+SST_ONLY = ("the compliance model (Enferadi & Akbarzadeh) is the SST's (3-RRP); there is none for the"
+            " 3-RRR here")
+"""Why the stiffness and compensator nodes refuse ``mechanism: rrr`` (they declare ``mechanism`` only to say so)."""
+
 MATERIAL_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("material.youngs_modulus", float(_PAPER.youngs_modulus),
               "Young's modulus E of the star branches and motor links in Pa", lo=0.0, hi=1e13, lo_open=True),

@@ -5,8 +5,8 @@ here builds small numpy arrays: the orientation stays a unit quaternion (x, y, z
 and a nested 3x3 list, the compliance comes from the library's scalar path
 (:class:`sst_stiffness.ComplianceModel`, C(R) of Eq. 37, kept for the last R), and
 the loaded orientation Exp(delta phi) R is the quaternion product
-q(delta phi) * q(R). The KSI (Eq. 87) is :func:`sst_stiffness.ksi`, called at the
-diagnostics rate only.
+q(delta phi) * q(R) (:func:`sst_kinematics.nodes.quat_math.multiply`). The KSI
+(Eq. 87) is :func:`sst_stiffness.ksi`, called at the diagnostics rate only.
 """
 
 from __future__ import annotations
@@ -14,6 +14,8 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+
+from sst_kinematics.nodes.quat_math import multiply
 
 from sst_kinematics import SSTDesign
 
@@ -41,14 +43,6 @@ def rotvec_quaternion(v: Sequence[float]) -> Quat:
     h = 0.5 * a
     s = 0.5 - a * a / 48.0 if a < 1e-6 else math.sin(h) / a
     return (s * x, s * y, s * z, math.cos(h))
-
-
-def quaternion_product(a: Sequence[float], b: Sequence[float]) -> Quat:
-    """Hamilton product a * b of quaternions (x, y, z, w): the rotation b, then a."""
-    ax, ay, az, aw = a
-    bx, by, bz, bw = b
-    return (aw * bx + ax * bw + ay * bz - az * by, aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw, aw * bw - ax * bx - ay * by - az * bz)
 
 
 def rotate(R: Rows, v: Sequence[float]) -> Vec3:
@@ -115,7 +109,7 @@ class StiffnessModel:
             from ..errors import SingularConfigurationError
 
             raise SingularConfigurationError("compliance is not finite at this orientation")
-        return StiffnessResult(deflection=d, loaded=quaternion_product(rotvec_quaternion(d), q), stiffness=K)
+        return StiffnessResult(deflection=d, loaded=multiply(rotvec_quaternion(d), q), stiffness=K)
 
     def ksi(self, R: Rows) -> float:
         """KSI = sigma_min / sigma_max of K at R (Eq. 87)."""

@@ -33,7 +33,8 @@ from geometry_msgs.msg import QuaternionStamped, Vector3Stamped, WrenchStamped
 from rclpy.node import Node
 from sst_kinematics.nodes.design_params import DesignParameters
 from sst_kinematics.nodes.mechanism_params import require_sst
-from sst_msgs_py.conversions import MessageError, matrix_to_multiarray, validated_quaternion
+from sst_kinematics.nodes.quat_math import multiply
+from sst_msgs_py.conversions import MessageError, matrix_to_multiarray, validated_quaternion_tuple
 from sst_msgs_py.node_support import OK, WARN, Diagnostics, ParameterSet, ParamSpec, run_node
 from std_msgs.msg import Float64MultiArray
 
@@ -41,13 +42,9 @@ from sst_msgs_py import qos, topics
 
 from ..errors import SingularConfigurationError
 from .fem_worker import FEM_SPECS, FEMJob, FEMWorker, model_check
-from .material_params import MaterialParameters
-from .stiffness_model import StiffnessModel, StiffnessResult, quaternion_product, quaternion_rows, rotvec_quaternion
-from .wrench_input import WRENCH_SPECS, ToolWrench, read_wrench, wrench_age
-
-SST_ONLY = ("the compliance model (Enferadi & Akbarzadeh) is the SST's (3-RRP); there is none for the"
-            " 3-RRR here")
-"""Why this node refuses ``mechanism: rrr`` (it declares ``mechanism`` only to say so)."""
+from .material_params import SST_ONLY, MaterialParameters
+from .stiffness_model import StiffnessModel, StiffnessResult, quaternion_rows, rotvec_quaternion
+from .wrench_input import WRENCH_SPECS, ToolWrench, read_wrench, wrench_age, wrench_is_stale
 
 STIFFNESS_SPECS: tuple[ParamSpec, ...] = (
     *WRENCH_SPECS,
@@ -128,11 +125,10 @@ class StiffnessNode(Node):
                                                    f"is not the base frame {base!r}")
             return
         try:
-            q = validated_quaternion(msg.quaternion, self.params["norm_tolerance"])
+            self._q = validated_quaternion_tuple(msg.quaternion, self.params["norm_tolerance"])
         except MessageError as exc:
             self.diagnostics.reject(exc.reason, f"measured orientation: {exc}")
             return
-        self._q = (float(q[0]), float(q[1]), float(q[2]), float(q[3]))
         self._R = quaternion_rows(self._q)
         if self._wrench is not None and self.params["publish_on_orientation"] and self._orientation_due() \
                 and not self._wrench_stale():
@@ -201,7 +197,7 @@ class StiffnessNode(Node):
         cn = math.sqrt(sum(x * x for x in c))
         self._fem_last_diff = math.sqrt(sum((a - b) ** 2 for a, b in zip(d, c, strict=True))) / cn if cn > 0 else None
         self._publish(job.stamp, job.base_frame, StiffnessResult(
-            deflection=d, loaded=quaternion_product(rotvec_quaternion(d), job.q), stiffness=job.stiffness))
+            deflection=d, loaded=multiply(rotvec_quaternion(d), job.q), stiffness=job.stiffness))
 
     def _publish(self, stamp: Any, base: str, result: StiffnessResult) -> None:
         d = result.deflection
@@ -232,8 +228,9 @@ class StiffnessNode(Node):
 
     def _wrench_stale(self) -> bool:
         timeout = self.params["wrench.timeout"]
-        age = wrench_age(self, self._wrench_time)
-        if timeout <= 0.0 or age is None or age <= timeout:
+        if timeout <= 0.0:  # (no clock read on the hot path when staleness is off)
+            return False
+        if not wrench_is_stale(wrench_age(self, self._wrench_time), timeout):
             return False
         self.diagnostics.counters["stale_wrench_skips"] += 1
         return True
@@ -263,7 +260,7 @@ class StiffnessNode(Node):
         if self._last_error:
             return WARN, f"singular configuration: {self._last_error}", vals
         timeout = self.params["wrench.timeout"]
-        if timeout > 0.0 and age is not None and age > timeout:
+        if wrench_is_stale(age, timeout):
             return WARN, f"wrench stale: last one {age:.3g} s ago (wrench.timeout {timeout:g} s)", vals
         return OK, "loaded" if self._wrench is not None else "no wrench yet", vals
 

@@ -72,6 +72,12 @@ def wrench_age(node: Any, received: Any) -> float | None:
     return (node.get_clock().now() - received).nanoseconds * 1e-9
 
 
+def wrench_is_stale(age: float | None, timeout: float) -> bool:
+    """True when ``wrench.timeout`` (s, > 0; 0 = never) has passed since the held wrench (``age`` from
+    :func:`wrench_age`, None if none was received)."""
+    return timeout > 0.0 and age is not None and age > timeout
+
+
 def read_wrench(msg: WrenchStamped, params: Mapping[str, Any]) -> ToolWrench:
     """Validate a WrenchStamped against the ``WRENCH_SPECS`` values ``params``.
 
