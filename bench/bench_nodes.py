@@ -35,6 +35,16 @@ def _percentiles(lat: list[float]) -> tuple[float, float]:
     return float(np.percentile(a, 50)), float(np.percentile(a, 99))
 
 
+def target_ring(n: int, psi: float) -> list:
+    """n Quaternion messages on a small circle of reachable targets around the home pose (ZYZ angles, rad)."""
+    from sst_kinematics.rotations import matrix_to_quaternion, rotation_zyz
+    from sst_msgs_py.conversions import array_to_quaternion
+
+    return [array_to_quaternion(matrix_to_quaternion(rotation_zyz(0.785 + 0.1 * math.cos(a),
+                                                                  0.955 + 0.1 * math.sin(a), psi)))
+            for a in np.linspace(0.0, 2 * math.pi, n, endpoint=False)]
+
+
 def round_trip(kind: str, rate_hz: float | None, seconds: float) -> dict:
     """Latency of ``kind`` ("ik" or "echo") at ``rate_hz`` (None = flat out) for ``seconds``."""
     import rclpy
@@ -43,7 +53,6 @@ def round_trip(kind: str, rate_hz: float | None, seconds: float) -> dict:
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
     from sst_kinematics.nodes.ik_node import IKNode
-    from sst_kinematics.rotations import matrix_to_quaternion, rotation_zyz
     from sst_msgs_py.conversions import joint_state
 
     from sst_msgs_py import qos, topics
@@ -77,10 +86,7 @@ def round_trip(kind: str, rate_hz: float | None, seconds: float) -> dict:
     pub = probe.create_publisher(Quaternion, topics.TARGET_ORIENTATION.name, qos.RELIABLE)
     ex.add_node(dut)
     ex.add_node(probe)
-    # a small circle of reachable targets around the home pose
-    ring = [matrix_to_quaternion(rotation_zyz(0.785 + 0.1 * math.cos(a), 0.955 + 0.1 * math.sin(a), 0.05))
-            for a in np.linspace(0.0, 2 * math.pi, 64, endpoint=False)]
-    msgs = [Quaternion(x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3])) for q in ring]
+    msgs = target_ring(64, 0.05)
     end = time.monotonic() + 5.0
     while pub.get_subscription_count() < 1 or probe.count_publishers(topics.ACTUATOR_COMMANDS.name) < 1:
         ex.spin_once(timeout_sec=0.01)
@@ -138,7 +144,6 @@ def whole_loop(seconds: float, rate_hz: float = 1000.0) -> dict:
     from geometry_msgs.msg import Quaternion, WrenchStamped
     from sensor_msgs.msg import JointState
     from sst_bringup.bringup import Bringup
-    from sst_kinematics.rotations import matrix_to_quaternion, rotation_zyz
 
     from sst_msgs_py import qos
 
@@ -154,12 +159,11 @@ def whole_loop(seconds: float, rate_hz: float = 1000.0) -> dict:
         wrench.header.frame_id = "sst_base"
         wrench.wrench.torque.z = 5.0
         state = {"k": 0}
+        circle = target_ring(2000, 0.0)  # a slow circle, 0.5 Hz at 1 kHz; built here, not in the measured loop
 
         def tick() -> None:
             k = state["k"] = state["k"] + 1
-            a = 2 * math.pi * k / 2000.0  # a slow circle, 0.5 Hz
-            q = matrix_to_quaternion(rotation_zyz(0.785 + 0.1 * math.cos(a), 0.955 + 0.1 * math.sin(a), 0.0))
-            tpub.publish(Quaternion(x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3])))
+            tpub.publish(circle[k % len(circle)])
             wpub.publish(wrench)
 
         b.wait_for(lambda: tpub.get_subscription_count() >= 2, 10.0, "subscribers")

@@ -45,8 +45,8 @@ RELIABLE = ("target_orientation_stamped", "target_status", "actuator_commands", 
             "measured_orientation", "deflection")
 
 
-def params_file(tmp: Path) -> Path:
-    """isotropic.yaml with the drives' encoders out at start."""
+def params_file(tmp: Path) -> tuple[Path, float]:
+    """isotropic.yaml with the drives' encoders out at start, and the drive's joint_states rate (rate_hz)."""
     import yaml
 
     data = yaml.safe_load((ROOT / "sst_bringup" / "config" / "isotropic.yaml").read_text())
@@ -54,14 +54,7 @@ def params_file(tmp: Path) -> Path:
     section.setdefault("fault", {})["encoder_dropout"] = [True, True, True]
     path = tmp / "soak_params.yaml"
     path.write_text(yaml.safe_dump(data, sort_keys=False))
-    return path
-
-
-def driver_rate_hz(params: Path) -> float:
-    """The drive's joint_states rate (rate_hz) in the params file."""
-    import yaml
-
-    return float(yaml.safe_load(params.read_text())["/**/motor_driver_node"]["ros__parameters"]["rate_hz"])
+    return path, float(section["rate_hz"])
 
 
 class Load:
@@ -105,11 +98,9 @@ class Load:
         self.thread.start()
 
     def _spin(self) -> None:
-        while not self.stop.is_set():
-            try:
-                self.executor.spin_once(timeout_sec=0.05)
-            except Exception:  # context shut down at exit
-                return
+        from sst_msgs_py.node_support import spin_until_stopped
+
+        spin_until_stopped(self.executor, self.stop, context=self.context, spin_period_s=0.05)
 
     def _on_command(self, msg) -> None:
         now = time.time_ns()
@@ -219,22 +210,19 @@ def run(rate: float, duration: float, warmup: float, progress: bool = True, layo
 
     tmp = Path(tempfile.mkdtemp(prefix="sst_soak_"))
     bag = tmp / "bag"
-    params = params_file(tmp)
+    params, driver_rate_hz = params_file(tmp)
     suite = start_suite(layout, params, bag)
     procs = [psutil.Process(p.pid) for p in suite]
 
     def cpu_each() -> list[float]:
         return [c.user + c.system for c in (p.cpu_times() for p in procs)]
 
-    def cpu() -> float:
-        return sum(cpu_each())
-
     def rss() -> int:
         return sum(p.memory_info().rss for p in procs)
 
     load = Load(probe_commands)
     result: dict = {"rate_hz": rate, "duration_s": duration, "warmup_s": warmup, "interrupted": False,
-                    "layout": layout, "probe_commands": probe_commands, "driver_rate_hz": driver_rate_hz(params)}
+                    "layout": layout, "probe_commands": probe_commands, "driver_rate_hz": driver_rate_hz}
     qs = [matrix_to_quaternion(rotation_zyz(0.7 + 0.2 * math.sin(2 * math.pi * k / 500.0), 0.8, 0.05))
           for k in range(1000)]
     sent = 0
@@ -269,8 +257,7 @@ def run(rate: float, duration: float, warmup: float, progress: bool = True, layo
                 if k == n_warm:
                     t_meas = time.perf_counter()
                     t_meas_ns = time.time_ns()
-                    cpu0 = cpu()
-                    cpu0_each = cpu_each()
+                    cpu0 = cpu_each()
                     load_cpu0 = sum(os.times()[:2])
                     rss_warm = rss()
                     with load.lock:
@@ -284,10 +271,11 @@ def run(rate: float, duration: float, warmup: float, progress: bool = True, layo
         t_end = time.perf_counter()
         t_end_ns = time.time_ns()
         if cpu0 is not None:
-            result["cpu_core_fraction"] = (cpu() - cpu0) / (t_end - t_meas)
+            cpu1 = cpu_each()
+            result["cpu_core_fraction"] = (sum(cpu1) - sum(cpu0)) / (t_end - t_meas)
             names = [Path(p.args[0]).name for p in suite]
             result["cpu_by_process"] = {f"{n}[{i}]": (c1 - c0) / (t_end - t_meas)
-                                        for i, (n, c0, c1) in enumerate(zip(names, cpu0_each, cpu_each()))}
+                                        for i, (n, c0, c1) in enumerate(zip(names, cpu0, cpu1))}
             load_cpu = sum(os.times()[:2])
             result["cpu_load_generator"] = (load_cpu - load_cpu0) / (t_end - t_meas)
             result["rss_after_warmup_mb"] = rss_warm / 2**20

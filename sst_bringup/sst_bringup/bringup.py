@@ -20,9 +20,10 @@ file's ``sst_bringup`` section: ik_node's ``target_orientation`` is remapped to
 (default: ``share/sst_bringup/config/isotropic.yaml``, else the source tree's),
 the namespace and, with ``sim_time``, ``use_sim_time: true``; the loop then runs on
 :class:`~sst_bringup.sim_clock.SimClock` (``/clock`` in fixed steps, the driver in
-lock-step, so runs are deterministic). The executor is spun with
-``spin_once(timeout_sec=...)`` (``EventsExecutor.spin()`` without a timeout never
-dispatches and ignores SIGTERM); SIGINT/SIGTERM stop it within a second.
+lock-step, so runs are deterministic). On wall time the executor is spun in
+``spin_until_future_complete(wake, timeout_sec=...)`` slices (``EventsExecutor.spin()``
+without a timeout never dispatches and ignores SIGTERM); SIGINT/SIGTERM stop it within a
+second.
 
 DDS discovery is kept on this host (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``)
 unless the environment already sets it; for a multi-machine rig export

@@ -175,13 +175,9 @@ class ExternalRunner:
         self.compensation_available = False
 
     def _spin(self) -> None:
-        from rclpy.executors import ExternalShutdownException
+        from sst_msgs_py.node_support import spin_until_stopped
 
-        try:
-            while not self._stop.is_set() and self.context.ok():
-                self.executor.spin_once(timeout_sec=0.05)
-        except ExternalShutdownException:
-            pass
+        spin_until_stopped(self.executor, self._stop, context=self.context, spin_period_s=0.05)
 
     def now(self) -> float:
         return self.io.now()

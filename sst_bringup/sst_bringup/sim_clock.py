@@ -20,6 +20,7 @@ trigger (target -> ik_node -> command -> driver) has been processed.
 
 from __future__ import annotations
 
+import heapq
 import time
 from collections.abc import Callable, Iterable
 
@@ -96,14 +97,10 @@ class SimClock:
         t: the loop spins until the executor has been idle for ``quiet`` s. Scheduling
         every input on simulated time is what makes a scripted run reproducible.
         """
-        import heapq
-
         heapq.heappush(self._due, (int(t_ns), self._seq, fn))
         self._seq += 1
 
     def _run_due(self, executor) -> None:
-        import heapq
-
         ran = False
         while self._due and self._due[0][0] <= self.now_ns:
             heapq.heappop(self._due)[2]()
