@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import QuaternionStamped, Vector3Stamped, WrenchStamped
 from rclpy.exceptions import InvalidParameterValueException
@@ -21,12 +22,12 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from scipy.spatial.transform import Rotation
 from sst_kinematics.rotations import matrix_to_quaternion, quaternion_to_matrix, rotation_zyz
+from sst_msgs_py.conversions import quaternion_stamped
 from sst_msgs_py.ros_testing import RosHarness, unique_name
 from sst_stiffness.fem import fem_available, fem_deflection
 from std_msgs.msg import Float64MultiArray
 
 from sst_kinematics import SSTDesign
-from sst_msgs_py import qos, topics
 from sst_stiffness import Material, compliance, deflection
 
 pytestmark = [pytest.mark.ros,
@@ -52,13 +53,39 @@ def vec(msg):
     return np.array([msg.vector.x, msg.vector.y, msg.vector.z])
 
 
+def start_fem_node(ns: str, name: str, *params: str) -> subprocess.Popen:
+    """stiffness_node with ``model: fem`` in its own process, in namespace ``/ns`` (``params``: more -p k:=v)."""
+    cmd = [str(BIN / "stiffness_node"), "--ros-args", "--params-file", str(PARAMS), "-r", f"__ns:=/{ns}",
+           "-r", f"__node:={name}", "-p", "model:=fem", *[a for p in params for a in ("-p", p)]]
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=os.environ.copy())
+
+
+def stop_fem_node(proc: subprocess.Popen, what: str) -> tuple[float, str]:
+    """SIGINT; returns (seconds it took, stderr); fails the test if the node ignores it (then kills it)."""
+    t0 = time.monotonic()
+    proc.send_signal(signal.SIGINT)
+    try:
+        _, err = proc.communicate(timeout=10.0)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.communicate()
+        pytest.fail(f"stiffness_node (model fem) ignored SIGINT{what}")
+    return time.monotonic() - t0, err
+
+
+def fem_publishers(h: RosHarness, ns: str, proc: subprocess.Popen) -> tuple:
+    """(measured_orientation, wrench) probe publishers, once the node process subscribes both."""
+    orient = h.publisher(QuaternionStamped, f"/{ns}/measured_orientation")
+    wrench = h.publisher(WrenchStamped, f"/{ns}/wrench")
+    ok = h.wait_for_subscribers(wrench, timeout=20.0) and h.wait_for_subscribers(orient, timeout=5.0)
+    assert ok, proc.stderr.read() if proc.poll() is not None else "no subscription from the node process"
+    return orient, wrench
+
+
 @pytest.fixture(scope="module")
 def proc_rig():
     ns, name = f"fem_{os.getpid()}", unique_name("stiffness_fem")
-    cmd = [str(BIN / "stiffness_node"), "--ros-args", "--params-file", str(PARAMS), "-r", f"__ns:=/{ns}",
-           "-r", f"__node:={name}", "-p", "model:=fem", "-p", f"fem.n_elements:={N_ELEMENTS}",
-           "-p", "publish_on_orientation:=false"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=os.environ.copy())
+    proc = start_fem_node(ns, name, f"fem.n_elements:={N_ELEMENTS}", "publish_on_orientation:=false")
     try:
         with RosHarness() as h:
             rig = type("Rig", (), {})()
@@ -67,11 +94,7 @@ def proc_rig():
             rig.loaded = h.collect(QuaternionStamped, f"/{ns}/deflected_orientation")
             rig.K = h.collect(Float64MultiArray, f"/{ns}/stiffness_matrix")
             rig.diags = h.collect(DiagnosticArray, "/diagnostics")
-            rig.orient = h.probe.create_publisher(QuaternionStamped, f"/{ns}/measured_orientation",
-                                                  qos.profile(topics.MEASURED_ORIENTATION))
-            rig.wrench = h.probe.create_publisher(WrenchStamped, f"/{ns}/wrench", qos.profile(topics.WRENCH))
-            ok = h.wait_for_subscribers(rig.wrench, timeout=20.0) and h.wait_for_subscribers(rig.orient, timeout=5.0)
-            assert ok, proc.stderr.read() if proc.poll() is not None else "no subscription from the node process"
+            rig.orient, rig.wrench = fem_publishers(h, ns, proc)
             assert h.wait_for_publishers(f"/{ns}/deflection", timeout=5.0)
             h.spin_for(0.3)
             rig.params = AsyncParameterClient(h.probe, f"/{ns}/{name}")
@@ -79,13 +102,7 @@ def proc_rig():
             yield rig
             assert proc.poll() is None, "the node process died"
     finally:
-        proc.send_signal(signal.SIGINT)
-        try:
-            _, err = proc.communicate(timeout=10.0)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.communicate()
-            pytest.fail("stiffness_node (model fem) ignored SIGINT")
+        _, err = stop_fem_node(proc, "")
     assert proc.returncode == 0, err
     assert "Traceback" not in err
 
@@ -93,10 +110,7 @@ def proc_rig():
 def set_orientation(rig, R) -> np.ndarray:
     """Publish R; returns the rotation the node sees (of the sent quaternion)."""
     q = matrix_to_quaternion(R)
-    msg = QuaternionStamped()
-    msg.header.frame_id = "sst_base"
-    msg.quaternion.x, msg.quaternion.y, msg.quaternion.z, msg.quaternion.w = (float(x) for x in q)
-    rig.orient.publish(msg)
+    rig.orient.publish(quaternion_stamped(q, "sst_base"))
     rig.h.spin_for(0.3)  # reliable: delivered well within this
     return quaternion_to_matrix(q / np.linalg.norm(q))
 
@@ -223,19 +237,14 @@ def test_streaming_orientation_solves_back_to_back_and_sigint_mid_solve_exits_cl
     """publish_on_orientation with a 1 kHz-ish orientation stream: solves back to back on the latest
     data, the rest skipped and counted; SIGINT (almost surely during a solve) ends the process cleanly."""
     ns, name = f"fem_stream_{os.getpid()}", unique_name("stiffness_fem_stream")
-    cmd = [str(BIN / "stiffness_node"), "--ros-args", "--params-file", str(PARAMS), "-r", f"__ns:=/{ns}",
-           "-r", f"__node:={name}", "-p", "model:=fem", "-p", "fem.n_elements:=1024"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=os.environ.copy())
+    proc = start_fem_node(ns, name, "fem.n_elements:=1024")
     try:
         with RosHarness() as h:
             rig = type("Rig", (), {})()
             rig.h, rig.name = h, name
             rig.defl = h.collect(Vector3Stamped, f"/{ns}/deflection")
             rig.diags = h.collect(DiagnosticArray, "/diagnostics")
-            orient = h.probe.create_publisher(QuaternionStamped, f"/{ns}/measured_orientation",
-                                              qos.profile(topics.MEASURED_ORIENTATION))
-            wrench = h.probe.create_publisher(WrenchStamped, f"/{ns}/wrench", qos.profile(topics.WRENCH))
-            assert h.wait_for_subscribers(wrench, timeout=20.0) and h.wait_for_subscribers(orient, timeout=5.0)
+            orient, wrench = fem_publishers(h, ns, proc)
             rig.orient = orient
             set_orientation(rig, rotation_zyz(0.7, 0.9, 0.1))
             wrench.publish(wrench_msg([1.0, 2.0, 3.0]))
@@ -244,11 +253,7 @@ def test_streaming_orientation_solves_back_to_back_and_sigint_mid_solve_exits_cl
             k = 0
             while time.monotonic() < t_end:
                 R = rotation_zyz(0.7 + 1e-3 * (k % 100), 0.9, 0.1)
-                q = matrix_to_quaternion(R)
-                msg = QuaternionStamped()
-                msg.header.frame_id = "sst_base"
-                msg.header.stamp.nanosec = k
-                msg.quaternion.x, msg.quaternion.y, msg.quaternion.z, msg.quaternion.w = (float(x) for x in q)
+                msg = quaternion_stamped(matrix_to_quaternion(R), "sst_base", Time(nanosec=k))
                 orient.publish(msg)
                 k += 1
                 h.spin_for(0.002)
@@ -261,16 +266,9 @@ def test_streaming_orientation_solves_back_to_back_and_sigint_mid_solve_exits_cl
             children = child_pids(proc.pid)
             assert children, "the FE solver runs in a child process of the node"
     finally:
-        t0 = time.monotonic()
-        proc.send_signal(signal.SIGINT)
-        try:
-            _, err = proc.communicate(timeout=10.0)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.communicate()
-            pytest.fail("stiffness_node (model fem) ignored SIGINT during a solve")
+        elapsed, err = stop_fem_node(proc, " during a solve")
     assert proc.returncode == 0, err
-    assert time.monotonic() - t0 < 3.0
+    assert elapsed < 3.0
     assert "Traceback" not in err
     time.sleep(0.2)
     assert not [c for c in children if Path(f"/proc/{c}").exists() and "zombie" not in

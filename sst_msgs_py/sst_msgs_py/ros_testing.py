@@ -30,6 +30,15 @@ def unique_name(prefix: str) -> str:
     return f"{prefix}_{os.getpid()}_{next(_counter)}"
 
 
+def contract_profile(topic: str) -> Any:
+    """The contract's QoS profile of ``topic``, also when namespaced (``/ns/wrench``); RELIABLE if not a contract
+    topic."""
+    spec = BY_NAME.get(topic) or BY_NAME.get(topic.lstrip("/"))
+    if spec is None:
+        spec = next((s for name, s in BY_NAME.items() if topic.endswith("/" + name.lstrip("/"))), None)
+    return qos.profile(spec) if spec is not None else qos.RELIABLE
+
+
 class RosHarness:
     """A private rclpy context with a probe node; add nodes under test with :meth:`add`.
 
@@ -62,18 +71,16 @@ class RosHarness:
         self._nodes.remove(node)
         node.destroy_node()
 
-    def collect(self, msg_type: Any, topic: str) -> list:
-        """Subscribe the probe to ``topic`` with the contract's QoS; returns the list messages land in."""
+    def collect(self, msg_type: Any, topic: str, profile: Any = None) -> list:
+        """Subscribe the probe to ``topic`` (the contract's QoS unless ``profile``); returns the list messages
+        land in."""
         out: list = []
-        spec = BY_NAME.get(topic)
-        profile = qos.profile(spec) if spec is not None else qos.RELIABLE
-        self.probe.create_subscription(msg_type, topic, out.append, profile)
+        self.probe.create_subscription(msg_type, topic, out.append, profile or contract_profile(topic))
         return out
 
-    def publisher(self, msg_type: Any, topic: str) -> Any:
-        """A probe publisher on ``topic`` with the contract's QoS."""
-        spec = BY_NAME.get(topic)
-        return self.probe.create_publisher(msg_type, topic, qos.profile(spec) if spec is not None else qos.RELIABLE)
+    def publisher(self, msg_type: Any, topic: str, profile: Any = None) -> Any:
+        """A probe publisher on ``topic`` with the contract's QoS (unless ``profile``)."""
+        return self.probe.create_publisher(msg_type, topic, profile or contract_profile(topic))
 
     def spin_until(self, predicate: Callable[[], bool], timeout: float = 5.0) -> bool:
         """Spin until ``predicate()`` is true or ``timeout`` s pass; returns the predicate's last value."""
