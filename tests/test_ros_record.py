@@ -55,7 +55,7 @@ def read_progress(bag: Path) -> dict[str, int]:
         return {}
 
 
-def handshake(pubs: dict, ns: str, bag: Path, proc: subprocess.Popen | None, timeout: float = 15.0) -> dict[str, int]:
+def handshake(pubs: dict, ns: str, bag: Path, proc: subprocess.Popen, timeout: float = 15.0) -> dict[str, int]:
     """Publish probes until the recorder has received one on every topic, let them land; returns its counts.
 
     A publisher sees the subscription as soon as *it* has discovered the reader, but the reader drops
@@ -72,29 +72,24 @@ def handshake(pubs: dict, ns: str, bag: Path, proc: subprocess.Popen | None, tim
         if all(got.get(f"/{ns}{name}", 0) >= 1 for name in pubs):
             break
         assert time.monotonic() < deadline, f"the recorder did not receive every topic: {got}"
-        assert proc is None or proc.poll() is None, proc.communicate()
+        assert proc.poll() is None, proc.communicate()
     time.sleep(0.4)  # probes in flight land and the progress file catches up (0.1 s period)
     got = read_progress(bag)
     return {f"/{ns}{name}": got.get(f"/{ns}{name}", 0) for name in pubs}
 
 
-def publish(node, ns: str, rate_hz: float, duration_s: float, proc: subprocess.Popen | None = None,
-            on_start=None, ack_timeout: float = 2.0, bag: Path | None = None,
-            probes: dict[str, int] | None = None) -> dict[str, int]:
-    """Wait until the recorder has subscribed to every topic (and, given its ``bag``, received a probe on each:
-    :func:`handshake`), then publish at ``rate_hz``; returns per topic what the recorder must hold (probes it
-    received + the counted messages). ``probes`` (a dict) is filled with the probes' share."""
+def publish(node, ns: str, rate_hz: float, duration_s: float, proc: subprocess.Popen, bag: Path,
+            on_start=None, ack_timeout: float = 2.0) -> tuple[dict[str, int], dict[str, int]]:
+    """Wait until the recorder has subscribed to every topic and received a probe on each (:func:`handshake`),
+    then publish at ``rate_hz``; returns per topic (what the recorder must hold: probes it received + the counted
+    messages, the probes' share)."""
     pubs = {name: node.create_publisher(cls, f"/{ns}{name}", qos.profile(spec)) for name, (cls, spec) in TOPICS.items()}
     deadline = time.monotonic() + 15
     while any(p.get_subscription_count() == 0 for p in pubs.values()):
         assert time.monotonic() < deadline, "recorder never subscribed"
-        assert proc is None or proc.poll() is None, proc.communicate()
+        assert proc.poll() is None, proc.communicate()
         time.sleep(0.05)
-    got = handshake(pubs, ns, bag, proc) if bag is not None else {f"/{ns}{name}": 0 for name in pubs}
-    if bag is None:
-        time.sleep(0.3)  # let the recorder's end of the match settle too
-    if probes is not None:
-        probes.update(got)
+    got = handshake(pubs, ns, bag, proc)
     n = int(rate_hz * duration_s)
     if on_start is not None:
         on_start()
@@ -111,7 +106,7 @@ def publish(node, ns: str, rate_hz: float, duration_s: float, proc: subprocess.P
     for p in pubs.values():
         p.wait_for_all_acked(Duration(seconds=ack_timeout))
         node.destroy_publisher(p)
-    return {f"/{ns}{name}": n + got[f"/{ns}{name}"] for name in TOPICS}
+    return {f"/{ns}{name}": n + got[f"/{ns}{name}"] for name in TOPICS}, got
 
 
 def stop(proc: subprocess.Popen, sig: int) -> tuple[float, str, str]:
@@ -126,7 +121,7 @@ def stop(proc: subprocess.Popen, sig: int) -> tuple[float, str, str]:
 def test_counts_equal_published_and_signal_finalises(ros_node, tmp_path, sig, rate, duration):
     bag = tmp_path / "run"
     proc = start_recorder(bag, f"t_{int(sig)}")
-    published = publish(ros_node, f"t_{int(sig)}", rate, duration, proc, bag=bag)
+    published, _ = publish(ros_node, f"t_{int(sig)}", rate, duration, proc, bag)
     time.sleep(0.3)
     elapsed, out, err = stop(proc, sig)
     assert proc.returncode == 0, err
@@ -153,7 +148,7 @@ def test_sigkill_idle_then_reindex_loses_nothing(ros_node, tmp_path):
     bag = tmp_path / "killed"
     ns = unique_name("idle_kill")  # fresh per attempt: a rerun must not match the killed recorder's ghost
     proc = start_recorder(bag, ns, "--chunk-duration", "0.5")
-    published = publish(ros_node, ns, 200.0, 2.5, proc, bag=bag)
+    published, _ = publish(ros_node, ns, 200.0, 2.5, proc, bag)
     time.sleep(0.8)  # > one chunk duration: the timer has closed the last chunk
     proc.send_signal(signal.SIGKILL)
     proc.communicate(timeout=10)
@@ -200,9 +195,7 @@ def test_sigkill_mid_stream_loss_is_bounded_and_reported(ros_node, tmp_path):
 
     timer = threading.Thread(target=arm, daemon=True)
     timer.start()
-    probes: dict[str, int] = {}
-    published = publish(ros_node, ns, 200.0, 1.8, proc, on_start=pubs_ready.set, ack_timeout=0.1, bag=bag,
-                        probes=probes)
+    published, probes = publish(ros_node, ns, 200.0, 1.8, proc, bag, on_start=pubs_ready.set, ack_timeout=0.1)
     timer.join(5)
     proc.communicate(timeout=10)
     assert killed_at and killed_at[0] > started
