@@ -129,6 +129,36 @@ def test_worker_process_solves_the_fe_library_without_holding_the_gil_and_recove
     assert child.poll() is not None and w.process.pid is None
 
 
+def fem_node_rig(monkeypatch, h: RosHarness, solve, name: str, overrides: list[Parameter]):
+    """A StiffnessNode (allow_fem) on ``h`` whose FE child process is replaced by ``solve(job)`` in this process
+    (no openseespy needed); returns the rig with its deflection list and orientation/wrench publishers."""
+    from sst_stiffness.nodes import stiffness_node
+    from sst_stiffness.nodes.stiffness_node import StiffnessNode
+
+    class InProcessSolver:  # in place of the FE child process
+        pid = None
+
+        def start(self):
+            pass
+
+        def close(self, timeout=2.0):
+            pass
+
+        def solve(self, j):
+            return solve(j)
+
+    monkeypatch.setattr(fem_worker, "FEMProcess", InProcessSolver)
+    monkeypatch.setattr(stiffness_node, "model_check", lambda allow: (lambda values: None))
+    node = h.add(StiffnessNode(unique_name(name), allow_fem=True, context=h.context, parameter_overrides=overrides))
+    rig = type("Rig", (), {})()
+    rig.h, rig.node = h, node
+    rig.defl = h.collect(Vector3Stamped, "deflection")
+    rig.orient = h.publisher(QuaternionStamped, "measured_orientation")
+    rig.wrench = h.publisher(WrenchStamped, "wrench")
+    assert h.wait_for_subscribers(rig.orient) and h.wait_for_subscribers(rig.wrench)
+    return rig
+
+
 @pytest.fixture
 def node_rig(monkeypatch):
     """A stiffness node with model fem whose solve sleeps 0.2 s, then returns the closed form x 2
@@ -140,35 +170,9 @@ def node_rig(monkeypatch):
             raise FEMSolveError("element 7: did not converge")
         return tuple(2.0 * x for x in j.closed_form)
 
-    from sst_stiffness.nodes import stiffness_node
-    from sst_stiffness.nodes.stiffness_node import StiffnessNode
-
-    class SlowSolver:  # in place of the FE child process
-        pid = None
-
-        def start(self):
-            pass
-
-        def close(self, timeout=2.0):
-            pass
-
-        def solve(self, j):
-            return slow(j)
-
-    monkeypatch.setattr(fem_worker, "FEMProcess", SlowSolver)
-    monkeypatch.setattr(stiffness_node, "model_check", lambda allow: (lambda values: None))  # no openseespy needed
-
     with RosHarness() as h:
-        node = h.add(StiffnessNode(unique_name("stiffness_fem_worker"), allow_fem=True, context=h.context,
-                                   parameter_overrides=[Parameter("model", value="fem"),
-                                                        Parameter("publish_on_orientation", value=True)]))
-        rig = type("Rig", (), {})()
-        rig.h, rig.node = h, node
-        rig.defl = h.collect(Vector3Stamped, "deflection")
-        rig.orient = h.publisher(QuaternionStamped, "measured_orientation")
-        rig.wrench = h.publisher(WrenchStamped, "wrench")
-        assert h.wait_for_subscribers(rig.orient) and h.wait_for_subscribers(rig.wrench)
-        yield rig
+        yield fem_node_rig(monkeypatch, h, slow, "stiffness_fem_worker",
+                           [Parameter("model", value="fem"), Parameter("publish_on_orientation", value=True)])
 
 
 def send(rig, topic_pub, msg, counter, timeout=3.0):
@@ -237,31 +241,9 @@ def test_node_singular_pose_refused_before_any_solve(node_rig):
 
 
 def test_switch_to_fem_at_run_time_starts_the_worker(monkeypatch):
-    from sst_stiffness.nodes import stiffness_node
-    from sst_stiffness.nodes.stiffness_node import StiffnessNode
-
-    class Doubling:
-        pid = None
-
-        def start(self):
-            pass
-
-        def close(self, timeout=2.0):
-            pass
-
-        def solve(self, j):
-            return tuple(2.0 * x for x in j.closed_form)
-
-    monkeypatch.setattr(fem_worker, "FEMProcess", Doubling)
-    monkeypatch.setattr(stiffness_node, "model_check", lambda allow: (lambda values: None))
     with RosHarness() as h:
-        node = h.add(StiffnessNode(unique_name("stiffness_switch"), allow_fem=True, context=h.context))
-        rig = type("Rig", (), {})()
-        rig.h, rig.node = h, node
-        rig.defl = h.collect(Vector3Stamped, "deflection")
-        rig.orient = h.publisher(QuaternionStamped, "measured_orientation")
-        rig.wrench = h.publisher(WrenchStamped, "wrench")
-        assert h.wait_for_subscribers(rig.orient) and h.wait_for_subscribers(rig.wrench)
+        rig = fem_node_rig(monkeypatch, h, lambda j: tuple(2.0 * x for x in j.closed_form), "stiffness_switch", [])
+        node = rig.node
         assert node._fem is None and node.get_parameter("model").value == "castigliano"
         msg, R = orientation(rotation_zyz(0.8, 1.0, 0.1))
         send(rig, rig.orient, msg, "orientations_received")
