@@ -66,10 +66,7 @@ def finite(*xs: float) -> bool:
 
 
 def burst(h: RosHarness, publish, items: list, n: int = BURST) -> None:
-    for k in range(n):
-        publish(items[k % len(items)])
-        if k % 50 == 0:
-            h.executor.spin_once(timeout_sec=0.0)
+    h.burst(publish, items, n)
     drain(h)
 
 

@@ -51,10 +51,7 @@ def test_ik_node_survives_a_burst_of_bad_targets(rig):
     assert h.wait_for_subscribers(pub, 2)  # ik_node and fk_node
     h.spin_for(0.2)
     bad = bad_quaternions()
-    for k in range(BURST):
-        pub.publish(bad[k % len(bad)])
-        if k % 50 == 0:
-            h.executor.spin_once(timeout_sec=0.0)
+    h.burst(pub.publish, bad, BURST)
     h.spin_for(0.5)
     received = ik.diagnostics.counters["targets_received"]
     assert received > 0 and sum(ik.diagnostics.rejections.values()) == received
@@ -74,10 +71,7 @@ def test_fk_node_survives_a_burst_of_bad_joint_states(rig):
     assert h.wait_for_subscribers(pub)
     h.spin_for(0.2)
     bad = bad_joint_states()[:-1]  # (an out-of-stroke position is a valid measurement for fk)
-    for k in range(BURST):
-        pub.publish(bad[k % len(bad)])
-        if k % 50 == 0:
-            h.executor.spin_once(timeout_sec=0.0)
+    h.burst(pub.publish, bad, BURST)
     h.spin_for(0.5)
     assert meas == [] and sum(fk.diagnostics.rejections.values()) > 0
     gamma = inverse_kinematics(DESIGN, GOOD_R).gamma
@@ -96,10 +90,7 @@ def test_driver_survives_a_burst_of_bad_commands():
         assert h.spin_until(lambda: len(js) > 10, 5.0)
         home = np.array(js[-1].position)
         bad = bad_joint_states()
-        for k in range(BURST):
-            pub.publish(bad[k % len(bad)])
-            if k % 50 == 0:
-                h.executor.spin_once(timeout_sec=0.0)
+        h.burst(pub.publish, bad, BURST)
         h.spin_for(0.5)
         assert sum(drv.diagnostics.rejections.values()) > 0
         assert drv.diagnostics.counters["commands_accepted"] == 0

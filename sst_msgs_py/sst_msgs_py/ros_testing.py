@@ -97,6 +97,14 @@ class RosHarness:
         while time.monotonic() < deadline:
             self.executor.spin_once(timeout_sec=min(0.01, max(0.0, deadline - time.monotonic())))
 
+    def burst(self, publish: Callable[[Any], None], items: list, n: int) -> None:
+        """Call ``publish`` n times round-robin over ``items`` as fast as it goes, dispatching once every 50
+        (so the harness's own subscriptions keep up); no wait at the end."""
+        for k in range(n):
+            publish(items[k % len(items)])
+            if k % 50 == 0:
+                self.executor.spin_once(timeout_sec=0.0)
+
     def wait_for_subscribers(self, publisher: Any, count: int = 1, timeout: float = 5.0) -> bool:
         """Spin until ``publisher`` has ``count`` matched subscriptions."""
         return self.spin_until(lambda: publisher.get_subscription_count() >= count, timeout)
