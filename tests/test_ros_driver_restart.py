@@ -9,7 +9,7 @@ from sensor_msgs.msg import JointState
 from sst_kinematics.nodes.fk_node import FKNode
 from sst_kinematics.nodes.ik_node import IKNode
 from sst_kinematics.nodes.motor_driver_node import MotorDriverNode
-from sst_msgs_py.ros_testing import RosHarness, unique_name
+from sst_msgs_py.ros_testing import RosHarness, latest_status, unique_name
 
 from sst_kinematics import SSTDesign, inverse_kinematics, matrix_to_quaternion, rotation_zyz
 
@@ -43,8 +43,8 @@ def test_restarted_driver_resumes_the_loop_without_a_new_target():
         assert h.spin_until(lambda: np.max(np.abs(np.array(js[-1].position) - gamma)) < 1e-5, 5.0)
 
         def fk_level():
-            found = [s for d in diags for s in d.status if s.name.startswith(fk.get_name() + ":")]
-            return found[-1].level if found else None
+            s = latest_status(diags, fk.get_name())
+            return s.level if s is not None else None
 
         # the drive dies: fk_node reports STALE within stale_timeout + one diagnostics period
         h.remove(drv)

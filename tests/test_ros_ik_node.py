@@ -10,7 +10,7 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from sensor_msgs.msg import JointState
 from sst_kinematics.nodes.ik_node import IKNode
-from sst_msgs_py.ros_testing import RosHarness, unique_name
+from sst_msgs_py.ros_testing import RosHarness, status_values, unique_name
 from std_msgs.msg import Float64MultiArray
 
 from sst_kinematics import SSTDesign, inverse_kinematics, matrix_to_quaternion, quaternion_to_matrix, rotation_zyz
@@ -23,10 +23,6 @@ GOOD = [rotation_zyz(0.7, 0.9, 0.1), rotation_zyz(0.9, 1.0, -0.2), rotation_zyz(
 
 def qmsg(q) -> Quaternion:
     return Quaternion(x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3]))
-
-
-def values(status: DiagnosticStatus) -> dict[str, str]:
-    return {kv.key: kv.value for kv in status.values}
 
 
 def branch_residual(R: np.ndarray, gamma: np.ndarray) -> float:
@@ -94,7 +90,7 @@ def test_command_equals_library_ik(rig):
         assert np.max(np.abs(gamma - expected)) < 1e-12
         assert branch_residual(R, gamma) < 1e-12
         assert np.max(np.abs(np.array(rig.fwd[-1].data) - expected)) < 1e-12
-        kv = values(status)
+        kv = status_values(status)
         assert np.allclose([float(x) for x in kv["gamma"].split(",")], expected, atol=1e-15, rtol=0)
 
 
@@ -136,7 +132,7 @@ def test_bad_target_is_rejected_then_a_good_one_works(rig, reason, q, frame):
     status, cmds = rig.send(q, stamped_frame=frame)
     assert cmds == []
     assert status.level == DiagnosticStatus.WARN
-    assert values(status)["reason"] == reason and reason in status.message
+    assert status_values(status)["reason"] == reason and reason in status.message
     # the node is alive and a good target right after yields exactly one command
     status, cmds = rig.send(matrix_to_quaternion(GOOD[0]))
     assert status.message == "accepted" and len(cmds) == 1
@@ -149,7 +145,7 @@ def test_unreachable_report_names_the_actuator_and_the_excess(rig):
     gamma = inverse_kinematics(DESIGN, quaternion_to_matrix(UNREACHABLE)).gamma
     lo, hi = DESIGN.strokes[:, 0], DESIGN.strokes[:, 1]
     excess = np.where(gamma < lo, gamma - lo, np.where(gamma > hi, gamma - hi, 0.0))
-    violation = [float(x) for x in values(status)["violation"].split(",")]
+    violation = [float(x) for x in status_values(status)["violation"].split(",")]
     assert np.allclose(violation, excess, atol=1e-12)
     for i in np.flatnonzero(excess):
         assert f"gamma_{i + 1}" in status.message and f"{abs(excess[i]):.6g}" in status.message
@@ -172,10 +168,10 @@ def test_diagnostics_count_rejections_by_reason(rig):
         return [s for d in diags for s in d.status if s.name.startswith(name + ":")]
 
     assert rig.h.spin_until(lambda: len(mine()) > 0, 3.0)
-    kv = values(mine()[-1])
+    kv = status_values(mine()[-1])
     expected = {}
     for s in rig.status:
-        r = values(s).get("reason")
+        r = status_values(s).get("reason")
         if r:
             expected[r] = expected.get(r, 0) + 1
     assert {k[len("rejected."):]: int(v) for k, v in kv.items() if k.startswith("rejected.")} == expected
@@ -207,8 +203,8 @@ def test_low_kci_target_is_rejected():
         assert h.wait_for_subscribers(r.pub) and h.wait_for_publishers("/strict/target_status")
         h.spin_for(0.3)
         status, cmds = r.send(matrix_to_quaternion(R))
-        assert cmds == [] and values(status)["reason"] == "low_kci"
-        assert float(values(status)["kci"]) == pytest.approx(kci, abs=1e-6)
+        assert cmds == [] and status_values(status)["reason"] == "low_kci"
+        assert float(status_values(status)["kci"]) == pytest.approx(kci, abs=1e-6)
         status, cmds = r.send(matrix_to_quaternion(rotation_zyz(*DESIGN.home_orientation_zyz)))
         assert status.message == "accepted" and len(cmds) == 1
 

@@ -17,7 +17,7 @@ from sst_kinematics.nodes.motor_driver_node import MotorDriverNode
 from sst_kinematics.nodes.viz_node import VizNode
 from sst_kinematics.rrr_design import RRRDesign
 from sst_kinematics.rrr_kinematics import inverse_kinematics
-from sst_msgs_py.ros_testing import RosHarness, q_of, quat_angle, unique_name
+from sst_msgs_py.ros_testing import RosHarness, q_of, quat_angle, status_values, unique_name
 from visualization_msgs.msg import MarkerArray
 
 from sst_kinematics import matrix_to_quaternion, rotvec_to_matrix
@@ -53,10 +53,6 @@ def closure_residual(design: RRRDesign, R, theta) -> float:
         v = np.asarray(R) @ design.v0[i]
         worst = max(worst, abs(float(w @ v) - math.cos(design.alpha2)))
     return worst
-
-
-def value_of(status: DiagnosticStatus, key: str) -> str:
-    return next(kv.value for kv in status.values if kv.key == key)
 
 
 @pytest.fixture(scope="module")
@@ -105,7 +101,7 @@ def test_unreachable_target_rejected_with_the_leg_named(h):
     assert h.spin_until(lambda: len(status) >= 1, 3.0)
     h.spin_for(0.2)
     s = status[-1]
-    assert s.level == DiagnosticStatus.WARN and value_of(s, "reason") == "unreachable"
+    assert s.level == DiagnosticStatus.WARN and status_values(s)["reason"] == "unreachable"
     assert "leg 2 cannot close" in s.message and "above" in s.message and "leg 1" not in s.message, s.message
     said = float(re.search(r"is ([0-9.eE+-]+) rad above", s.message).group(1))
     assert said == pytest.approx(excess, rel=1e-5)

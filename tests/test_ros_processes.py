@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from geometry_msgs.msg import Quaternion, QuaternionStamped
 from sensor_msgs.msg import JointState
-from sst_msgs_py.ros_testing import RosHarness
+from sst_msgs_py.ros_testing import RosHarness, latest_status
 
 from sst_kinematics import SSTDesign, inverse_kinematics, matrix_to_quaternion, rotation_zyz
 
@@ -146,8 +146,8 @@ def test_sigkilled_driver_process_is_reported_stale_and_a_restart_resumes_the_lo
         pub = h.publisher(Quaternion, f"/{ns}/target_orientation")
 
         def fk_level():
-            found = [s for d in diags for s in d.status if s.name.startswith(fk.get_name() + ":")]
-            return found[-1].level if found else None
+            s = latest_status(diags, fk.get_name())
+            return s.level if s is not None else None
 
         drv = start("motor_driver_node", ns)
         try:

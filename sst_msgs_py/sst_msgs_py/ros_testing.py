@@ -123,6 +123,17 @@ class RosHarness:
         rclpy.try_shutdown(context=self.context)
 
 
+def latest_status(diags: list, node_name: str) -> Any:
+    """The newest DiagnosticStatus of ``node_name`` (named ``<node>: ...``) in a list of DiagnosticArray, or None."""
+    found = [s for d in diags for s in d.status if s.name.startswith(node_name + ":")]
+    return found[-1] if found else None
+
+
+def status_values(status: Any) -> dict[str, str]:
+    """The key-values of a DiagnosticStatus as a dict."""
+    return {kv.key: kv.value for kv in status.values}
+
+
 def quat_angle(a: Any, b: Any) -> float:
     """Rotation angle in rad between two unit quaternions (x, y, z, w), by the chord formula.
 
