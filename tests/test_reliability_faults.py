@@ -27,6 +27,7 @@ from sensor_msgs.msg import JointState
 from sst_bringup.bringup import Bringup
 from sst_msgs_py.bag_reader import BagReader
 from sst_msgs_py.conversions import joint_state
+from sst_msgs_py.ros_testing import start_node
 
 from sst_kinematics import SSTDesign, inverse_kinematics, matrix_to_quaternion, rotation_zyz
 from sst_msgs_py import qos, topics
@@ -49,9 +50,7 @@ def quat(R: np.ndarray) -> Quaternion:
 
 
 def start_driver() -> subprocess.Popen:
-    return subprocess.Popen([str(BIN / "motor_driver_node"), "--ros-args", "--params-file", str(PARAMS),
-                             "-r", f"__ns:=/{NS}"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env=os.environ.copy())
+    return start_node("motor_driver_node", NS, PARAMS)
 
 
 class Rig:

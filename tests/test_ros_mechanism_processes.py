@@ -4,7 +4,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -13,7 +12,7 @@ from geometry_msgs.msg import Quaternion
 from sensor_msgs.msg import JointState
 from sst_kinematics.rrr_design import RRRDesign
 from sst_kinematics.rrr_kinematics import inverse_kinematics
-from sst_msgs_py.ros_testing import RosHarness
+from sst_msgs_py.ros_testing import RosHarness, start_node, stop_process
 
 from sst_kinematics import matrix_to_quaternion, rotvec_to_matrix
 
@@ -31,9 +30,7 @@ def run(exe: str, *ros_args: str, timeout: float = 15.0) -> subprocess.Completed
 
 def test_agile_eye_params_file_makes_ik_node_command_the_3rrr():
     ns = f"proc_rrr_{os.getpid()}"
-    proc = subprocess.Popen([str(BIN / "ik_node"), "--ros-args", "--params-file", str(AGILE_EYE),
-                             "-r", f"__ns:=/{ns}"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env=os.environ.copy())
+    proc = start_node("ik_node", ns, AGILE_EYE)
     try:
         with RosHarness() as h:
             cmds = h.collect(JointState, f"/{ns}/actuator_commands")
@@ -49,10 +46,8 @@ def test_agile_eye_params_file_makes_ik_node_command_the_3rrr():
                                           R, "+++").theta
             assert np.max(np.abs(np.array(cmds[0].position) - expected)) < 1e-12
     finally:
-        t0 = time.monotonic()
-        proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=5.0)
-    assert proc.returncode == 0 and time.monotonic() - t0 < 2.0, err
+        elapsed, err = stop_process(proc, signal.SIGINT)
+    assert proc.returncode == 0 and elapsed < 2.0, err
     assert "Traceback" not in err
 
 

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from geometry_msgs.msg import Quaternion, QuaternionStamped
 from sensor_msgs.msg import JointState
-from sst_msgs_py.ros_testing import RosHarness, latest_status
+from sst_msgs_py.ros_testing import RosHarness, latest_status, start_node, stop_process
 
 from sst_kinematics import SSTDesign, inverse_kinematics, matrix_to_quaternion, rotation_zyz
 
@@ -23,20 +23,7 @@ PARAMS = ROOT / "sst_bringup" / "config" / "isotropic.yaml"
 
 
 def start(exe: str, ns: str, *extra: str) -> subprocess.Popen:
-    cmd = [str(BIN / exe), "--ros-args", "--params-file", str(PARAMS), "-r", f"__ns:=/{ns}", *extra]
-    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=os.environ.copy())
-
-
-def stop(proc: subprocess.Popen, sig: int, limit: float = 2.0) -> tuple[float, str]:
-    t0 = time.monotonic()
-    proc.send_signal(sig)
-    try:
-        _, err = proc.communicate(timeout=limit + 3.0)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        proc.communicate()
-        pytest.fail(f"process ignored signal {sig}")
-    return time.monotonic() - t0, err
+    return start_node(exe, ns, PARAMS, *extra)
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
@@ -59,7 +46,7 @@ def test_ik_node_process_commands_and_stops_on_signal(sig):
             expected = inverse_kinematics(SSTDesign.isotropic(), R).gamma
             assert np.max(np.abs(np.array(cmds[0].position) - expected)) < 1e-12
     finally:
-        elapsed, err = stop(proc, sig)
+        elapsed, err = stop_process(proc, sig)
     assert proc.returncode == 0, err
     assert elapsed < 2.0
     assert "Traceback" not in err
@@ -96,7 +83,7 @@ def test_other_nodes_run_as_processes_and_stop_on_signal(exe, sig):
             else:
                 assert h.wait_for_publishers(f"/{ns}/markers", timeout=15.0)
     finally:
-        elapsed, err = stop(proc, sig)
+        elapsed, err = stop_process(proc, sig)
     assert proc.returncode == 0, err
     assert elapsed < 2.0
     assert "Traceback" not in err
@@ -167,4 +154,4 @@ def test_sigkilled_driver_process_is_reported_stale_and_a_restart_resumes_the_lo
             assert h.spin_until(lambda: fk_level() == DiagnosticStatus.OK, 3.0)
         finally:
             if drv.poll() is None:
-                stop(drv, signal.SIGTERM)
+                stop_process(drv, signal.SIGTERM)

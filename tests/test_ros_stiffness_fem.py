@@ -23,7 +23,7 @@ from rclpy.parameter_client import AsyncParameterClient
 from scipy.spatial.transform import Rotation
 from sst_kinematics.rotations import matrix_to_quaternion, quaternion_to_matrix, rotation_zyz
 from sst_msgs_py.conversions import quaternion_stamped
-from sst_msgs_py.ros_testing import RosHarness, unique_name
+from sst_msgs_py.ros_testing import RosHarness, stop_process, unique_name
 from sst_stiffness.fem import fem_available, fem_deflection
 from std_msgs.msg import Float64MultiArray
 
@@ -60,19 +60,6 @@ def start_fem_node(ns: str, name: str, *params: str) -> subprocess.Popen:
     return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=os.environ.copy())
 
 
-def stop_fem_node(proc: subprocess.Popen, what: str) -> tuple[float, str]:
-    """SIGINT; returns (seconds it took, stderr); fails the test if the node ignores it (then kills it)."""
-    t0 = time.monotonic()
-    proc.send_signal(signal.SIGINT)
-    try:
-        _, err = proc.communicate(timeout=10.0)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        proc.communicate()
-        pytest.fail(f"stiffness_node (model fem) ignored SIGINT{what}")
-    return time.monotonic() - t0, err
-
-
 def fem_publishers(h: RosHarness, ns: str, proc: subprocess.Popen) -> tuple:
     """(measured_orientation, wrench) probe publishers, once the node process subscribes both."""
     orient = h.publisher(QuaternionStamped, f"/{ns}/measured_orientation")
@@ -102,7 +89,7 @@ def proc_rig():
             yield rig
             assert proc.poll() is None, "the node process died"
     finally:
-        _, err = stop_fem_node(proc, "")
+        _, err = stop_process(proc, signal.SIGINT, limit=7.0)
     assert proc.returncode == 0, err
     assert "Traceback" not in err
 
@@ -266,7 +253,7 @@ def test_streaming_orientation_solves_back_to_back_and_sigint_mid_solve_exits_cl
             children = child_pids(proc.pid)
             assert children, "the FE solver runs in a child process of the node"
     finally:
-        elapsed, err = stop_fem_node(proc, " during a solve")
+        elapsed, err = stop_process(proc, signal.SIGINT, limit=7.0)
     assert proc.returncode == 0, err
     assert elapsed < 3.0
     assert "Traceback" not in err

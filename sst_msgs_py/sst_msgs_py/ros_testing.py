@@ -10,8 +10,12 @@ from __future__ import annotations
 import itertools
 import math
 import os
+import signal
+import subprocess
+import sys
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -23,6 +27,8 @@ from . import qos
 from .topics import BY_NAME
 
 _counter = itertools.count()
+BIN = Path(sys.executable).parent
+"""Where the console scripts of this environment are."""
 
 
 def unique_name(prefix: str) -> str:
@@ -37,6 +43,29 @@ def contract_profile(topic: str) -> Any:
     if spec is None:
         spec = next((s for name, s in BY_NAME.items() if topic.endswith("/" + name.lstrip("/"))), None)
     return qos.profile(spec) if spec is not None else qos.RELIABLE
+
+
+def start_node(exe: str, ns: str, params_file: Any, *extra: str) -> subprocess.Popen:
+    """A node's console script (beside this Python) in namespace ``/ns`` with ``--params-file`` and more
+    ``--ros-args`` (``extra``); stdout and stderr piped as text."""
+    cmd = [str(BIN / exe), "--ros-args", "--params-file", str(params_file), "-r", f"__ns:=/{ns}", *extra]
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=os.environ.copy())
+
+
+def stop_process(proc: subprocess.Popen, sig: int = signal.SIGINT, limit: float = 2.0) -> tuple[float, str]:
+    """Send ``sig``; returns (seconds until it exited, its stderr). A process still running ``limit`` + 3 s later
+    is killed and the test fails (callers assert their own bound on the seconds)."""
+    import pytest
+
+    t0 = time.monotonic()
+    proc.send_signal(sig)
+    try:
+        _, err = proc.communicate(timeout=limit + 3.0)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.communicate()
+        pytest.fail(f"{Path(proc.args[0]).name} ignored signal {sig}")
+    return time.monotonic() - t0, err
 
 
 class RosHarness:
