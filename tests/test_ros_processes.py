@@ -89,25 +89,26 @@ def test_other_nodes_run_as_processes_and_stop_on_signal(exe, sig):
     assert "Traceback" not in err
 
 
-BAD_PARAMS = {
-    "out_of_range": ("/**:\n  ros__parameters:\n    min_kci: 1.5\n", "min_kci"),
-    "bad_design": ("/**:\n  ros__parameters:\n    design:\n      alpha: [1.0, 1.0, 1.0]\n", "sum to 2*pi"),
-    "int_for_double": ("/**:\n  ros__parameters:\n    min_kci: 1\n", "decimal point"),
-    "yaml_syntax": ("/**:\n  ros__parameters:\n    min_kci: [1.0\n", "params file"),
-    "missing_file": (None, "params file"),
+BAD_PARAMS = {  # text, the reason's prefix, a needle from the reason
+    "out_of_range": ("/**:\n  ros__parameters:\n    min_kci: 1.5\n", "error: invalid parameters", "min_kci"),
+    "bad_design": ("/**:\n  ros__parameters:\n    design:\n      alpha: [1.0, 1.0, 1.0]\n",
+                   "error: invalid parameters", "sum to 2*pi"),
+    "int_for_double": ("/**:\n  ros__parameters:\n    min_kci: 1\n", "error: invalid parameters", "decimal point"),
+    "yaml_syntax": ("/**:\n  ros__parameters:\n    min_kci: [1.0\n", "error: cannot start", "params file"),
+    "missing_file": (None, "error: cannot start", "params file"),
 }
 
 
 @pytest.mark.parametrize("case", list(BAD_PARAMS))
 def test_invalid_params_file_is_refused_with_the_reason(tmp_path, case):
-    text, needle = BAD_PARAMS[case]
+    text, prefix, needle = BAD_PARAMS[case]
     path = tmp_path / "bad.yaml"
     if text is not None:
         path.write_text(text)
     proc = subprocess.run([str(BIN / "ik_node"), "--ros-args", "--params-file", str(path)], capture_output=True,
                           text=True, timeout=20, env=os.environ.copy())
     assert proc.returncode == 2
-    assert "error:" in proc.stderr and needle in proc.stderr
+    assert prefix in proc.stderr and needle in proc.stderr
     assert "Traceback" not in proc.stderr
 
 
