@@ -12,6 +12,8 @@ Arguments:
     compensate    true: run compensator_node and feed ik_node the compensated target
     record        true (default): record every topic of the suite with sst_record
     bag_dir       where sst_record writes (default: runs/<UTC timestamp>)
+    foxglove      true: serve the suite to the Foxglove app (foxglove_bridge_node, ws://127.0.0.1:8765;
+                  its host and port parameters change that, docs/foxglove.md)
 
 Plain launch_ros usage only; the pip environment has no launch, so this file is
 checked statically by tests/test_launch_static.py.
@@ -32,6 +34,7 @@ def generate_launch_description() -> LaunchDescription:
     compensate = LaunchConfiguration("compensate")
     record = LaunchConfiguration("record")
     bag_dir = LaunchConfiguration("bag_dir")
+    foxglove = LaunchConfiguration("foxglove")
     is_sst = PythonExpression(["'", mechanism, "' == 'sst'"])
     compensating = PythonExpression(["'", compensate, "'.lower() == 'true' and '", mechanism, "' == 'sst'"])
 
@@ -50,6 +53,8 @@ def generate_launch_description() -> LaunchDescription:
                               description="pre-correct targets for the predicted deflection"),
         DeclareLaunchArgument("record", default_value="true", description="record the run as an MCAP bag"),
         DeclareLaunchArgument("bag_dir", default_value="", description="bag directory (default runs/<UTC time>)"),
+        DeclareLaunchArgument("foxglove", default_value="false",
+                              description="serve a Foxglove WebSocket (ws://127.0.0.1:8765) with frames and a 3D scene"),
 
         # ik_node reads the raw target, or the compensated one when compensating.
         Node(package="sst_kinematics", executable="ik_node", name="ik_node",
@@ -71,4 +76,6 @@ def generate_launch_description() -> LaunchDescription:
              parameters=[params_file, mech], condition=IfCondition(compensating), **common),
         Node(package="sst_msgs_py", executable="sst_record", name="sst_record",
              parameters=[params_file, {"bag_dir": bag_dir}], condition=IfCondition(record), **common),
+        Node(package="sst_bringup", executable="foxglove_bridge_node", name="foxglove_bridge_node",
+             parameters=[params_file, mech], condition=IfCondition(foxglove), **common),
     ])

@@ -4,7 +4,7 @@ Command line::
 
     sst_bringup [--params-file FILE] [--sim-time [--real-time-factor F] [--sim-step S]]
                 [--compensate | --no-compensate] [--record | --no-record] [--bag-dir DIR] [--namespace NS]
-                [--mechanism sst|rrr] [--without NODE ...]
+                [--mechanism sst|rrr] [--without NODE ...] [--foxglove [--foxglove-port N] [--foxglove-host H]]
 
 In-process API (tests, the demo, bag generation)::
 
@@ -16,7 +16,8 @@ In-process API (tests, the demo, bag generation)::
 Nodes: ik_node, motor_driver_node, fk_node, viz_node, stiffness_node (SST only),
 compensator_node (SST only; ``compensate``, or ``compensate_deflection: true`` in the params
 file's ``sst_bringup`` section: ik_node's ``target_orientation`` is remapped to
-``compensated_target``), sst_record (``record``). Each node gets the params file
+``compensated_target``), sst_record (``record``), foxglove_bridge_node (``foxglove``: the
+live Foxglove WebSocket, docs/foxglove.md). Each node gets the params file
 (default: ``share/sst_bringup/config/isotropic.yaml``, else the source tree's),
 the namespace and, with ``sim_time``, ``use_sim_time: true``; the loop then runs on
 :class:`~sst_bringup.sim_clock.SimClock` (``/clock`` in fixed steps, the driver in
@@ -77,9 +78,10 @@ NODE_TABLE: tuple[NodeEntry, ...] = (
     NodeEntry("stiffness_node", "sst_stiffness.nodes.stiffness_node", "StiffnessNode", sst_only=True),
     NodeEntry("compensator_node", "sst_stiffness.nodes.compensator_node", "CompensatorNode", sst_only=True),
     NodeEntry("sst_record", "sst_msgs_py.recorder_node", "RecorderNode"),
+    NodeEntry("foxglove_bridge_node", "sst_bringup.foxglove_bridge_node", "FoxgloveBridgeNode"),
 )
 NODE_NAMES = tuple(e.name for e in NODE_TABLE)
-MECHANISM_NODES = ("ik_node", "motor_driver_node", "fk_node", "viz_node")
+MECHANISM_NODES = ("ik_node", "motor_driver_node", "fk_node", "viz_node", "foxglove_bridge_node")
 """Nodes that model either mechanism (``mechanism`` parameter; the SST-only nodes declare it to refuse ``rrr``)."""
 MECHANISMS = ("sst", "rrr")
 
@@ -168,6 +170,8 @@ class Bringup:
             discovery first, e.g. with :meth:`wait_matched`, for a reproducible run).
         spin_period: ``spin_once`` timeout in s on wall time (bounds the stop latency).
         domain_id: ROS domain id (None = ROS_DOMAIN_ID or 0).
+        foxglove: also start foxglove_bridge_node (a Foxglove WebSocket on ``foxglove_host``:``foxglove_port``,
+            docs/foxglove.md); port 0 = any free port.
     """
 
     def __init__(self, params_file: str | Path | None = None, *, compensate: bool | None = None,
@@ -176,7 +180,8 @@ class Bringup:
                  without: Iterable[str] = (), overrides: Mapping[str, Mapping[str, Any]] | None = None,
                  namespace: str = "", mechanism: str | None = None, sim_step: float = 0.002,
                  real_time_factor: float = 1.0, barrier_timeout: float = 0.5, spin_period: float = 0.05,
-                 domain_id: int | None = None, start_paused: bool = False) -> None:
+                 domain_id: int | None = None, start_paused: bool = False, foxglove: bool = False,
+                 foxglove_port: int = 8765, foxglove_host: str = "127.0.0.1") -> None:
         self.params_file = Path(params_file) if params_file is not None else default_params_file()
         if not self.params_file.is_file():
             raise BringupError(f"params file {self.params_file} does not exist")
@@ -189,10 +194,14 @@ class Bringup:
         self.compensate = bool(compensate) and mechanism == "sst"
         self.sim_time = bool(sim_time)
         self.record = bool(record)
+        self.foxglove = bool(foxglove)
         self.bag_dir = Path(bag_dir) if bag_dir is not None else None
         self.namespace = namespace
         self.mechanism = mechanism
         self.overrides = {k: dict(v) for k, v in (overrides or {}).items()}
+        if self.foxglove:
+            self.overrides.setdefault("foxglove_bridge_node", {}).update(
+                {"port": int(foxglove_port), "host": str(foxglove_host)})
         self._sim_args = {"step": sim_step, "real_time_factor": real_time_factor,
                           "barrier_timeout": barrier_timeout}
         self.spin_period = float(spin_period)
@@ -216,7 +225,8 @@ class Bringup:
     def _select(self, nodes: Iterable[str] | None, without: Iterable[str]) -> list[str]:
         wanted = list(nodes) if nodes is not None else [
             n for n in NODE_NAMES
-            if (n != "compensator_node" or self.compensate) and (n != "sst_record" or self.record)]
+            if (n != "compensator_node" or self.compensate) and (n != "sst_record" or self.record)
+            and (n != "foxglove_bridge_node" or self.foxglove)]
         for name in wanted:
             if name not in NODE_NAMES:
                 raise BringupError(f"unknown node {name!r}; the suite has {', '.join(NODE_NAMES)}")
@@ -505,6 +515,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--mechanism", choices=MECHANISMS, default=None,
                    help="manipulator model: sst or rrr (default: the params file's mechanism, else sst); "
                         "rrr leaves out the SST-only stiffness_node and compensator_node")
+    p.add_argument("--foxglove", action="store_true",
+                   help="serve the suite live to the Foxglove app over a WebSocket (docs/foxglove.md)")
+    p.add_argument("--foxglove-port", type=int, default=8765, help="with --foxglove: port (default 8765)")
+    p.add_argument("--foxglove-host", default="127.0.0.1",
+                   help="with --foxglove: bind address (default 127.0.0.1, this machine only)")
     p.add_argument("--without", nargs="+", default=[], choices=NODE_NAMES, metavar="NODE",
                    help="leave these nodes out (e.g. motor_driver_node to use a real drive)")
     return p
@@ -516,7 +531,8 @@ def main(args: Sequence[str] | None = None) -> int:
     try:
         bringup = Bringup(ns.params_file, compensate=ns.compensate, sim_time=ns.sim_time, record=ns.record,
                           bag_dir=ns.bag_dir, without=ns.without, namespace=ns.namespace, mechanism=ns.mechanism,
-                          sim_step=ns.sim_step, real_time_factor=ns.real_time_factor)
+                          sim_step=ns.sim_step, real_time_factor=ns.real_time_factor, foxglove=ns.foxglove,
+                          foxglove_port=ns.foxglove_port, foxglove_host=ns.foxglove_host)
     except BringupError as exc:
         print(f"sst_bringup: error: {exc}", file=sys.stderr)
         return 2
@@ -543,6 +559,9 @@ def _serve(bringup: Bringup, ns: argparse.Namespace) -> int:
     print(f"sst_bringup: running {names} (mechanism {bringup.mechanism}, {'simulated' if ns.sim_time else 'wall'}"
           " time, "
           f"{DISCOVERY_ENV}={os.environ.get(DISCOVERY_ENV)}); Ctrl-C to stop", flush=True)
+    bridge = bringup.nodes.get("foxglove_bridge_node")
+    if bridge is not None:
+        print(f"sst_bringup: Foxglove WebSocket on ws://{ns.foxglove_host}:{bridge.bridge.port}", flush=True)
     recorder = bringup.nodes.get("sst_record")
     if recorder is not None:
         print(f"sst_bringup: recording into {recorder.recorder.bag_dir}", flush=True)
