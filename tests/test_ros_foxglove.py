@@ -1,0 +1,385 @@
+"""The Foxglove live view over real DDS and a real WebSocket.
+
+A client in the test speaks the Foxglove WebSocket protocol (subprotocol negotiation,
+serverInfo, advertise, subscribe, binary message data) to the bridge of an in-process
+loop. Forwarded CDR payloads are decoded by mcap-ros2-support from the advertised
+``ros2msg`` schema (not by the bridge) and compared with what a ROS probe received;
+frame transforms and scene entities (protobuf, decoded with google.protobuf from the
+advertised descriptor set) are compared with FK and slider positions computed here.
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+import math
+import socket
+import struct
+import time
+from collections import defaultdict
+
+import numpy as np
+import psutil
+import pytest
+from geometry_msgs.msg import Quaternion, QuaternionStamped
+from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+from mcap.records import Schema
+from mcap_ros2.decoder import DecoderFactory
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+from sst_bringup.bringup import Bringup
+from sst_bringup.foxglove_bridge import SUBPROTOCOL, THROTTLED_TOPICS
+from sst_bringup.foxglove_bridge_node import FoxgloveBridgeNode
+from sst_kinematics.design import SSTDesign
+from sst_kinematics.forward_kinematics import forward_kinematics, home_pose
+from sst_kinematics.rotations import matrix_to_quaternion, quaternion_to_matrix, rotation_zyz
+from sst_msgs_py.msg_definitions import message_definition
+from websockets.sync.client import connect
+
+from sst_msgs_py import qos, topics
+
+pytestmark = pytest.mark.ros
+
+DEEP = 10000
+
+
+# --------------------------------------------------------------------------- a protocol client
+
+class Client:
+    """A Foxglove WebSocket protocol v1 client (what the Foxglove app does, minus the drawing)."""
+
+    def __init__(self, port: int, host: str = "127.0.0.1") -> None:
+        self.ws = connect(f"ws://{host}:{port}", subprotocols=[SUBPROTOCOL], max_size=None, open_timeout=10,
+                          legacy=True)
+        self.server_info = json.loads(self.ws.recv(timeout=10))
+        self.channels: dict[str, dict] = {}
+        self.status: list[dict] = []
+        self.by_sub: dict[int, str] = {}
+        self.messages: dict[str, list[tuple[int, bytes]]] = defaultdict(list)
+
+    def _handle(self, m: str | bytes) -> None:
+        if isinstance(m, str):
+            op = json.loads(m)
+            if op["op"] == "advertise":
+                self.channels.update({c["topic"]: c for c in op["channels"]})
+            elif op["op"] == "status":
+                self.status.append(op)
+            return
+        if m[0] == 1:  # message data: opcode, uint32 subscription id, uint64 log time, payload
+            sid, log_time = struct.unpack_from("<IQ", m, 1)
+            self.messages[self.by_sub[sid]].append((log_time, m[13:]))
+
+    def pump(self, seconds: float, until=None) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end and not (until and until()):
+            try:
+                self._handle(self.ws.recv(timeout=0.2))
+            except TimeoutError:
+                pass
+
+    def wait_channels(self, names) -> None:
+        self.pump(10.0, lambda: set(names) <= set(self.channels))
+        assert set(names) <= set(self.channels), f"not advertised: {set(names) - set(self.channels)}"
+
+    def subscribe(self, names) -> None:
+        subs = []
+        for name in names:
+            sid = len(self.by_sub) + 1
+            self.by_sub[sid] = name
+            subs.append({"id": sid, "channelId": self.channels[name]["id"]})
+        self.ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
+
+    def close(self) -> None:
+        self.ws.close()
+
+
+def ros_decoder(channel: dict):
+    """mcap-ros2-support's CDR decoder for an advertised ros2msg channel."""
+    schema = Schema(id=1, name=channel["schemaName"], encoding=channel["schemaEncoding"],
+                    data=channel["schema"].encode())
+    return DecoderFactory().decoder_for(channel["encoding"], schema)
+
+
+def proto_class(channel: dict):
+    """A google.protobuf message class from an advertised protobuf channel (base64 FileDescriptorSet)."""
+    fds = descriptor_pb2.FileDescriptorSet.FromString(base64.b64decode(channel["schema"]))
+    pool = descriptor_pool.DescriptorPool()
+    for f in fds.file:
+        pool.Add(f)
+    return message_factory.GetMessageClass(pool.FindMessageTypeByName(channel["schemaName"]))
+
+
+def stamp_ns(stamp) -> int:
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def rotation_angle(A: np.ndarray, B: np.ndarray) -> float:
+    return float(np.arccos(np.clip((np.trace(A.T @ B) - 1.0) / 2.0, -1.0, 1.0)))
+
+
+def bridge_port(b: Bringup) -> int:
+    return b.nodes["foxglove_bridge_node"].bridge.port
+
+
+# --------------------------------------------------------------------------- the loop, live
+
+@pytest.fixture(scope="module")
+def live_run():
+    """A wall-time loop with the bridge; a probe records what the nodes publish; a client what the bridge sends."""
+    with Bringup(foxglove=True, foxglove_port=0, nodes=["ik_node", "motor_driver_node", "fk_node", "viz_node",
+                                                        "stiffness_node", "foxglove_bridge_node"]) as b:
+        probe = b.create_node("probe")
+        published: dict[str, list] = defaultdict(list)
+        deep = qos.RELIABLE.__class__(depth=DEEP, reliability=qos.RELIABLE.reliability,
+                                      durability=qos.RELIABLE.durability, history=qos.RELIABLE.history)
+        from diagnostic_msgs.msg import DiagnosticStatus
+        for spec, cls in ((topics.JOINT_STATES, JointState), (topics.MEASURED_ORIENTATION, QuaternionStamped),
+                          (topics.TARGET_STATUS, DiagnosticStatus)):
+            probe.create_subscription(cls, spec.name, published[spec.name].append, deep)
+        target = probe.create_publisher(Quaternion, topics.TARGET_ORIENTATION.name, qos.RELIABLE)
+        bridge = b.nodes["foxglove_bridge_node"].bridge
+        assert bridge.ros_subscriptions == [], "subscribed to ROS before any client"
+        client = Client(bridge.port)
+        names = [f"/{s.name.lstrip('/')}" for s in topics.ALL_TOPICS] + ["/device_frames", "/device_scene"]
+        client.wait_channels(names)
+        client.subscribe(names)
+        b.wait_for(lambda: target.get_subscription_count() >= 1 and published["joint_states"], 10.0, "the loop")
+        b.wait_for(lambda: len(bridge.ros_subscriptions) == len(topics.ALL_TOPICS), 10.0, "the bridge subscriptions")
+        b.wait_matched()
+        for zyz in ((1.0, 0.8, -0.2), (0.6, 0.7, 0.3)):
+            x, y, z, w = (float(c) for c in matrix_to_quaternion(rotation_zyz(*zyz)))
+            target.publish(Quaternion(x=x, y=y, z=z, w=w))
+            client.pump(1.5)
+        target.publish(Quaternion(x=float("nan"), y=0.0, z=0.0, w=1.0))  # rejected: a target_status WARN
+        client.pump(1.0, lambda: len(client.messages["/target_status"]) >= 3)
+        client.pump(0.3)
+        yield client, published, bridge
+        client.close()
+
+
+def test_handshake_server_info_and_advertised_schemas(live_run):
+    client, _, _ = live_run
+    assert client.ws.subprotocol == SUBPROTOCOL
+    assert client.server_info["op"] == "serverInfo"
+    assert "time" in client.server_info["capabilities"]
+    for spec in topics.ALL_TOPICS:
+        ch = client.channels[f"/{spec.name.lstrip('/')}"]
+        assert (ch["encoding"], ch["schemaEncoding"], ch["schemaName"]) == ("cdr", "ros2msg", spec.type)
+        assert ch["schema"] == message_definition(spec.type), spec.name  # what the bag writer stores
+    assert client.channels["/device_frames"]["schemaName"] == "foxglove.FrameTransforms"
+    assert client.channels["/device_scene"]["schemaName"] == "foxglove.SceneUpdate"
+
+
+def test_forwarded_cdr_decodes_to_what_the_nodes_published(live_run):
+    client, published, _ = live_run
+    js_by_stamp = {stamp_ns(m.header.stamp): m for m in published["joint_states"]}
+    decode = ros_decoder(client.channels["/joint_states"])
+    forwarded = [decode(p) for _, p in client.messages["/joint_states"]]
+    assert len(forwarded) >= 20
+    for m in forwarded:
+        ref = js_by_stamp[m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec]
+        assert list(m.name) == list(ref.name) == list(topics.JOINT_NAMES)
+        assert list(m.position) == list(ref.position) and list(m.velocity) == list(ref.velocity)
+    decode = ros_decoder(client.channels["/target_status"])
+    statuses = [decode(p) for _, p in client.messages["/target_status"]]
+    ref = [(s.level, s.message) for s in published["target_status"]]
+    # target_status is an event topic: every message forwarded, none throttled
+    assert [(bytes([s.level]) if isinstance(s.level, int) else s.level, s.message) for s in statuses] == ref
+    assert len(ref) == 3 and ref[-1][0] != ref[0][0]
+
+
+def test_throttled_topics_keep_their_rate_limit(live_run):
+    client, published, bridge = live_run
+    period_ns = 1e9 / bridge.config.throttle_hz
+    for name in ("joint_states", "measured_orientation"):
+        assert name in THROTTLED_TOPICS
+        times = np.array([t for t, _ in client.messages[f"/{name}"]], dtype=np.int64)
+        assert len(times) >= 20
+        # log times are stamped when forwarded: never two within the period (5 % for the clock read)
+        assert np.min(np.diff(times)) >= 0.95 * period_ns, name
+        assert bridge.counters[f"throttled.{name}"] > 0
+        assert len(published[name]) > len(times)
+
+
+def test_frame_transforms_equal_the_library_fk_of_the_joint_states(live_run):
+    client, published, _ = live_run
+    js_by_stamp = {stamp_ns(m.header.stamp): np.array(m.position) for m in published["joint_states"]}
+    cls = proto_class(client.channels["/device_frames"])
+    design = SSTDesign.isotropic()
+    stamps, quats, gammas = [], [], []
+    children = set()
+    for _, payload in client.messages["/device_frames"]:
+        for tf in cls.FromString(payload).transforms:
+            children.add((tf.parent_frame_id, tf.child_frame_id))
+            if tf.child_frame_id == topics.TOOL_FRAME:
+                assert tf.parent_frame_id == topics.BASE_FRAME
+                s = tf.timestamp.seconds * 1_000_000_000 + tf.timestamp.nanos
+                stamps.append(s)
+                quats.append([tf.rotation.x, tf.rotation.y, tf.rotation.z, tf.rotation.w])
+                gammas.append(js_by_stamp[s])
+                assert (tf.translation.x, tf.translation.y, tf.translation.z) == (0.0, 0.0, 0.0)
+            if tf.child_frame_id == f"{topics.TOOL_FRAME}_tip":
+                assert tf.translation.z == pytest.approx(design.radius)
+    assert len(stamps) >= 20
+    assert {(topics.BASE_FRAME, topics.TOOL_FRAME), (topics.TOOL_FRAME, f"{topics.TOOL_FRAME}_tip"),
+            (topics.BASE_FRAME, f"{topics.TOOL_FRAME}_commanded")} <= children
+    R_fk = forward_kinematics(design, np.array(gammas), np.broadcast_to(home_pose(design), (len(gammas), 3, 3)))
+    R_tf = quaternion_to_matrix(np.array(quats))
+    err = [rotation_angle(a, b) for a, b in zip(R_fk, R_tf, strict=True)]
+    assert max(err) < 1e-8
+    # the device moved between the two targets: the frames followed it
+    assert rotation_angle(R_tf[0], R_tf[-1]) > 0.1
+
+
+def test_scene_is_the_device_at_the_measured_pose(live_run):
+    client, published, _ = live_run
+    js_by_stamp = {stamp_ns(m.header.stamp): np.array(m.position) for m in published["joint_states"]}
+    cls = proto_class(client.channels["/device_scene"])
+    design = SSTDesign.isotropic()
+    v = np.eye(3)  # the isotropic design's vertices, hand-written: v_i = e_i
+    updates = [cls.FromString(p) for _, p in client.messages["/device_scene"]]
+    assert len(updates) >= 10
+    for update in updates[-5:]:
+        ents = {e.id: e for e in update.entities}
+        assert {"sphere", "base_arcs", "actuator_axes", "actuator_links", "sliders", "star_arcs", "tool_axis",
+                "commanded_tool_axis"} <= set(ents)
+        assert all(e.frame_id == topics.BASE_FRAME for e in ents.values())
+        stamp = ents["sliders"].timestamp.seconds * 1_000_000_000 + ents["sliders"].timestamp.nanos
+        gamma = js_by_stamp[stamp]
+        # slider i on the base arc P_i P_{i+1}, at angle gamma_i from P_i (Eq. 12), by hand
+        expected = np.array([math.cos(g) * v[i] + math.sin(g) * v[(i + 1) % 3] for i, g in enumerate(gamma)])
+        got = np.array([[s.pose.position.x, s.pose.position.y, s.pose.position.z] for s in ents["sliders"].spheres])
+        np.testing.assert_allclose(got, expected, atol=1e-12)
+        # each star arc ends on its slider (scaled to the star's sphere), and starts at the tool axis tip
+        R = forward_kinematics(design, gamma[None], home_pose(design)[None])[0]
+        for i, line in enumerate(ents["star_arcs"].lines):
+            end = np.array([line.points[-1].x, line.points[-1].y, line.points[-1].z])
+            start = np.array([line.points[0].x, line.points[0].y, line.points[0].z])
+            np.testing.assert_allclose(end / np.linalg.norm(end), expected[i], atol=1e-9)
+            np.testing.assert_allclose(start / np.linalg.norm(start), R[:, 2], atol=1e-9)
+        arrow = ents["tool_axis"].arrows[0]
+        o = arrow.pose.orientation
+        x_axis = quaternion_to_matrix(np.array([o.x, o.y, o.z, o.w]))[:, 0]
+        np.testing.assert_allclose(x_axis, R[:, 2], atol=1e-9)
+
+
+# --------------------------------------------------------------------------- cost and safety
+
+def _bridge_node(b: Bringup, **params) -> FoxgloveBridgeNode:
+    overrides = [Parameter("port", value=0)] + [Parameter(k, value=v) for k, v in params.items()]
+    node = FoxgloveBridgeNode(context=b.context, parameter_overrides=overrides)
+    b.add_node(node, own=True)  # destroyed (server stopped) with the bringup
+    return node
+
+
+def test_no_ros_subscription_without_a_subscribed_client():
+    with Bringup(nodes=["ik_node", "motor_driver_node", "fk_node"]) as b:
+        node = _bridge_node(b)
+        bridge = node.bridge
+        probe = b.create_node("probe")
+        js = []
+        probe.create_subscription(JointState, "joint_states", js.append, qos.RELIABLE)
+        b.wait_for(lambda: len(js) > 50, 10.0, "joint states")
+        assert bridge.ros_subscriptions == [] and not any(k.startswith("received") for k in bridge.counters)
+        client = Client(bridge.port)  # connected, not subscribed: still nothing
+        client.wait_channels(["/joint_states"])
+        client.pump(0.5)
+        assert bridge.ros_subscriptions == []
+        client.subscribe(["/joint_states"])
+        client.pump(5.0, lambda: len(client.messages["/joint_states"]) >= 5)
+        assert bridge.ros_subscriptions == ["/joint_states"]
+        client.close()  # disconnect = unsubscribe: the subscription goes
+        b.wait_for(lambda: bridge.ros_subscriptions == [], 5.0, "the bridge to unsubscribe")
+        assert bridge.counters["ros_subscriptions_destroyed"] == 1
+
+
+def _local_non_loopback_ipv4() -> str | None:
+    for addrs in psutil.net_if_addrs().values():
+        for a in addrs:
+            if a.family == socket.AF_INET and not a.address.startswith("127."):
+                return a.address
+    return None
+
+
+def _listening(port: int) -> set[str]:
+    return {c.laddr.ip for c in psutil.Process().net_connections(kind="tcp")
+            if c.status == psutil.CONN_LISTEN and c.laddr.port == port}
+
+
+def test_server_binds_to_localhost_unless_told():
+    with Bringup(nodes=["fk_node"]) as b:
+        node = _bridge_node(b)
+        port = node.bridge.port
+        assert _listening(port) == {"127.0.0.1"}
+        other = _local_non_loopback_ipv4()
+        if other is not None:
+            with pytest.raises(OSError):
+                socket.create_connection((other, port), timeout=2.0).close()
+        socket.create_connection(("127.0.0.1", port), timeout=2.0).close()
+        wide = _bridge_node(b, host="0.0.0.0")
+        assert _listening(wide.bridge.port) == {"0.0.0.0"}
+        if other is not None:
+            socket.create_connection((other, wide.bridge.port), timeout=2.0).close()
+
+
+def _raw_handshake(port: int) -> socket.socket:
+    """A TCP client that completes the WebSocket handshake, then never reads."""
+    s = socket.create_connection(("127.0.0.1", port), timeout=5.0)
+    key = base64.b64encode(b"0123456789abcdef").decode()
+    s.sendall((f"GET / HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
+               f"Sec-WebSocket-Key: {key}\r\nSec-WebSocket-Version: 13\r\n"
+               f"Sec-WebSocket-Protocol: {SUBPROTOCOL}\r\n\r\n").encode())
+    assert b"101" in s.recv(128)
+    return s
+
+
+def _masked_text(payload: bytes) -> bytes:
+    mask = b"\x01\x02\x03\x04"
+    n = len(payload)
+    head = bytes([0x81, 0x80 | n]) if n < 126 else bytes([0x81, 0x80 | 126]) + struct.pack("!H", n)
+    return head + mask + bytes(c ^ mask[i % 4] for i, c in enumerate(payload))
+
+
+def test_bad_clients_never_stall_or_crash_the_loop():
+    with Bringup(nodes=["ik_node", "motor_driver_node", "fk_node", "viz_node"]) as b:
+        node = _bridge_node(b, throttle_hz=0.0)
+        bridge = node.bridge
+        probe = b.create_node("probe")
+        meas = []
+        probe.create_subscription(QuaternionStamped, "measured_orientation", meas.append, qos.RELIABLE)
+        # a client that subscribes to everything at full rate, then never reads again
+        stuck = _raw_handshake(bridge.port)
+        stuck.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+        ids = list(bridge.channels.values())
+        sub = json.dumps({"op": "subscribe", "subscriptions": [{"id": i, "channelId": c} for i, c in enumerate(ids)]})
+        stuck.sendall(_masked_text(sub.encode()))
+        # a client sending garbage of every kind
+        bad = Client(bridge.port)
+        bad.wait_channels(["/joint_states"])
+        bad.ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": 1, "channelId": 987654}]}))
+        bad.ws.send("{not json")
+        bad.ws.send(json.dumps({"op": "noSuchOp"}))
+        bad.ws.send(json.dumps({"op": "subscribe", "subscriptions": "everything"}))
+        bad.ws.send(b"\xff\x00garbage")
+        bad.ws.send(b"")
+        bad.ws.send(json.dumps({"op": "unsubscribe", "subscriptionIds": [424242]}))
+        bad.pump(3.0, lambda: len(bad.status) >= 3)
+        assert any("987654" in s["message"] for s in bad.status), bad.status
+        assert len(bad.status) >= 3
+        # the loop keeps its rate while the stuck client's backlog overflows
+        b.wait_for(lambda: len(bridge.ros_subscriptions) == len(topics.ALL_TOPICS), 10.0, "the subscriptions")
+        n0, t0 = len(meas), time.monotonic()
+        time.sleep(3.0)
+        rate = (len(meas) - n0) / (time.monotonic() - t0)
+        assert rate > 100.0, f"measured_orientation at {rate:.0f} Hz with a stuck client"
+        assert sum(v for k, v in bridge.counters.items() if k.startswith("forwarded.")) > 1000
+        # a good client still gets data, and the bridge still answers
+        good = Client(bridge.port)
+        good.wait_channels(["/measured_orientation"])
+        good.subscribe(["/measured_orientation"])
+        good.pump(5.0, lambda: len(good.messages["/measured_orientation"]) >= 10)
+        assert len(good.messages["/measured_orientation"]) >= 10
+        for c in (good, bad):
+            c.close()
+        stuck.close()
+        b.check()
