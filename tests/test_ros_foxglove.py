@@ -307,7 +307,7 @@ def _listening(port: int) -> set[str]:
 
 
 def test_server_binds_to_localhost_unless_told():
-    with Bringup(nodes=["fk_node"]) as b:
+    with Bringup(nodes=[]) as b:
         node = _bridge_node(b)
         port = node.bridge.port
         assert _listening(port) == {"127.0.0.1"}
@@ -383,3 +383,98 @@ def test_bad_clients_never_stall_or_crash_the_loop():
             c.close()
         stuck.close()
         b.check()
+
+
+def test_rrr_scene_is_the_3rrr_in_the_configured_design():
+    """mechanism rrr: the scene is the 3-RRR; its links close with the design's link angles."""
+    from sst_kinematics.mechanism import RRRMechanism
+    from sst_kinematics.rrr_design import RRRDesign
+
+    design = RRRDesign(alpha1=1.4, alpha2=1.7, beta1=0.9, beta2=0.8)  # not the Agile Eye default
+    mech = RRRMechanism(design, "+++")
+    R = rotation_zyz(0.3, 0.2, -0.1)
+    theta = mech.ik(R).q
+    assert np.all(np.isfinite(theta))
+    with Bringup(nodes=[]) as b:
+        node = _bridge_node(b, mechanism="rrr", **{"rrr.alpha1": 1.4, "rrr.alpha2": 1.7, "rrr.beta1": 0.9,
+                                                   "rrr.beta2": 0.8, "design.radius": 0.5})
+        probe = b.create_node("probe")
+        pub_q = probe.create_publisher(QuaternionStamped, "measured_orientation", qos.RELIABLE)
+        pub_js = probe.create_publisher(JointState, "joint_states", qos.RELIABLE)
+        client = Client(node.bridge.port)
+        client.wait_channels(["/device_scene"])
+        client.subscribe(["/device_scene"])
+        b.wait_for(lambda: pub_q.get_subscription_count() >= 1 and pub_js.get_subscription_count() >= 1, 10.0,
+                   "the bridge to subscribe its inputs")
+
+        def publish() -> None:
+            stamp = probe.get_clock().now().to_msg()
+            x, y, z, w = (float(c) for c in matrix_to_quaternion(R))
+            m = QuaternionStamped()
+            m.header.stamp, m.header.frame_id = stamp, topics.BASE_FRAME
+            m.quaternion = Quaternion(x=x, y=y, z=z, w=w)
+            js = JointState(name=list(topics.JOINT_NAMES), position=[float(t) for t in theta])
+            js.header.stamp = stamp
+            pub_js.publish(js)
+            pub_q.publish(m)
+
+        for _ in range(20):
+            publish()
+            client.pump(0.1)
+            if client.messages["/device_scene"]:
+                break
+        client.pump(2.0, lambda: bool(client.messages["/device_scene"]))
+        client.close()
+    cls = proto_class(client.channels["/device_scene"])
+    ents = {e.id: e for e in cls.FromString(client.messages["/device_scene"][-1][1]).entities}
+    assert {"sphere", "base_axes", "proximal_links", "joints", "distal_links", "platform", "tool_axis"} <= set(ents)
+    assert "star_arcs" not in ents and "sliders" not in ents
+
+    def pt(p):
+        return np.array([p.x, p.y, p.z])
+
+    u = np.array([pt(line.points[-1]) for line in ents["base_axes"].lines]) / 0.5
+    w = np.array([pt(s.pose.position) for s in ents["joints"].spheres]) / 0.5
+    v = np.array([pt(line.points[-1]) for line in ents["distal_links"].lines]) / 0.5
+    np.testing.assert_allclose(np.linalg.norm(u, axis=1), 1.0, atol=1e-12)
+    angle = np.arccos(np.clip(np.einsum("ij,ij->i", u, w), -1, 1))
+    np.testing.assert_allclose(angle, 1.4, atol=1e-9)  # proximal link angle alpha1
+    angle = np.arccos(np.clip(np.einsum("ij,ij->i", w, v), -1, 1))
+    np.testing.assert_allclose(angle, 1.7, atol=1e-9)  # distal link angle alpha2
+    np.testing.assert_allclose(v @ R[:, 2], math.cos(0.8), atol=1e-9)  # platform cone half-angle beta2
+    np.testing.assert_allclose(u @ np.array([0.0, 0.0, 1.0]), math.cos(0.9), atol=1e-9)  # base cone beta1
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_console_script_serves_a_suite_started_otherwise_and_stops_on_sigint():
+    """foxglove_bridge_node as its own process (as `ros2 run sst_bringup foxglove_bridge_node`), in a namespace."""
+    from pathlib import Path
+
+    from sst_msgs_py.ros_testing import start_node, stop_process, unique_name
+
+    ns = unique_name("fox")
+    port = _free_port()
+    params = Path(__file__).resolve().parents[1] / "sst_bringup" / "config" / "isotropic.yaml"
+    proc = start_node("foxglove_bridge_node", ns, params, "-p", f"port:={port}")
+    try:
+        deadline = time.monotonic() + 20.0
+        client = None
+        while client is None and time.monotonic() < deadline and proc.poll() is None:
+            try:
+                client = Client(port)
+            except OSError:
+                time.sleep(0.2)
+        assert client is not None, f"no server on {port}: {proc.poll()}"
+        assert client.server_info["name"] == f"/{ns}/foxglove_bridge_node"
+        client.wait_channels([f"/{ns}/joint_states", f"/{ns}/target_status", "/diagnostics",
+                              f"/{ns}/device_frames", f"/{ns}/device_scene"])
+        client.close()
+    finally:
+        seconds, err = stop_process(proc)
+    assert proc.returncode == 0, err
+    assert seconds < 2.0
