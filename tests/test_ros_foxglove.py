@@ -114,7 +114,9 @@ def stamp_ns(stamp) -> int:
 
 
 def rotation_angle(A: np.ndarray, B: np.ndarray) -> float:
-    return float(np.arccos(np.clip((np.trace(A.T @ B) - 1.0) / 2.0, -1.0, 1.0)))
+    """Angle (rad) of A^T B from the chord ||A - B||_F = 2 sqrt(2) sin(angle / 2): exact near 0, where
+    arccos((tr - 1) / 2) cannot resolve below ~2e-8 rad."""
+    return float(2.0 * np.arcsin(min(1.0, np.linalg.norm(A - B) / (2.0 * np.sqrt(2.0)))))
 
 
 def bridge_port(b: Bringup) -> int:
@@ -123,7 +125,7 @@ def bridge_port(b: Bringup) -> int:
 
 # --------------------------------------------------------------------------- the loop, live
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="class")
 def live_run():
     """A wall-time loop with the bridge; a probe records what the nodes publish; a client what the bridge sends."""
     with Bringup(foxglove=True, foxglove_port=0, nodes=["ik_node", "motor_driver_node", "fk_node", "viz_node",
@@ -157,110 +159,113 @@ def live_run():
         client.close()
 
 
-def test_handshake_server_info_and_advertised_schemas(live_run):
-    client, _, _ = live_run
-    assert client.ws.subprotocol == SUBPROTOCOL
-    assert client.server_info["op"] == "serverInfo"
-    assert "time" in client.server_info["capabilities"]
-    for spec in topics.ALL_TOPICS:
-        ch = client.channels[f"/{spec.name.lstrip('/')}"]
-        assert (ch["encoding"], ch["schemaEncoding"], ch["schemaName"]) == ("cdr", "ros2msg", spec.type)
-        assert ch["schema"] == message_definition(spec.type), spec.name  # what the bag writer stores
-    assert client.channels["/device_frames"]["schemaName"] == "foxglove.FrameTransforms"
-    assert client.channels["/device_scene"]["schemaName"] == "foxglove.SceneUpdate"
+class TestLiveLoop:
+    """One live loop with the bridge for these tests (torn down before the others start their own)."""
+
+    def test_handshake_server_info_and_advertised_schemas(self, live_run):
+        client, _, _ = live_run
+        assert client.ws.subprotocol == SUBPROTOCOL
+        assert client.server_info["op"] == "serverInfo"
+        assert "time" in client.server_info["capabilities"]
+        for spec in topics.ALL_TOPICS:
+            ch = client.channels[f"/{spec.name.lstrip('/')}"]
+            assert (ch["encoding"], ch["schemaEncoding"], ch["schemaName"]) == ("cdr", "ros2msg", spec.type)
+            assert ch["schema"] == message_definition(spec.type), spec.name  # what the bag writer stores
+        assert client.channels["/device_frames"]["schemaName"] == "foxglove.FrameTransforms"
+        assert client.channels["/device_scene"]["schemaName"] == "foxglove.SceneUpdate"
 
 
-def test_forwarded_cdr_decodes_to_what_the_nodes_published(live_run):
-    client, published, _ = live_run
-    js_by_stamp = {stamp_ns(m.header.stamp): m for m in published["joint_states"]}
-    decode = ros_decoder(client.channels["/joint_states"])
-    forwarded = [decode(p) for _, p in client.messages["/joint_states"]]
-    assert len(forwarded) >= 20
-    for m in forwarded:
-        ref = js_by_stamp[m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec]
-        assert list(m.name) == list(ref.name) == list(topics.JOINT_NAMES)
-        assert list(m.position) == list(ref.position) and list(m.velocity) == list(ref.velocity)
-    decode = ros_decoder(client.channels["/target_status"])
-    statuses = [decode(p) for _, p in client.messages["/target_status"]]
-    ref = [(s.level, s.message) for s in published["target_status"]]
-    # target_status is an event topic: every message forwarded, none throttled
-    assert [(bytes([s.level]) if isinstance(s.level, int) else s.level, s.message) for s in statuses] == ref
-    assert len(ref) == 3 and ref[-1][0] != ref[0][0]
+    def test_forwarded_cdr_decodes_to_what_the_nodes_published(self, live_run):
+        client, published, _ = live_run
+        js_by_stamp = {stamp_ns(m.header.stamp): m for m in published["joint_states"]}
+        decode = ros_decoder(client.channels["/joint_states"])
+        forwarded = [decode(p) for _, p in client.messages["/joint_states"]]
+        assert len(forwarded) >= 20
+        for m in forwarded:
+            ref = js_by_stamp[m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec]
+            assert list(m.name) == list(ref.name) == list(topics.JOINT_NAMES)
+            assert list(m.position) == list(ref.position) and list(m.velocity) == list(ref.velocity)
+        decode = ros_decoder(client.channels["/target_status"])
+        statuses = [decode(p) for _, p in client.messages["/target_status"]]
+        ref = [(s.level, s.message) for s in published["target_status"]]
+        # target_status is an event topic: every message forwarded, none throttled
+        assert [(bytes([s.level]) if isinstance(s.level, int) else s.level, s.message) for s in statuses] == ref
+        assert len(ref) == 3 and ref[-1][0] != ref[0][0]
 
 
-def test_throttled_topics_keep_their_rate_limit(live_run):
-    client, published, bridge = live_run
-    period_ns = 1e9 / bridge.config.throttle_hz
-    for name in ("joint_states", "measured_orientation"):
-        assert name in THROTTLED_TOPICS
-        times = np.array([t for t, _ in client.messages[f"/{name}"]], dtype=np.int64)
-        assert len(times) >= 20
-        # log times are stamped when forwarded: never two within the period (5 % for the clock read)
-        assert np.min(np.diff(times)) >= 0.95 * period_ns, name
-        assert bridge.counters[f"throttled.{name}"] > 0
-        assert len(published[name]) > len(times)
+    def test_throttled_topics_keep_their_rate_limit(self, live_run):
+        client, published, bridge = live_run
+        period_ns = 1e9 / bridge.config.throttle_hz
+        for name in ("joint_states", "measured_orientation"):
+            assert name in THROTTLED_TOPICS
+            times = np.array([t for t, _ in client.messages[f"/{name}"]], dtype=np.int64)
+            assert len(times) >= 20
+            # log times are stamped when forwarded: never two within the period (5 % for the clock read)
+            assert np.min(np.diff(times)) >= 0.95 * period_ns, name
+            assert bridge.counters[f"throttled.{name}"] > 0
+            assert len(published[name]) > len(times)
 
 
-def test_frame_transforms_equal_the_library_fk_of_the_joint_states(live_run):
-    client, published, _ = live_run
-    js_by_stamp = {stamp_ns(m.header.stamp): np.array(m.position) for m in published["joint_states"]}
-    cls = proto_class(client.channels["/device_frames"])
-    design = SSTDesign.isotropic()
-    stamps, quats, gammas = [], [], []
-    children = set()
-    for _, payload in client.messages["/device_frames"]:
-        for tf in cls.FromString(payload).transforms:
-            children.add((tf.parent_frame_id, tf.child_frame_id))
-            if tf.child_frame_id == topics.TOOL_FRAME:
-                assert tf.parent_frame_id == topics.BASE_FRAME
-                s = tf.timestamp.seconds * 1_000_000_000 + tf.timestamp.nanos
-                stamps.append(s)
-                quats.append([tf.rotation.x, tf.rotation.y, tf.rotation.z, tf.rotation.w])
-                gammas.append(js_by_stamp[s])
-                assert (tf.translation.x, tf.translation.y, tf.translation.z) == (0.0, 0.0, 0.0)
-            if tf.child_frame_id == f"{topics.TOOL_FRAME}_tip":
-                assert tf.translation.z == pytest.approx(design.radius)
-    assert len(stamps) >= 20
-    assert {(topics.BASE_FRAME, topics.TOOL_FRAME), (topics.TOOL_FRAME, f"{topics.TOOL_FRAME}_tip"),
-            (topics.BASE_FRAME, f"{topics.TOOL_FRAME}_commanded")} <= children
-    R_fk = forward_kinematics(design, np.array(gammas), np.broadcast_to(home_pose(design), (len(gammas), 3, 3)))
-    R_tf = quaternion_to_matrix(np.array(quats))
-    err = [rotation_angle(a, b) for a, b in zip(R_fk, R_tf, strict=True)]
-    assert max(err) < 1e-8
-    # the device moved between the two targets: the frames followed it
-    assert rotation_angle(R_tf[0], R_tf[-1]) > 0.1
+    def test_frame_transforms_equal_the_library_fk_of_the_joint_states(self, live_run):
+        client, published, _ = live_run
+        js_by_stamp = {stamp_ns(m.header.stamp): np.array(m.position) for m in published["joint_states"]}
+        cls = proto_class(client.channels["/device_frames"])
+        design = SSTDesign.isotropic()
+        stamps, quats, gammas = [], [], []
+        children = set()
+        for _, payload in client.messages["/device_frames"]:
+            for tf in cls.FromString(payload).transforms:
+                children.add((tf.parent_frame_id, tf.child_frame_id))
+                if tf.child_frame_id == topics.TOOL_FRAME:
+                    assert tf.parent_frame_id == topics.BASE_FRAME
+                    s = tf.timestamp.seconds * 1_000_000_000 + tf.timestamp.nanos
+                    stamps.append(s)
+                    quats.append([tf.rotation.x, tf.rotation.y, tf.rotation.z, tf.rotation.w])
+                    gammas.append(js_by_stamp[s])
+                    assert (tf.translation.x, tf.translation.y, tf.translation.z) == (0.0, 0.0, 0.0)
+                if tf.child_frame_id == f"{topics.TOOL_FRAME}_tip":
+                    assert tf.translation.z == pytest.approx(design.radius)
+        assert len(stamps) >= 20
+        assert {(topics.BASE_FRAME, topics.TOOL_FRAME), (topics.TOOL_FRAME, f"{topics.TOOL_FRAME}_tip"),
+                (topics.BASE_FRAME, f"{topics.TOOL_FRAME}_commanded")} <= children
+        R_fk = forward_kinematics(design, np.array(gammas), np.broadcast_to(home_pose(design), (len(gammas), 3, 3)))
+        R_tf = quaternion_to_matrix(np.array(quats))
+        err = [rotation_angle(a, b) for a, b in zip(R_fk, R_tf, strict=True)]
+        assert max(err) < 1e-8
+        # the device moved between the two targets: the frames followed it
+        assert rotation_angle(R_tf[0], R_tf[-1]) > 0.1
 
 
-def test_scene_is_the_device_at_the_measured_pose(live_run):
-    client, published, _ = live_run
-    js_by_stamp = {stamp_ns(m.header.stamp): np.array(m.position) for m in published["joint_states"]}
-    cls = proto_class(client.channels["/device_scene"])
-    design = SSTDesign.isotropic()
-    v = np.eye(3)  # the isotropic design's vertices, hand-written: v_i = e_i
-    updates = [cls.FromString(p) for _, p in client.messages["/device_scene"]]
-    assert len(updates) >= 10
-    for update in updates[-5:]:
-        ents = {e.id: e for e in update.entities}
-        assert {"sphere", "base_arcs", "actuator_axes", "actuator_links", "sliders", "star_arcs", "tool_axis",
-                "commanded_tool_axis"} <= set(ents)
-        assert all(e.frame_id == topics.BASE_FRAME for e in ents.values())
-        stamp = ents["sliders"].timestamp.seconds * 1_000_000_000 + ents["sliders"].timestamp.nanos
-        gamma = js_by_stamp[stamp]
-        # slider i on the base arc P_i P_{i+1}, at angle gamma_i from P_i (Eq. 12), by hand
-        expected = np.array([math.cos(g) * v[i] + math.sin(g) * v[(i + 1) % 3] for i, g in enumerate(gamma)])
-        got = np.array([[s.pose.position.x, s.pose.position.y, s.pose.position.z] for s in ents["sliders"].spheres])
-        np.testing.assert_allclose(got, expected, atol=1e-12)
-        # each star arc ends on its slider (scaled to the star's sphere), and starts at the tool axis tip
-        R = forward_kinematics(design, gamma[None], home_pose(design)[None])[0]
-        for i, line in enumerate(ents["star_arcs"].lines):
-            end = np.array([line.points[-1].x, line.points[-1].y, line.points[-1].z])
-            start = np.array([line.points[0].x, line.points[0].y, line.points[0].z])
-            np.testing.assert_allclose(end / np.linalg.norm(end), expected[i], atol=1e-9)
-            np.testing.assert_allclose(start / np.linalg.norm(start), R[:, 2], atol=1e-9)
-        arrow = ents["tool_axis"].arrows[0]
-        o = arrow.pose.orientation
-        x_axis = quaternion_to_matrix(np.array([o.x, o.y, o.z, o.w]))[:, 0]
-        np.testing.assert_allclose(x_axis, R[:, 2], atol=1e-9)
+    def test_scene_is_the_device_at_the_measured_pose(self, live_run):
+        client, published, _ = live_run
+        js_by_stamp = {stamp_ns(m.header.stamp): np.array(m.position) for m in published["joint_states"]}
+        cls = proto_class(client.channels["/device_scene"])
+        design = SSTDesign.isotropic()
+        v = np.eye(3)  # the isotropic design's vertices, hand-written: v_i = e_i
+        updates = [cls.FromString(p) for _, p in client.messages["/device_scene"]]
+        assert len(updates) >= 10
+        for update in updates[-5:]:
+            ents = {e.id: e for e in update.entities}
+            assert {"sphere", "base_arcs", "actuator_axes", "actuator_links", "sliders", "star_arcs", "tool_axis",
+                    "commanded_tool_axis"} <= set(ents)
+            assert all(e.frame_id == topics.BASE_FRAME for e in ents.values())
+            stamp = ents["sliders"].timestamp.seconds * 1_000_000_000 + ents["sliders"].timestamp.nanos
+            gamma = js_by_stamp[stamp]
+            # slider i on the base arc P_i P_{i+1}, at angle gamma_i from P_i (Eq. 12), by hand
+            expected = np.array([math.cos(g) * v[i] + math.sin(g) * v[(i + 1) % 3] for i, g in enumerate(gamma)])
+            got = np.array([[s.pose.position.x, s.pose.position.y, s.pose.position.z] for s in ents["sliders"].spheres])
+            np.testing.assert_allclose(got, expected, atol=1e-12)
+            # each star arc ends on its slider (scaled to the star's sphere), and starts at the tool axis tip
+            R = forward_kinematics(design, gamma[None], home_pose(design)[None])[0]
+            for i, line in enumerate(ents["star_arcs"].lines):
+                end = np.array([line.points[-1].x, line.points[-1].y, line.points[-1].z])
+                start = np.array([line.points[0].x, line.points[0].y, line.points[0].z])
+                np.testing.assert_allclose(end / np.linalg.norm(end), expected[i], atol=1e-9)
+                np.testing.assert_allclose(start / np.linalg.norm(start), R[:, 2], atol=1e-9)
+            arrow = ents["tool_axis"].arrows[0]
+            o = arrow.pose.orientation
+            x_axis = quaternion_to_matrix(np.array([o.x, o.y, o.z, o.w]))[:, 0]
+            np.testing.assert_allclose(x_axis, R[:, 2], atol=1e-9)
 
 
 # --------------------------------------------------------------------------- cost and safety
@@ -478,3 +483,47 @@ def test_console_script_serves_a_suite_started_otherwise_and_stops_on_sigint():
         seconds, err = stop_process(proc)
     assert proc.returncode == 0, err
     assert seconds < 2.0
+
+
+def test_frames_of_a_replayed_bag_equal_the_fk_of_its_recorded_joint_states():
+    """A committed bag played back (sst_play's Player) through the bridge: the 3D view of a recorded run."""
+    from pathlib import Path
+
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import Stores, get_typestore
+    from sst_msgs_py.bag_reader import BagReader
+    from sst_msgs_py.player import Player
+
+    bag = Path(__file__).resolve().parents[1] / "bags" / "step_targets"
+    store = get_typestore(Stores.ROS2_JAZZY)
+    recorded = {}
+    with Reader(bag) as reader:  # the recorded joint states, decoded by rosbags
+        for conn, _, raw in reader.messages(connections=[c for c in reader.connections if c.topic == "/joint_states"]):
+            m = store.deserialize_cdr(raw, conn.msgtype)
+            recorded[m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec] = np.array(m.position)
+    with Bringup(nodes=[]) as b:
+        node = _bridge_node(b)
+        client = Client(node.bridge.port)
+        client.wait_channels(["/device_frames", "/device_scene"])
+        client.subscribe(["/device_frames", "/device_scene"])
+        b.wait_for(lambda: len(node.bridge.ros_subscriptions) == 5, 10.0, "the frame and scene inputs")
+        player = Player(b.create_node("player"), BagReader(bag))
+        player.prepare()
+        b.wait_matched()
+        player.play()
+        client.pump(1.0)
+        client.close()
+    cls = proto_class(client.channels["/device_frames"])
+    design = SSTDesign.isotropic()
+    got = []
+    for _, payload in client.messages["/device_frames"]:
+        for tf in cls.FromString(payload).transforms:
+            if tf.child_frame_id == topics.TOOL_FRAME:
+                s = tf.timestamp.seconds * 1_000_000_000 + tf.timestamp.nanos
+                got.append((recorded[s], [tf.rotation.x, tf.rotation.y, tf.rotation.z, tf.rotation.w]))
+    assert len(got) >= 30  # 3.3 s of bag at up to 30 Hz
+    gammas = np.array([g for g, _ in got])
+    R_fk = forward_kinematics(design, gammas, np.broadcast_to(home_pose(design), (len(got), 3, 3)))
+    R_tf = quaternion_to_matrix(np.array([q for _, q in got]))
+    assert max(rotation_angle(a, c) for a, c in zip(R_fk, R_tf, strict=True)) < 1e-8
+    assert client.messages["/device_scene"]
