@@ -527,3 +527,41 @@ def test_frames_of_a_replayed_bag_equal_the_fk_of_its_recorded_joint_states():
     R_tf = quaternion_to_matrix(np.array([q for _, q in got]))
     assert max(rotation_angle(a, c) for a, c in zip(R_fk, R_tf, strict=True)) < 1e-8
     assert client.messages["/device_scene"]
+
+
+def test_sst_bringup_foxglove_flag_serves_the_whole_suite():
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from sst_msgs_py.ros_testing import stop_process
+
+    port = _free_port()
+    exe = Path(sys.executable).parent / "sst_bringup"
+    proc = subprocess.Popen([str(exe), "--foxglove", "--foxglove-port", str(port), "--no-record"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        lines = []
+        deadline = time.monotonic() + 30.0
+        while time.monotonic() < deadline and not any("Foxglove WebSocket" in ln for ln in lines):
+            line = proc.stdout.readline()
+            if not line:
+                break
+            lines.append(line)
+        assert f"Foxglove WebSocket on ws://127.0.0.1:{port}" in "".join(lines), lines
+        assert "foxglove_bridge_node" in "".join(lines)
+        assert _listening_pid(proc.pid, port) == {"127.0.0.1"}
+        client = Client(port)
+        client.wait_channels(["/joint_states", "/device_scene"])
+        client.subscribe(["/joint_states"])
+        client.pump(10.0, lambda: len(client.messages["/joint_states"]) >= 5)
+        assert len(client.messages["/joint_states"]) >= 5
+        client.close()
+    finally:
+        seconds, err = stop_process(proc)
+    assert proc.returncode == 0, err
+
+
+def _listening_pid(pid: int, port: int) -> set[str]:
+    return {c.laddr.ip for c in psutil.Process(pid).net_connections(kind="tcp")
+            if c.status == psutil.CONN_LISTEN and c.laddr.port == port}
