@@ -15,7 +15,11 @@ turn, ``rounds`` times:
 Printed per phase: the process's CPU (all threads: executor, the SDK's server threads)
 per joint_states message in microseconds (median over rounds), its ratio to ``off``,
 and the messages the client received per second. The client's own CPU is not counted
-(it is a separate process). ``--quick`` (CI): 1 s phases, one round. Exits 0.
+(it is a separate process). On a loaded machine these ratios scatter; so a second part
+times the bridge's per-message callback itself (best of 5 x N calls), beside what any
+Python subscriber pays to deserialise the same JointState (rclpy ``deserialize_message``):
+a message dropped by the throttle, and one forwarded to a subscribed client.
+``--quick`` (CI): 1 s phases, one round, fewer calls. Exits 0.
 """
 
 from __future__ import annotations
@@ -58,6 +62,60 @@ def run_client(port: int) -> int:
     print(n, flush=True)
     ws.close()
     return 0
+
+
+def callback_costs(calls: int) -> dict[str, float]:
+    """Seconds per call: deserialising a JointState, and the bridge's callback dropping / forwarding it."""
+    import threading
+    import timeit
+
+    from rclpy.parameter import Parameter
+    from rclpy.serialization import deserialize_message, serialize_message
+    from sensor_msgs.msg import JointState
+    from sst_bringup.bringup import Bringup
+    from sst_bringup.foxglove_bridge_node import FoxgloveBridgeNode
+    from websockets.sync.client import connect
+
+    from sst_msgs_py import topics
+
+    js = JointState(name=list(topics.JOINT_NAMES), position=[0.1, 0.2, 0.3], velocity=[0.0] * 3, effort=[0.0] * 3)
+    data = serialize_message(js)
+    out: dict[str, float] = {}
+
+    def best(fn) -> float:
+        return min(timeit.repeat(fn, number=calls, repeat=5)) / calls
+
+    out["deserialize JointState (any Python subscriber)"] = best(lambda: deserialize_message(data, JointState))
+    with Bringup(nodes=[]) as b:
+        node = FoxgloveBridgeNode("bench_cb", context=b.context, parameter_overrides=[Parameter("port", value=0)])
+        b.add_node(node, own=True)
+        bridge = node.bridge
+        ws = connect(f"ws://127.0.0.1:{bridge.port}", subprotocols=["foxglove.sdk.v1"], max_size=None, legacy=True)
+        ws.recv(timeout=10)
+        adv = json.loads(ws.recv(timeout=10))
+        cid = next(c["id"] for c in adv["channels"] if c["topic"] == "/joint_states")
+        ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": 1, "channelId": cid}]}))
+        stop = threading.Event()
+
+        def drain() -> None:
+            while not stop.is_set():
+                try:
+                    ws.recv(timeout=0.1)
+                except TimeoutError:
+                    pass
+        reader = threading.Thread(target=drain, daemon=True)
+        reader.start()
+        b.wait_for(lambda: bool(bridge.ros_subscriptions), 10.0, "the subscription")
+        f = bridge._forwards["joint_states"]
+        callback = bridge._callback(f)
+        f.last_ns = time.monotonic_ns() + 10**12  # always within the period: dropped
+        out["bridge callback, throttled (dropped)"] = best(lambda: callback(data))
+        f.period_ns = 0
+        out["bridge callback, forwarded to a client"] = best(lambda: callback(data))
+        stop.set()
+        reader.join()
+        ws.close()
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -130,6 +188,11 @@ def main(argv: list[str] | None = None) -> int:
         m = statistics.median(per_msg[phase])
         got = f"{statistics.median(received[phase]):.0f}" if received[phase] else "-"
         print(f"{phase:<12} {m:8.1f} {m / base:6.2f} {statistics.median(cores[phase]):7.1f} {got:>14}")
+    costs = callback_costs(2000 if ns.quick else 20000)
+    ref = costs["deserialize JointState (any Python subscriber)"]
+    print("per message, best of 5 (the bridge's own work vs deserialising the message)")
+    for what, s in costs.items():
+        print(f"{what:<48} {1e6 * s:7.2f} us  {s / ref:5.2f}x")
     return 0
 
 

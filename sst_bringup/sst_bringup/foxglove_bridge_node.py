@@ -71,7 +71,8 @@ class FoxgloveBridgeNode(Node):
             raise ValueError(f"cannot start the Foxglove server on {config.host}:{config.port}: {exc}") from exc
         self.diagnostics = Diagnostics(self, "foxglove", self._diagnostic_state)
         self.get_logger().info(f"Foxglove WebSocket on ws://{config.host}:{self.bridge.port} "
-                               f"({len(self.bridge.channels)} channels, mechanism {self.mechanism.name})")
+                               f"({len(self.bridge.channels)} channels, mechanism {self.mechanism.name}); "
+                               f"open in the app: {self.bridge.server.app_url()}")
 
     def _scene(self, R: Any, q: Any, Rc: Any, Rd: Any) -> list:
         p = self.params
