@@ -107,18 +107,21 @@ def _pose_at(p: np.ndarray) -> Pose:
                 orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0))
 
 
-def _arrow_pose(tail: np.ndarray, head: np.ndarray) -> tuple[Pose, float]:
-    """Pose whose +x points from tail to head (a Foxglove arrow points along its +x), and the length."""
-    d = head - tail
+def arrow_orientation(tail: np.ndarray, head: np.ndarray) -> tuple[np.ndarray, float]:
+    """(quaternion (4,) x, y, z, w turning +x onto head - tail, length in m): a Foxglove arrow points along +x.
+
+    The shortest rotation e_x -> d: q = (e_x x d, 1 + e_x . d) normalised; about z when antiparallel.
+    """
+    d = np.asarray(head, dtype=float) - np.asarray(tail, dtype=float)
     length = float(np.linalg.norm(d))
     if length < 1e-12:
-        return _pose_at(tail), 0.0
+        return np.array([0.0, 0.0, 0.0, 1.0]), 0.0
     x = d / length
-    # the shortest rotation e_x -> x: q = (e_x cross x, 1 + e_x . x), normalised (antiparallel: about z)
-    axis = np.cross([1.0, 0.0, 0.0], x)
     w = 1.0 + x[0]
-    q = np.array([0.0, 0.0, 1.0, 0.0]) if w < 1e-12 else np.append(axis, w) / np.linalg.norm(np.append(axis, w))
-    return Pose(position=Vector3(x=float(tail[0]), y=float(tail[1]), z=float(tail[2])), orientation=_quat(q)), length
+    if w < 1e-12:
+        return np.array([0.0, 0.0, 1.0, 0.0]), length
+    q = np.array([0.0, -x[2], x[1], w])  # e_x cross x = (0, -x_z, x_y)
+    return q / np.linalg.norm(q), length
 
 
 def _entity(part: ScenePart, frame: str, stamp: Timestamp) -> SceneEntity:
@@ -130,7 +133,9 @@ def _entity(part: ScenePart, frame: str, stamp: Timestamp) -> SceneEntity:
                                          points=_points(part.points[a:b]), color=colour)
                            for a, b in zip(bounds[:-1], bounds[1:], strict=False)]
     elif part.kind == "arrow":
-        pose, length = _arrow_pose(part.points[0], part.points[1])
+        q, length = arrow_orientation(part.points[0], part.points[1])
+        tail = part.points[0]
+        pose = Pose(position=Vector3(x=float(tail[0]), y=float(tail[1]), z=float(tail[2])), orientation=_quat(q))
         kwargs["arrows"] = [ArrowPrimitive(pose=pose, shaft_length=0.85 * length, shaft_diameter=part.size,
                                            head_length=0.15 * length, head_diameter=2.0 * part.size, color=colour)]
     else:
