@@ -27,7 +27,7 @@ NODES = {
     "sst_kinematics": ("ik_node", "fk_node", "motor_driver_node", "viz_node"),
     "sst_stiffness": ("stiffness_node", "compensator_node"),
     "sst_msgs_py": ("sst_record",),
-    "sst_bringup": ("sst_bringup",),
+    "sst_bringup": ("sst_bringup", "foxglove_bridge_node"),
 }
 TOOLS = {"sst_msgs_py": ("sst_bag", "sst_play"), "sst_bringup": ("sst-analyze", "sst_demo", "sst_command")}
 
@@ -86,6 +86,8 @@ def test_installed_node_starts_and_stops(install, pkg, exe, sig, tmp_path):
     args = [str(path), "--ros-args", "-p", f"bag_dir:={tmp_path / 'bag'}"] if exe == "sst_record" else [str(path)]
     if exe == "sst_bringup":
         args += ["--no-record"]
+    if exe == "foxglove_bridge_node":
+        args += ["--ros-args", "-p", "port:=0"]  # any free port: 8765 may be taken on a shared machine
     proc = subprocess.Popen(args, env=env, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
     try:
         time.sleep(2.0)
