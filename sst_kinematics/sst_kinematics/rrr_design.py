@@ -94,7 +94,9 @@ class RRRDesign:
     Derived (read-only), leg i in row i: ``u`` (3, 3) base axes, ``t`` (3, 3) the unit
     tangents (-sin eta_i, cos eta_i, 0) (theta_i = 0 puts w_i in the u_i-t_i plane),
     ``e`` (3, 3) = u_i x t_i, ``v0`` (3, 3) platform axes in the platform frame,
-    ``psi_home`` the platform azimuth offset in rad, ``d_home`` angle(u_i, v_i) at R = I.
+    ``psi_home`` the platform azimuth offset in rad, ``d_home`` angle(u_i, v_i) at R = I;
+    ``u_rows``, ``t_rows``, ``e_rows``, ``v0_rows`` the same as float tuples and ``trig`` =
+    (cos alpha1, sin alpha1, cos alpha2), for the per-pose (float) path.
 
     Raises:
         ValueError: for angles outside Eq. 1 or failing the assembly condition (Eq. 2).
@@ -110,6 +112,11 @@ class RRRDesign:
     v0: np.ndarray = field(init=False, repr=False, compare=False)
     psi_home: float = field(init=False, repr=False, compare=False)
     d_home: float = field(init=False, repr=False, compare=False)
+    u_rows: tuple = field(init=False, repr=False, compare=False)
+    t_rows: tuple = field(init=False, repr=False, compare=False)
+    e_rows: tuple = field(init=False, repr=False, compare=False)
+    v0_rows: tuple = field(init=False, repr=False, compare=False)
+    trig: tuple = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         check_ranges(self.alpha1, self.alpha2, self.beta1, self.beta2)
@@ -129,6 +136,8 @@ class RRRDesign:
         for name, value in (("u", u), ("t", t), ("e", e), ("v0", v0)):
             value.setflags(write=False)
             object.__setattr__(self, name, value)
+            object.__setattr__(self, name + "_rows", tuple(tuple(float(x) for x in row) for row in value))
+        object.__setattr__(self, "trig", (math.cos(a1), math.sin(a1), math.cos(a2)))
         for name, value in (("alpha1", a1), ("alpha2", a2), ("beta1", b1), ("beta2", b2),
                             ("psi_home", psi), ("d_home", d_home)):
             object.__setattr__(self, name, value)

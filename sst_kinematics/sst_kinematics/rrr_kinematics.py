@@ -20,13 +20,17 @@ the kinematic stiffness is C = J^-T J^-1 (Eq. 10 with the paper's J).
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .eigen3 import symmetric_eigvals_3x3
 from .rotations import as_rotation_matrix, rotvec_to_matrix
-from .rrr_design import RRRDesign
+from .rrr_design import RRRDesign, closure_interval
 
 DEFAULT_MODE = (1, 1, 1)
 """Default working mode: every w_i on the +(u_i x v_i) side of its leg plane."""
@@ -99,21 +103,141 @@ def inverse_kinematics(design: RRRDesign, R: ArrayLike, mode: ArrayLike | str | 
     return _inverse_kinematics(design, as_rotation_matrix(R), as_mode(mode))
 
 
+class _FloatNS:
+    """The few array functions the leg formulas need, on Python floats (one pose)."""
+
+    sin, cos, atan2, acos, hypot, sqrt = (staticmethod(f) for f in (math.sin, math.cos, math.atan2, math.acos,
+                                                                     math.hypot, math.sqrt))
+    isfinite = staticmethod(math.isfinite)
+    nan, inf = math.nan, math.inf
+
+    @staticmethod
+    def where(c: bool, a: float, b: float) -> float:
+        return a if c else b
+
+    @staticmethod
+    def clip(x: float, lo: float, hi: float) -> float:
+        return lo if x < lo else (hi if x > hi else x)
+
+    @staticmethod
+    def abs(x: float) -> float:
+        return -x if x < 0.0 else x
+
+
+class _NumpyNS:
+    """The same functions on numpy arrays (a batch of poses)."""
+
+    sin, cos, atan2, acos, hypot, sqrt = (staticmethod(f) for f in (np.sin, np.cos, np.arctan2, np.arccos,
+                                                                     np.hypot, np.sqrt))
+    isfinite, where, clip, abs = (staticmethod(f) for f in (np.isfinite, np.where, np.clip, np.abs))
+    nan, inf = np.nan, np.inf
+
+
+FLOATS = _FloatNS()
+"""Array namespace of one pose on Python floats (``math``)."""
+NUMPY = _NumpyNS()
+"""Array namespace of a batch of poses (numpy arrays of any common shape)."""
+
+
+class LegIK(NamedTuple):
+    """IK of one leg (components: floats for one pose, arrays for a batch).
+
+    theta (rad, (-pi, pi], NaN if the leg cannot close), w (3 components of w_i(theta_i), NaN if
+    open), row (3 components of w_i x v_i, row i of A, Eq. 6), b ((w_i x u_i) . v_i = B_ii, Eq. 7),
+    margin (1 - |c| / hypot(a, b): 0 at a leg singularity, < 0 if the leg cannot close), closable.
+    """
+
+    theta: Any
+    w: tuple
+    row: tuple
+    b: Any
+    margin: Any
+    closable: Any
+
+
+def _dot3(a: Sequence, b: Sequence) -> Any:
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def _cross3(a: Sequence, b: Sequence) -> tuple:
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def leg_ik(xp: Any, design: RRRDesign, i: int, m: float, v: Sequence) -> LegIK:
+    """Closed-form IK of leg i in mode m (+-1) for the platform axis v = (v_x, v_y, v_z) = R v0_i.
+
+    w_i . v_i = cos(alpha2) reads a cos(theta) + b sin(theta) = c with a = sin(alpha1) t_i . v_i,
+    b = sin(alpha1) e_i . v_i, c = cos(alpha2) - cos(alpha1) u_i . v_i, so
+    theta_i = atan2(b, a) + m acos(c / hypot(a, b)). ``xp`` is :data:`FLOATS` (v of floats) or
+    :data:`NUMPY` (v of arrays): the one implementation of both paths.
+    """
+    u, t, e = design.u_rows[i], design.t_rows[i], design.e_rows[i]
+    ca1, sa1, ca2 = design.trig
+    a = sa1 * _dot3(t, v)
+    bb = sa1 * _dot3(e, v)
+    c = ca2 - ca1 * _dot3(u, v)
+    rho = xp.hypot(a, bb)
+    ok = rho > 1e-12
+    ratio = xp.where(ok, c / xp.where(ok, rho, 1.0), xp.inf)
+    margin = xp.where(ok, 1.0 - xp.abs(ratio), -xp.inf)
+    closable = margin >= -REACH_TOL
+    th = xp.atan2(bb, a) + m * xp.acos(xp.clip(ratio, -1.0, 1.0))
+    th = xp.atan2(xp.sin(th), xp.cos(th))
+    theta = xp.where(closable, th, xp.nan)
+    ct, st = xp.cos(theta), xp.sin(theta)
+    w = (ca1 * u[0] + sa1 * (ct * t[0] + st * e[0]), ca1 * u[1] + sa1 * (ct * t[1] + st * e[1]),
+         ca1 * u[2] + sa1 * (ct * t[2] + st * e[2]))
+    return LegIK(theta=theta, w=w, row=_cross3(w, v), b=_dot3(_cross3(w, u), v), margin=margin,
+                 closable=closable)
+
+
+def closure_violation(xp: Any, design: RRRDesign, i: int, v: Sequence) -> Any:
+    """How far angle(u_i, v_i) lies outside [|a1 - a2|, min(a1 + a2, 2 pi - a1 - a2)], rad (signed, 0 inside).
+
+    The circles of w_i about u_i (radius alpha1) and about v_i (radius alpha2) meet iff their centre
+    distance is in that interval: a second formulation of :func:`leg_ik`'s |c| <= hypot(a, b) (they
+    differ only at v_i = +-u_i, a leg singularity).
+    """
+    lo, hi = closure_interval(design.alpha1, design.alpha2)
+    d = xp.acos(xp.clip(_dot3(design.u_rows[i], v), -1.0, 1.0))
+    return xp.where(d < lo, d - lo, xp.where(d > hi, d - hi, 0.0))
+
+
+def scaled_inverse_jacobian_rows(rows: Sequence[Sequence], b: Sequence) -> tuple:
+    """Rows of (b1 b2 b3) J^-1 = -(b1 b2 b3) B^-1 A (Eq. 5) without division: row i = -(w_i x v_i) b_j b_k.
+
+    ``rows`` are the rows w_i x v_i of A (3 components each), ``b`` the B_ii; floats or arrays.
+    Same condition number as the paper's J^-1 (a common factor), finite at serial singularities.
+    """
+    b0, b1, b2 = b
+    return tuple(tuple(-s * x for x in row) for s, row in zip((b1 * b2, b2 * b0, b0 * b1), rows))
+
+
+def kci_of_rows(rows: Sequence[Sequence]) -> Any:
+    """sigma_min / sigma_max of the 3x3 matrices with these rows (components) in [0, 1]; 0 if rank deficient.
+
+    From the eigenvalues of the Gram matrix (:func:`.eigen3.symmetric_eigvals_3x3`, with det(M)^2 for
+    relative accuracy near a singularity). Floats in, a float out; arrays in, an array out.
+    """
+    r0, r1, r2 = rows
+    det = _dot3(r0, _cross3(r1, r2))
+    lmin, _, lmax = symmetric_eigvals_3x3(_dot3(r0, r0), _dot3(r1, r1), _dot3(r2, r2), _dot3(r0, r1),
+                                          _dot3(r0, r2), _dot3(r1, r2), det * det)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        k = np.sqrt(np.clip(np.where(lmax > 0.0, lmin / lmax, 0.0), 0.0, 1.0))
+    k = np.where(np.isfinite(k), k, 0.0)
+    return float(k) if np.ndim(k) == 0 else k
+
+
 def _inverse_kinematics(design: RRRDesign, R: np.ndarray, m: np.ndarray) -> RRRIKSolution:
     v = platform_axes(design, R)
-    sa1 = np.sin(design.alpha1)
-    a = sa1 * np.einsum("ij,...ij->...i", design.t, v)
-    b = sa1 * np.einsum("ij,...ij->...i", design.e, v)
-    c = np.cos(design.alpha2) - np.cos(design.alpha1) * np.einsum("ij,...ij->...i", design.u, v)
-    rho = np.hypot(a, b)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = np.where(rho > 1e-12, c / rho, np.inf)
-    margin = np.where(np.isfinite(ratio), 1.0 - np.abs(ratio), -np.inf)
-    closable = margin >= -REACH_TOL
-    theta = np.arctan2(b, a) + m * np.arccos(np.clip(ratio, -1.0, 1.0))
-    theta = np.where(closable, np.angle(np.exp(1j * theta)), np.nan)
-    w = intermediate_axes(design, theta)
-    bdiag = np.einsum("...ij,...ij->...i", np.cross(w, design.u), v)
+    with np.errstate(invalid="ignore"):
+        legs = [leg_ik(NUMPY, design, i, float(m[i]), (v[..., i, 0], v[..., i, 1], v[..., i, 2])) for i in range(3)]
+    theta = np.stack([leg.theta for leg in legs], axis=-1)
+    w = np.stack([np.stack(leg.w, axis=-1) for leg in legs], axis=-2)
+    bdiag = np.stack([leg.b for leg in legs], axis=-1)
+    margin = np.stack([leg.margin for leg in legs], axis=-1)
+    closable = np.stack([leg.closable for leg in legs], axis=-1)
     return RRRIKSolution(theta=theta, w=w, v=v, b=bdiag, margin=margin, reachable=np.all(closable, axis=-1))
 
 
@@ -122,6 +246,15 @@ def velocity_matrices(u: np.ndarray, w: np.ndarray, v: np.ndarray) -> tuple[np.n
     A = np.cross(w, v)
     b = np.einsum("...ij,...ij->...i", np.cross(w, u), v)
     return A, b
+
+
+def jacobian_from_velocity_matrices(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """J = -A^-1 B = -adj(A) B / det A (omega = J theta_dot); inf/NaN where det A = 0 (no error)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r0, r1, r2 = A[..., 0, :], A[..., 1, :], A[..., 2, :]
+        adj = np.stack([np.cross(r1, r2), np.cross(r2, r0), np.cross(r0, r1)], axis=-1)
+        det = np.einsum("...i,...i->...", r0, np.cross(r1, r2))
+        return -adj * b[..., None, :] / det[..., None, None]
 
 
 def inverse_jacobian(design: RRRDesign, R: ArrayLike, mode: ArrayLike | str | None = None) -> np.ndarray:
@@ -145,10 +278,9 @@ def jacobian(design: RRRDesign, R: ArrayLike, mode: ArrayLike | str | None = Non
     if not np.all(sol.reachable):
         raise ValueError("jacobian: some orientations are outside the workspace of this working mode")
     A, b = velocity_matrices(design.u, sol.w, sol.v)
-    det = np.linalg.det(A)
-    if np.any(np.abs(det) < 1e-12):
+    if np.any(np.abs(np.linalg.det(A)) < 1e-12):
         raise ValueError("jacobian: parallel singularity (det A = 0), omega is not determined by theta_dot")
-    return -np.linalg.solve(A, b[..., :, None] * np.eye(3))
+    return jacobian_from_velocity_matrices(A, b)
 
 
 def stiffness_matrix(design: RRRDesign, R: ArrayLike, mode: ArrayLike | str | None = None) -> np.ndarray:
