@@ -1,27 +1,48 @@
-"""One small interface both orientation devices implement: ik, fk, jacobian, limits.
+"""The mechanism models: one interface the SST (3-RRP) and the 3-RRR SPM both implement.
 
-So a node (or a comparison) can drive the SST (3-RRP) or the 3-RRR SPM without
-knowing which: ``make_mechanism("sst")`` / ``make_mechanism("rrr", mode="+++")``.
-Orientations R are (..., 3, 3) base <- platform; joints q (..., 3) in rad; the
-Jacobian maps joint rates to the platform angular velocity in the base frame,
-omega = J q_dot (rad/s). Besides ik, fk, jacobian and limits the nodes use
-``kci`` (sigma_min / sigma_max of J, 0 at a singularity or outside the workspace)
-and ``home`` (the pose the simulated drive starts in). A joint whose limits span a
-full turn is continuous (no hard stop, angles taken modulo 2 pi): see
-:func:`continuous_joints`.
+Nodes drive either device without knowing which: ``make_mechanism("sst")`` /
+``make_mechanism("rrr", mode="+++")``. Two layers:
+
+* per pose, what a node calls once per message: :meth:`Mechanism.solve` (one target quaternion ->
+  joint command, KCI, feasibility and the reason when not feasible), :meth:`Mechanism.fk_pose`
+  (FK warm-started from the last pose, with continuation when a jump leaves its basin),
+  :meth:`Mechanism.check_path` (a sampled path, e.g. ik_node's slerp), :meth:`Mechanism.drawing`
+  (viz_node's strokes), ``joint_symbol`` / ``joint_names``, :meth:`Mechanism.limits`,
+  :meth:`Mechanism.home`;
+* batched, for analysis and the drive: ``ik``, ``fk``, ``jacobian``, ``kci`` over (..., 3, 3).
+
+Orientations R are (..., 3, 3) base <- platform, quaternions (x, y, z, w); joints in rad; the
+Jacobian maps joint rates to the platform angular velocity in the base frame, omega = J q_dot
+(rad/s); KCI = sigma_min / sigma_max of J (0 at a singularity or outside the workspace). A joint
+whose limits span a full turn is continuous (no hard stop, angles modulo 2 pi): see
+:func:`continuous_joints`. The SST model wraps the SST library (:mod:`.scalar` per pose,
+:mod:`.conditioning` / :mod:`.forward_kinematics` batched); the 3-RRR's formulas live once in
+:mod:`.rrr_kinematics`.
 """
 
 from __future__ import annotations
 
 import math
-from typing import NamedTuple, Protocol, runtime_checkable
+from collections.abc import Sequence
+from typing import Any, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from . import device_geometry
 from .design import SSTDesign
-from .rotations import as_rotation_matrix, rotvec_to_matrix
+from .load_singularity import LOAD_DET_MIN, radial_determinant
+from .rotations import as_rotation_matrix, matrix_to_quaternion, quaternion_to_matrix
 from .rrr_design import RRRDesign
+
+Quat = tuple[float, float, float, float]
+
+JOINT_NAMES = ("gamma_1", "gamma_2", "gamma_3")
+"""Joint names on the wire (JointState ``name``) for both devices: drives, bags and the ros2_control
+mirror key on them (sst_msgs_py.topics.JOINT_NAMES); statuses and messages use ``joint_symbol``."""
+
+RRR_CONTINUATION_STEPS = 8
+"""Sub-steps of the joint path when the 3-RRR's warm-started FK does not converge in one go."""
 
 
 class MechanismIK(NamedTuple):
@@ -44,12 +65,87 @@ class MechanismFK(NamedTuple):
     converged: np.ndarray
 
 
+class PoseSolution(NamedTuple):
+    """One target solved: what a node needs to command it or to say why not.
+
+    Attributes:
+        joints: the three joint angles in rad (NaN for a 3-RRR leg that cannot close).
+        kci: sigma_min / sigma_max of J in [0, 1].
+        violation: per joint, rad, signed excess over what the joint can do (0 inside).
+        reason: "" when feasible, else ``unreachable``, ``not_assembled`` (SST), ``load_singular``
+            (SST) or ``low_kci``.
+        message: the human-readable detail of ``reason`` ("" when feasible).
+        extra: mechanism-specific status values (SST: ``assembled``; 3-RRR: ``mode``).
+    """
+
+    joints: tuple[float, float, float]
+    kci: float
+    violation: tuple[float, float, float]
+    reason: str
+    message: str
+    extra: dict[str, object]
+
+    @property
+    def feasible(self) -> bool:
+        return not self.reason
+
+
+class PoseFK(NamedTuple):
+    """One FK solve: quaternion (x, y, z, w), w >= 0; converged; continued (the warm start alone failed)."""
+
+    quaternion: Quat
+    converged: bool
+    continued: bool
+
+
+class Stroke(NamedTuple):
+    """One drawn element of the device: namespace, index, ``line`` or ``arrow``, colour name, points
+    (n, 3) in units of the sphere radius (base frame), line width in units of the drawing's width."""
+
+    ns: str
+    index: int
+    kind: str
+    colour: str
+    points: np.ndarray
+    width: float = 1.0
+
+
 @runtime_checkable
 class Mechanism(Protocol):
     """What the nodes need from a spherical parallel manipulator."""
 
     name: str
+    joint_symbol: str
+    joint_names: tuple[str, str, str]
 
+    # ---- per pose
+    def solve(self, q: Sequence[float], min_kci: float = 0.0) -> PoseSolution:
+        """Joint command, KCI and feasibility of one target quaternion (x, y, z, w) (normalised here).
+
+        Raises:
+            ValueError: for a non-finite or zero quaternion.
+        """
+        ...
+
+    def check_path(self, path: np.ndarray, min_kci: float) -> tuple[str, str] | None:
+        """None if every orientation of ``path`` (n, 3, 3) is feasible with KCI >= min_kci, else (reason, message)."""
+        ...
+
+    def fk_pose(self, joints: Sequence[float], warm: Sequence[float], previous: Sequence[float] | None = None, *,
+                tol: float = 1e-12, max_iter: int = 50) -> PoseFK:
+        """FK of one joint vector from the warm-start quaternion ``warm`` (the last pose, whose joints
+        were ``previous``); continues along the joint path when the warm start alone fails.
+
+        Raises:
+            ValueError: for non-finite joints or a bad warm start.
+        """
+        ...
+
+    def drawing(self, R: np.ndarray, joints: np.ndarray, star_scale: float) -> list[Stroke]:
+        """The device drawn at orientation R (3, 3) and joints (3,) rad, in units of the sphere radius."""
+        ...
+
+    # ---- batched
     def ik(self, R: ArrayLike) -> MechanismIK: ...
 
     def fk(self, q: ArrayLike, R0: ArrayLike | None = None, *, tol: float = 1e-12,
@@ -76,42 +172,100 @@ def continuous_joints(limits: ArrayLike) -> np.ndarray:
     return lim[:, 1] - lim[:, 0] >= 2.0 * math.pi - 1e-12
 
 
-def newton_fk(mech: Mechanism, q: ArrayLike, R0: ArrayLike | None = None, *, tol: float = 1e-12,
-              max_iter: int = 50, max_step: float = 0.5) -> MechanismFK:
-    """Generic FK: Newton on SO(3), R <- Exp(J (q - ik(R).q)) R, from R0 (default identity).
+def _low_kci(kci: float, min_kci: float) -> str:
+    return f"target too close to a singularity: KCI {kci:.4g} < min_kci {min_kci:g}"
 
-    Works for any mechanism with an IK and a Jacobian; converged means max |q - ik(R).q| < tol (rad).
-    """
-    q = np.asarray(q, dtype=float)
-    if q.shape[-1:] != (3,) or not np.all(np.isfinite(q)):
-        raise ValueError(f"joint angles must be finite, shape (..., 3) in rad, got shape {q.shape}")
-    R = np.broadcast_to(np.eye(3) if R0 is None else as_rotation_matrix(R0), q.shape[:-1] + (3, 3)).copy()
-    err = np.full(q.shape[:-1], np.inf)
-    for _ in range(max_iter):
-        dq = np.angle(np.exp(1j * (q - mech.ik(R).q)))
-        err = np.max(np.abs(dq), axis=-1)
-        if not np.any(err >= tol):
-            break
-        with np.errstate(invalid="ignore"):
-            J = mech.jacobian(R)
-        step = np.einsum("...ij,...j->...i", J, dq)
-        ok = np.all(np.isfinite(step), axis=-1) & (err >= tol)
-        n = np.linalg.norm(np.where(ok[..., None], step, 0.0), axis=-1, keepdims=True)
-        step = np.where(ok[..., None], step * np.minimum(1.0, max_step / np.maximum(n, 1e-300)), 0.0)
-        R = rotvec_to_matrix(step) @ R
-        U, _, Vt = np.linalg.svd(R)
-        R = U @ Vt
-    return MechanismFK(R=R, converged=np.nan_to_num(err, nan=np.inf) < max(tol, 1e-10))
+
+def _path_low_kci(kci: np.ndarray, min_kci: float) -> tuple[str, str] | None:
+    k = int(np.argmin(kci))
+    if kci[k] < min_kci:
+        return "path_low_kci", (f"interpolated path passes near a singularity: KCI {kci[k]:.4g}"
+                                f" < min_kci {min_kci:g}")
+    return None
+
+
+def _path_left(k: int, n: int, why: str) -> tuple[str, str]:
+    return "path_unreachable", f"interpolated path leaves the workspace {k}/{n - 1} of the way ({why})"
+
+
+def _quat(R: np.ndarray) -> Quat:
+    return tuple(float(x) for x in matrix_to_quaternion(R))  # type: ignore[return-value]
 
 
 class SSTMechanism:
-    """The SST (3-RRP) behind :class:`Mechanism`; joints are the actuator angles gamma_i."""
+    """The SST (3-RRP); joints are the actuator angles gamma_i."""
 
     name = "sst"
+    joint_symbol = "gamma"
+    joint_names = JOINT_NAMES
 
     def __init__(self, design: SSTDesign | None = None) -> None:
         self.design = SSTDesign.isotropic() if design is None else design
+        self._v = tuple(tuple(float(x) for x in row) for row in self.design.v)
+        self._u = tuple(tuple(float(x) for x in row) for row in self.design.u)
 
+    # ------------------------------------------------------------------ per pose
+    def solve(self, q: Sequence[float], min_kci: float = 0.0) -> PoseSolution:
+        """Eq. 15 IK, stroke check, Eq. 1 assembly, load singularity (det[r1 r2 r3], :mod:`.load_singularity`), KCI."""
+        from .scalar import ik_scalar
+
+        sol = ik_scalar(self.design, q)
+        extra = {"assembled": sol.assembled}
+        reason = message = ""
+        if not sol.reachable:
+            reason = "unreachable"
+            message = "target out of the workspace: " + "; ".join(
+                f"gamma_{i + 1} = {g:.6g} rad is {abs(v):.6g} rad {'below' if v < 0 else 'above'} its stroke"
+                for i, (g, v) in enumerate(zip(sol.gamma, sol.violation)) if v != 0.0)
+        elif not sol.assembled:
+            reason = "not_assembled"
+            message = ("target is within the strokes but not physically assembled: a slider would sit on a star"
+                       " branch's backward extension (tool axis outside the base triangle)")
+        else:
+            det = radial_determinant(math, self._v, self._u, sol.gamma)
+            if abs(det) < LOAD_DET_MIN:
+                reason = "load_singular"
+                message = (f"target is a load singularity: det[r1 r2 r3] = {det:.3g} (|det| < {LOAD_DET_MIN:g}),"
+                           " the sliders' directions are nearly coplanar (e.g. the tool axis on a base vertex) and"
+                           " the star's reaction forces under a torque grow as 1/det (Eq. 33)")
+            elif sol.kci < min_kci:
+                reason, message = "low_kci", _low_kci(sol.kci, min_kci)
+        return PoseSolution(sol.gamma, sol.kci, sol.violation, reason, message, extra)
+
+    def check_path(self, path: np.ndarray, min_kci: float) -> tuple[str, str] | None:
+        from .conditioning import ik_kci
+
+        sol = ik_kci(self.design, path)
+        feasible = sol.reachable & sol.assembled
+        if not np.all(feasible):
+            k = int(np.argmin(feasible))
+            why = (f"stroke violation {np.round(sol.violation[k], 6).tolist()} rad" if not sol.reachable[k]
+                   else "not assembled")
+            return _path_left(k, len(path), why)
+        det = radial_determinant(np, self._v, self._u, [sol.gamma[..., i] for i in range(3)])
+        if np.any(np.abs(det) < LOAD_DET_MIN):
+            k = int(np.argmax(np.abs(det) < LOAD_DET_MIN))
+            return "path_load_singular", (f"interpolated path crosses a load singularity {k}/{len(path) - 1} of the"
+                                          f" way: det[r1 r2 r3] = {det[k]:.3g} (|det| < {LOAD_DET_MIN:g})")
+        return _path_low_kci(sol.kci, min_kci)
+
+    def fk_pose(self, joints: Sequence[float], warm: Sequence[float], previous: Sequence[float] | None = None, *,
+                tol: float = 1e-12, max_iter: int = 50) -> PoseFK:
+        """Scalar Newton from ``warm``; if it fails, the batched solver's continuation along the actuator path."""
+        from .forward_kinematics import forward_kinematics
+        from .scalar import scalar_kinematics
+
+        sol = scalar_kinematics(self.design).fk(joints, warm, tol=tol, max_iter=max_iter)
+        if sol.converged:
+            return PoseFK(sol.quaternion, True, False)
+        R, ok = forward_kinematics(self.design, np.array(joints, dtype=float), quaternion_to_matrix(np.array(warm)),
+                                   return_status=True, tol=tol, max_iter=max_iter)
+        return PoseFK(_quat(R) if ok else sol.quaternion, bool(ok), True)
+
+    def drawing(self, R: np.ndarray, joints: np.ndarray, star_scale: float) -> list[Stroke]:
+        return device_geometry.sst_strokes(self.design, R, joints, star_scale)
+
+    # ------------------------------------------------------------------ batched
     def ik(self, R: ArrayLike) -> MechanismIK:
         """Actuator angles; reachable = strokes respected and the Eq. 1 branch assembled."""
         from .conditioning import ik_kci
@@ -149,34 +303,80 @@ class SSTMechanism:
 
 
 class RRRMechanism:
-    """The 3-RRR SPM behind :class:`Mechanism`, in one working mode; joints are theta_i."""
+    """The 3-RRR SPM in one working mode; joints are theta_i (formulas: :mod:`.rrr_kinematics`)."""
 
     name = "rrr"
+    joint_symbol = "theta"
+    joint_names = JOINT_NAMES
 
     def __init__(self, design: RRRDesign | None = None, mode: ArrayLike | str | None = None) -> None:
         from .rrr_kinematics import as_mode
 
         self.design = RRRDesign.agile_eye() if design is None else design
         self.mode = as_mode(mode)
+        self.mode_string = "".join("+" if m > 0 else "-" for m in self.mode)
+        self._m = tuple(float(m) for m in self.mode)
 
+    # ------------------------------------------------------------------ per pose
+    def solve(self, q: Sequence[float], min_kci: float = 0.0) -> PoseSolution:
+        """Closed-form IK per leg on floats (:func:`.rrr_kinematics.leg_ik`), closure violation, KCI."""
+        from .rrr_kinematics import FLOATS, closure_violation, kci_of_rows, leg_ik, scaled_inverse_jacobian_rows
+
+        x, y, z, w = (float(c) for c in q)
+        n2 = x * x + y * y + z * z + w * w
+        if not (math.isfinite(n2) and n2 > 1e-24):
+            raise ValueError(f"quaternion must be finite and non-zero, got {tuple(q)!r}")
+        R = quaternion_to_matrix(np.array((x, y, z, w)) / math.sqrt(n2)).tolist()
+        d = self.design
+        vs = [tuple(R[r][0] * v0[0] + R[r][1] * v0[1] + R[r][2] * v0[2] for r in range(3)) for v0 in d.v0_rows]
+        legs = [leg_ik(FLOATS, d, i, self._m[i], vs[i]) for i in range(3)]
+        theta = tuple(leg.theta for leg in legs)
+        violation = tuple(closure_violation(FLOATS, d, i, vs[i]) for i in range(3))
+        extra: dict[str, object] = {"mode": self.mode_string}
+        if not all(leg.closable for leg in legs):
+            return PoseSolution(theta, 0.0, violation, "unreachable",
+                                "target out of the workspace: " + _rrr_legs(theta, violation), extra)
+        kci = kci_of_rows(scaled_inverse_jacobian_rows([leg.row for leg in legs], [leg.b for leg in legs]))
+        if kci < min_kci:
+            return PoseSolution(theta, kci, violation, "low_kci", _low_kci(kci, min_kci), extra)
+        return PoseSolution(theta, kci, violation, "", "", extra)
+
+    def check_path(self, path: np.ndarray, min_kci: float) -> tuple[str, str] | None:
+        ik = self.ik(path)
+        if not np.all(ik.reachable):
+            k = int(np.argmin(ik.reachable))
+            return _path_left(k, len(path), _rrr_legs(ik.q[k], ik.violation[k]))
+        return _path_low_kci(self.kci(path), min_kci)
+
+    def fk_pose(self, joints: Sequence[float], warm: Sequence[float], previous: Sequence[float] | None = None, *,
+                tol: float = 1e-12, max_iter: int = 50) -> PoseFK:
+        """Newton from ``warm``; if it fails, continuation along the joint path from ``previous`` (default: the
+        warm start's IK joints), each joint the short way round, in RRR_CONTINUATION_STEPS steps."""
+        theta = np.asarray(joints, dtype=float)
+        R = quaternion_to_matrix(np.asarray(warm, dtype=float))
+        sol = self.fk(theta, R, tol=tol, max_iter=max_iter)
+        if sol.converged:
+            return PoseFK(_quat(sol.R), True, False)
+        start = np.asarray(previous, dtype=float) if previous is not None else self.ik(R).q
+        if not np.all(np.isfinite(start)):
+            return PoseFK(_quat(R), False, True)
+        step = np.angle(np.exp(1j * (theta - start)))
+        for s in np.linspace(0.0, 1.0, RRR_CONTINUATION_STEPS + 1)[1:]:
+            sol = self.fk(start + s * step, R, tol=tol, max_iter=max_iter)
+            R = sol.R
+        return PoseFK(_quat(R), bool(sol.converged), True)
+
+    def drawing(self, R: np.ndarray, joints: np.ndarray, star_scale: float) -> list[Stroke]:
+        return device_geometry.rrr_strokes(self.design, R, joints, star_scale)
+
+    # ------------------------------------------------------------------ batched
     def ik(self, R: ArrayLike) -> MechanismIK:
-        from .rrr_kinematics import inverse_kinematics
+        from .rrr_kinematics import NUMPY, closure_violation, inverse_kinematics
 
         sol = inverse_kinematics(self.design, R, self.mode)
-        return MechanismIK(q=sol.theta, reachable=sol.reachable, violation=self._closure_violation(sol.v))
-
-    def _closure_violation(self, v: np.ndarray) -> np.ndarray:
-        """(..., 3) rad: how far angle(u_i, v_i) lies outside [|a1 - a2|, min(a1 + a2, 2 pi - a1 - a2)].
-
-        The circles of w_i about u_i (radius alpha1) and about v_i (radius alpha2) meet iff
-        their centre distance is in that interval: the leg closes (a second formulation of
-        the IK's |c| <= hypot(a, b); they differ only at v_i = +-u_i, a leg singularity).
-        """
-        from .rrr_design import closure_interval
-
-        lo, hi = closure_interval(self.design.alpha1, self.design.alpha2)
-        d = np.arccos(np.clip(np.einsum("ij,...ij->...i", self.design.u, v), -1.0, 1.0))
-        return np.where(d < lo, d - lo, np.where(d > hi, d - hi, 0.0))
+        viol = np.stack([closure_violation(NUMPY, self.design, i, [sol.v[..., i, k] for k in range(3)])
+                         for i in range(3)], axis=-1)
+        return MechanismIK(q=sol.theta, reachable=sol.reachable, violation=viol)
 
     def fk(self, q: ArrayLike, R0: ArrayLike | None = None, *, tol: float = 1e-12,
            max_iter: int = 50) -> MechanismFK:
@@ -187,16 +387,10 @@ class RRRMechanism:
 
     def jacobian(self, R: ArrayLike) -> np.ndarray:
         """omega = J theta_dot; inf/NaN entries at singular or unreachable poses (not an error)."""
-        from .rrr_kinematics import _inverse_kinematics, velocity_matrices
+        from .rrr_kinematics import _inverse_kinematics, jacobian_from_velocity_matrices, velocity_matrices
 
         sol = _inverse_kinematics(self.design, as_rotation_matrix(R), self.mode)
-        A, b = velocity_matrices(self.design.u, sol.w, sol.v)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            # J = -A^-1 B = -adj(A) B / det A
-            r0, r1, r2 = A[..., 0, :], A[..., 1, :], A[..., 2, :]
-            adj = np.stack([np.cross(r1, r2), np.cross(r2, r0), np.cross(r0, r1)], axis=-1)
-            det = np.einsum("...i,...i->...", r0, np.cross(r1, r2))
-            return -adj * b[..., None, :] / det[..., None, None]
+        return jacobian_from_velocity_matrices(*velocity_matrices(self.design.u, sol.w, sol.v))
 
     def limits(self) -> np.ndarray:
         """(-pi, pi] per joint: the actuated joints turn without limit (continuous, angles modulo 2 pi)."""
@@ -204,18 +398,31 @@ class RRRMechanism:
 
     def kci(self, R: ArrayLike) -> np.ndarray:
         """2-norm 1 / kappa of J (= that of the paper's J^-1 = -B^-1 A, Eq. 5); 0 if singular/unreachable."""
-        from .rrr_indices import inverse_condition_number
-        from .rrr_kinematics import _inverse_kinematics, velocity_matrices
+        from .rrr_kinematics import _inverse_kinematics, kci_of_rows, scaled_inverse_jacobian_rows, velocity_matrices
 
         sol = _inverse_kinematics(self.design, as_rotation_matrix(R), self.mode)
         A, b = velocity_matrices(self.design.u, sol.w, sol.v)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            M = -A / b[..., None]
-        return np.where(sol.reachable, inverse_condition_number(M, "2"), 0.0)
+        rows = scaled_inverse_jacobian_rows([tuple(A[..., i, k] for k in range(3)) for i in range(3)],
+                                            [b[..., i] for i in range(3)])
+        with np.errstate(invalid="ignore"):
+            k = kci_of_rows(rows)
+        return np.where(sol.reachable, k, 0.0)
 
     def home(self) -> np.ndarray:
         """R = I: the platform axis on the base axis, every leg mid-way in its closure interval."""
         return np.eye(3)
+
+
+def _rrr_legs(theta: Any, violation: Any) -> str:
+    """Which 3-RRR legs cannot close, and by how much (rad), for a rejection message."""
+    legs = []
+    for i, (t, v) in enumerate(zip(theta, violation)):
+        if v != 0.0:
+            legs.append(f"leg {i + 1} cannot close: angle(u_{i + 1}, v_{i + 1}) is {abs(v):.6g} rad"
+                        f" {'below' if v < 0 else 'above'} what its links span")
+        elif not math.isfinite(t):
+            legs.append(f"leg {i + 1} cannot close: v_{i + 1} on its base axis u_{i + 1} (leg singularity)")
+    return "; ".join(legs) or "a leg cannot close"
 
 
 def make_mechanism(name: str, *, sst_design: SSTDesign | None = None, rrr_design: RRRDesign | None = None,

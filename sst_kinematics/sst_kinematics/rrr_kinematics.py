@@ -221,12 +221,13 @@ def kci_of_rows(rows: Sequence[Sequence]) -> Any:
     """
     r0, r1, r2 = rows
     det = _dot3(r0, _cross3(r1, r2))
-    lmin, _, lmax = symmetric_eigvals_3x3(_dot3(r0, r0), _dot3(r1, r1), _dot3(r2, r2), _dot3(r0, r1),
-                                          _dot3(r0, r2), _dot3(r1, r2), det * det)
+    gram = (_dot3(r0, r0), _dot3(r1, r1), _dot3(r2, r2), _dot3(r0, r1), _dot3(r0, r2), _dot3(r1, r2), det * det)
+    scalar = np.ndim(gram[0]) == 0
+    lmin, _, lmax = symmetric_eigvals_3x3(*(np.atleast_1d(g) for g in gram))
     with np.errstate(divide="ignore", invalid="ignore"):
         k = np.sqrt(np.clip(np.where(lmax > 0.0, lmin / lmax, 0.0), 0.0, 1.0))
     k = np.where(np.isfinite(k), k, 0.0)
-    return float(k) if np.ndim(k) == 0 else k
+    return float(k[0]) if scalar else k
 
 
 def _inverse_kinematics(design: RRRDesign, R: np.ndarray, m: np.ndarray) -> RRRIKSolution:

@@ -8,9 +8,10 @@ known, ``tracking_error`` (Vector3Stamped: rotation vector Log(R_target R_measur
 in rad, base frame, from measured to target). Targets the device cannot reach (outside the
 strokes or not assembled) are ignored: the previous target stays the reference. A joint state whose FK does not
 converge publishes nothing and is counted; joint states older than
-``stale_timeout`` make the diagnostics STALE. With ``mechanism: rrr`` the joint
-states are the 3-RRR's actuated angles theta_i (``rrr.*`` design, Newton FK warm-started
-the same way, with continuation along the joint path when a jump leaves its basin).
+``stale_timeout`` make the diagnostics STALE. The device is the node's
+:class:`~sst_kinematics.mechanism.Mechanism` (``mechanism``: the SST or the 3-RRR): its
+``fk_pose`` warm-starts from the last pose and continues along the joint path when a jump
+leaves the warm start's basin.
 """
 
 from __future__ import annotations
@@ -31,24 +32,17 @@ from sst_msgs_py.node_support import OK, STALE, WARN, Diagnostics, ParameterSet,
 
 from sst_msgs_py import qos, topics
 
-from ..design import SSTDesign
-from ..forward_kinematics import forward_kinematics, home_pose
-from ..mechanism import RRRMechanism
+from ..mechanism import Mechanism
+from ..ros_params import ModelParameters
 from ..rotations import matrix_to_quaternion, quaternion_to_matrix
-from ..scalar import ik_scalar, scalar_kinematics
-from .design_params import DesignParameters
-from .mechanism_params import MechanismParameters
+from .ik_node import NORM_TOLERANCE_MIN
 from .quat_math import rotvec_between
-from .rrr_scalar import ScalarRRR
-
-RRR_CONTINUATION_STEPS = 8
-"""Sub-steps of the joint path when the 3-RRR's warm-started FK does not converge in one go."""
 
 FK_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("base_frame", topics.BASE_FRAME, "frame id of the fixed base (of the outputs; stamped targets must"
               " use it)"),
-    ParamSpec("norm_tolerance", 1e-3, "largest abs(norm - 1) of a target quaternion that is accepted (normalised)",
-              lo=0.0, hi=0.5),
+    ParamSpec("norm_tolerance", 1e-3, "largest abs(norm - 1) of a target quaternion that is accepted (normalised;"
+              " at least 1e-6, as ik_node's)", lo=NORM_TOLERANCE_MIN, hi=0.5),
     ParamSpec("stale_timeout", 0.5, "joint_states older than this (s) make the diagnostics STALE", lo=0.0,
               hi=3600.0, lo_open=True),
     ParamSpec("fk_tolerance", 1e-12, "FK convergence tolerance on the constraint residuals abs(r_i . t_i) (Eq. 13)",
@@ -64,15 +58,11 @@ class FKNode(Node):
         super().__init__(node_name, **kwargs)
         self.diagnostics = Diagnostics(self, "forward kinematics", self._diagnostic_state)
         self.params = ParameterSet(self, FK_SPECS)
-        self.design_params = DesignParameters(self, on_change=self._design_changed)
-        self.mechanism = MechanismParameters(self, on_change=self._rrr_changed)
-        self._design: SSTDesign = self.design_params.design
-        self._rrr: RRRMechanism | None = self.mechanism.rrr if self.mechanism.is_rrr else None
-        self._rrr_kin = ScalarRRR(self._rrr) if self._rrr is not None else None
-        self._theta: np.ndarray | None = None  # 3-RRR: joint angles of the last measured pose
-        self._home = self._rrr.home() if self._rrr is not None else home_pose(self._design)
-        self._home_q = tuple(float(x) for x in matrix_to_quaternion(self._home))
-        self._q = self._home_q  # warm start: last measured orientation (x, y, z, w)
+        self.models = ModelParameters(self, on_change=self._reset_home)
+        self.design_params, self.mechanism = self.models.design_params, self.models.mechanism
+        self.model: Mechanism = self.models.model
+        self._joints: np.ndarray | None = None  # joint angles of the last measured pose
+        self._q = tuple(float(x) for x in matrix_to_quaternion(self.model.home()))  # warm start: last pose (x, y, z, w)
         self._have_pose = False
         self._target_q: tuple[float, float, float, float] | None = None
         self._last_js_time: Any = None
@@ -92,22 +82,10 @@ class FKNode(Node):
         self.create_subscription(QuaternionStamped, topics.TARGET_ORIENTATION_STAMPED.name, self._on_target_stamped,
                                  qos.profile(topics.TARGET_ORIENTATION_STAMPED))
 
-    def _design_changed(self, design: SSTDesign) -> None:
-        self._design = design
-        if self._rrr is None:
-            self._reset_home(home_pose(design))
-
-    def _rrr_changed(self, rrr: RRRMechanism) -> None:
-        if self._rrr is not None:
-            self._rrr = rrr
-            self._rrr_kin = ScalarRRR(rrr)
-            self._reset_home(rrr.home())
-
-    def _reset_home(self, home: np.ndarray) -> None:
-        self._home = home
-        self._home_q = tuple(float(x) for x in matrix_to_quaternion(self._home))
-        self._q = self._home_q
-        self._theta = None
+    def _reset_home(self, model: Mechanism) -> None:
+        self.model = model
+        self._q = tuple(float(x) for x in matrix_to_quaternion(model.home()))
+        self._joints = None
         self._have_pose = False
 
     @property
@@ -122,10 +100,7 @@ class FKNode(Node):
         except MessageError as exc:
             self.diagnostics.counters[f"targets_ignored.{exc.reason}"] += 1
             return
-        if self._rrr is not None:
-            feasible = self._rrr_kin.solve_quaternion(q).reachable
-        else:
-            feasible = ik_scalar(self._design, q).feasible
+        feasible = self.model.solve(q).feasible
         if not feasible:
             # the device cannot go there (ik_node refuses it): the previous target stays the reference
             self.diagnostics.counters["targets_ignored.infeasible"] += 1
@@ -146,56 +121,23 @@ class FKNode(Node):
             self.diagnostics.reject(exc.reason, str(exc))
             return
         self._last_js_time = self.get_clock().now()
-        tol, max_iter = self.params["fk_tolerance"], self.params["max_iterations"]
-        if self._rrr is not None:
-            try:
-                q, converged = self._fk_rrr(np.array(gamma), tol, max_iter)
-            except ValueError as exc:  # not expected after validation; never let it kill the node
-                self.diagnostics.reject("fk_error", str(exc))
-                return
-            self._publish_measurement(msg, gamma, q, converged)
-            return
         try:
-            sol = scalar_kinematics(self._design).fk(gamma, self._q, tol=tol, max_iter=max_iter)
-            q, converged = sol.quaternion, sol.converged
-            if not converged:
-                # a jump beyond the warm start's basin: the batched solver continues along the actuator path
-                R, ok = forward_kinematics(self._design, np.array(gamma), quaternion_to_matrix(np.array(self._q)),
-                                           return_status=True, tol=tol, max_iter=max_iter)
-                converged = bool(ok)
-                q = tuple(float(x) for x in matrix_to_quaternion(R)) if converged else q
-                self.diagnostics.counters["fk_continuation_fallbacks"] += 1
+            sol = self.model.fk_pose(gamma, self._q, self._joints, tol=self.params["fk_tolerance"],
+                                     max_iter=self.params["max_iterations"])
         except ValueError as exc:  # not expected after validation; never let it kill the node
             self.diagnostics.reject("fk_error", str(exc))
             return
-        self._publish_measurement(msg, gamma, q, converged)
-
-    def _fk_rrr(self, theta: np.ndarray, tol: float, max_iter: int) -> tuple[tuple[float, ...], bool]:
-        """3-RRR FK warm-started from the last pose (scalar Newton); if that fails, continuation along the
-        joint path from the last measured theta, each joint the short way round (batched library FK)."""
-        fast = self._rrr_kin.fk(theta, self._q, tol=tol, max_iter=max_iter)
-        if fast.converged:
-            self._theta = theta
-            return fast.quaternion, True
-        self.diagnostics.counters["fk_continuation_fallbacks"] += 1
-        R = quaternion_to_matrix(np.array(self._q))
-        start = self._theta if self._theta is not None else self._rrr.ik(R).q
-        if not np.all(np.isfinite(start)):
-            return self._q, False
-        step = np.angle(np.exp(1j * (theta - start)))
-        converged = False
-        for s in np.linspace(0.0, 1.0, RRR_CONTINUATION_STEPS + 1)[1:]:
-            sol = self._rrr.fk(start + s * step, R, tol=tol, max_iter=max_iter)
-            R, converged = sol.R, bool(sol.converged)
-        if not converged:
-            return self._q, False
-        self._theta = theta
-        return tuple(float(x) for x in matrix_to_quaternion(R)), True
+        if sol.continued:
+            self.diagnostics.counters["fk_continuation_fallbacks"] += 1
+        if sol.converged:
+            self._joints = np.array(gamma)
+        self._publish_measurement(msg, gamma, sol.quaternion, sol.converged)
 
     def _publish_measurement(self, msg: JointState, gamma: np.ndarray, q: Any, converged: bool) -> None:
         self._converging = converged
         if not converged:
-            self.diagnostics.reject("no_convergence", f"FK did not converge for gamma = {list(gamma)} rad")
+            self.diagnostics.reject("no_convergence",
+                                    f"FK did not converge for {self.model.joint_symbol} = {list(gamma)} rad")
             return
         self._q = q
         self._have_pose = True

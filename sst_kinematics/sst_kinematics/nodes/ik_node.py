@@ -5,14 +5,14 @@ Subscribes ``target_orientation`` (Quaternion) and ``target_orientation_stamped`
 ``actuator_commands`` JointState per accepted target (or, with ``interpolate``, a
 geodesic stream toward it at ``max_angular_velocity``, ``rate_hz``), optionally
 mirrored on ``forward_position_controller/commands``; one ``target_status`` per
-received target; ``/diagnostics`` at 1 Hz. With ``mechanism: rrr`` it drives the
-3-RRR spherical parallel manipulator (``rrr.*``) instead of the SST: the commands are
-its actuated angles theta_i under the same joint names. See docs/ros_interface.md.
+received target; ``/diagnostics`` at 1 Hz. The device is the node's
+:class:`~sst_kinematics.mechanism.Mechanism` (``mechanism``: the SST from ``design.*`` or the
+3-RRR from ``rrr.*``): one code path, the model solves, checks and names the joints. See
+docs/ros_interface.md.
 """
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
@@ -33,24 +33,23 @@ from std_msgs.msg import Float64MultiArray
 
 from sst_msgs_py import qos, topics
 
-from ..conditioning import ik_kci
-from ..design import SSTDesign
-from ..forward_kinematics import home_pose
-from ..mechanism import RRRMechanism
+from ..mechanism import Mechanism
+from ..ros_params import ModelParameters
 from ..rotations import matrix_to_quaternion, quaternion_to_matrix
-from ..scalar import ik_scalar
-from .design_params import DesignParameters
 from .geodesic import geodesic, geodesic_samples, relative_rotvec
-from .mechanism_params import MechanismParameters
-from .rrr_scalar import ScalarRRR
+
+NORM_TOLERANCE_MIN = 1e-6
+"""Smallest ``norm_tolerance``: below it real quaternions are refused (0 refuses them all: a unit quaternion
+in doubles is off by up to a few 1e-16, one rounded through float32, e.g. by a GUI or a sensor, by ~2e-7)."""
 
 PATH_CHECK_STEP = np.deg2rad(0.5)
 """Spacing in rad of the reachability/KCI check along an interpolated path."""
 
 IK_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("base_frame", topics.BASE_FRAME, "frame id of the fixed base; stamped targets must use it"),
-    ParamSpec("norm_tolerance", 1e-3, "largest abs(norm - 1) of a target quaternion that is normalised, not rejected",
-              lo=0.0, hi=0.5),
+    ParamSpec("norm_tolerance", 1e-3, "largest abs(norm - 1) of a target quaternion that is normalised, not rejected"
+              " (at least 1e-6: a float32-built unit quaternion is off by up to ~2e-7)", lo=NORM_TOLERANCE_MIN,
+              hi=0.5),
     ParamSpec("min_kci", 0.05, "targets whose kinematic conditioning index is below this are rejected",
               lo=0.0, hi=1.0),
     ParamSpec("publish_forward_commands", False,
@@ -71,13 +70,10 @@ class IKNode(Node):
         super().__init__(node_name, **kwargs)
         self.diagnostics = Diagnostics(self, "inverse kinematics", self._diagnostic_state)
         self.params = ParameterSet(self, IK_SPECS, on_change=self._params_changed)
-        self.design_params = DesignParameters(self, on_change=self._design_changed)
-        self.mechanism = MechanismParameters(self, on_change=self._rrr_changed)
-        self._design: SSTDesign = self.design_params.design
-        self._rrr: RRRMechanism | None = self.mechanism.rrr if self.mechanism.is_rrr else None
-        self._rrr_kin = ScalarRRR(self._rrr) if self._rrr is not None else None
-        self._home = self._rrr.home() if self._rrr is not None else home_pose(self._design)
-        self._commanded_R: np.ndarray | None = self._home.copy()
+        self.models = ModelParameters(self, on_change=self._model_changed)
+        self.design_params, self.mechanism = self.models.design_params, self.models.mechanism
+        self.model: Mechanism = self.models.model
+        self._commanded_R: np.ndarray | None = self.model.home().copy()
         self._commanded_q: Any = None
         self._status_name = f"{self.get_name()}: target"
         self._commanded_gamma: tuple[float, ...] | None = None
@@ -110,18 +106,11 @@ class IKNode(Node):
         if names & {"rate_hz", "interpolate"}:
             self._update_timer()
 
-    def _design_changed(self, design: SSTDesign) -> None:
-        self._design = design
-        if self._rrr is None:
-            self._home = home_pose(design)
-            self._path = None
-
-    def _rrr_changed(self, rrr: RRRMechanism) -> None:
-        if self._rrr is not None:
-            self._rrr = rrr
-            self._rrr_kin = ScalarRRR(rrr)
-            self._home = rrr.home()
-            self._path = None
+    def _model_changed(self, model: Mechanism) -> None:
+        self.model = model
+        if self._commanded_gamma is None:
+            self._commanded_R = model.home().copy()
+        self._path = None
 
     def _update_forward_publisher(self) -> None:
         if self.params["publish_forward_commands"] and self._fwd_pub is None:
@@ -160,72 +149,32 @@ class IKNode(Node):
         self.diagnostics.counters["targets_received"] += 1
         try:
             q = validated_quaternion_tuple(msg, self.params["norm_tolerance"])
+            sol = self.model.solve(q, self.params["min_kci"])
         except MessageError as exc:
             self._reject(exc.reason, str(exc))
             return
-        if self._rrr is not None:
-            self._handle_rrr(q, stamp)
-            return
-        try:
-            sol = ik_scalar(self._design, q)
         except ValueError as exc:  # not expected after validation; never let it kill the node
             self._reject("ik_error", str(exc))
             return
-        values = {"target": q, "gamma": sol.gamma, "kci": sol.kci, "violation": sol.violation,
-                  "assembled": sol.assembled}
-        if not sol.reachable:
-            legs = [f"gamma_{i + 1} = {g:.6g} rad is {abs(v):.6g} rad {'below' if v < 0 else 'above'} its stroke"
-                    for i, (g, v) in enumerate(zip(sol.gamma, sol.violation)) if v != 0.0]
-            self._reject("unreachable", "target out of the workspace: " + "; ".join(legs), values)
-            return
-        if not sol.assembled:
-            self._reject("not_assembled", "target is within the strokes but not physically assembled: a slider would"
-                         " sit on a star branch's backward extension (tool axis outside the base triangle)", values)
-            return
-        min_kci = self.params["min_kci"]
-        if sol.kci < min_kci:
-            self._reject("low_kci", f"target too close to a singularity: KCI {sol.kci:.4g} < min_kci {min_kci:g}",
-                         values)
+        values = {"target": q, self.model.joint_symbol: sol.joints, "kci": sol.kci, "violation": sol.violation}
+        values.update(sol.extra)
+        if sol.reason:
+            self._reject(sol.reason, sol.message, values)
             return
         if self.params["interpolate"]:
-            self._start_path(quaternion_to_matrix(q), sol.gamma, sol.kci, stamp, values)
+            self._start_path(quaternion_to_matrix(np.array(q)), sol.joints, sol.kci, stamp, values)
             return
-        self._command(sol.gamma, sol.kci, stamp, q=q)  # the command first: the drive need not wait for the status
+        self._command(sol.joints, sol.kci, stamp, q=q)  # the command first: the drive need not wait for the status
         self._status("accepted", values, OK)
 
-    def _handle_rrr(self, q: tuple[float, float, float, float], stamp: Any) -> None:
-        """The 3-RRR path: scalar IK and KCI of one pose in the configured working mode."""
-        try:
-            sol = self._rrr_kin.solve_quaternion(q)
-        except ValueError as exc:  # not expected after validation; never let it kill the node
-            self._reject("ik_error", str(exc))
-            return
-        theta, kci = sol.theta, sol.kci
-        values = {"target": q, "gamma": theta, "kci": kci, "violation": sol.violation,
-                  "mode": self.mechanism.params["rrr.mode"]}
-        if not sol.reachable:
-            self._reject("unreachable", "target out of the workspace: " + _rrr_legs(theta, sol.violation), values)
-            return
-        min_kci = self.params["min_kci"]
-        if kci < min_kci:
-            self._reject("low_kci", f"target too close to a singularity: KCI {kci:.4g} < min_kci {min_kci:g}",
-                         values)
-            return
-        if self.params["interpolate"]:
-            self._start_path(quaternion_to_matrix(np.array(q)), theta, kci, stamp, values)
-            return
-        self._command(theta, kci, stamp, q=q)
-        self._status("accepted", values, OK)
-
-    def _start_path(self, R: np.ndarray, q_end: Any, kci_end: float, stamp: Any,
-                    values: dict[str, object]) -> bool:
-        """Check the geodesic from the current set-point to R and start streaming it; False if rejected."""
+    def _start_path(self, R: np.ndarray, q_end: Any, kci_end: float, stamp: Any, values: dict[str, object]) -> None:
+        """Check the geodesic from the current set-point to R and start streaming it (or reject the target)."""
         R0 = self._commanded_rotation()
         path = geodesic_samples(R0, R, min(PATH_CHECK_STEP, self._step_angle()))
-        reason = self._check_path(path)
+        reason = self.model.check_path(path, self.params["min_kci"])
         if reason is not None:
             self._reject(reason[0], reason[1], values)
-            return False
+            return
         angle = float(np.linalg.norm(relative_rotvec(R0, R)))
         self._path = (R0.copy(), R, angle)
         self._path_s = 0.0
@@ -233,40 +182,9 @@ class IKNode(Node):
             self._command(q_end, kci_end, stamp, R=R)
             self._path = None
         self._status("accepted", values, OK)
-        return True
 
     def _step_angle(self) -> float:
         return self.params["max_angular_velocity"] / self.params["rate_hz"]
-
-    def _check_path(self, path: np.ndarray) -> tuple[str, str] | None:
-        if self._rrr is not None:
-            return self._check_path_rrr(path)
-        sol = ik_kci(self._design, path)
-        feasible = sol.reachable & sol.assembled
-        if not np.all(feasible):
-            k = int(np.argmin(feasible))
-            why = (f"stroke violation {np.round(sol.violation[k], 6).tolist()} rad" if not sol.reachable[k]
-                   else "not assembled")
-            return "path_unreachable", (f"interpolated path leaves the workspace {k}/{len(path) - 1} of the way"
-                                        f" ({why})")
-        k = int(np.argmin(sol.kci))
-        if sol.kci[k] < self.params["min_kci"]:
-            return "path_low_kci", (f"interpolated path passes near a singularity: KCI {sol.kci[k]:.4g}"
-                                    f" < min_kci {self.params['min_kci']:g}")
-        return None
-
-    def _check_path_rrr(self, path: np.ndarray) -> tuple[str, str] | None:
-        ik = self._rrr.ik(path)
-        if not np.all(ik.reachable):
-            k = int(np.argmin(ik.reachable))
-            return "path_unreachable", (f"interpolated path leaves the workspace {k}/{len(path) - 1} of the way"
-                                        f" ({_rrr_legs(ik.q[k], ik.violation[k])})")
-        kci = self._rrr.kci(path)
-        k = int(np.argmin(kci))
-        if kci[k] < self.params["min_kci"]:
-            return "path_low_kci", (f"interpolated path passes near a singularity: KCI {kci[k]:.4g}"
-                                    f" < min_kci {self.params['min_kci']:g}")
-        return None
 
     def _step(self) -> None:
         if self._path is None:
@@ -274,12 +192,8 @@ class IKNode(Node):
         R0, R1, angle = self._path
         self._path_s = min(1.0, self._path_s + self._step_angle() / angle)
         R = R1 if self._path_s >= 1.0 else geodesic(R0, R1, self._path_s)
-        if self._rrr is not None:
-            sol = self._rrr_kin.solve_quaternion(matrix_to_quaternion(R))
-            self._command(sol.theta, sol.kci, None, R=R)
-        else:
-            sol = ik_scalar(self._design, matrix_to_quaternion(R))
-            self._command(sol.gamma, sol.kci, None, R=R)
+        sol = self.model.solve(matrix_to_quaternion(R))
+        self._command(sol.joints, sol.kci, None, R=R)
         if self._path_s >= 1.0:
             self._path = None
 
@@ -297,7 +211,7 @@ class IKNode(Node):
         msg.header.stamp = stamp if stamp is not None else self.get_clock().now().to_msg()
         self._cmd_pub.publish(msg)
         if self.params["publish_forward_commands"] and self._fwd_pub is not None:
-            self._fwd_pub.publish(vector_to_multiarray(gamma, label="gamma"))
+            self._fwd_pub.publish(vector_to_multiarray(gamma, label=self.model.joint_symbol))
         self._commanded_R = None if R is None else np.asarray(R, dtype=float)
         self._commanded_q = q
         self._commanded_gamma = tuple(gamma)
@@ -317,7 +231,7 @@ class IKNode(Node):
         vals: dict[str, object] = {"state": state, "kci": self._commanded_kci,
                                    "interpolate": self.params["interpolate"], "mechanism": self.mechanism.name}
         if self._commanded_gamma is not None:
-            vals["gamma"] = self._commanded_gamma
+            vals[self.model.joint_symbol] = self._commanded_gamma
         if self._last_rejection:
             vals["last_rejection"] = self._last_rejection
         return OK, state, vals
@@ -329,18 +243,6 @@ class IKNode(Node):
         status.message = message
         status.values = key_values(values, cache=self._status_kvs)
         self._status_pub.publish(status)
-
-
-def _rrr_legs(theta: Any, violation: Any) -> str:
-    """Which 3-RRR legs cannot close, and by how much (rad), for a rejection message."""
-    legs = []
-    for i, (t, v) in enumerate(zip(theta, violation)):
-        if v != 0.0:
-            legs.append(f"leg {i + 1} cannot close: angle(u_{i + 1}, v_{i + 1}) is {abs(v):.6g} rad"
-                        f" {'below' if v < 0 else 'above'} what its links span")
-        elif not math.isfinite(t):
-            legs.append(f"leg {i + 1} cannot close: v_{i + 1} on its base axis u_{i + 1} (leg singularity)")
-    return "; ".join(legs) or "a leg cannot close"
 
 
 def main(args: list[str] | None = None) -> int:

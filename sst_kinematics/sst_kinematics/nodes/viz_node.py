@@ -4,9 +4,11 @@ From ``measured_orientation`` and ``joint_states`` it draws, in ``base_frame``: 
 sphere (translucent), the base triangle's arcs P_iP_{i+1}, the moving star (arcs
 from the star centre E to each slider R_i), the actuator links (arc P_i -> R_i, the
 travelled stroke gamma_i) and the tool axis O E, at most ``rate_hz``. With
-``mechanism: rrr`` it draws the 3-RRR instead: the base joint axes u_i (lines from
+``mechanism: rrr`` the model draws the 3-RRR instead: the base joint axes u_i (lines from
 O on the base cone), the proximal links (arcs u_i w_i), the distal links (arcs
-w_i v_i), the platform (arcs v_1 v_2 v_3) and the platform axis R e_z.
+w_i v_i), the platform (arcs v_1 v_2 v_3) and the platform axis R e_z. The strokes come
+from the node's :class:`~sst_kinematics.mechanism.Mechanism` (``drawing``); the sphere's
+radius is ``design.radius`` for both.
 """
 
 from __future__ import annotations
@@ -24,10 +26,8 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from sst_msgs_py import qos, topics
 
+from ..ros_params import ModelParameters
 from ..rotations import quaternion_to_matrix
-from .design_params import DesignParameters
-from .device_geometry import great_arc, leg_points, rrr_axes, star_tips
-from .mechanism_params import MechanismParameters
 
 VIZ_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("base_frame", topics.BASE_FRAME, "frame id of the markers"),
@@ -56,8 +56,8 @@ class VizNode(Node):
         super().__init__(node_name, **kwargs)
         self.diagnostics = Diagnostics(self, "markers", self._diagnostic_state)
         self.params = ParameterSet(self, VIZ_SPECS)
-        self.design_params = DesignParameters(self)
-        self.mechanism = MechanismParameters(self)
+        self.models = ModelParameters(self)
+        self.design_params, self.mechanism = self.models.design_params, self.models.mechanism
         self._q: tuple[float, float, float, float] | None = None
         self._gamma: np.ndarray | None = None
         self._dirty = False
@@ -96,11 +96,9 @@ class VizNode(Node):
         self.diagnostics.counters["marker_arrays_published"] += 1
 
     def markers(self, R: np.ndarray, gamma: np.ndarray, stamp: Any = None) -> MarkerArray:
-        """The MarkerArray for orientation R (3, 3) and actuator angles gamma (3,) rad."""
-        design = self.design_params.design
-        radius = design.radius
+        """The MarkerArray for orientation R (3, 3) and joint angles gamma (3,) rad."""
+        radius = self.design_params.design.radius
         width = self.params["line_width"] * radius
-        star_r = self.params["star_scale"] * radius
         frame = self.params["base_frame"]
         out = MarkerArray()
 
@@ -118,57 +116,14 @@ class VizNode(Node):
         sphere = marker("sphere", 0, Marker.SPHERE, "sphere")
         sphere.scale = Vector3(x=2 * radius, y=2 * radius, z=2 * radius)
         out.markers.append(sphere)
-        if self.mechanism.is_rrr:
-            self._rrr_markers(out, marker, R, gamma, radius, width, star_r)
-            return out
-        v = design.v
-        for i in range(3):
-            m = marker("base_arcs", i, Marker.LINE_STRIP, "base")
-            m.points = _points(radius * great_arc(v[i], v[(i + 1) % 3]))
+        for stroke in self.models.model.drawing(R, gamma, self.params["star_scale"]):
+            m = marker(stroke.ns, stroke.index, Marker.ARROW if stroke.kind == "arrow" else Marker.LINE_STRIP,
+                       stroke.colour)
+            w = stroke.width * width
+            m.scale = Vector3(x=width, y=2 * width, z=3 * width) if stroke.kind == "arrow" else Vector3(x=w, y=w, z=w)
+            m.points = _points(radius * stroke.points)
             out.markers.append(m)
-        s, r = star_tips(design, R, gamma)
-        for i in range(3):
-            m = marker("star_arcs", i, Marker.LINE_STRIP, "star")
-            m.points = _points(star_r * great_arc(s, r[i]))
-            out.markers.append(m)
-        sliders = leg_points(design, gamma)
-        for i in range(3):
-            m = marker("actuator_links", i, Marker.LINE_STRIP, "link")
-            m.scale = Vector3(x=2 * width, y=2 * width, z=2 * width)
-            m.points = _points(radius * great_arc(v[i], sliders[i]))
-            out.markers.append(m)
-        tool = marker("tool_axis", 0, Marker.ARROW, "tool")
-        tool.scale = Vector3(x=width, y=2 * width, z=3 * width)
-        tool.points = _points(np.array([[0.0, 0.0, 0.0], star_r * s]))
-        out.markers.append(tool)
         return out
-
-    def _rrr_markers(self, out: MarkerArray, marker: Any, R: np.ndarray, theta: np.ndarray, radius: float,
-                     width: float, star_r: float) -> None:
-        """The 3-RRR: base axes (O -> u_i), proximal (u_i w_i) and distal (w_i v_i) links, platform, its axis."""
-        u, w, v = rrr_axes(self.mechanism.rrr, R, theta)
-        origin = np.zeros(3)
-        for i in range(3):
-            m = marker("base_axes", i, Marker.LINE_STRIP, "base")
-            m.points = _points(np.array([origin, radius * u[i]]))
-            out.markers.append(m)
-        for i in range(3):
-            m = marker("proximal_links", i, Marker.LINE_STRIP, "link")
-            m.scale = Vector3(x=2 * width, y=2 * width, z=2 * width)
-            m.points = _points(radius * great_arc(u[i], w[i]))
-            out.markers.append(m)
-        for i in range(3):
-            m = marker("distal_links", i, Marker.LINE_STRIP, "distal")
-            m.scale = Vector3(x=2 * width, y=2 * width, z=2 * width)
-            m.points = _points(radius * great_arc(w[i], v[i]))
-            out.markers.append(m)
-        m = marker("platform", 0, Marker.LINE_STRIP, "star")
-        m.points = _points(radius * np.concatenate([great_arc(v[i], v[(i + 1) % 3]) for i in range(3)]))
-        out.markers.append(m)
-        tool = marker("tool_axis", 0, Marker.ARROW, "tool")
-        tool.scale = Vector3(x=width, y=2 * width, z=3 * width)
-        tool.points = _points(np.array([origin, star_r * np.asarray(R, dtype=float)[:, 2]]))
-        out.markers.append(tool)
 
     def _diagnostic_state(self) -> tuple[bytes, str, dict[str, object]]:
         if self._q is None or self._gamma is None:

@@ -27,9 +27,8 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import Quaternion, QuaternionStamped, WrenchStamped
 from rclpy.node import Node
-from sst_kinematics.nodes.design_params import DesignParameters
+from sst_kinematics.ros_params import DesignParameters, require_sst
 from sst_kinematics.nodes.geodesic import relative_rotvec
-from sst_kinematics.nodes.mechanism_params import require_sst
 from sst_kinematics.rotations import matrix_to_quaternion, quaternion_to_matrix
 from sst_msgs_py.conversions import MessageError, array_to_quaternion, key_values, validated_quaternion
 from sst_msgs_py.node_support import OK, WARN, Diagnostics, ParameterSet, ParamSpec, level_byte, run_node

@@ -1,0 +1,50 @@
+"""Load-bearing (force) singularities of the SST: poses where the moving star cannot carry a torque.
+
+Force analysis (Enferadi & Akbarzadeh, Eqs. 24-33): the legs push on the moving star along r_i
+(F_r, radial) and t_i (F_t); moment balance gives F_t = A M_e, A = -[r (r_i x t_i)]^-1 (Eq. 32),
+and force balance sum_i (F_ri r_i + F_ti t_i) = 0 gives F_r = B M_e,
+B = -[r1 r2 r3]^-1 [t1 t2 t3] A (Eq. 33). Where the slider directions
+r_i = cos(gamma_i) v_i + sin(gamma_i) u_i (Eq. 12) become coplanar, det[r1 r2 r3] -> 0: the
+tangential forces' resultant generally leaves the plane of the r_i, radial forces alone cannot
+balance it, and F_r grows as 1/det, the star's compliance as 1/det^2. The kinematic Jacobian
+(Eq. 21) and the KCI stay regular there: the device moves, but cannot hold a load. Example:
+R = I (gamma = (0, pi/2, 0), r2 = r3 = e_z, E at the base vertex v3): det = 6e-17, KCI 0.451.
+
+:data:`LOAD_DET_MIN` (0.01) is the smallest |det[r1 r2 r3]| (unit vectors, at most 1) of a pose
+the kinematics calls feasible. Why 0.01: |F_r| / |M_e| grows like 0.87 / (r det) near the
+singular set, so 0.01 bounds the radial reactions at about 90 times the tangential ones
+(|A| ~ 1 / r); with the paper's steel data (``Material.steel_paper``) the largest compliance
+eigenvalue there is 1.3 times its value away from the singular set (1.55e-3 vs 1.19e-3 rad/(N m)
+approaching R = I) and it doubles at det ~ 0.007, so the accepted poses stay in the regime where the
+stiffness model's prediction is that of a regular pose. docs/mechanism_interface.md has the table.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+LOAD_DET_MIN = 0.01
+"""Smallest |det[r1 r2 r3]| of a feasible SST pose (see the module docstring for why)."""
+
+
+def slider_directions(xp: Any, v: Sequence[Sequence[float]], u: Sequence[Sequence[float]],
+                      gamma: Sequence[Any]) -> tuple[tuple, tuple, tuple]:
+    """r_i = cos(gamma_i) v_i + sin(gamma_i) u_i (Eq. 12): the unit vectors O R_i of the sliders.
+
+    v, u: the design's rows v_i, u_i (3 x 3 floats); gamma: three angles in rad (floats, or arrays of
+    one shape with ``xp`` = numpy). Returns three 3-tuples of components.
+    """
+    out = []
+    for i in range(3):
+        c, s = xp.cos(gamma[i]), xp.sin(gamma[i])
+        out.append((c * v[i][0] + s * u[i][0], c * v[i][1] + s * u[i][1], c * v[i][2] + s * u[i][2]))
+    return tuple(out)  # type: ignore[return-value]
+
+
+def radial_determinant(xp: Any, v: Sequence[Sequence[float]], u: Sequence[Sequence[float]],
+                       gamma: Sequence[Any]) -> Any:
+    """det[r1 r2 r3] of the slider directions (Eq. 12), the determinant Eq. 33 inverts; 0 at a load singularity."""
+    r1, r2, r3 = slider_directions(xp, v, u, gamma)
+    return (r1[0] * (r2[1] * r3[2] - r2[2] * r3[1]) + r1[1] * (r2[2] * r3[0] - r2[0] * r3[2])
+            + r1[2] * (r2[0] * r3[1] - r2[1] * r3[0]))

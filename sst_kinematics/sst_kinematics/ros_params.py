@@ -1,0 +1,210 @@
+"""The kinematics nodes' ROS parameter groups, validated whole: ``design.*``, ``mechanism``, ``rrr.*``.
+
+An adapter between rclpy parameters and the library's designs and models, for any package's
+nodes (ik_node, fk_node, viz_node, the drive, stiffness_node, compensator_node).
+
+``design.*`` (the SST, :class:`DesignParameters`): ``design.base`` (9 doubles: v1, v2, v3
+column-major, i.e. the three unit vertices one after the other), ``design.alpha`` (3 star angles
+in rad, sum 2 pi), ``design.strokes`` (6 doubles: lo_1, hi_1, lo_2, hi_2, lo_3, hi_3 in rad) and
+``design.radius`` (m).
+
+``mechanism`` (string, ``sst`` or ``rrr``, read-only: fixed at start) selects which manipulator a
+kinematics node models; the 3-RRR is described by (:class:`MechanismParameters`)
+
+* ``rrr.alpha1``, ``rrr.alpha2``: proximal / distal link angles in rad, in (0, pi);
+* ``rrr.beta1``, ``rrr.beta2``: base / platform cone half-angles in rad, [0, pi/2] / (0, pi/2];
+* ``rrr.mode``: the working mode, one sign per leg, e.g. ``"+++"`` (see
+  :mod:`sst_kinematics.rrr_kinematics`).
+
+Defaults are the paper's isotropic SST design (radius 1 m) and the Agile Eye
+(:meth:`RRRDesign.agile_eye`, mode ``+++``). A set that would not make a valid design or mode
+(Eqs. 1-2 of Liu, Jin, Gao for the 3-RRR) is refused with the reason and the old values kept.
+The ``rrr.*`` parameters are declared whatever ``mechanism`` is, so one params file can carry
+both designs. :class:`ModelParameters` declares all three and keeps ``.model``, the node's
+:class:`~sst_kinematics.mechanism.Mechanism`, up to date.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import numpy as np
+from rclpy.node import Node
+from sst_msgs_py.node_support import ParameterSet, ParamSpec
+
+from .design import SSTDesign
+from .mechanism import Mechanism, RRRMechanism, SSTMechanism
+from .rrr_design import RRRDesign
+from .rrr_kinematics import as_mode
+
+_ISO = SSTDesign.isotropic()
+
+DESIGN_SPECS: tuple[ParamSpec, ...] = (
+    ParamSpec("design.base", [float(x) for x in _ISO.base.T.reshape(-1)],
+              "base triangle vertices v1, v2, v3 (unit vectors, base frame), 9 doubles column-major", length=9,
+              lo=-1.0, hi=1.0),
+    ParamSpec("design.alpha", [float(x) for x in _ISO.alpha],
+              "star angles alpha_1..alpha_3 in rad, each in (0, pi), summing to 2 pi", length=3,
+              lo=0.0, hi=float(np.pi), lo_open=True, hi_open=True),
+    ParamSpec("design.strokes", [float(x) for x in _ISO.strokes.reshape(-1)],
+              "actuator strokes lo_1, hi_1, lo_2, hi_2, lo_3, hi_3 in rad (lo <= hi)", length=6,
+              lo=-float(np.pi), hi=float(np.pi)),
+    ParamSpec("design.radius", float(_ISO.radius), "sphere radius in m", lo=0.0, hi=100.0, lo_open=True),
+)
+"""Parameter specs of the design; defaults are the paper's isotropic design (radius 1 m)."""
+
+
+def design_from_values(values: Mapping[str, Any]) -> SSTDesign:
+    """SSTDesign from ``design.*`` values (name -> value). Raises ValueError with the reason."""
+    base = np.asarray(values["design.base"], dtype=float)
+    if base.size != 9:
+        raise ValueError(f"design.base needs 9 values, got {base.size}")
+    return SSTDesign(base=base.reshape(3, 3).T, alpha=np.asarray(values["design.alpha"], dtype=float),
+                     strokes=np.asarray(values["design.strokes"], dtype=float).reshape(3, 2),
+                     radius=float(values["design.radius"]))
+
+
+def design_to_values(design: SSTDesign) -> dict[str, Any]:
+    """The ``design.*`` parameter values of a design (inverse of :func:`design_from_values`)."""
+    return {"design.base": [float(x) for x in design.base.T.reshape(-1)],
+            "design.alpha": [float(x) for x in design.alpha],
+            "design.strokes": [float(x) for x in design.strokes.reshape(-1)],
+            "design.radius": float(design.radius)}
+
+
+def _check_design(values: Mapping[str, Any]) -> str | None:
+    try:
+        design_from_values(values)
+    except ValueError as exc:
+        return f"invalid design: {exc}"
+    return None
+
+
+class DesignParameters:
+    """Declares the ``design.*`` parameters on ``node``; ``.design`` is the current SSTDesign.
+
+    ``on_change(design)`` runs after an accepted change.
+    """
+
+    def __init__(self, node: Node, on_change: Callable[[SSTDesign], None] | None = None) -> None:
+        self._callback = on_change
+        self.params = ParameterSet(node, DESIGN_SPECS, checks=[_check_design], on_change=self._changed)
+        self.design = design_from_values(self.params.values)
+
+    def _changed(self, names: set[str]) -> None:
+        self.design = design_from_values(self.params.values)
+        if self._callback is not None:
+            self._callback(self.design)
+
+
+MECHANISMS = ("sst", "rrr")
+
+MECHANISM_SPEC = ParamSpec("mechanism", "sst", "which manipulator the node models: sst (the 3-RRP spherical star"
+                           " triangle, design.*) or rrr (the 3-RRR spherical parallel manipulator, rrr.*); read at"
+                           " start", choices=MECHANISMS, read_only=True)
+
+_AGILE = RRRDesign.agile_eye()
+
+RRR_SPECS: tuple[ParamSpec, ...] = (
+    ParamSpec("rrr.alpha1", _AGILE.alpha1, "3-RRR proximal link angle alpha1 = angle(u_i, w_i) in rad",
+              lo=0.0, hi=math.pi, lo_open=True, hi_open=True),
+    ParamSpec("rrr.alpha2", _AGILE.alpha2, "3-RRR distal link angle alpha2 = angle(w_i, v_i) in rad",
+              lo=0.0, hi=math.pi, lo_open=True, hi_open=True),
+    ParamSpec("rrr.beta1", _AGILE.beta1, "3-RRR base cone half-angle beta1 = angle(z, u_i) in rad",
+              lo=0.0, hi=math.pi / 2),
+    ParamSpec("rrr.beta2", _AGILE.beta2, "3-RRR platform cone half-angle beta2 in rad",
+              lo=0.0, hi=math.pi / 2, lo_open=True),
+    ParamSpec("rrr.mode", "+++", "3-RRR working mode: one sign per leg ('+' puts w_i on the +(u_i x v_i) side"
+              " of the leg plane), e.g. '+++' or '+-+'"),
+)
+"""Parameter specs of the 3-RRR design; defaults are the Agile Eye in mode +++."""
+
+
+def rrr_from_values(values: Mapping[str, Any]) -> RRRMechanism:
+    """RRRMechanism from ``rrr.*`` values (name -> value). Raises ValueError with the reason."""
+    design = RRRDesign(*(float(values[f"rrr.{k}"]) for k in ("alpha1", "alpha2", "beta1", "beta2")))
+    return RRRMechanism(design, as_mode(str(values["rrr.mode"])))
+
+
+def _check_rrr(values: Mapping[str, Any]) -> str | None:
+    try:
+        rrr_from_values(values)
+    except ValueError as exc:
+        return f"invalid rrr design: {exc}"
+    return None
+
+
+class MechanismParameters:
+    """Declares ``mechanism`` and ``rrr.*`` on ``node``.
+
+    ``.name`` is ``"sst"`` or ``"rrr"`` (fixed); ``.rrr`` the current :class:`RRRMechanism`
+    (kept up to date even when ``.name`` is ``sst``). ``on_change(rrr)`` runs after an
+    accepted change of ``rrr.*``.
+    """
+
+    def __init__(self, node: Node, on_change: Callable[[RRRMechanism], None] | None = None) -> None:
+        self._callback = on_change
+        self._name_params = ParameterSet(node, (MECHANISM_SPEC,))
+        self.name: str = self._name_params["mechanism"]
+        self.params = ParameterSet(node, RRR_SPECS, checks=[_check_rrr], on_change=self._changed)
+        self.rrr = rrr_from_values(self.params.values)
+
+    @property
+    def is_rrr(self) -> bool:
+        """True when the node models the 3-RRR."""
+        return self.name == "rrr"
+
+    def _changed(self, names: set[str]) -> None:
+        self.rrr = rrr_from_values(self.params.values)
+        if self._callback is not None:
+            self._callback(self.rrr)
+
+
+class UnsupportedMechanismError(ValueError):
+    """A node that models only the SST was started with ``mechanism`` other than ``sst``."""
+
+
+def require_sst(node: Node, why: str) -> None:
+    """Declare ``mechanism`` on an SST-only node; with ``rrr`` log an error and raise.
+
+    Raises:
+        UnsupportedMechanismError: (a ValueError, so ``run_node`` exits with status 2 and a
+            one-line message) when ``mechanism`` is not ``sst``.
+    """
+    name = ParameterSet(node, (MECHANISM_SPEC,))["mechanism"]
+    if name != "sst":
+        message = (f"{node.get_name()} supports only mechanism 'sst', got mechanism {name!r}: {why}; "
+                   "run the 3-RRR without it (sst_bringup --mechanism rrr leaves it out)")
+        node.get_logger().error(message)
+        raise UnsupportedMechanismError(message)
+
+
+class ModelParameters:
+    """``design.*``, ``mechanism`` and ``rrr.*`` on ``node``; ``.model`` is the node's current Mechanism.
+
+    The SST model is rebuilt from ``design.*``, the 3-RRR from ``rrr.*``, whichever ``mechanism``
+    names; ``on_change(model)`` runs after an accepted change of that group (changes of the other
+    group are validated and kept, but change nothing). ``.design_params`` and ``.mechanism`` are the
+    two underlying groups.
+    """
+
+    def __init__(self, node: Node, on_change: Callable[[Mechanism], None] | None = None) -> None:
+        self._callback = on_change
+        self.design_params = DesignParameters(node, on_change=self._design_changed)
+        self.mechanism = MechanismParameters(node, on_change=self._rrr_changed)
+        self.model: Mechanism = self.mechanism.rrr if self.mechanism.is_rrr else SSTMechanism(self.design_params.design)
+
+    def _design_changed(self, design: SSTDesign) -> None:
+        if not self.mechanism.is_rrr:
+            self._set(SSTMechanism(design))
+
+    def _rrr_changed(self, rrr: RRRMechanism) -> None:
+        if self.mechanism.is_rrr:
+            self._set(rrr)
+
+    def _set(self, model: Mechanism) -> None:
+        self.model = model
+        if self._callback is not None:
+            self._callback(model)
