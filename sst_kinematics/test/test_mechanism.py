@@ -49,13 +49,3 @@ def test_make_mechanism():
     for mech in (SSTMechanism(), RRRMechanism()):
         with pytest.raises(ValueError, match="NaN|finite"):
             mech.fk([0.1, np.nan, 0.2])
-
-
-def test_generic_newton_fk_agrees_with_the_rrr_solver():
-    from sst_kinematics.mechanism import newton_fk
-
-    mech = RRRMechanism(RRRDesign.from_degrees(80, 95, 50, 60))
-    R = rrr_poses()[:4]
-    q = mech.ik(R).q
-    fk = newton_fk(mech, q, rotvec_to_matrix([0.03, 0.0, -0.02]) @ R)
-    assert np.all(fk.converged) and np.allclose(fk.R, R, atol=1e-9)

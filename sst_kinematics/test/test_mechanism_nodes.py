@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 from sst_kinematics.mechanism import RRRMechanism, SSTMechanism, continuous_joints
-from sst_kinematics.nodes.device_geometry import rrr_axes
+from sst_kinematics.device_geometry import rrr_axes
 from sst_kinematics.rotations import rotation_zyz, rotvec_to_matrix
 from sst_kinematics.rrr_design import RRRDesign
 
@@ -84,7 +84,7 @@ def test_fk_takes_tolerance_and_iteration_limit():
 def test_rrr_drawing_axes_are_the_links():
     mech = RRRMechanism(RRRDesign.from_degrees(80, 95, 50, 60), "+-+")
     R = rotvec_to_matrix([0.3, -0.1, 0.2])
-    u, w, v = rrr_axes(mech, R, mech.ik(R).q)
+    u, w, v = rrr_axes(mech.design, R, mech.ik(R).q)
     ang = lambda a, b: np.degrees(np.arccos(np.clip(np.sum(a * b, axis=-1), -1, 1)))  # noqa: E731
     assert np.allclose(ang(u, w), 80.0) and np.allclose(ang(w, v), 95.0)
     assert np.allclose(ang(u, np.array([0, 0, 1.0])), 50.0) and np.allclose(ang(v, R[:, 2]), 60.0)

@@ -1,0 +1,234 @@
+"""The per-pose mechanism interface (solve, check_path, fk_pose, drawing) against independent expected values.
+
+Each formula has one implementation now, so nothing here compares two copies of it: the legs are
+closed by the test's own w_i(theta) formula, the KCI comes from a finite-difference Jacobian, the
+slider directions from a rotation of v_i about w_i, the FK from the IK round trip, and the load
+singularity from the statics solved in the test.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from sst_kinematics.load_singularity import LOAD_DET_MIN, radial_determinant, slider_directions
+from sst_kinematics.mechanism import Mechanism, PoseSolution, RRRMechanism, SSTMechanism
+from sst_kinematics.rotations import matrix_to_quaternion, rotation_zyz, rotvec_to_matrix
+from sst_kinematics.rrr_design import RRRDesign
+
+RRRS = [RRRMechanism(), RRRMechanism(RRRDesign.from_degrees(80, 95, 50, 60), "+-+"),
+        RRRMechanism(RRRDesign.from_degrees(60, 60, 45, 45), "-+-")]
+SST = SSTMechanism()
+
+
+def w_axis(d, i, theta):
+    """w_i(theta): u_i rotated by alpha1 toward t_i, then by theta about u_i (a second derivation, Rodrigues)."""
+    w0 = rotvec_to_matrix(d.alpha1 * np.cross(d.u[i], d.t[i])) @ d.u[i]  # angle alpha1 from u_i, in the u-t plane
+    return rotvec_to_matrix(theta * d.u[i]) @ w0
+
+
+def fd_inverse_jacobian(mech, R, h=1e-6):
+    """dq / d omega by central differences of solve() (columns k: omega = e_k)."""
+    cols = []
+    for k in range(3):
+        dR = rotvec_to_matrix(h * np.eye(3)[k])
+        qp = np.array(mech.solve(matrix_to_quaternion(dR @ R)).joints)
+        qm = np.array(mech.solve(matrix_to_quaternion(dR.T @ R)).joints)
+        cols.append(np.angle(np.exp(1j * (qp - qm))) / (2 * h))
+    return np.stack(cols, axis=1)
+
+
+def fd_kci(mech, R):
+    s = np.linalg.svd(fd_inverse_jacobian(mech, R), compute_uv=False)
+    return s[-1] / s[0]
+
+
+@pytest.mark.parametrize("mech", RRRS, ids=["agile", "mixed", "short"])
+def test_rrr_solve_closes_every_leg_in_its_mode(mech):
+    d = mech.design
+    rng = np.random.default_rng(5)
+    n_ok = n_open = 0
+    for rv in rng.normal(scale=0.9, size=(150, 3)):
+        R = rotvec_to_matrix(rv)
+        sol = mech.solve(matrix_to_quaternion(R))
+        v = R @ d.v0.T  # columns v_i
+        ang_uv = np.arccos(np.clip(np.einsum("ij,ji->i", d.u, v), -1, 1))
+        lo, hi = abs(d.alpha1 - d.alpha2), min(d.alpha1 + d.alpha2, 2 * np.pi - d.alpha1 - d.alpha2)
+        expected_violation = np.where(ang_uv < lo, ang_uv - lo, np.where(ang_uv > hi, ang_uv - hi, 0.0))
+        assert np.allclose(sol.violation, expected_violation, atol=1e-12)
+        if sol.reason == "unreachable":
+            n_open += 1
+            assert np.any(np.isnan(sol.joints)) and "cannot close" in sol.message
+            continue
+        n_ok += 1
+        for i, th in enumerate(sol.joints):
+            w = w_axis(d, i, th)
+            assert w @ v[:, i] == pytest.approx(math.cos(d.alpha2), abs=1e-12)  # the distal link closes
+            assert np.sign(w @ np.cross(d.u[i], v[:, i])) == mech.mode[i]  # on the mode's side
+            assert -math.pi < th <= math.pi
+    assert n_ok > 50
+    if d.alpha1 < np.radians(70):
+        assert n_open > 10
+
+
+@pytest.mark.parametrize("mech,R", [
+    (RRRS[0], rotvec_to_matrix([0.4, -0.3, 0.2])),
+    (RRRS[1], rotvec_to_matrix([0.3, -0.1, 0.2])),
+    (RRRS[2], rotvec_to_matrix([0.2, 0.25, -0.1])),
+    (SST, rotation_zyz(0.7, 0.9, 0.1)),
+    (SST, rotation_zyz(0.9, 1.0, -0.2)),
+], ids=["agile", "mixed", "short", "sst1", "sst2"])
+def test_solve_kci_is_that_of_the_finite_difference_jacobian(mech, R):
+    sol = mech.solve(matrix_to_quaternion(R))
+    assert sol.feasible
+    assert sol.kci == pytest.approx(fd_kci(mech, R), abs=1e-6)
+    assert float(mech.kci(R)) == pytest.approx(sol.kci, abs=1e-9)
+
+
+def test_rrr_kci_near_a_leg_singularity_is_small_and_that_of_the_finite_differences():
+    mech = RRRS[2]
+    kcis = []
+    for a in np.linspace(1.5, 1.98, 14):  # toward leg 2 opening
+        R = rotvec_to_matrix([a, 0.0, 0.0])
+        sol = mech.solve(matrix_to_quaternion(R))
+        if sol.reason == "unreachable":
+            break
+        assert sol.kci == pytest.approx(fd_kci(mech, R), rel=1e-4)
+        kcis.append(sol.kci)
+    assert len(kcis) >= 5 and kcis[-1] < 0.3 * kcis[0] and np.all(np.diff(kcis) < 0)
+
+
+@pytest.mark.parametrize("mech", [*RRRS, SST], ids=["agile", "mixed", "short", "sst"])
+def test_fk_pose_recovers_the_pose_from_a_warm_start_and_continues_after_a_jump(mech):
+    assert isinstance(mech, Mechanism)
+    rng = np.random.default_rng(6)
+    home = mech.home()
+    checked = 0
+    for rv in rng.normal(scale=0.3, size=(25, 3)):
+        R = rotvec_to_matrix(rv) @ home
+        sol = mech.solve(matrix_to_quaternion(R), 0.1)
+        if not sol.feasible:
+            continue
+        qt = matrix_to_quaternion(R)
+        warm = matrix_to_quaternion(rotvec_to_matrix(rng.normal(scale=0.02, size=3)) @ R)
+        fk = mech.fk_pose(sol.joints, warm)
+        assert fk.converged and not fk.continued and fk.quaternion[3] >= 0.0
+        assert np.allclose(fk.quaternion, qt, atol=1e-10) or np.allclose(fk.quaternion, -qt, atol=1e-10)
+        # a jump from home, with one Newton iteration only: the continuation must take over
+        hq = mech.ik(home).q
+        fk = mech.fk_pose(sol.joints, matrix_to_quaternion(home), hq, max_iter=3)
+        if fk.converged:
+            assert np.allclose(np.abs(np.array(fk.quaternion) @ qt), 1.0, atol=1e-9)
+        checked += 1
+    assert checked >= 5
+    with pytest.raises(ValueError):
+        mech.fk_pose([0.1, float("nan"), 0.2], (0.0, 0.0, 0.0, 1.0))
+
+
+def test_sst_solve_reasons_and_messages():
+    assert SST.solve(matrix_to_quaternion(SST.home())).feasible
+    out = SST.solve(matrix_to_quaternion(rotation_zyz(-0.5, 0.9, 0.0)))
+    assert out.reason == "unreachable" and "below its stroke" in out.message or "above its stroke" in out.message
+    lo, hi = SST.limits()[:, 0], SST.limits()[:, 1]
+    g = np.array(out.joints)
+    assert np.allclose(out.violation, np.where(g < lo, g - lo, np.where(g > hi, g - hi, 0.0)), atol=1e-12)
+    # tool axis outside the base triangle (a tilt past a base edge) but strokes respected
+    na = SST.solve((0.1, 0.2, 0.3, 0.9))
+    assert na.reason == "not_assembled" and na.extra == {"assembled": False}
+    low = SST.solve(matrix_to_quaternion(rotation_zyz(0.7, 0.9, 0.1)), min_kci=0.99)
+    assert low.reason == "low_kci" and "< min_kci 0.99" in low.message
+    with pytest.raises(ValueError):
+        SST.solve((0.0, 0.0, 0.0, 0.0))
+
+
+def test_slider_directions_are_v_rotated_about_w():
+    d = SST.design
+    gamma = np.array([0.3, 1.1, 0.7])
+    r = np.array(slider_directions(np, d.v, d.u, gamma))
+    for i in range(3):
+        expected = rotvec_to_matrix(gamma[i] * d.w[i]) @ d.v[i]  # the actuator turns v_i about w_i (Eq. 12)
+        assert np.allclose(r[i], expected, atol=1e-14)
+    assert radial_determinant(math, d.v, d.u, gamma) == pytest.approx(np.linalg.det(r), abs=1e-14)
+
+
+def test_identity_is_a_load_singularity_that_the_statics_confirms():
+    """R = I: E on v3, r2 = r3; the torque equilibrium needs a radial force no r_i can carry."""
+    sol = SST.solve((0.0, 0.0, 0.0, 1.0))
+    assert sol.reason == "load_singular" and sol.kci > 0.4  # the kinematics is regular there
+    d = SST.design
+    g = np.array(sol.joints)
+    assert np.allclose(g, [0.0, np.pi / 2, 0.0], atol=1e-12)
+    r = np.array(slider_directions(np, d.v, d.u, g))
+    assert np.allclose(r[1], r[2], atol=1e-12)
+    # statics by hand: normals n_i = r_i x t_i with t_i from the Eq. 13 condition r_i . t_i = 0 on the star;
+    # for a torque about x - z the tangential forces' resultant has a y component (rank argument):
+    # [r1 r2 r3 | t-resultant] has rank 3 while [r1 r2 r3] has rank 2, so no finite radial forces balance it.
+    assert np.linalg.matrix_rank(r.T, tol=1e-9) == 2
+
+
+def test_load_threshold_rejects_only_a_thin_shell_around_the_singular_set():
+    rng = np.random.default_rng(11)
+    R = rotation_zyz(rng.uniform(-np.pi, np.pi, 4000), rng.uniform(0, 1.4, 4000), rng.uniform(-1, 1, 4000))
+    sols = [SST.solve(matrix_to_quaternion(Ri)) for Ri in R]
+    feasible_kin = [s for s in sols if s.reason in ("", "load_singular")]
+    frac = sum(s.reason == "load_singular" for s in feasible_kin) / len(feasible_kin)
+    assert 0.0 < frac < 0.03
+    d = SST.design
+    for s in sols:
+        if s.reason in ("", "load_singular", "low_kci"):
+            det = abs(np.linalg.det(np.array(slider_directions(np, d.v, d.u, np.array(s.joints)))))
+            assert (s.reason == "load_singular") == (det < LOAD_DET_MIN)
+
+
+@pytest.mark.parametrize("mech", [RRRS[2], SST], ids=["rrr", "sst"])
+def test_check_path(mech):
+    home = mech.home()
+    ok_path = np.stack([rotvec_to_matrix([0.0, 0.0, a]) @ home for a in np.linspace(0, 0.3, 20)])
+    assert mech.check_path(ok_path, 0.05) is None
+    low = mech.check_path(ok_path, 0.9999999)
+    assert low is not None and low[0] == "path_low_kci"
+    far = np.stack([rotvec_to_matrix([a, 0.0, 0.0]) @ home for a in np.linspace(0, 2.5, 60)])
+    reason = mech.check_path(far, 0.0)
+    assert reason is not None and reason[0] == "path_unreachable"
+    k = int(reason[1].split(" of the way")[0].split()[-1].split("/")[0])
+    assert not mech.solve(matrix_to_quaternion(far[k])).feasible  # the first bad sample is named
+    assert all(mech.solve(matrix_to_quaternion(Ri)).feasible for Ri in far[:k])
+
+
+def test_sst_path_through_the_identity_is_a_load_singular_path():
+    # from a feasible pose near identity to another one, through R = I
+    a = np.array([0.3, 0.2, -0.1])
+    a = a / np.linalg.norm(a)
+    for sign in (1, -1):
+        if not SST.solve(matrix_to_quaternion(rotvec_to_matrix(sign * 0.05 * a))).reason in ("", "low_kci"):
+            break
+    path = np.stack([rotvec_to_matrix(s * a) for s in np.linspace(-0.004, 0.004, 9)])
+    reason = SST.check_path(path, 0.0)
+    assert reason is not None and reason[0] in ("path_load_singular", "path_unreachable")
+
+
+def test_pose_solution_is_feasible_iff_no_reason():
+    assert PoseSolution((0.0,) * 3, 1.0, (0.0,) * 3, "", "", {}).feasible
+    assert not PoseSolution((0.0,) * 3, 1.0, (0.0,) * 3, "low_kci", "x", {}).feasible
+
+
+@pytest.mark.parametrize("mech", [RRRS[1], SST], ids=["rrr", "sst"])
+def test_drawing_links_have_the_design_lengths(mech):
+    R = rotvec_to_matrix([0.1, -0.05, 0.08]) @ mech.home()
+    q = mech.ik(R).q
+    strokes = {(s.ns, s.index): s for s in mech.drawing(R, q, 1.05)}
+    ang = lambda a, b: float(np.degrees(np.arccos(np.clip(a @ b, -1, 1))))  # noqa: E731
+    if mech.name == "rrr":
+        for i in range(3):
+            prox, dist = strokes[("proximal_links", i)].points, strokes[("distal_links", i)].points
+            assert ang(prox[0], prox[-1]) == pytest.approx(80.0) and ang(dist[0], dist[-1]) == pytest.approx(95.0)
+            assert np.allclose(prox[-1], w_axis(mech.design, i, q[i]))
+    else:
+        d = mech.design
+        for i in range(3):
+            link = strokes[("actuator_links", i)].points
+            assert ang(link[0], link[-1]) == pytest.approx(np.degrees(q[i]), abs=1e-9)  # travelled stroke
+            star = strokes[("star_arcs", i)].points / 1.05
+            assert np.allclose(star[0], R[:, 2])  # from E = R e_z
+            assert np.allclose(link[-1], rotvec_to_matrix(q[i] * d.w[i]) @ d.v[i])
+    tool = strokes[("tool_axis", 0)]
+    assert tool.kind == "arrow" and np.allclose(tool.points[1], 1.05 * R[:, 2])
