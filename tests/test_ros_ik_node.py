@@ -219,6 +219,7 @@ def test_parameters_are_validated_over_the_parameter_service(rig):
         return fut.result().results
 
     for bad in (Parameter("min_kci", value=1.5), Parameter("norm_tolerance", value=-1.0),
+                Parameter("norm_tolerance", value=0.0), Parameter("norm_tolerance", value=5e-7),
                 Parameter("rate_hz", value=0.0), Parameter("min_kci", value="high"),
                 Parameter("design.alpha", value=[1.0, 2.0, 3.0]), Parameter("design.strokes", value=[0.0, 1.0]),
                 Parameter("design.base", value=[1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0])):
@@ -228,8 +229,32 @@ def test_parameters_are_validated_over_the_parameter_service(rig):
     assert rig.node.design_params.design == DESIGN
     (res,) = set_([Parameter("min_kci", value=0.06)])
     assert res.successful and rig.node.params["min_kci"] == 0.06
+    (res,) = set_([Parameter("norm_tolerance", value=1e-6)])  # the smallest useful tolerance is accepted
+    assert res.successful
+    (res,) = set_([Parameter("norm_tolerance", value=1e-3)])
+    assert res.successful
     (res,) = set_([Parameter("min_kci", value=0.05)])
     assert res.successful
     # still serving targets with the old design
+    status, cmds = rig.send(matrix_to_quaternion(GOOD[0]))
+    assert status.message == "accepted" and len(cmds) == 1
+
+
+def test_identity_is_rejected_as_a_load_singularity_and_a_near_pose_is_not(rig):
+    """R = I puts E on the base vertex v3 and two sliders on it (r2 = r3): a torque cannot be held there."""
+    status, cmds = rig.send((0.0, 0.0, 0.0, 1.0))
+    assert cmds == [] and status.level == DiagnosticStatus.WARN
+    vals = status_values(status)
+    assert vals["reason"] == "load_singular" and "det[r1 r2 r3]" in status.message
+    # independent: the sliders from the raw geometry (Eq. 12) are coplanar at the commanded gamma
+    gamma = [float(x) for x in vals["gamma"].split(",")]
+    assert branch_residual(np.eye(3), np.array(gamma)) < 1e-12
+    r = []
+    for i in range(3):
+        v, w = DESIGN.base[:, i], np.cross(DESIGN.base[:, i], DESIGN.base[:, (i + 1) % 3])
+        u = np.cross(w / np.linalg.norm(w), v)
+        r.append(math.cos(gamma[i]) * v + math.sin(gamma[i]) * u)
+    assert abs(np.linalg.det(np.array(r))) < 1e-12
+    assert rig.node.diagnostics.rejections["load_singular"] >= 1
     status, cmds = rig.send(matrix_to_quaternion(GOOD[0]))
     assert status.message == "accepted" and len(cmds) == 1

@@ -81,6 +81,11 @@ def test_commands_equal_the_library_ik_in_the_set_working_mode(h):
         assert abs(inverse_kinematics(MIXED, R, "+++").theta[1] - got[1]) > 0.1
     assert h.spin_until(lambda: len(status) >= 3, 2.0)
     assert all(s.level == DiagnosticStatus.OK for s in status[-3:])
+    # the 3-RRR's joints are reported under their own symbol theta, not the SST's gamma
+    vals = status_values(status[-1])
+    assert "gamma" not in vals and vals["mode"] == "+-+"
+    theta = np.array([float(x) for x in vals["theta"].split(",")])
+    assert np.allclose(theta, cmds[-1].position, atol=0.0, rtol=0.0)
     h.remove(ik)
 
 
