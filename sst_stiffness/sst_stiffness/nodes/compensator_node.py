@@ -27,8 +27,8 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import Quaternion, QuaternionStamped, WrenchStamped
 from rclpy.node import Node
-from sst_kinematics.ros_params import DesignParameters, require_sst
 from sst_kinematics.nodes.geodesic import relative_rotvec
+from sst_kinematics.ros_params import DesignParameters, require_sst
 from sst_kinematics.rotations import matrix_to_quaternion, quaternion_to_matrix
 from sst_msgs_py.conversions import MessageError, array_to_quaternion, key_values, validated_quaternion
 from sst_msgs_py.node_support import OK, WARN, Diagnostics, ParameterSet, ParamSpec, level_byte, run_node
@@ -37,6 +37,7 @@ from sst_msgs_py import qos, topics
 
 from .compensation import CompensationError, Compensator
 from .material_params import SST_ONLY, MaterialParameters
+from .repeated_rejections import RepeatedRejections
 from .wrench_input import WRENCH_SPECS, ZERO_WRENCH, ToolWrench, read_wrench, wrench_age, wrench_is_stale
 
 COMPENSATOR_SPECS: tuple[ParamSpec, ...] = (
@@ -58,6 +59,7 @@ class CompensatorNode(Node):
         super().__init__(node_name, **kwargs)
         require_sst(self, SST_ONLY)  # the SST's compliance model; refuse mechanism rrr
         self.diagnostics = Diagnostics(self, "deflection compensation", self._diagnostic_state)
+        self._repeats = RepeatedRejections(self.diagnostics)
         self.params = ParameterSet(self, COMPENSATOR_SPECS, on_change=self._params_changed)
         self.design_params = DesignParameters(self, on_change=lambda d: self._rebuild())
         self.material_params = MaterialParameters(self, on_change=lambda m: self._rebuild())
@@ -139,7 +141,7 @@ class CompensatorNode(Node):
         self.diagnostics.counters["compensated_targets_published"] += 1
 
     def _reject(self, reason: str, message: str, values: dict[str, object] | None = None) -> None:
-        self.diagnostics.reject(reason, message)
+        self._repeats.reject(reason, message)
         self._last_failure = f"{reason}: {message}"
         vals: dict[str, object] = {"reason": reason}
         vals.update(values or {})

@@ -31,8 +31,8 @@ from typing import Any
 import numpy as np
 from geometry_msgs.msg import QuaternionStamped, Vector3Stamped, WrenchStamped
 from rclpy.node import Node
-from sst_kinematics.ros_params import DesignParameters, require_sst
 from sst_kinematics.nodes.quat_math import multiply
+from sst_kinematics.ros_params import DesignParameters, require_sst
 from sst_msgs_py.conversions import MessageError, matrix_to_multiarray, validated_quaternion_tuple
 from sst_msgs_py.node_support import OK, WARN, Diagnostics, ParameterSet, ParamSpec, run_node
 from std_msgs.msg import Float64MultiArray
@@ -42,6 +42,7 @@ from sst_msgs_py import qos, topics
 from ..errors import SingularConfigurationError
 from .fem_worker import FEM_SPECS, FEMJob, FEMWorker, model_check
 from .material_params import SST_ONLY, MaterialParameters
+from .repeated_rejections import RepeatedRejections
 from .stiffness_model import StiffnessModel, StiffnessResult, quaternion_rows, rotvec_quaternion
 from .wrench_input import WRENCH_SPECS, ToolWrench, read_wrench, wrench_age, wrench_is_stale
 
@@ -70,6 +71,7 @@ class StiffnessNode(Node):
         self.needs_wait_set_executor = allow_fem  # model fem signals results with a guard condition
         require_sst(self, SST_ONLY)  # the SST's compliance model; refuse mechanism rrr
         self.diagnostics = Diagnostics(self, "stiffness", self._diagnostic_state)
+        self._singular = RepeatedRejections(self.diagnostics)
         self.params = ParameterSet(self, STIFFNESS_SPECS)
         self._fem: FEMWorker | None = None
         self._fem_guard: Any = None
@@ -159,7 +161,7 @@ class StiffnessNode(Node):
             result = self._model.evaluate(self._q, R, torque)  # fem: its K is published, singular poses refused
         except SingularConfigurationError as exc:
             self._last_error = str(exc)
-            self.diagnostics.reject("singular", str(exc))
+            self._singular.reject("singular", str(exc))
             return
         self._last_error = ""
         if fem:
