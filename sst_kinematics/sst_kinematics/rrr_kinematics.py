@@ -89,9 +89,10 @@ def platform_axes(design: RRRDesign, R: np.ndarray) -> np.ndarray:
 
 
 def intermediate_axes(design: RRRDesign, theta: np.ndarray) -> np.ndarray:
-    """w_i(theta_i) as rows, shape (..., 3, 3), for theta (..., 3) in rad."""
-    c, s = np.cos(theta)[..., None], np.sin(theta)[..., None]
-    return np.cos(design.alpha1) * design.u + np.sin(design.alpha1) * (c * design.t + s * design.e)
+    """w_i(theta_i) as rows, shape (..., 3, 3), for theta (..., 3) in rad (:func:`intermediate_axis` per leg)."""
+    theta = np.asarray(theta, dtype=float)
+    return np.stack([np.stack(intermediate_axis(NUMPY, design, i, theta[..., i]), axis=-1) for i in range(3)],
+                    axis=-2)
 
 
 def inverse_kinematics(design: RRRDesign, R: ArrayLike, mode: ArrayLike | str | None = None) -> RRRIKSolution:
@@ -163,6 +164,18 @@ def _cross3(a: Sequence, b: Sequence) -> tuple:
     return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
 
+def intermediate_axis(xp: Any, design: RRRDesign, i: int, theta: Any) -> tuple:
+    """w_i(theta_i) = cos(alpha1) u_i + sin(alpha1) (cos(theta_i) t_i + sin(theta_i) e_i), 3 components.
+
+    dw_i/dtheta_i = u_i x w_i: theta_i is a right-handed rotation about u_i (floats or arrays, ``xp``).
+    """
+    u, t, e = design.u_rows[i], design.t_rows[i], design.e_rows[i]
+    ca1, sa1, _ = design.trig
+    ct, st = xp.cos(theta), xp.sin(theta)
+    return (ca1 * u[0] + sa1 * (ct * t[0] + st * e[0]), ca1 * u[1] + sa1 * (ct * t[1] + st * e[1]),
+            ca1 * u[2] + sa1 * (ct * t[2] + st * e[2]))
+
+
 def leg_ik(xp: Any, design: RRRDesign, i: int, m: float, v: Sequence) -> LegIK:
     """Closed-form IK of leg i in mode m (+-1) for the platform axis v = (v_x, v_y, v_z) = R v0_i.
 
@@ -184,9 +197,7 @@ def leg_ik(xp: Any, design: RRRDesign, i: int, m: float, v: Sequence) -> LegIK:
     th = xp.atan2(bb, a) + m * xp.acos(xp.clip(ratio, -1.0, 1.0))
     th = xp.atan2(xp.sin(th), xp.cos(th))
     theta = xp.where(closable, th, xp.nan)
-    ct, st = xp.cos(theta), xp.sin(theta)
-    w = (ca1 * u[0] + sa1 * (ct * t[0] + st * e[0]), ca1 * u[1] + sa1 * (ct * t[1] + st * e[1]),
-         ca1 * u[2] + sa1 * (ct * t[2] + st * e[2]))
+    w = intermediate_axis(xp, design, i, theta)
     return LegIK(theta=theta, w=w, row=_cross3(w, v), b=_dot3(_cross3(w, u), v), margin=margin,
                  closable=closable)
 

@@ -2,8 +2,8 @@
 
 import numpy as np
 import pytest
-from sst_kinematics.mechanism import RRRMechanism, SSTMechanism, continuous_joints
 from sst_kinematics.device_geometry import rrr_axes
+from sst_kinematics.mechanism import RRRMechanism, SSTMechanism, continuous_joints
 from sst_kinematics.rotations import rotation_zyz, rotvec_to_matrix
 from sst_kinematics.rrr_design import RRRDesign
 

@@ -199,7 +199,7 @@ def test_sst_path_through_the_identity_is_a_load_singular_path():
     a = np.array([0.3, 0.2, -0.1])
     a = a / np.linalg.norm(a)
     for sign in (1, -1):
-        if not SST.solve(matrix_to_quaternion(rotvec_to_matrix(sign * 0.05 * a))).reason in ("", "low_kci"):
+        if SST.solve(matrix_to_quaternion(rotvec_to_matrix(sign * 0.05 * a))).reason not in ("", "low_kci"):
             break
     path = np.stack([rotvec_to_matrix(s * a) for s in np.linspace(-0.004, 0.004, 9)])
     reason = SST.check_path(path, 0.0)

@@ -1,0 +1,200 @@
+#!/usr/bin/env python3
+"""ik_node's CPU per target at 1 kHz, in its own process, beside a bare node; before (6663a62) and after.
+
+Usage: bench/bench_ik_cpu.py [--seconds S] [--rate HZ] [--baseline COMMIT]
+
+Each node under test runs alone in a child process (``--serve KIND``), spun by the same
+EventsExecutor loop; this process publishes targets on a small ring around the home pose at
+``--rate`` and counts the commands coming back. The child's CPU time (utime + stime from
+/proc/<pid>/stat) over the measured window divided by the targets sent is its CPU per target.
+Kinds: ``bare`` (plain rclpy: takes the Quaternion, publishes a 3-joint JointState and a
+DiagnosticStatus with one KeyValue, no math, no validation: the floor the issue compares against),
+``ik`` (this tree's ik_node) and ``ik@COMMIT`` (ik_node of the baseline commit, its packages
+extracted by bench/baseline.py). Printed side by side in one run; ratio ik/bare (aim <= 1.2) and
+after/before (aim <= 1.1). Needs Linux (/proc). Exits 0.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+
+
+def _cpu_seconds(pid: int) -> float:
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def serve(kind: str, ns: str) -> None:
+    """The node under test, spun until SIGTERM."""
+    import rclpy
+    from geometry_msgs.msg import Quaternion
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.experimental import EventsExecutor
+    from rclpy.node import Node
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    rclpy.init()
+    stop = [False]
+    signal.signal(signal.SIGTERM, lambda *a: stop.__setitem__(0, True))
+    if kind == "ik":
+        from sst_kinematics.nodes.ik_node import IKNode
+
+        node = IKNode("ik_node", namespace=ns)
+    else:
+        from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+        from sensor_msgs.msg import JointState
+
+        node = Node("bare_node", namespace=ns)
+        qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        cmd_pub = node.create_publisher(JointState, "actuator_commands", qos)
+        st_pub = node.create_publisher(DiagnosticStatus, "target_status", qos)
+        js = JointState(name=["gamma_1", "gamma_2", "gamma_3"])
+        st = DiagnosticStatus(name="bare: target", message="accepted", values=[KeyValue(key="kci", value="")])
+
+        def on_target(msg: Quaternion) -> None:
+            js.position = [msg.x, msg.y, msg.z]
+            js.header.stamp = node.get_clock().now().to_msg()
+            cmd_pub.publish(js)
+            st.values[0].value = repr(msg.w)
+            st_pub.publish(st)
+
+        node.create_subscription(Quaternion, "target_orientation", on_target, qos)
+    ex = EventsExecutor()
+    ex.add_node(node)
+    print("ready", flush=True)
+    try:
+        while not stop[0]:
+            ex.spin_once(timeout_sec=0.05)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    node.destroy_node()
+    rclpy.try_shutdown()
+
+
+def measure(kind: str, commit: str | None, seconds: float, rate_hz: float, idx: int) -> dict:
+    """Start ``kind`` (of ``commit``'s packages for ik) in a child, drive it at ``rate_hz``; its CPU per target."""
+    import rclpy
+    from baseline import source_roots
+    from geometry_msgs.msg import Quaternion
+    from rclpy.experimental import EventsExecutor
+    from rclpy.node import Node
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import JointState
+
+    ns = f"/cpu_{kind}_{idx}_{os.getpid()}"
+    env = os.environ.copy()
+    if commit is not None:
+        env["PYTHONPATH"] = os.pathsep.join(source_roots(commit) + [env.get("PYTHONPATH", "")])
+    child = subprocess.Popen([sys.executable, str(Path(__file__).resolve()), "--serve", kind, "--ns", ns], env=env,
+                             stdout=subprocess.PIPE, text=True)
+    try:
+        assert child.stdout is not None and child.stdout.readline().strip() == "ready"
+        ctx = rclpy.Context()
+        rclpy.init(context=ctx)
+        ex = EventsExecutor(context=ctx)
+        probe = Node("cpu_probe", context=ctx, namespace=ns)
+        qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        got = [0]
+        probe.create_subscription(JointState, "actuator_commands", lambda m: got.__setitem__(0, got[0] + 1), qos)
+        pub = probe.create_publisher(Quaternion, "target_orientation", qos)
+        ex.add_node(probe)
+        from bench_nodes import target_ring
+
+        msgs = target_ring(64, 0.05)
+        end = time.monotonic() + 10.0
+        while pub.get_subscription_count() < 1 or probe.count_publishers("actuator_commands") < 1:
+            ex.spin_once(timeout_sec=0.01)
+            if time.monotonic() > end:
+                raise RuntimeError(f"bench: {kind} did not match")
+
+        def drive(duration: float) -> int:
+            n, period = 0, 1.0 / rate_hz
+            t0 = time.perf_counter()
+            next_t = t0
+            while time.perf_counter() < t0 + duration:
+                now = time.perf_counter()
+                if now >= next_t:
+                    pub.publish(msgs[n % len(msgs)])
+                    n += 1
+                    next_t += period
+                else:
+                    ex.spin_once(timeout_sec=next_t - now)
+            return n
+
+        drive(1.0)  # warm-up
+        got[0] = 0
+        c0 = _cpu_seconds(child.pid)
+        t0 = time.perf_counter()
+        n = drive(seconds)
+        c1 = _cpu_seconds(child.pid)
+        wall = time.perf_counter() - t0
+        drain = time.perf_counter() + 0.5
+        while got[0] < n and time.perf_counter() < drain:
+            ex.spin_once(timeout_sec=0.01)
+        ex.shutdown(timeout_sec=0.5)
+        probe.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+    finally:
+        child.send_signal(signal.SIGTERM)
+        try:
+            child.wait(timeout=5.0)
+        except subprocess.TimeoutExpired:
+            child.kill()
+            child.wait()
+    return {"kind": kind if commit is None else f"{kind}@{commit}", "sent": n, "received": got[0],
+            "cpu_us_per_target": (c1 - c0) / max(n, 1) * 1e6, "cpu_fraction": (c1 - c0) / wall}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--serve", default=None, help=argparse.SUPPRESS)
+    ap.add_argument("--ns", default="", help=argparse.SUPPRESS)
+    ap.add_argument("--seconds", type=float, default=5.0, help="measured seconds per node (default 5)")
+    ap.add_argument("--rate", type=float, default=1000.0, help="targets per second (default 1000)")
+    ap.add_argument("--rounds", type=int, default=2, help="alternating rounds per node (default 2)")
+    ap.add_argument("--baseline", default=None, help="the 'before' commit (default bench/baseline.py's BASELINE)")
+    args = ap.parse_args(argv)
+    if args.serve:
+        serve(args.serve, args.ns)
+        return 0
+    from baseline import BASELINE
+
+    before = args.baseline or BASELINE
+    runs: dict[str, list[dict]] = {}
+    idx = 0
+    for _ in range(args.rounds):  # interleaved, so drifting machine load hits every node alike
+        for kind, commit in (("bare", None), ("ik", before), ("ik", None)):
+            r = measure(kind, commit, args.seconds, args.rate, idx)
+            idx += 1
+            runs.setdefault(r["kind"], []).append(r)
+    print(f"CPU per target of the node under test in its own process, {args.rate:.0f} Hz, {args.seconds:g} s x "
+          f"{args.rounds} rounds (median of rounds)")
+    print(f"{'node':16} {'sent':>7} {'recv':>7} {'CPU us/target':>14} {'CPU':>6}")
+    med = {}
+    for kind, rs in runs.items():
+        cpu = sorted(r["cpu_us_per_target"] for r in rs)
+        med[kind] = cpu[len(cpu) // 2] if len(cpu) % 2 else 0.5 * (cpu[len(cpu) // 2 - 1] + cpu[len(cpu) // 2])
+        frac = sum(r["cpu_fraction"] for r in rs) / len(rs)
+        print(f"{kind:16} {sum(r['sent'] for r in rs):7d} {sum(r['received'] for r in rs):7d} {med[kind]:14.1f} "
+              f"{frac:6.2f}")
+    bare, after, old = med["bare"], med["ik"], med[f"ik@{before}"]
+    print(f"ratio ik/bare: after {after / bare:.2f}, before {old / bare:.2f} (aim <= 1.20); "
+          f"after/before {after / old:.2f} (aim <= 1.10)")
+    if not math.isfinite(after):
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
