@@ -387,10 +387,10 @@ class RRRMechanism:
 
     def jacobian(self, R: ArrayLike) -> np.ndarray:
         """omega = J theta_dot; inf/NaN entries at singular or unreachable poses (not an error)."""
-        from .rrr_kinematics import _inverse_kinematics, jacobian_from_velocity_matrices, velocity_matrices
+        from .rrr_kinematics import _inverse_kinematics, jacobian_from_velocity_matrices
 
         sol = _inverse_kinematics(self.design, as_rotation_matrix(R), self.mode)
-        return jacobian_from_velocity_matrices(*velocity_matrices(self.design.u, sol.w, sol.v))
+        return jacobian_from_velocity_matrices(sol.A, sol.b)
 
     def limits(self) -> np.ndarray:
         """(-pi, pi] per joint: the actuated joints turn without limit (continuous, angles modulo 2 pi)."""
@@ -398,14 +398,12 @@ class RRRMechanism:
 
     def kci(self, R: ArrayLike) -> np.ndarray:
         """2-norm 1 / kappa of J (= that of the paper's J^-1 = -B^-1 A, Eq. 5); 0 if singular/unreachable."""
-        from .rrr_kinematics import _inverse_kinematics, kci_of_rows, scaled_inverse_jacobian_rows, velocity_matrices
+        from .rrr_kinematics import _inverse_kinematics, kci_of_rows, scaled_inverse_jacobian
 
         sol = _inverse_kinematics(self.design, as_rotation_matrix(R), self.mode)
-        A, b = velocity_matrices(self.design.u, sol.w, sol.v)
-        rows = scaled_inverse_jacobian_rows([tuple(A[..., i, k] for k in range(3)) for i in range(3)],
-                                            [b[..., i] for i in range(3)])
+        Ms = scaled_inverse_jacobian(sol)
         with np.errstate(invalid="ignore"):
-            k = kci_of_rows(rows)
+            k = kci_of_rows([tuple(Ms[..., i, k] for k in range(3)) for i in range(3)])
         return np.where(sol.reachable, k, 0.0)
 
     def home(self) -> np.ndarray:

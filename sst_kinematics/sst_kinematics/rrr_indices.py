@@ -30,7 +30,7 @@ from numpy.typing import ArrayLike
 
 from .rotations import rotation_zyz
 from .rrr_design import RRRDesign
-from .rrr_kinematics import _inverse_kinematics, as_mode, scaled_inverse_jacobian_rows, velocity_matrices
+from .rrr_kinematics import _inverse_kinematics, as_mode, scaled_inverse_jacobian
 
 CHUNK = 1 << 14
 """Poses per chunk in the batched kernels."""
@@ -104,10 +104,7 @@ class LocalIndices:
 def _scaled_inverse_jacobian(design: RRRDesign, R: np.ndarray, m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(b1 b2 b3) J^-1 (..., 3, 3) without division (:func:`.rrr_kinematics.scaled_inverse_jacobian_rows`), reachable."""
     sol = _inverse_kinematics(design, R, m)
-    A, b = velocity_matrices(design.u, sol.w, sol.v)
-    rows = scaled_inverse_jacobian_rows([tuple(A[..., i, k] for k in range(3)) for i in range(3)],
-                                        [b[..., i] for i in range(3)])
-    Ms = np.stack([np.stack(r, axis=-1) for r in rows], axis=-2)
+    Ms = scaled_inverse_jacobian(sol)
     return np.where(sol.reachable[..., None, None], Ms, np.nan), sol.reachable
 
 

@@ -70,6 +70,7 @@ class RRRIKSolution:
         theta: (..., 3) actuated joint angles in rad, in (-pi, pi]; NaN where a leg cannot close.
         w: (..., 3, 3) intermediate axes w_i (NaN where unreachable).
         v: (..., 3, 3) platform axes v_i = R v0_i in the base frame.
+        A: (..., 3, 3) rows w_i x v_i (A of Eq. 6, NaN where unreachable).
         b: (..., 3) the diagonal of B, (w_i x u_i) . v_i (Eq. 7); its sign is the leg's mode.
         margin: (..., 3) 1 - |c| / hypot(a, b): 0 at a leg (serial) singularity, < 0 if not closable.
         reachable: (...) bool, every leg closable.
@@ -78,6 +79,7 @@ class RRRIKSolution:
     theta: np.ndarray
     w: np.ndarray
     v: np.ndarray
+    A: np.ndarray
     b: np.ndarray
     margin: np.ndarray
     reachable: np.ndarray
@@ -214,6 +216,13 @@ def closure_violation(xp: Any, design: RRRDesign, i: int, v: Sequence) -> Any:
     return xp.where(d < lo, d - lo, xp.where(d > hi, d - hi, 0.0))
 
 
+def scaled_inverse_jacobian(sol: RRRIKSolution) -> np.ndarray:
+    """(b1 b2 b3) J^-1 (..., 3, 3) of a batch IK solution (:func:`scaled_inverse_jacobian_rows`)."""
+    rows = scaled_inverse_jacobian_rows([tuple(sol.A[..., i, k] for k in range(3)) for i in range(3)],
+                                        [sol.b[..., i] for i in range(3)])
+    return np.stack([np.stack(r, axis=-1) for r in rows], axis=-2)
+
+
 def scaled_inverse_jacobian_rows(rows: Sequence[Sequence], b: Sequence) -> tuple:
     """Rows of (b1 b2 b3) J^-1 = -(b1 b2 b3) B^-1 A (Eq. 5) without division: row i = -(w_i x v_i) b_j b_k.
 
@@ -247,21 +256,16 @@ def _inverse_kinematics(design: RRRDesign, R: np.ndarray, m: np.ndarray) -> RRRI
         legs = [leg_ik(NUMPY, design, i, float(m[i]), (v[..., i, 0], v[..., i, 1], v[..., i, 2])) for i in range(3)]
     theta = np.stack([leg.theta for leg in legs], axis=-1)
     w = np.stack([np.stack(leg.w, axis=-1) for leg in legs], axis=-2)
+    A = np.stack([np.stack(leg.row, axis=-1) for leg in legs], axis=-2)
     bdiag = np.stack([leg.b for leg in legs], axis=-1)
     margin = np.stack([leg.margin for leg in legs], axis=-1)
     closable = np.stack([leg.closable for leg in legs], axis=-1)
-    return RRRIKSolution(theta=theta, w=w, v=v, b=bdiag, margin=margin, reachable=np.all(closable, axis=-1))
-
-
-def velocity_matrices(u: np.ndarray, w: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(A, b): A (..., 3, 3) rows (w_i x v_i)^T (Eq. 6) and b (..., 3) = diag B (Eq. 7)."""
-    A = np.cross(w, v)
-    b = np.einsum("...ij,...ij->...i", np.cross(w, u), v)
-    return A, b
+    return RRRIKSolution(theta=theta, w=w, v=v, A=A, b=bdiag, margin=margin, reachable=np.all(closable, axis=-1))
 
 
 def jacobian_from_velocity_matrices(A: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """J = -A^-1 B = -adj(A) B / det A (omega = J theta_dot); inf/NaN where det A = 0 (no error)."""
+    """J = -A^-1 B = -adj(A) B / det A (omega = J theta_dot) from A (..., 3, 3) and b = diag B (..., 3) of
+    :class:`RRRIKSolution` (Eqs. 4-7); inf/NaN where det A = 0 (no error)."""
     with np.errstate(divide="ignore", invalid="ignore"):
         r0, r1, r2 = A[..., 0, :], A[..., 1, :], A[..., 2, :]
         adj = np.stack([np.cross(r1, r2), np.cross(r2, r0), np.cross(r0, r1)], axis=-1)
@@ -275,9 +279,8 @@ def inverse_jacobian(design: RRRDesign, R: ArrayLike, mode: ArrayLike | str | No
     Rows are inf/NaN where a leg is at a serial singularity (B_ii = 0) or not closable.
     """
     sol = inverse_kinematics(design, R, mode)
-    A, b = velocity_matrices(design.u, sol.w, sol.v)
     with np.errstate(divide="ignore", invalid="ignore"):
-        return -A / b[..., None]
+        return -sol.A / sol.b[..., None]
 
 
 def jacobian(design: RRRDesign, R: ArrayLike, mode: ArrayLike | str | None = None) -> np.ndarray:
@@ -289,10 +292,9 @@ def jacobian(design: RRRDesign, R: ArrayLike, mode: ArrayLike | str | None = Non
     sol = inverse_kinematics(design, R, mode)
     if not np.all(sol.reachable):
         raise ValueError("jacobian: some orientations are outside the workspace of this working mode")
-    A, b = velocity_matrices(design.u, sol.w, sol.v)
-    if np.any(np.abs(np.linalg.det(A)) < 1e-12):
+    if np.any(np.abs(np.linalg.det(sol.A)) < 1e-12):
         raise ValueError("jacobian: parallel singularity (det A = 0), omega is not determined by theta_dot")
-    return jacobian_from_velocity_matrices(A, b)
+    return jacobian_from_velocity_matrices(sol.A, sol.b)
 
 
 def stiffness_matrix(design: RRRDesign, R: ArrayLike, mode: ArrayLike | str | None = None) -> np.ndarray:

@@ -14,6 +14,7 @@ from sst_kinematics.load_singularity import LOAD_DET_MIN, radial_determinant, sl
 from sst_kinematics.mechanism import Mechanism, PoseSolution, RRRMechanism, SSTMechanism
 from sst_kinematics.rotations import matrix_to_quaternion, rotation_zyz, rotvec_to_matrix
 from sst_kinematics.rrr_design import RRRDesign
+from sst_kinematics.rrr_kinematics import inverse_kinematics
 
 RRRS = [RRRMechanism(), RRRMechanism(RRRDesign.from_degrees(80, 95, 50, 60), "+-+"),
         RRRMechanism(RRRDesign.from_degrees(60, 60, 45, 45), "-+-")]
@@ -65,6 +66,9 @@ def test_rrr_solve_closes_every_leg_in_its_mode(mech):
             assert w @ v[:, i] == pytest.approx(math.cos(d.alpha2), abs=1e-12)  # the distal link closes
             assert np.sign(w @ np.cross(d.u[i], v[:, i])) == mech.mode[i]  # on the mode's side
             assert -math.pi < th <= math.pi
+        # the batch solution's B_ii = (w_i x u_i) . v_i carries the mode's sign (Eq. 7)
+        b = inverse_kinematics(d, R, mech.mode).b
+        assert np.all(np.sign(b) == mech.mode)
     assert n_ok > 50
     if d.alpha1 < np.radians(70):
         assert n_open > 10
@@ -194,16 +198,21 @@ def test_check_path(mech):
     assert all(mech.solve(matrix_to_quaternion(Ri)).feasible for Ri in far[:k])
 
 
-def test_sst_path_through_the_identity_is_a_load_singular_path():
-    # from a feasible pose near identity to another one, through R = I
-    a = np.array([0.3, 0.2, -0.1])
-    a = a / np.linalg.norm(a)
-    for sign in (1, -1):
-        if SST.solve(matrix_to_quaternion(rotvec_to_matrix(sign * 0.05 * a))).reason not in ("", "low_kci"):
-            break
-    path = np.stack([rotvec_to_matrix(s * a) for s in np.linspace(-0.004, 0.004, 9)])
-    reason = SST.check_path(path, 0.0)
-    assert reason is not None and reason[0] in ("path_load_singular", "path_unreachable")
+def test_sst_path_toward_a_base_vertex_is_refused_at_the_first_load_singular_sample():
+    """Tilting the tool axis onto the base vertex v3 = z (phi -> 0): within the strokes and assembled all the
+    way, but the last samples are load-singular; the reason names the first of them."""
+    th, ps = np.radians(75.19), np.radians(-53.55)
+    phis = np.radians(np.linspace(5.0, 0.07, 25))
+    path = rotation_zyz(np.full(25, th), phis, np.full(25, ps))
+    assert np.all(SST.ik(path).reachable)  # strokes and assembly hold on the whole path
+    d = SST.design
+    dets = np.array([abs(np.linalg.det(np.array(slider_directions(np, d.v, d.u, q)))) for q in SST.ik(path).q])
+    first = int(np.argmax(dets < LOAD_DET_MIN))
+    assert 0 < first < 24 and dets[0] > 5 * LOAD_DET_MIN
+    reason = SST.check_path(path, 0.05)
+    assert reason is not None and reason[0] == "path_load_singular"
+    assert f" {first}/24 of the way" in reason[1]
+    assert SST.check_path(path[:first], 0.05) is None
 
 
 def test_pose_solution_is_feasible_iff_no_reason():
