@@ -11,7 +11,9 @@ Kinds: ``bare`` (plain rclpy: takes the Quaternion, publishes a 3-joint JointSta
 DiagnosticStatus with one KeyValue, no math, no validation: the floor the issue compares against),
 ``ik`` (this tree's ik_node) and ``ik@COMMIT`` (ik_node of the baseline commit, its packages
 extracted by bench/baseline.py). Printed side by side in one run; ratio ik/bare (aim <= 1.2) and
-after/before (aim <= 1.1). Needs Linux (/proc). Exits 0.
+after/before (aim <= 1.1). A second table times ik_node's target callback alone (``_on_target``
+called in a loop, no DDS receive, no subscribers), before and after, interleaved. Needs Linux
+(/proc). Exits 0.
 """
 
 from __future__ import annotations
@@ -156,6 +158,41 @@ def measure(kind: str, commit: str | None, seconds: float, rate_hz: float, idx: 
             "cpu_us_per_target": (c1 - c0) / max(n, 1) * 1e6, "cpu_fraction": (c1 - c0) / wall}
 
 
+CALLBACK_SNIPPET = """
+import json, math, sys, time
+sys.path.insert(0, {here!r})
+import rclpy
+from bench_nodes import target_ring
+from sst_kinematics.nodes.ik_node import IKNode
+rclpy.init()
+node = IKNode("ik_callback_bench")
+msgs = target_ring(64, 0.05)
+for k in range(500):
+    node._on_target(msgs[k % 64])
+best = math.inf
+for _ in range(5):
+    t0 = time.process_time()
+    for k in range({n}):
+        node._on_target(msgs[k % 64])
+    best = min(best, (time.process_time() - t0) / {n} * 1e6)
+node.destroy_node()
+rclpy.try_shutdown()
+print(json.dumps(best))
+"""
+
+
+def callback_cost(before: str, rounds: int, n: int = 2000) -> tuple[list[float], list[float]]:
+    """Best-of-5 CPU us per ``_on_target`` call, (before, after) per round, interleaved."""
+    from baseline import run
+
+    code = CALLBACK_SNIPPET.format(here=str(HERE), n=n)
+    old, new = [], []
+    for _ in range(rounds):
+        old.append(float(run(before, code)))
+        new.append(float(run(None, code)))
+    return old, new
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--serve", default=None, help=argparse.SUPPRESS)
@@ -191,6 +228,9 @@ def main(argv: list[str] | None = None) -> int:
     bare, after, old = med["bare"], med["ik"], med[f"ik@{before}"]
     print(f"ratio ik/bare: after {after / bare:.2f}, before {old / bare:.2f} (aim <= 1.20); "
           f"after/before {after / old:.2f} (aim <= 1.10)")
+    old_cb, new_cb = callback_cost(before, args.rounds)
+    print(f"ik_node target callback alone (best of 5 x 2000 calls, {args.rounds} interleaved rounds): "
+          f"before {min(old_cb):.1f} us, after {min(new_cb):.1f} us, after/before {min(new_cb) / min(old_cb):.2f}")
     if not math.isfinite(after):
         return 1
     return 0

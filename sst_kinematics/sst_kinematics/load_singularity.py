@@ -35,11 +35,12 @@ def slider_directions(xp: Any, v: Sequence[Sequence[float]], u: Sequence[Sequenc
     v, u: the design's rows v_i, u_i (3 x 3 floats); gamma: three angles in rad (floats, or arrays of
     one shape with ``xp`` = numpy). Returns three 3-tuples of components.
     """
-    out = []
-    for i in range(3):
-        c, s = xp.cos(gamma[i]), xp.sin(gamma[i])
-        out.append((c * v[i][0] + s * u[i][0], c * v[i][1] + s * u[i][1], c * v[i][2] + s * u[i][2]))
-    return tuple(out)  # type: ignore[return-value]
+    (v0, v1, v2), (u0, u1, u2) = v, u
+    c0, s0, c1, s1, c2, s2 = (xp.cos(gamma[0]), xp.sin(gamma[0]), xp.cos(gamma[1]), xp.sin(gamma[1]),
+                              xp.cos(gamma[2]), xp.sin(gamma[2]))
+    return ((c0 * v0[0] + s0 * u0[0], c0 * v0[1] + s0 * u0[1], c0 * v0[2] + s0 * u0[2]),
+            (c1 * v1[0] + s1 * u1[0], c1 * v1[1] + s1 * u1[1], c1 * v1[2] + s1 * u1[2]),
+            (c2 * v2[0] + s2 * u2[0], c2 * v2[1] + s2 * u2[1], c2 * v2[2] + s2 * u2[2]))
 
 
 def radial_determinant(xp: Any, v: Sequence[Sequence[float]], u: Sequence[Sequence[float]],

@@ -30,10 +30,14 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from . import device_geometry
+from . import rrr_kinematics as rk
+from .conditioning import ik_kci
 from .design import SSTDesign
+from .forward_kinematics import forward_kinematics, home_pose
 from .load_singularity import LOAD_DET_MIN, radial_determinant
 from .rotations import as_rotation_matrix, matrix_to_quaternion, quaternion_to_matrix
 from .rrr_design import RRRDesign
+from .scalar import scalar_kinematics
 
 Quat = tuple[float, float, float, float]
 
@@ -201,15 +205,14 @@ class SSTMechanism:
 
     def __init__(self, design: SSTDesign | None = None) -> None:
         self.design = SSTDesign.isotropic() if design is None else design
+        self._kin = scalar_kinematics(self.design)
         self._v = tuple(tuple(float(x) for x in row) for row in self.design.v)
         self._u = tuple(tuple(float(x) for x in row) for row in self.design.u)
 
     # ------------------------------------------------------------------ per pose
     def solve(self, q: Sequence[float], min_kci: float = 0.0) -> PoseSolution:
         """Eq. 15 IK, stroke check, Eq. 1 assembly, load singularity (det[r1 r2 r3], :mod:`.load_singularity`), KCI."""
-        from .scalar import ik_scalar
-
-        sol = ik_scalar(self.design, q)
+        sol = self._kin.solve_quaternion(q)
         extra = {"assembled": sol.assembled}
         reason = message = ""
         if not sol.reachable:
@@ -233,8 +236,6 @@ class SSTMechanism:
         return PoseSolution(sol.gamma, sol.kci, sol.violation, reason, message, extra)
 
     def check_path(self, path: np.ndarray, min_kci: float) -> tuple[str, str] | None:
-        from .conditioning import ik_kci
-
         sol = ik_kci(self.design, path)
         feasible = sol.reachable & sol.assembled
         if not np.all(feasible):
@@ -252,10 +253,7 @@ class SSTMechanism:
     def fk_pose(self, joints: Sequence[float], warm: Sequence[float], previous: Sequence[float] | None = None, *,
                 tol: float = 1e-12, max_iter: int = 50) -> PoseFK:
         """Scalar Newton from ``warm``; if it fails, the batched solver's continuation along the actuator path."""
-        from .forward_kinematics import forward_kinematics
-        from .scalar import scalar_kinematics
-
-        sol = scalar_kinematics(self.design).fk(joints, warm, tol=tol, max_iter=max_iter)
+        sol = self._kin.fk(joints, warm, tol=tol, max_iter=max_iter)
         if sol.converged:
             return PoseFK(sol.quaternion, True, False)
         R, ok = forward_kinematics(self.design, np.array(joints, dtype=float), quaternion_to_matrix(np.array(warm)),
@@ -268,15 +266,11 @@ class SSTMechanism:
     # ------------------------------------------------------------------ batched
     def ik(self, R: ArrayLike) -> MechanismIK:
         """Actuator angles; reachable = strokes respected and the Eq. 1 branch assembled."""
-        from .conditioning import ik_kci
-
         sol = ik_kci(self.design, R)
         return MechanismIK(q=sol.gamma, reachable=sol.reachable & sol.assembled, violation=sol.violation)
 
     def fk(self, q: ArrayLike, R0: ArrayLike | None = None, *, tol: float = 1e-12,
            max_iter: int = 50) -> MechanismFK:
-        from .forward_kinematics import forward_kinematics
-
         R, ok = forward_kinematics(self.design, q, R0, return_status=True, tol=tol, max_iter=max_iter)
         return MechanismFK(R=R, converged=ok)
 
@@ -290,15 +284,11 @@ class SSTMechanism:
 
     def kci(self, R: ArrayLike) -> np.ndarray:
         """Eq. 22 of the SST paper; 0 where not reachable or not assembled."""
-        from .conditioning import ik_kci
-
         sol = ik_kci(self.design, R)
         return np.where(sol.reachable & sol.assembled, sol.kci, 0.0)
 
     def home(self) -> np.ndarray:
         """The design's home pose: tool axis on the base triangle's centroid direction, psi = 0."""
-        from .forward_kinematics import home_pose
-
         return home_pose(self.design)
 
 
@@ -310,18 +300,14 @@ class RRRMechanism:
     joint_names = JOINT_NAMES
 
     def __init__(self, design: RRRDesign | None = None, mode: ArrayLike | str | None = None) -> None:
-        from .rrr_kinematics import as_mode
-
         self.design = RRRDesign.agile_eye() if design is None else design
-        self.mode = as_mode(mode)
+        self.mode = rk.as_mode(mode)
         self.mode_string = "".join("+" if m > 0 else "-" for m in self.mode)
         self._m = tuple(float(m) for m in self.mode)
 
     # ------------------------------------------------------------------ per pose
     def solve(self, q: Sequence[float], min_kci: float = 0.0) -> PoseSolution:
         """Closed-form IK per leg on floats (:func:`.rrr_kinematics.leg_ik`), closure violation, KCI."""
-        from .rrr_kinematics import FLOATS, closure_violation, kci_of_rows, leg_ik, scaled_inverse_jacobian_rows
-
         x, y, z, w = (float(c) for c in q)
         n2 = x * x + y * y + z * z + w * w
         if not (math.isfinite(n2) and n2 > 1e-24):
@@ -329,14 +315,14 @@ class RRRMechanism:
         R = quaternion_to_matrix(np.array((x, y, z, w)) / math.sqrt(n2)).tolist()
         d = self.design
         vs = [tuple(R[r][0] * v0[0] + R[r][1] * v0[1] + R[r][2] * v0[2] for r in range(3)) for v0 in d.v0_rows]
-        legs = [leg_ik(FLOATS, d, i, self._m[i], vs[i]) for i in range(3)]
+        legs = [rk.leg_ik(rk.FLOATS, d, i, self._m[i], vs[i]) for i in range(3)]
         theta = tuple(leg.theta for leg in legs)
-        violation = tuple(closure_violation(FLOATS, d, i, vs[i]) for i in range(3))
+        violation = tuple(rk.closure_violation(rk.FLOATS, d, i, vs[i]) for i in range(3))
         extra: dict[str, object] = {"mode": self.mode_string}
         if not all(leg.closable for leg in legs):
             return PoseSolution(theta, 0.0, violation, "unreachable",
                                 "target out of the workspace: " + _rrr_legs(theta, violation), extra)
-        kci = kci_of_rows(scaled_inverse_jacobian_rows([leg.row for leg in legs], [leg.b for leg in legs]))
+        kci = rk.kci_of_rows(rk.scaled_inverse_jacobian_rows([leg.row for leg in legs], [leg.b for leg in legs]))
         if kci < min_kci:
             return PoseSolution(theta, kci, violation, "low_kci", _low_kci(kci, min_kci), extra)
         return PoseSolution(theta, kci, violation, "", "", extra)
@@ -371,26 +357,20 @@ class RRRMechanism:
 
     # ------------------------------------------------------------------ batched
     def ik(self, R: ArrayLike) -> MechanismIK:
-        from .rrr_kinematics import NUMPY, closure_violation, inverse_kinematics
-
-        sol = inverse_kinematics(self.design, R, self.mode)
-        viol = np.stack([closure_violation(NUMPY, self.design, i, [sol.v[..., i, k] for k in range(3)])
+        sol = rk.inverse_kinematics(self.design, R, self.mode)
+        viol = np.stack([rk.closure_violation(rk.NUMPY, self.design, i, [sol.v[..., i, k] for k in range(3)])
                          for i in range(3)], axis=-1)
         return MechanismIK(q=sol.theta, reachable=sol.reachable, violation=viol)
 
     def fk(self, q: ArrayLike, R0: ArrayLike | None = None, *, tol: float = 1e-12,
            max_iter: int = 50) -> MechanismFK:
-        from .rrr_kinematics import forward_kinematics
-
-        sol = forward_kinematics(self.design, q, R0, tol=tol, max_iter=max_iter)
+        sol = rk.forward_kinematics(self.design, q, R0, tol=tol, max_iter=max_iter)
         return MechanismFK(R=sol.R, converged=sol.converged)
 
     def jacobian(self, R: ArrayLike) -> np.ndarray:
         """omega = J theta_dot; inf/NaN entries at singular or unreachable poses (not an error)."""
-        from .rrr_kinematics import _inverse_kinematics, jacobian_from_velocity_matrices
-
-        sol = _inverse_kinematics(self.design, as_rotation_matrix(R), self.mode)
-        return jacobian_from_velocity_matrices(sol.A, sol.b)
+        sol = rk._inverse_kinematics(self.design, as_rotation_matrix(R), self.mode)
+        return rk.jacobian_from_velocity_matrices(sol.A, sol.b)
 
     def limits(self) -> np.ndarray:
         """(-pi, pi] per joint: the actuated joints turn without limit (continuous, angles modulo 2 pi)."""
@@ -398,12 +378,10 @@ class RRRMechanism:
 
     def kci(self, R: ArrayLike) -> np.ndarray:
         """2-norm 1 / kappa of J (= that of the paper's J^-1 = -B^-1 A, Eq. 5); 0 if singular/unreachable."""
-        from .rrr_kinematics import _inverse_kinematics, kci_of_rows, scaled_inverse_jacobian
-
-        sol = _inverse_kinematics(self.design, as_rotation_matrix(R), self.mode)
-        Ms = scaled_inverse_jacobian(sol)
+        sol = rk._inverse_kinematics(self.design, as_rotation_matrix(R), self.mode)
+        Ms = rk.scaled_inverse_jacobian(sol)
         with np.errstate(invalid="ignore"):
-            k = kci_of_rows([tuple(Ms[..., i, k] for k in range(3)) for i in range(3)])
+            k = rk.kci_of_rows([tuple(Ms[..., i, k] for k in range(3)) for i in range(3)])
         return np.where(sol.reachable, k, 0.0)
 
     def home(self) -> np.ndarray:

@@ -30,7 +30,7 @@ from numpy.typing import ArrayLike
 
 from .rotations import rotation_zyz
 from .rrr_design import RRRDesign
-from .rrr_kinematics import _inverse_kinematics, as_mode, scaled_inverse_jacobian
+from .rrr_kinematics import _inverse_kinematics, as_mode, kci_of_rows, scaled_inverse_jacobian
 
 CHUNK = 1 << 14
 """Poses per chunk in the batched kernels."""
@@ -65,9 +65,7 @@ def inverse_condition_number(M: ArrayLike, norm: str = "frobenius") -> np.ndarra
     bad = ~np.all(np.isfinite(M), axis=(-1, -2))
     M = np.where(bad[..., None, None], 0.0, M)
     if norm == "2":
-        s = np.linalg.svd(M, compute_uv=False)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            out = np.where(s[..., 0] > 0, s[..., -1] / s[..., 0], 0.0)
+        out = np.asarray(kci_of_rows([tuple(M[..., i, k] for k in range(3)) for i in range(3)]))
     else:
         adj = _adj3(M)
         det = np.einsum("...j,...j->...", M[..., 0, :], adj[..., :, 0])
@@ -114,10 +112,9 @@ def _local_kernel(design: RRRDesign, R: np.ndarray, m: np.ndarray, two_norm: boo
     kci = inverse_condition_number(Ms)
     ksi = inverse_condition_number(C)
     if two_norm:
-        lam = np.linalg.eigvalsh(np.where(reach[..., None, None], C, 0.0))
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ksi2 = np.where(lam[..., -1] > 0, np.clip(lam[..., 0], 0.0, None) / lam[..., -1], 0.0)
-        kci2 = np.sqrt(ksi2)
+        with np.errstate(invalid="ignore"):
+            kci2 = np.where(reach, kci_of_rows([tuple(Ms[..., i, k] for k in range(3)) for i in range(3)]), 0.0)
+        ksi2 = kci2 * kci2
     else:
         kci2 = ksi2 = np.full(reach.shape, np.nan)
     return reach, kci, ksi, kci2, ksi2
