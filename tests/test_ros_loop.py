@@ -16,7 +16,7 @@ from sst_kinematics.nodes.viz_node import VizNode
 from sst_kinematics.servo_model import ServoModel, ServoParams
 from sst_msgs_py.conversions import joint_state
 from sst_msgs_py.ros_testing import RosHarness, latest_status, q_of, quat_angle, unique_name
-from visualization_msgs.msg import MarkerArray
+from visualization_msgs.msg import Marker, MarkerArray
 
 from sst_kinematics import SSTDesign, inverse_kinematics, matrix_to_quaternion, rotation_zyz
 
@@ -167,6 +167,12 @@ def test_markers_show_the_device(loop):
         u = np.cross(np.cross(v, np.eye(3)[(i + 1) % 3]), v)
         assert np.allclose([end.x, end.y, end.z], math.cos(js[i]) * v + math.sin(js[i]) * u, atol=1e-3)
     assert all(m.header.frame_id == "sst_base" for m in arr.markers)
+    # line widths: links twice the base arcs (line_width 0.01 of the radius), the tool an arrow
+    width = 0.01 * DESIGN.radius
+    assert all(m.scale.x == pytest.approx(width) for m in by_ns["base_arcs"] + by_ns["star_arcs"])
+    assert all(m.scale.x == pytest.approx(2 * width) for m in by_ns["actuator_links"])
+    tool = by_ns["tool_axis"][0]
+    assert tool.type == Marker.ARROW and (tool.scale.x, tool.scale.y) == pytest.approx((width, 2 * width))
 
 
 def test_stall_fault_is_reported_and_clears(loop):

@@ -241,3 +241,15 @@ def test_drawing_links_have_the_design_lengths(mech):
             assert np.allclose(link[-1], rotvec_to_matrix(q[i] * d.w[i]) @ d.v[i])
     tool = strokes[("tool_axis", 0)]
     assert tool.kind == "arrow" and np.allclose(tool.points[1], 1.05 * R[:, 2])
+
+
+def test_rrr_fk_continuation_without_a_start_reports_no_convergence():
+    """A warm pose outside the working mode's workspace (a leg cannot close there) and no previous joints:
+    the continuation has no start, so fk_pose says not converged (and continued) instead of guessing."""
+    mech = RRRS[2]
+    target = mech.solve(matrix_to_quaternion(rotvec_to_matrix([0.2, 0.1, -0.1])))
+    assert target.feasible
+    far = rotvec_to_matrix([2.0, 0.0, 0.0])
+    assert not np.all(np.isfinite(mech.ik(far).q))
+    fk = mech.fk_pose(target.joints, matrix_to_quaternion(far), None, max_iter=2)
+    assert not fk.converged and fk.continued
