@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """ik_node's CPU per target at 1 kHz, in its own process, beside a bare node; before (6663a62) and after.
 
-Usage: bench/bench_ik_cpu.py [--seconds S] [--rate HZ] [--baseline COMMIT]
+Usage: bench/bench_ik_cpu.py [--quick] [--seconds S] [--rate HZ] [--rounds N] [--baseline COMMIT]
 
 Each node under test runs alone in a child process (``--serve KIND``), spun by the same
 EventsExecutor loop; this process publishes targets on a small ring around the home pose at
@@ -201,7 +201,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--rate", type=float, default=1000.0, help="targets per second (default 1000)")
     ap.add_argument("--rounds", type=int, default=2, help="alternating rounds per node (default 2)")
     ap.add_argument("--baseline", default=None, help="the 'before' commit (default bench/baseline.py's BASELINE)")
+    ap.add_argument("--quick", action="store_true", help="1 s, one round (CI)")
     args = ap.parse_args(argv)
+    if args.quick:
+        args.seconds, args.rounds = 1.0, 1
     if args.serve:
         serve(args.serve, args.ns)
         return 0
