@@ -39,6 +39,11 @@ from .mechanism import Mechanism, RRRMechanism, SSTMechanism
 from .rrr_design import RRRDesign
 from .rrr_kinematics import as_mode
 
+NORM_TOLERANCE_MIN = 1e-6
+"""Smallest ``norm_tolerance`` a node accepts (ik_node, fk_node, stiffness_node, compensator_node): a unit
+quaternion carries a norm error of a few 1e-16 in doubles and up to ~2e-7 once rounded through float32
+(a GUI, a sensor driver), so 0 would refuse every real quaternion and anything below 1e-6 float32 ones."""
+
 _ISO = SSTDesign.isotropic()
 
 DESIGN_SPECS: tuple[ParamSpec, ...] = (

@@ -33,9 +33,8 @@ from sst_msgs_py.node_support import OK, STALE, WARN, Diagnostics, ParameterSet,
 from sst_msgs_py import qos, topics
 
 from ..mechanism import Mechanism
-from ..ros_params import ModelParameters
+from ..ros_params import NORM_TOLERANCE_MIN, ModelParameters
 from ..rotations import matrix_to_quaternion, quaternion_to_matrix
-from .ik_node import NORM_TOLERANCE_MIN
 from .quat_math import rotvec_between
 
 FK_SPECS: tuple[ParamSpec, ...] = (

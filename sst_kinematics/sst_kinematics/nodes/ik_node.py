@@ -34,13 +34,9 @@ from std_msgs.msg import Float64MultiArray
 from sst_msgs_py import qos, topics
 
 from ..mechanism import Mechanism
-from ..ros_params import ModelParameters
+from ..ros_params import NORM_TOLERANCE_MIN, ModelParameters
 from ..rotations import matrix_to_quaternion, quaternion_to_matrix
 from .geodesic import geodesic, geodesic_samples, relative_rotvec
-
-NORM_TOLERANCE_MIN = 1e-6
-"""Smallest ``norm_tolerance``: below it real quaternions are refused (0 refuses them all: a unit quaternion
-in doubles is off by up to a few 1e-16, one rounded through float32, e.g. by a GUI or a sensor, by ~2e-7)."""
 
 PATH_CHECK_STEP = np.deg2rad(0.5)
 """Spacing in rad of the reachability/KCI check along an interpolated path."""

@@ -28,7 +28,7 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import Quaternion, QuaternionStamped, WrenchStamped
 from rclpy.node import Node
 from sst_kinematics.nodes.geodesic import relative_rotvec
-from sst_kinematics.ros_params import DesignParameters, require_sst
+from sst_kinematics.ros_params import NORM_TOLERANCE_MIN, DesignParameters, require_sst
 from sst_kinematics.rotations import matrix_to_quaternion, quaternion_to_matrix
 from sst_msgs_py.conversions import MessageError, array_to_quaternion, key_values, validated_quaternion
 from sst_msgs_py.node_support import OK, WARN, Diagnostics, ParameterSet, ParamSpec, level_byte, run_node
@@ -42,8 +42,8 @@ from .wrench_input import WRENCH_SPECS, ZERO_WRENCH, ToolWrench, read_wrench, wr
 
 COMPENSATOR_SPECS: tuple[ParamSpec, ...] = (
     *WRENCH_SPECS,
-    ParamSpec("norm_tolerance", 1e-3, "largest |norm - 1| of a target quaternion that is normalised, not rejected",
-              lo=0.0, hi=0.5),
+    ParamSpec("norm_tolerance", 1e-3, "largest |norm - 1| of a target quaternion that is normalised, not rejected (at least 1e-6)",
+              lo=NORM_TOLERANCE_MIN, hi=0.5),
     ParamSpec("enabled", True, "compensate (true) or pass targets through unchanged (false); "
               "a change re-publishes the current target"),
     ParamSpec("update_threshold", 1e-6,

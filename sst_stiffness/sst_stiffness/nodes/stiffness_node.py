@@ -32,7 +32,7 @@ import numpy as np
 from geometry_msgs.msg import QuaternionStamped, Vector3Stamped, WrenchStamped
 from rclpy.node import Node
 from sst_kinematics.nodes.quat_math import multiply
-from sst_kinematics.ros_params import DesignParameters, require_sst
+from sst_kinematics.ros_params import NORM_TOLERANCE_MIN, DesignParameters, require_sst
 from sst_msgs_py.conversions import MessageError, matrix_to_multiarray, validated_quaternion_tuple
 from sst_msgs_py.node_support import OK, WARN, Diagnostics, ParameterSet, ParamSpec, run_node
 from std_msgs.msg import Float64MultiArray
@@ -48,8 +48,8 @@ from .wrench_input import WRENCH_SPECS, ToolWrench, read_wrench, wrench_age, wre
 
 STIFFNESS_SPECS: tuple[ParamSpec, ...] = (
     *WRENCH_SPECS,
-    ParamSpec("norm_tolerance", 1e-3, "largest |norm - 1| of a measured quaternion that is normalised",
-              lo=0.0, hi=0.5),
+    ParamSpec("norm_tolerance", 1e-3, "largest |norm - 1| of a measured quaternion that is normalised (at least 1e-6)",
+              lo=NORM_TOLERANCE_MIN, hi=0.5),
     ParamSpec("publish_on_orientation", True,
               "also publish on every measured orientation once a wrench is held (else only on wrenches)"),
     ParamSpec("orientation_rate_hz", 0.0,
