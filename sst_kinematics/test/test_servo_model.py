@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from sst_kinematics.servo_model import ServoModel, ServoParams
+from sst_kinematics.drive.servo_model import ServoModel, ServoParams
 
 LO, HI = np.zeros(3), np.full(3, np.pi / 2)
 

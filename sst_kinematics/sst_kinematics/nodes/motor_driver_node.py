@@ -1,7 +1,7 @@
 """motor_driver_node: three simulated position-controlled servo drives.
 
 Follows ``actuator_commands`` (JointState, gamma_1..gamma_3, rad) with
-:class:`sst_kinematics.servo_model.ServoModel` and publishes ``joint_states``
+:class:`sst_kinematics.drive.servo_model.ServoModel` and publishes ``joint_states``
 (position rad, velocity rad/s, effort N m) at ``rate_hz``. It holds the last
 command indefinitely; with ``command_timeout`` > 0 a command older than that is
 reported stale and the drives stop where they are. Faults are injected with the
@@ -34,7 +34,7 @@ from ..design import SSTDesign
 from ..forward_kinematics import home_pose
 from ..inverse_kinematics import inverse_kinematics
 from ..mechanism import continuous_joints
-from ..servo_model import ServoModel, ServoParams
+from ..drive.servo_model import ServoModel, ServoParams
 from .design_params import DesignParameters
 from .mechanism_params import MechanismParameters
 
