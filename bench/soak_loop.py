@@ -173,7 +173,9 @@ def start_suite(layout: str, params: Path, bag: Path) -> list[subprocess.Popen]:
     record = [str(BIN / "sst_record"), "-o", str(bag), "--ros-args", "-r", f"__ns:=/{NS}"]
     if layout == "processes":
         nodes = ("ik_node", "motor_driver_node", "fk_node", "stiffness_node")
-        return [popen([str(BIN / n), "--ros-args", "--params-file", str(params), "-r", f"__ns:=/{NS}"]) for n in nodes] \
+        # the drive is a lifecycle node with no lifecycle manager here: autostart configures and activates it
+        return [popen([str(BIN / n), "--ros-args", "--params-file", str(params), "-r", f"__ns:=/{NS}",
+                       *(["-p", "autostart:=true"] if n == "motor_driver_node" else [])]) for n in nodes] \
             + [popen(record)]
     bringup = [str(BIN / "sst_bringup"), "--params-file", str(params), "--namespace", NS, "--without", "viz_node"]
     if layout == "recorder-apart":

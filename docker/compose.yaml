@@ -20,7 +20,8 @@ services:
     command: [ros2, run, sst_kinematics, ik_node, --ros-args, --params-file, /opt/sst/sst_bringup/config/isotropic.yaml]
   motor_driver_node:
     <<: *sst
-    command: [ros2, run, sst_kinematics, motor_driver_node, --ros-args, --params-file, /opt/sst/sst_bringup/config/isotropic.yaml]
+    # a lifecycle node; with no lifecycle manager in this compose file, autostart configures and activates it
+    command: [ros2, run, sst_kinematics, motor_driver_node, --ros-args, --params-file, /opt/sst/sst_bringup/config/isotropic.yaml, -p, autostart:=true]
   fk_node:
     <<: *sst
     command: [ros2, run, sst_kinematics, fk_node, --ros-args, --params-file, /opt/sst/sst_bringup/config/isotropic.yaml]

@@ -50,7 +50,7 @@ def quat(R: np.ndarray) -> Quaternion:
 
 
 def start_driver() -> subprocess.Popen:
-    return start_node("motor_driver_node", NS, PARAMS)
+    return start_node("motor_driver_node", NS, PARAMS, "-p", "autostart:=true")  # no lifecycle manager here
 
 
 class Rig:

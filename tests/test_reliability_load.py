@@ -178,6 +178,8 @@ def test_busy_consumer_loses_no_input(case):
     ns = f"busy_{case}"
     with RosHarness() as h:
         node = h.add(node_cls(unique_name(case), namespace=ns, context=h.context))
+        if case == "motor_driver_node":
+            assert node.bring_up()  # a lifecycle node: follows commands once active
         pub = h.publisher(msg_type, f"/{ns}/{topic}")
         assert h.wait_for_subscribers(pub, 1, 10.0)
         h.spin_for(0.3)

@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 from geometry_msgs.msg import Quaternion, QuaternionStamped
+from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from sst_kinematics.nodes.fk_node import FKNode
 from sst_kinematics.nodes.ik_node import IKNode
@@ -83,7 +84,8 @@ def test_fk_node_survives_a_burst_of_bad_joint_states(rig):
 
 def test_driver_survives_a_burst_of_bad_commands():
     with RosHarness() as h:
-        drv = h.add(MotorDriverNode(unique_name("motor_driver_node"), namespace="burst_drv", context=h.context))
+        drv = h.add(MotorDriverNode(unique_name("motor_driver_node"), namespace="burst_drv", context=h.context,
+                                    parameter_overrides=[Parameter("autostart", value=True)]))
         js = h.collect(JointState, "/burst_drv/joint_states")
         pub = h.publisher(JointState, "/burst_drv/actuator_commands")
         assert h.wait_for_subscribers(pub)

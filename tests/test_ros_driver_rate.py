@@ -19,7 +19,8 @@ def driver():
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
     node = MotorDriverNode(context=ctx, namespace="/rate_test", parameter_overrides=[Parameter("rate_hz", value=200.0)])
-    node.destroy_timer(node._timer)  # the test drives the ticks
+    assert node.bring_up()  # an active drive ...
+    node.destroy_timer(node._timer)  # ... whose ticks the test drives
     yield node
     node.destroy_node()
     rclpy.try_shutdown(context=ctx)

@@ -21,7 +21,7 @@ DESIGN = SSTDesign.isotropic()
 
 def driver(h: RosHarness) -> MotorDriverNode:
     return h.add(MotorDriverNode("motor_driver_node", namespace=NS, context=h.context,
-                                 parameter_overrides=[Parameter("rate_hz", value=200.0)]))
+                                 parameter_overrides=[Parameter("rate_hz", value=200.0), Parameter("autostart", value=True)]))
 
 
 def test_restarted_driver_resumes_the_loop_without_a_new_target():

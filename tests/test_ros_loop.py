@@ -31,7 +31,8 @@ def loop():
     with RosHarness() as h:
         ik = h.add(IKNode(unique_name("ik_node"), context=h.context))
         drv = h.add(MotorDriverNode(unique_name("motor_driver_node"), context=h.context,
-                                    parameter_overrides=[Parameter("rate_hz", value=200.0)]))
+                                    parameter_overrides=[Parameter("rate_hz", value=200.0),
+                                                         Parameter("autostart", value=True)]))
         fk = h.add(FKNode(unique_name("fk_node"), context=h.context,
                           parameter_overrides=[Parameter("stale_timeout", value=0.3)]))
         viz = h.add(VizNode(unique_name("viz_node"), context=h.context))
@@ -231,7 +232,8 @@ def run_sim_time_driver(ticks: int, dt: float, command: np.ndarray) -> list[np.n
         drv = h.add(MotorDriverNode(unique_name("motor_driver_node"), namespace="simtime", context=h.context,
                                     parameter_overrides=[Parameter("use_sim_time", value=True),
                                                          Parameter("servo.noise_std", value=1e-4),
-                                                         Parameter("servo.seed", value=3)]))
+                                                         Parameter("servo.seed", value=3),
+                                                         Parameter("autostart", value=True)]))
         clock = h.publisher(Clock, "/clock")
         cmd = h.publisher(JointState, "/simtime/actuator_commands")
         js = h.collect(JointState, "/simtime/joint_states")

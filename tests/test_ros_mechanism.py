@@ -160,7 +160,7 @@ def test_closed_loop_settles_on_rrr_targets_across_the_angle_wrap(h):
     fast = {"servo.max_velocity": 6.0}
     ik = h.add(IKNode(unique_name("ik_node"), context=h.context, parameter_overrides=rrr_params(AGILE)))
     drv = h.add(MotorDriverNode(unique_name("motor_driver_node"), context=h.context,
-                                parameter_overrides=rrr_params(AGILE, **fast, rate_hz=250.0)))
+                                parameter_overrides=rrr_params(AGILE, **fast, rate_hz=250.0, autostart=True)))
     fk = h.add(FKNode(unique_name("fk_node"), context=h.context, parameter_overrides=rrr_params(AGILE)))
     viz = h.add(VizNode(unique_name("viz_node"), context=h.context, parameter_overrides=rrr_params(AGILE)))
     js = h.collect(JointState, "joint_states")

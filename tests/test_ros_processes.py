@@ -59,7 +59,7 @@ def test_ik_node_process_commands_and_stops_on_signal(sig):
 def test_other_nodes_run_as_processes_and_stop_on_signal(exe, sig):
     """The 500 Hz driver is stopped while it publishes: no callback may run on a dead context."""
     ns = f"proc_{exe}_{os.getpid()}_{int(sig)}"
-    proc = start(exe, ns)
+    proc = start(exe, ns, *(("-p", "autostart:=true") if exe == "motor_driver_node" else ()))
     try:
         with RosHarness() as h:
             if exe == "motor_driver_node":
@@ -137,7 +137,7 @@ def test_sigkilled_driver_process_is_reported_stale_and_a_restart_resumes_the_lo
             s = latest_status(diags, fk.get_name())
             return s.level if s is not None else None
 
-        drv = start("motor_driver_node", ns)
+        drv = start("motor_driver_node", ns, "-p", "autostart:=true")
         try:
             assert h.spin_until(lambda: len(js) > 10, 15.0)
             pub.publish(Quaternion(x=q[0], y=q[1], z=q[2], w=q[3]))
@@ -148,7 +148,7 @@ def test_sigkilled_driver_process_is_reported_stale_and_a_restart_resumes_the_lo
             assert h.spin_until(lambda: fk_level() == DiagnosticStatus.STALE, 3.0)
             assert time.monotonic() - t0 < 0.3 + 1.5  # stale_timeout + one diagnostics period (+ margin)
             n = len(js)
-            drv = start("motor_driver_node", ns)
+            drv = start("motor_driver_node", ns, "-p", "autostart:=true")
             assert h.spin_until(lambda: len(js) > n + 10 and np.max(np.abs(np.array(js[-1].position) - gamma)) < 1e-5,
                                 20.0), "the restarted drive did not resume the loop"
             assert ik.diagnostics.counters["commands_republished"] >= 1

@@ -4,7 +4,7 @@ Command line::
 
     sst_bringup [--params-file FILE] [--sim-time [--real-time-factor F] [--sim-step S]]
                 [--compensate | --no-compensate] [--record | --no-record] [--bag-dir DIR] [--namespace NS]
-                [--mechanism sst|rrr] [--without NODE ...]
+                [--mechanism sst|rrr] [--without NODE ...] [--no-activate]
 
 In-process API (tests, the demo, bag generation)::
 
@@ -16,7 +16,9 @@ In-process API (tests, the demo, bag generation)::
 Nodes: ik_node, motor_driver_node, fk_node, viz_node, stiffness_node (SST only),
 compensator_node (SST only; ``compensate``, or ``compensate_deflection: true`` in the params
 file's ``sst_bringup`` section: ik_node's ``target_orientation`` is remapped to
-``compensated_target``), sst_record (``record``). Each node gets the params file
+``compensated_target``), sst_record (``record``). motor_driver_node is a lifecycle node: the
+bringup configures and activates it at start (``activate=False`` / ``--no-activate`` leave it
+unconfigured). Each node gets the params file
 (default: ``share/sst_bringup/config/isotropic.yaml``, else the source tree's),
 the namespace and, with ``sim_time``, ``use_sim_time: true``; the loop then runs on
 :class:`~sst_bringup.sim_clock.SimClock` (``/clock`` in fixed steps, the driver in
@@ -49,6 +51,7 @@ from typing import Any
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
+from rclpy.lifecycle import LifecycleNode
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
@@ -168,6 +171,9 @@ class Bringup:
             discovery first, e.g. with :meth:`wait_matched`, for a reproducible run).
         spin_period: ``spin_once`` timeout in s on wall time (bounds the stop latency).
         domain_id: ROS domain id (None = ROS_DOMAIN_ID or 0).
+        activate: configure and activate the managed (lifecycle) nodes, i.e. motor_driver_node, at
+            :meth:`start` (a failure raises BringupError with the node's reason); False leaves them
+            unconfigured for the caller (or ``ros2 lifecycle set``) to bring up.
     """
 
     def __init__(self, params_file: str | Path | None = None, *, compensate: bool | None = None,
@@ -176,7 +182,7 @@ class Bringup:
                  without: Iterable[str] = (), overrides: Mapping[str, Mapping[str, Any]] | None = None,
                  namespace: str = "", mechanism: str | None = None, sim_step: float = 0.002,
                  real_time_factor: float = 1.0, barrier_timeout: float = 0.5, spin_period: float = 0.05,
-                 domain_id: int | None = None, start_paused: bool = False) -> None:
+                 domain_id: int | None = None, start_paused: bool = False, activate: bool = True) -> None:
         self.params_file = Path(params_file) if params_file is not None else default_params_file()
         if not self.params_file.is_file():
             raise BringupError(f"params file {self.params_file} does not exist")
@@ -198,6 +204,7 @@ class Bringup:
         self.spin_period = float(spin_period)
         self.domain_id = domain_id
         self.start_paused = bool(start_paused)
+        self.activate = bool(activate)
         self.node_names = self._select(nodes, without)
         self.context: rclpy.Context | None = None
         self.executor = None
@@ -271,6 +278,8 @@ class Bringup:
                     raise BringupError(f"{name}: {type(exc).__name__}: {exc}") from exc
                 self.nodes[name] = node
                 self.executor.add_node(node)
+            if self.activate:
+                self._activate_lifecycle_nodes()
             if self.sim_time:
                 clock_node = Node("sst_sim_clock", context=self.context, namespace=self.namespace or None,
                                   use_global_arguments=False)
@@ -288,6 +297,12 @@ class Bringup:
                 raise BringupError(f"could not start the nodes: {type(exc).__name__}: {exc}") from exc
             raise
         return self
+
+    def _activate_lifecycle_nodes(self) -> None:
+        """Configure and activate each managed node (the drive), as the launch file's lifecycle events do."""
+        for name, node in self.nodes.items():
+            if isinstance(node, LifecycleNode) and not node.bring_up():
+                raise BringupError(f"{name}: could not activate it (left {node.lifecycle_state}): {node.failure}")
 
     def __enter__(self) -> Bringup:
         self.start()
@@ -507,6 +522,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "rrr leaves out the SST-only stiffness_node and compensator_node")
     p.add_argument("--without", nargs="+", default=[], choices=NODE_NAMES, metavar="NODE",
                    help="leave these nodes out (e.g. motor_driver_node to use a real drive)")
+    p.add_argument("--no-activate", dest="activate", action="store_false",
+                   help="leave motor_driver_node (a lifecycle node) unconfigured: bring it up with "
+                        "ros2 lifecycle set <ns>/motor_driver_node configure, then activate")
     return p
 
 
@@ -516,7 +534,7 @@ def main(args: Sequence[str] | None = None) -> int:
     try:
         bringup = Bringup(ns.params_file, compensate=ns.compensate, sim_time=ns.sim_time, record=ns.record,
                           bag_dir=ns.bag_dir, without=ns.without, namespace=ns.namespace, mechanism=ns.mechanism,
-                          sim_step=ns.sim_step, real_time_factor=ns.real_time_factor)
+                          sim_step=ns.sim_step, real_time_factor=ns.real_time_factor, activate=ns.activate)
     except BringupError as exc:
         print(f"sst_bringup: error: {exc}", file=sys.stderr)
         return 2

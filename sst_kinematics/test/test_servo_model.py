@@ -179,3 +179,17 @@ def test_set_command_rejects_wrong_length_or_non_finite(bad):
     with pytest.raises(ValueError, match="finite angles"):
         m.set_command(bad)
     assert m.command.tolist() == [0.5, 0.5, 0.5]
+
+
+def test_hold_stops_dead_mid_move_and_stays_put():
+    m = ServoModel(ServoParams(), LO, HI, np.full(3, 0.2))
+    m.set_command([1.2, 0.3, 0.9])
+    run(m, 0.1)
+    assert np.all(np.abs(m.velocity[[0, 2]]) > 0.5)  # moving fast when the hold comes
+    where = m.position
+    m.hold()
+    assert np.array_equal(m.command, where) and np.array_equal(m.velocity, np.zeros(3))
+    assert np.array_equal(m.effort, np.zeros(3))
+    run(m, 0.5)
+    # nothing left to follow: the position is the held one to rounding, not where the move was heading
+    assert np.max(np.abs(m.position - where)) < 1e-12

@@ -155,6 +155,14 @@ class ServoModel:
             raise ValueError(f"command must be {self._n} finite angles in rad")
         self._cmd = cmd
 
+    def hold(self) -> None:
+        """Stop dead where the axes are and hold there: set-point = position, velocity, acceleration and effort 0
+        (a drive disabled with its brakes on; what the lifecycle's deactivate does)."""
+        self._cmd = list(self._q)
+        self._qd = [0.0] * self._n
+        self._acc = [0.0] * self._n
+        self._eff = [0.0] * self._n
+
     def set_faults(self, stalled: ArrayLike | None = None, dropout: ArrayLike | None = None) -> None:
         """Inject or clear faults: (n,) bool masks of stalled axes and encoder drop-outs."""
         if stalled is not None:

@@ -1,20 +1,42 @@
-"""motor_driver_node: three simulated position-controlled servo drives.
+"""motor_driver_node: three simulated position-controlled servo drives, as a managed (lifecycle) node.
 
 Follows ``actuator_commands`` (JointState, gamma_1..gamma_3, rad) with
 :class:`sst_kinematics.drive.servo_model.ServoModel` and publishes ``joint_states``
-(position rad, velocity rad/s, effort N m) at ``rate_hz``. It holds the last
-command indefinitely; with ``command_timeout`` > 0 a command older than that is
-reported stale and the drives stop where they are. Faults are injected with the
-``fault.stall`` and ``fault.encoder_dropout`` parameters (3 bools each); while an
-encoder is out, no ``joint_states`` are published (no value is better than a
-wrong one) and diagnostics say so. With ``use_sim_time`` the model is stepped on
-each /clock message, in lock-step with simulated time, so a run is deterministic.
+(position rad, velocity rad/s, effort N m) at ``rate_hz``, in the lifecycle of a real drive
+(``lifecycle_msgs``; ``ros2 lifecycle set/get``; docs/ros_interface.md, "The managed drive"):
 
-With ``mechanism: rrr`` the axes are the 3-RRR's actuated joints, which have no
-strokes (``Mechanism.limits()`` spans a full turn): they are continuous revolute
-joints. A command (an angle in (-pi, pi]) is then reached the shortest way round, there
-are no hard stops, no ``out_of_stroke`` rejections, and ``joint_states`` report the
-angle wrapped into (-pi, pi]. The start pose is the mechanism's home (R = I).
+* **unconfigured** (at start, unless ``autostart``): parameters declared and validated on set;
+  no model, no ``joint_states``, no ``actuator_commands`` subscription.
+* **configure**: load the mechanism (``mechanism``, ``design.*`` / ``rrr.*``), its limits and
+  the servo model at the start position. A start position that cannot be (home pose not
+  reachable, ``initial_position`` beyond a stop) fails the transition: the node stays
+  unconfigured, the reason is logged and on /diagnostics.
+* **activate**: start following commands and publishing ``joint_states`` (a lifecycle publisher)
+  from where the drives are: the set-point is the current position, a command sent while the
+  drive was not active is never replayed.
+* **deactivate**: stop dead and hold the position (brakes on), stop following (commands are
+  counted as ``rejected.inactive``) and publishing; the model is not stepped.
+* **cleanup** / **shutdown**: release the model and the topics (back to unconfigured / finalized).
+  Destroying the node (SIGINT, SIGTERM) runs the shutdown transition first.
+* An exception in a transition goes through ErrorProcessing (``on_error`` releases everything)
+  to unconfigured, with the reason on /diagnostics.
+
+Faults are conditions of the hardware, not transitions: an injected stall (``fault.stall``) or
+encoder drop-out (``fault.encoder_dropout``, 3 bools each) is reported as diagnostics ERROR in
+every state, the faulted axis is braked, and during a drop-out no ``joint_states`` are published
+(no value is better than a wrong one); an active drive stays active and carries on when the
+fault clears. With ``command_timeout``
+> 0 a command older than that is stale (WARN) and the drives stop where they are until the
+next one. (Why not ErrorProcessing: docs/ros_interface.md, "The managed drive".)
+
+With ``use_sim_time`` the model is stepped on each /clock message, in lock-step with simulated
+time, so a run is deterministic. One code path for both mechanisms
+(:class:`sst_kinematics.drive.axes.DriveAxes` of the node's
+:class:`~sst_kinematics.mechanism.Mechanism`): the 3-RRR's actuated joints have no strokes
+(``limits()`` spans a full turn), so they are continuous: a command (an angle in (-pi, pi])
+is reached the shortest way round, there are no ``out_of_stroke`` rejections, and
+``joint_states`` report the angle wrapped into (-pi, pi]. The start pose is the mechanism's
+``home()``.
 """
 
 from __future__ import annotations
@@ -22,7 +44,8 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from rclpy.node import Node
+from rclpy._rclpy_pybind11 import RCLError
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from sst_msgs_py.conversions import MessageError, joint_state, joint_state_floats
@@ -30,21 +53,17 @@ from sst_msgs_py.node_support import ERROR, OK, WARN, Diagnostics, ParameterSet,
 
 from sst_msgs_py import qos, topics
 
-from ..design import SSTDesign
-from ..forward_kinematics import home_pose
-from ..inverse_kinematics import inverse_kinematics
-from ..mechanism import continuous_joints
+from ..drive.axes import DriveAxes
 from ..drive.servo_model import ServoModel, ServoParams
+from ..mechanism import Mechanism, make_mechanism
 from .design_params import DesignParameters
 from .mechanism_params import MechanismParameters
-
-CONTINUOUS_STOP = 1.0e6
-"""|hard stop| in rad of the servo model on a continuous joint: far enough never to be reached."""
-_TWO_PI = 2.0 * np.pi
 
 _DEFAULT_SERVO = ServoParams()
 
 DRIVER_SPECS: tuple[ParamSpec, ...] = (
+    ParamSpec("autostart", False, "configure and activate at start-up, for running without a lifecycle manager"
+              " (pip installs have no ros2 lifecycle); false: come up unconfigured", read_only=True),
     ParamSpec("rate_hz", 500.0, "joint_states publish and model update rate in Hz", lo=0.0, hi=10000.0,
               lo_open=True),
     ParamSpec("command_timeout", 0.0, "watchdog in s: a command older than this is stale and the drives stop"
@@ -93,56 +112,203 @@ LATE_FRACTION = 0.5
 saturated by messages runs its timers late: docs/reliability.md); on simulated time the clock's step sets it."""
 
 
-class MotorDriverNode(Node):
-    """The simulated drives. ``kwargs`` go to ``rclpy.node.Node`` (parameter_overrides, cli_args, context, ...)."""
+SUCCESS, FAILURE, TRANSITION_ERROR = (TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FAILURE,
+                                      TransitionCallbackReturn.ERROR)
+
+
+class MotorDriverNode(LifecycleNode):
+    """The simulated drives, a lifecycle node. ``kwargs`` go to ``rclpy.node.Node`` (parameter_overrides, cli_args,
+    context, ...).
+
+    Attributes:
+        model: the :class:`ServoModel` while configured, else None.
+        axes: the :class:`DriveAxes` (stops, continuous joints) while configured, else None.
+        failure: why the last transition failed (or ended in ErrorProcessing), None after a successful one.
+    """
 
     def __init__(self, node_name: str = "motor_driver_node", **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
-        self.diagnostics = Diagnostics(self, "servo drives", self._diagnostic_state)
+        _refuse_unavailable_transitions(self)
         self.params = ParameterSet(self, DRIVER_SPECS, checks=[_check_servo], on_change=self._params_changed)
-        self.design_params = DesignParameters(self, on_change=self._design_changed)
-        self.mechanism = MechanismParameters(self)
+        self.design_params = DesignParameters(self, on_change=lambda _: self._limits_changed())
+        self.mechanism_params = MechanismParameters(self, on_change=lambda _: self._limits_changed())
         self._sim_time = bool(self.get_parameter("use_sim_time").value)
-        design = self.design_params.design
-        if self.mechanism.is_rrr:
-            rrr = self.mechanism.rrr
-            self._continuous = continuous_joints(rrr.limits())
-            lower = np.where(self._continuous, -CONTINUOUS_STOP, rrr.limits()[:, 0])
-            upper = np.where(self._continuous, CONTINUOUS_STOP, rrr.limits()[:, 1])
-            home = rrr.ik(rrr.home()).q
-        else:
-            self._continuous = np.zeros(3, dtype=bool)
-            lower, upper = design.strokes[:, 0], design.strokes[:, 1]
-            home = None
-        self._wrap = bool(self._continuous.any())
-        if self.params["start_at_home"]:
-            initial = home if home is not None else inverse_kinematics(
-                design, home_pose(design)).gamma
-        else:
-            initial = np.asarray(self.params["initial_position"], dtype=float)
-        self.model = ServoModel(servo_params_from(self.params.values), lower, upper,
-                                initial, seed=int(self.params["servo.seed"]))
+        self.model: ServoModel | None = None
+        self.axes: DriveAxes | None = None
+        self.failure: str | None = None
+        self._pub: Any = None
+        self._sub: Any = None
+        self._timer: Any = None
+        self._clock_sub: Any = None
+        self._wrap = False
+        self._following = False  # active: commands followed, model stepped, joint_states published
+        self._limits: tuple[tuple[float, float], ...] = ()
+        self._reset_run_state()
+        self._js_msg = joint_state(topics.JOINT_NAMES, [0.0] * 3, [0.0] * 3, [0.0] * 3)  # reused per publication
+        self.diagnostics = Diagnostics(self, "servo drives", self._diagnostic_state)
+        if self.params["autostart"]:
+            self.bring_up()
+
+    # ------------------------------------------------------------------ lifecycle
+    @property
+    def lifecycle_state(self) -> str:
+        """The current lifecycle state's label (``unconfigured``, ``inactive``, ``active``, ``finalized``, ...)."""
+        return self._state_machine.current_state[1]
+
+    def bring_up(self) -> bool:
+        """Configure and activate (what ``autostart``, the bringup and the launch file do); True if active.
+
+        A failed transition leaves the node where it stopped (unconfigured or inactive) with the reason in
+        :attr:`failure`, logged and on /diagnostics.
+        """
+        if self.lifecycle_state == "unconfigured" and self.trigger_configure() != SUCCESS:
+            return False
+        if self.lifecycle_state == "inactive" and self.trigger_activate() != SUCCESS:
+            return False
+        return self.lifecycle_state == "active"
+
+    def _fail(self, transition: str, reason: str) -> TransitionCallbackReturn:
+        self.failure = f"{transition} failed: {reason}"
+        self.get_logger().error(self.failure)
+        return FAILURE
+
+    def _guarded(self, transition: str, body: Any) -> TransitionCallbackReturn:
+        """Run a transition's body; an exception is logged with its reason and sent to ErrorProcessing."""
+        try:
+            result = body()
+        except Exception as exc:  # any bug in a transition must end in on_error, not in rclpy
+            self.failure = f"error in {transition}: {type(exc).__name__}: {exc}"
+            self.get_logger().error(self.failure)
+            return TRANSITION_ERROR
+        if result == SUCCESS:
+            self.failure = None
+        return result
+
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Load the mechanism, its limits and the servo model at the start position; create the topics."""
+        return self._guarded("configure", self._configure)
+
+    def _configure(self) -> TransitionCallbackReturn:
+        try:
+            servo = servo_params_from(self.params.values)
+            mechanism = self._mechanism()
+            axes = DriveAxes.of(mechanism)
+            start = axes.start_position(mechanism, bool(self.params["start_at_home"]),
+                                        self.params["initial_position"])
+        except ValueError as exc:
+            return self._fail("configure", str(exc))
+        self.model = ServoModel(servo, axes.lower, axes.upper, start, seed=int(self.params["servo.seed"]))
+        self._set_axes(axes)
         self._apply_faults()
+        self._reset_run_state()
+        self._pub = self.create_lifecycle_publisher(JointState, topics.JOINT_STATES.name,
+                                                    qos.profile(topics.JOINT_STATES))
+        self._sub = self.create_subscription(JointState, topics.ACTUATOR_COMMANDS.name, self._on_command,
+                                             qos.input_profile(topics.ACTUATOR_COMMANDS))
+        self.get_logger().debug(f"configured: {mechanism.name} at {np.round(start, 6).tolist()} rad")
+        return SUCCESS
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Follow commands from the current position and publish joint_states."""
+        return self._guarded("activate", self._activate)
+
+    def _activate(self) -> TransitionCallbackReturn:
+        result = super().on_activate(None)  # enables the lifecycle publisher
+        if result != SUCCESS:
+            return result
+        self.model.hold()  # the set-point is where the drives are: nothing queued is replayed
+        self._reset_run_state()
+        self._start_stepping()
+        self.get_logger().debug("active: following actuator_commands")
+        return SUCCESS
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Stop dead, hold the position, stop following and publishing."""
+        return self._guarded("deactivate", self._deactivate)
+
+    def _deactivate(self) -> TransitionCallbackReturn:
+        self._stop_stepping()
+        self.model.hold()
+        self.get_logger().info(f"inactive: holding {np.round(self.model.position, 6).tolist()} rad")
+        return super().on_deactivate(None)
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Release the model and the topics: back to unconfigured."""
+        return self._guarded("cleanup", self._release)
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Release everything (from any primary state): finalized."""
+        return self._guarded("shutdown", self._release)
+
+    def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """ErrorProcessing after an exception in a transition: release everything, go to unconfigured."""
+        try:
+            self._release()
+        except Exception as exc:  # a failing error handler finalizes the node
+            self.get_logger().error(f"on_error could not release the drive: {exc}")
+            return FAILURE
+        return SUCCESS
+
+    def _release(self) -> TransitionCallbackReturn:
+        self._stop_stepping()
+        if self._pub is not None:
+            self.destroy_lifecycle_publisher(self._pub)
+        if self._sub is not None:
+            self.destroy_subscription(self._sub)
+        self._pub = self._sub = None
+        self.model = self.axes = None
+        self._limits = ()
+        return SUCCESS
+
+    def _start_stepping(self) -> None:
+        self._following = True
+        if self._sim_time:
+            self._clock_sub = self.create_subscription(Clock, topics.CLOCK.name, self._on_clock,
+                                                       qos.profile(topics.CLOCK))
+        else:
+            self._timer = self.create_timer(1.0 / self.params["rate_hz"], self._tick)
+
+    def _stop_stepping(self) -> None:
+        self._following = False
+        if self._timer is not None:
+            self.destroy_timer(self._timer)
+        if self._clock_sub is not None:
+            self.destroy_subscription(self._clock_sub)
+        self._timer = self._clock_sub = None
+
+    def _reset_run_state(self) -> None:
+        """Forget the timing of a previous activation: the first tick resynchronises (no integration across a gap)."""
         self._last_command_time: Any = None
         self._stale = False
         self._last_step: Any = None
         self._next_publish: int | None = None  # node-clock ns of the next joint_states on the rate_hz grid
         self._ticks = 0  # model updates since the last diagnostics: the achieved update rate
         self._rate_window: tuple[int, int] | None = None  # (node-clock ns, ticks) at the last diagnostics
-        self._limits = self._float_limits()  # for the per-command check
-        self._js_msg = joint_state(topics.JOINT_NAMES, [0.0] * 3, [0.0] * 3, [0.0] * 3)  # reused per publication
 
-        self._pub = self.create_publisher(JointState, topics.JOINT_STATES.name, qos.profile(topics.JOINT_STATES))
-        self.create_subscription(JointState, topics.ACTUATOR_COMMANDS.name, self._on_command,
-                                 qos.input_profile(topics.ACTUATOR_COMMANDS))
-        self._timer = None
-        if self._sim_time:
-            self.create_subscription(Clock, topics.CLOCK.name, self._on_clock, qos.profile(topics.CLOCK))
-        else:
-            self._timer = self.create_timer(1.0 / self.params["rate_hz"], self._tick)
+    def destroy_node(self) -> None:
+        """Run the shutdown transition (release the drive, publish it on transition_event), then destroy."""
+        if self.lifecycle_state in ("unconfigured", "inactive", "active"):
+            try:
+                self.trigger_shutdown()
+            except RCLError:  # the context is already shut down: nothing left to tell
+                self._release()
+        super().destroy_node()
 
     # ------------------------------------------------------------------ parameters
+    def _mechanism(self) -> Mechanism:
+        rrr = self.mechanism_params.rrr
+        return make_mechanism(self.mechanism_params.name, sst_design=self.design_params.design,
+                              rrr_design=rrr.design, mode=rrr.mode)
+
+    def _set_axes(self, axes: DriveAxes) -> None:
+        self.axes = axes
+        self._wrap = axes.wraps
+        self.model.lower, self.model.upper = axes.lower, axes.upper
+        self._limits = tuple(zip(axes.lower.tolist(), axes.upper.tolist()))  # for the per-command check
+
     def _params_changed(self, names: set[str]) -> None:
+        if self.model is None:
+            return  # read at configure
         if any(n.startswith("servo.") and n != "servo.seed" for n in names):
             self.model.params = servo_params_from(self.params.values)
         if names & {"fault.stall", "fault.encoder_dropout"}:
@@ -151,25 +317,32 @@ class MotorDriverNode(Node):
             self.destroy_timer(self._timer)
             self._timer = self.create_timer(1.0 / self.params["rate_hz"], self._tick)
 
-    def _design_changed(self, design: SSTDesign) -> None:
-        if self.mechanism.is_rrr:
-            return
-        self.model.lower = design.strokes[:, 0].copy()
-        self.model.upper = design.strokes[:, 1].copy()
-        self._limits = self._float_limits()
+    def _limits_changed(self) -> None:
+        """A design change while configured: the stops follow (the set-point and position stay)."""
+        if self.model is not None:
+            self._set_axes(DriveAxes.of(self._mechanism()))
 
     def _apply_faults(self) -> None:
         self.model.set_faults(stalled=self.params["fault.stall"], dropout=self.params["fault.encoder_dropout"])
 
+    def _faults(self) -> list[str]:
+        """The faults present (from the parameters, so also while not configured)."""
+        names = topics.JOINT_NAMES
+        return ([f"stall {names[i]}" for i, x in enumerate(self.params["fault.stall"]) if x]
+                + [f"encoder drop-out {names[i]}" for i, x in enumerate(self.params["fault.encoder_dropout"]) if x])
+
     # ------------------------------------------------------------------ commands
     def _on_command(self, msg: JointState) -> None:
+        if not self._following:
+            self.diagnostics.reject("inactive", f"the drive is {self.lifecycle_state}: command ignored (activate it)")
+            return
         try:
             position, _, _ = joint_state_floats(msg, topics.JOINT_NAMES)
         except MessageError as exc:
             self.diagnostics.reject(exc.reason, str(exc))
             return
         if self._wrap:
-            position = tuple(self._unwrap_command(np.array(position)).tolist())
+            position = tuple(self.axes.unwrap(position, self.model.command).tolist())
         outside = [i for i, (x, (lo, hi)) in enumerate(zip(position, self._limits)) if x < lo - 1e-9 or x > hi + 1e-9]
         if outside:
             axes = ", ".join(f"{topics.JOINT_NAMES[i]} = {position[i]:.6g} rad" for i in outside)
@@ -179,22 +352,6 @@ class MotorDriverNode(Node):
         self._last_command_time = self.get_clock().now()
         self._stale = False
         self.diagnostics.counters["commands_accepted"] += 1
-
-    def _float_limits(self) -> tuple[tuple[float, float], ...]:
-        """(lo, hi) in rad per axis that commands must respect: the model's stops, i.e. the strokes (SST, kept
-        equal to the design's in :meth:`_design_changed`) or the far stops (3-RRR)."""
-        return tuple(zip(self.model.lower.tolist(), self.model.upper.tolist()))
-
-    def _unwrap_command(self, position: np.ndarray) -> np.ndarray:
-        """Continuous joints: the representative of each commanded angle nearest the current set-point."""
-        cmd = self.model.command
-        near = cmd + np.remainder(position - cmd + np.pi, _TWO_PI) - np.pi
-        return np.where(self._continuous, near, position)
-
-    def _wrapped(self, q: np.ndarray) -> np.ndarray:
-        """Angles of continuous joints wrapped into (-pi, pi] (others unchanged)."""
-        w = np.pi - np.remainder(np.pi - q, _TWO_PI)
-        return np.where(self._continuous, w, q)
 
     # ------------------------------------------------------------------ stepping
     def _on_clock(self, msg: Clock) -> None:
@@ -228,7 +385,7 @@ class MotorDriverNode(Node):
             return
         m = self.model
         if self._wrap:
-            position = self._wrapped(np.array(position)).tolist()
+            position = self.axes.wrap(position).tolist()
         js = self._js_msg  # fields set here; publish() serialises synchronously
         js.position = position
         js.velocity, js.effort = m.velocity_effort()
@@ -248,16 +405,26 @@ class MotorDriverNode(Node):
 
     # ------------------------------------------------------------------ diagnostics
     def _diagnostic_state(self) -> tuple[bytes, str, dict[str, object]]:
+        state = self.lifecycle_state
+        faults = self._faults()
+        values: dict[str, object] = {"lifecycle_state": state, "faults": ", ".join(faults) or "none",
+                                     "sim_time": self._sim_time}
+        if self.failure is not None:
+            values["last_failure"] = self.failure
         m = self.model
-        faults = [f"stall {topics.JOINT_NAMES[i]}" for i in np.flatnonzero(m.stalled)]
-        faults += [f"encoder drop-out {topics.JOINT_NAMES[i]}" for i in np.flatnonzero(m.dropout)]
-        position, command = (self._wrapped(m.position), self._wrapped(m.command)) if self._wrap else (
+        if m is None:  # unconfigured or finalized: nothing is driven
+            if self.failure is not None:
+                return ERROR, f"{state}: {self.failure}", values
+            return WARN, f"{state}: not driving (configure and activate it)", values
+        position, command = (self.axes.wrap(m.position), self.axes.wrap(m.command)) if self._wrap else (
             m.position, m.command)
-        values: dict[str, object] = {
-            "position": position, "velocity": m.velocity, "effort": m.effort, "command": command,
-            "following_error": m.following_error, "at_hard_stop": m.at_stop.astype(int),
-            "faults": ", ".join(faults) or "none", "sim_time": self._sim_time,
-        }
+        values.update({"position": position, "velocity": m.velocity, "effort": m.effort, "command": command,
+                       "following_error": m.following_error, "at_hard_stop": m.at_stop.astype(int)})
+        if not self._following:
+            if faults:
+                return ERROR, f"{state}: fault: " + ", ".join(faults), values
+            why = f" ({self.failure})" if self.failure is not None else ""
+            return WARN, f"{state}: holding position, not following commands{why}", values
         if self._last_command_time is not None:
             values["command_age_s"] = (self.get_clock().now() - self._last_command_time).nanoseconds * 1e-9
         rate = self._achieved_rate()
@@ -272,7 +439,7 @@ class MotorDriverNode(Node):
             return WARN, (f"running late: {rate:.0f} Hz of rate_hz {wanted:g} Hz (the executor is saturated;"
                           " joint_states come at that rate)"), values
         if self._last_command_time is None:
-            return OK, "holding start position (no command yet)", values
+            return OK, "holding position (no command since activation)", values
         return OK, "following", values
 
     def _achieved_rate(self) -> float | None:
@@ -287,6 +454,30 @@ class MotorDriverNode(Node):
             return None
         self._rate_window = (now, ticks)
         return (ticks - last[1]) / span
+
+
+def _refuse_unavailable_transitions(node: LifecycleNode) -> None:
+    """Make ``change_state`` answer ``success: false`` for a transition id the current state does not have.
+
+    rclpy 7.1.6 lets the state machine's RCLError ("Transition is not registered") escape the service
+    callback, which kills the executor and the node (ros2/rclpy#1209, fixed upstream by ros2/rclpy#1319, not
+    in these wheels); rclcpp, and rclpy for a request by label, answer false. The check uses the state
+    machine's own list of available transitions; everything else stays rclpy's.
+    """
+    service = node._service_change_state
+    original = service.callback
+
+    def change_state(request: Any, response: Any) -> Any:
+        if not request.transition.label:
+            available = {t[0] for t in node._state_machine.available_transitions}
+            if request.transition.id not in available:
+                node.get_logger().warning(f"change_state: no transition {request.transition.id} from state"
+                                          f" {node._state_machine.current_state[1]}; refused")
+                response.success = False
+                return response
+        return original(request, response)
+
+    service.callback = change_state
 
 
 def main(args: list[str] | None = None) -> int:
