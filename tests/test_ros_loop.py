@@ -9,11 +9,11 @@ from geometry_msgs.msg import Quaternion, QuaternionStamped, Vector3Stamped
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
+from sst_kinematics.drive.servo_model import ServoModel, ServoParams
 from sst_kinematics.nodes.fk_node import FKNode
 from sst_kinematics.nodes.ik_node import IKNode
 from sst_kinematics.nodes.motor_driver_node import MotorDriverNode
 from sst_kinematics.nodes.viz_node import VizNode
-from sst_kinematics.drive.servo_model import ServoModel, ServoParams
 from sst_msgs_py.conversions import joint_state
 from sst_msgs_py.ros_testing import RosHarness, latest_status, q_of, quat_angle, unique_name
 from visualization_msgs.msg import MarkerArray

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 from geometry_msgs.msg import Quaternion, QuaternionStamped
 from sensor_msgs.msg import JointState
-from sst_bringup.bringup import Bringup, params_file_mechanism
+from sst_bringup.bringup import Bringup, BringupError, params_file_mechanism
+from sst_bringup.bringup import main as bringup_main
 from sst_kinematics.rrr_design import RRRDesign
 from sst_kinematics.rrr_kinematics import inverse_kinematics
 from sst_msgs_py.ros_testing import quat_angle
@@ -34,6 +35,14 @@ def test_agile_eye_file_selects_rrr_and_leaves_the_sst_only_nodes_out():
     b2 = Bringup(ISOTROPIC, record=False, compensate=True, mechanism="rrr")
     assert set(b2.node_names) == KINEMATICS
     assert Bringup(ISOTROPIC, record=False).mechanism == "sst"
+    assert Bringup(AGILE_EYE, record=False, mechanism="rrr").mechanism == "rrr"
+
+
+def test_a_mechanism_the_params_file_contradicts_is_refused_in_process_and_on_the_command_line(capsys):
+    with pytest.raises(BringupError, match=r"mechanism sst was asked for.*sets mechanism: rrr"):
+        Bringup(AGILE_EYE, record=False, mechanism="sst")
+    assert bringup_main(["--params-file", str(AGILE_EYE), "--mechanism", "sst", "--no-record"]) == 2
+    assert "sets mechanism: rrr" in capsys.readouterr().err
 
 
 def test_bringup_closes_the_loop_on_the_agile_eye_in_simulated_time():

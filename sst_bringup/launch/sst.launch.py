@@ -1,74 +1,89 @@
 """Launch the whole SST suite under a full ROS 2 Jazzy install.
 
     ros2 launch sst_bringup sst.launch.py
-    ros2 launch sst_bringup sst.launch.py namespace:=wrist mechanism:=rrr record:=false
+    ros2 launch sst_bringup sst.launch.py params_file:=/path/to/config/agile_eye.yaml   # the 3-RRR (the file says so)
+    ros2 launch sst_bringup sst.launch.py namespace:=wrist record:=false autostart:=false
     ros2 launch sst_bringup sst.launch.py compensate:=true params_file:=/path/to/params.yaml
 
 Arguments:
     namespace     ROS namespace for every node (default: none)
-    mechanism     sst (default) or rrr (e.g. with params_file:=.../config/agile_eye.yaml); passed to
-                  every node; the stiffness and compensator nodes are SST-only and left out for rrr
     params_file   parameters for all nodes (default: share/sst_bringup/config/isotropic.yaml)
-    compensate    true: run compensator_node and feed ik_node the compensated target
+    mechanism     sst or rrr; default: the params file's ``mechanism``, else sst. One the params file
+                  contradicts is an error. Passed to every node; stiffness_node and compensator_node
+                  are SST-only and left out for rrr
+    compensate    true: run compensator_node and feed ik_node the compensated target; default: the params
+                  file's ``sst_bringup: compensate_deflection`` (SST only)
     record        true (default): record every topic of the suite with sst_record
     bag_dir       where sst_record writes (default: runs/<UTC timestamp>)
+    autostart     true (default): configure and activate motor_driver_node (a lifecycle node) once it is
+                  up; false: leave it unconfigured for ``ros2 lifecycle set``
 
-Plain launch_ros usage only; the pip environment has no launch, so this file is
-checked statically by tests/test_launch_static.py.
+Which nodes start and what each receives is decided by :func:`sst_bringup.suite.launch_plan` (the same
+rules as the in-process ``sst_bringup``), read here at launch time because it depends on the params
+file's contents. The pip environment has no launch, so tests/test_launch_static.py checks this file
+statically and the plan by calling it.
 """
 
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument
-from launch.conditions import IfCondition, UnlessCondition
-from launch.substitutions import LaunchConfiguration, PathJoinSubstitution, PythonExpression
-from launch_ros.actions import Node
+from launch.actions import DeclareLaunchArgument, EmitEvent, OpaqueFunction, RegisterEventHandler
+from launch.events import matches_action
+from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
+from launch_ros.actions import LifecycleNode, Node
+from launch_ros.event_handlers import OnStateTransition
+from launch_ros.events.lifecycle import ChangeState
 from launch_ros.substitutions import FindPackageShare
+from lifecycle_msgs.msg import Transition
+from sst_bringup.suite import launch_plan
+
+
+def _transition(node: LifecycleNode, transition_id: int) -> EmitEvent:
+    return EmitEvent(event=ChangeState(lifecycle_node_matcher=matches_action(node), transition_id=transition_id))
+
+
+def _nodes(context):
+    namespace = LaunchConfiguration("namespace").perform(context)
+    plan = launch_plan(LaunchConfiguration("params_file").perform(context),
+                       mechanism=LaunchConfiguration("mechanism").perform(context),
+                       compensate=LaunchConfiguration("compensate").perform(context),
+                       record=LaunchConfiguration("record").perform(context),
+                       bag_dir=LaunchConfiguration("bag_dir").perform(context),
+                       autostart=LaunchConfiguration("autostart").perform(context))
+    actions = []
+    for entry in plan:
+        args = {"package": entry.package, "executable": entry.executable, "name": entry.name,
+                "namespace": namespace, "parameters": list(entry.parameters),
+                "remappings": list(entry.remappings), "output": "screen", "emulate_tty": True}
+        if not entry.lifecycle:
+            actions.append(Node(**args))
+            continue
+        node = LifecycleNode(**args)
+        actions.append(node)
+        if entry.autostart:
+            # configure once it is up; activate when that configure reached inactive (only that first time:
+            # a later deactivate or configure by the user is left alone)
+            actions.append(RegisterEventHandler(OnStateTransition(
+                target_lifecycle_node=node, start_state="configuring", goal_state="inactive",
+                entities=[_transition(node, Transition.TRANSITION_ACTIVATE)], handle_once=True)))
+            actions.append(_transition(node, Transition.TRANSITION_CONFIGURE))
+    return actions
 
 
 def generate_launch_description() -> LaunchDescription:
-    namespace = LaunchConfiguration("namespace")
-    mechanism = LaunchConfiguration("mechanism")
-    params_file = LaunchConfiguration("params_file")
-    compensate = LaunchConfiguration("compensate")
-    record = LaunchConfiguration("record")
-    bag_dir = LaunchConfiguration("bag_dir")
-    is_sst = PythonExpression(["'", mechanism, "' == 'sst'"])
-    compensating = PythonExpression(["'", compensate, "'.lower() == 'true' and '", mechanism, "' == 'sst'"])
-
-    common = {"namespace": namespace, "output": "screen", "emulate_tty": True}
-    mech = {"mechanism": mechanism}
-
     return LaunchDescription([
         DeclareLaunchArgument("namespace", default_value="", description="namespace of every node"),
-        DeclareLaunchArgument("mechanism", default_value="sst", choices=["sst", "rrr"],
-                              description="which manipulator the kinematics nodes model"),
+        DeclareLaunchArgument("mechanism", default_value="",
+                              description="sst or rrr (default: the params file's mechanism, else sst; one the"
+                                          " params file contradicts is an error)"),
         DeclareLaunchArgument(
             "params_file",
             default_value=PathJoinSubstitution([FindPackageShare("sst_bringup"), "config", "isotropic.yaml"]),
             description="parameters file for all nodes"),
-        DeclareLaunchArgument("compensate", default_value="false",
-                              description="pre-correct targets for the predicted deflection"),
+        DeclareLaunchArgument("compensate", default_value="",
+                              description="true: pre-correct targets for the predicted deflection (default: the"
+                                          " params file's compensate_deflection)"),
         DeclareLaunchArgument("record", default_value="true", description="record the run as an MCAP bag"),
         DeclareLaunchArgument("bag_dir", default_value="", description="bag directory (default runs/<UTC time>)"),
-
-        # ik_node reads the raw target, or the compensated one when compensating.
-        Node(package="sst_kinematics", executable="ik_node", name="ik_node",
-             parameters=[params_file, mech], condition=UnlessCondition(compensating), **common),
-        Node(package="sst_kinematics", executable="ik_node", name="ik_node",
-             parameters=[params_file, mech], remappings=[("target_orientation", "compensated_target"),
-                         # stamped targets go through the compensator too, never around it
-                         ("target_orientation_stamped", "compensated_target_stamped")],
-             condition=IfCondition(compensating), **common),
-        Node(package="sst_kinematics", executable="motor_driver_node", name="motor_driver_node",
-             parameters=[params_file, mech], **common),
-        Node(package="sst_kinematics", executable="fk_node", name="fk_node",
-             parameters=[params_file, mech], **common),
-        Node(package="sst_kinematics", executable="viz_node", name="viz_node",
-             parameters=[params_file, mech], **common),
-        Node(package="sst_stiffness", executable="stiffness_node", name="stiffness_node",
-             parameters=[params_file, mech], condition=IfCondition(is_sst), **common),
-        Node(package="sst_stiffness", executable="compensator_node", name="compensator_node",
-             parameters=[params_file, mech], condition=IfCondition(compensating), **common),
-        Node(package="sst_msgs_py", executable="sst_record", name="sst_record",
-             parameters=[params_file, {"bag_dir": bag_dir}], condition=IfCondition(record), **common),
+        DeclareLaunchArgument("autostart", default_value="true",
+                              description="configure and activate motor_driver_node (false: leave it unconfigured)"),
+        OpaqueFunction(function=_nodes),
     ])

@@ -44,7 +44,6 @@ import sys
 import threading
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -58,33 +57,21 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
 from .sim_clock import SimClock
+from .suite import (
+    BY_NAME,
+    COMPENSATED_REMAPS,
+    MECHANISMS,
+    NODE_NAMES,
+    NODE_TABLE,
+    NodeEntry,
+    SuiteError,
+    resolve_compensate,
+    resolve_mechanism,
+    select_nodes,
+)
+from .suite import params_file_mechanism as params_file_mechanism  # (re-exported)
 
 DISCOVERY_ENV = "ROS_AUTOMATIC_DISCOVERY_RANGE"
-
-
-@dataclass(frozen=True)
-class NodeEntry:
-    """One node of the suite: its name (= executable), module and class."""
-
-    name: str
-    module: str
-    cls: str
-    sst_only: bool = False
-
-
-NODE_TABLE: tuple[NodeEntry, ...] = (
-    NodeEntry("ik_node", "sst_kinematics.nodes.ik_node", "IKNode"),
-    NodeEntry("motor_driver_node", "sst_kinematics.nodes.motor_driver_node", "MotorDriverNode"),
-    NodeEntry("fk_node", "sst_kinematics.nodes.fk_node", "FKNode"),
-    NodeEntry("viz_node", "sst_kinematics.nodes.viz_node", "VizNode"),
-    NodeEntry("stiffness_node", "sst_stiffness.nodes.stiffness_node", "StiffnessNode", sst_only=True),
-    NodeEntry("compensator_node", "sst_stiffness.nodes.compensator_node", "CompensatorNode", sst_only=True),
-    NodeEntry("sst_record", "sst_msgs_py.recorder_node", "RecorderNode"),
-)
-NODE_NAMES = tuple(e.name for e in NODE_TABLE)
-MECHANISM_NODES = ("ik_node", "motor_driver_node", "fk_node", "viz_node")
-"""Nodes that model either mechanism (``mechanism`` parameter; the SST-only nodes declare it to refuse ``rrr``)."""
-MECHANISMS = ("sst", "rrr")
 
 
 def default_params_file() -> Path:
@@ -100,44 +87,6 @@ def default_params_file() -> Path:
     except ImportError:
         pass
     return Path(__file__).resolve().parents[1] / "config" / "isotropic.yaml"
-
-
-def bringup_settings(params_file: str | Path) -> dict[str, Any]:
-    """The ``sst_bringup`` section of a params file (``compensate_deflection``, ...); {} if absent.
-
-    Raises:
-        BringupError: the file is not valid YAML.
-    """
-    import yaml
-
-    try:
-        data = yaml.safe_load(Path(params_file).read_text()) or {}
-    except (OSError, yaml.YAMLError) as exc:
-        raise BringupError(f"cannot read params file {params_file}: {exc}") from exc
-    if not isinstance(data, dict):
-        raise BringupError(f"params file {params_file} is not a mapping of node names")
-    for key in ("sst_bringup", "/sst_bringup", "/**/sst_bringup"):
-        section = data.get(key)
-        if isinstance(section, dict) and isinstance(section.get("ros__parameters"), dict):
-            return dict(section["ros__parameters"])
-    return {}
-
-
-def params_file_mechanism(params_file: str | Path) -> str | None:
-    """The ``mechanism`` a params file sets (``sst_bringup`` section, else ``/**``), or None.
-
-    Raises:
-        BringupError: the file is not valid YAML.
-    """
-    import yaml
-
-    value = bringup_settings(params_file).get("mechanism")
-    if value is None:
-        data = yaml.safe_load(Path(params_file).read_text()) or {}
-        section = data.get("/**") if isinstance(data, dict) else None
-        if isinstance(section, dict) and isinstance(section.get("ros__parameters"), dict):
-            value = section["ros__parameters"].get("mechanism")
-    return None if value is None else str(value)
 
 
 def keep_discovery_local(environ: dict[str, str] | Any = os.environ) -> str:
@@ -163,9 +112,10 @@ class Bringup:
         overrides: per-node parameter overrides {node name: {parameter: value}}, applied
             over the params file.
         namespace: ROS namespace of every node.
-        mechanism: ``sst`` or ``rrr`` (None = the params file's ``mechanism``, else ``sst``); passed
-            to every node that declares it; stiffness_node and compensator_node (SST-only) are left
-            out for ``rrr`` and ``compensate`` is ignored.
+        mechanism: ``sst`` or ``rrr`` (None = the params file's ``mechanism``, else ``sst``; one that
+            contradicts the file's is a BringupError); passed to every node that declares it;
+            stiffness_node and compensator_node (SST-only) are left out for ``rrr`` and ``compensate``
+            is ignored (:mod:`sst_bringup.suite`).
         sim_step, real_time_factor, barrier_timeout: see :class:`SimClock`.
         start_paused: with ``sim_time``, hold the clock until :meth:`resume` (wait for
             discovery first, e.g. with :meth:`wait_matched`, for a reproducible run).
@@ -186,13 +136,11 @@ class Bringup:
         self.params_file = Path(params_file) if params_file is not None else default_params_file()
         if not self.params_file.is_file():
             raise BringupError(f"params file {self.params_file} does not exist")
-        if mechanism is None:
-            mechanism = params_file_mechanism(self.params_file) or "sst"
-        if mechanism not in MECHANISMS:
-            raise BringupError(f"mechanism must be sst or rrr, got {mechanism!r}")
-        if compensate is None:
-            compensate = bool(bringup_settings(self.params_file).get("compensate_deflection", False))
-        self.compensate = bool(compensate) and mechanism == "sst"
+        try:
+            mechanism = resolve_mechanism(self.params_file, mechanism)
+            self.compensate = resolve_compensate(self.params_file, compensate, mechanism)
+        except SuiteError as exc:
+            raise BringupError(str(exc)) from exc
         self.sim_time = bool(sim_time)
         self.record = bool(record)
         self.bag_dir = Path(bag_dir) if bag_dir is not None else None
@@ -221,26 +169,20 @@ class Bringup:
 
     # ------------------------------------------------------------------ set-up
     def _select(self, nodes: Iterable[str] | None, without: Iterable[str]) -> list[str]:
-        wanted = list(nodes) if nodes is not None else [
-            n for n in NODE_NAMES
-            if (n != "compensator_node" or self.compensate) and (n != "sst_record" or self.record)]
-        for name in wanted:
-            if name not in NODE_NAMES:
-                raise BringupError(f"unknown node {name!r}; the suite has {', '.join(NODE_NAMES)}")
-        table = {e.name: e for e in NODE_TABLE}
-        drop = set(without)
-        return [n for n in NODE_NAMES if n in wanted and n not in drop
-                and not (table[n].sst_only and self.mechanism != "sst")]
+        try:
+            return select_nodes(self.mechanism, self.compensate, self.record, nodes, without)
+        except SuiteError as exc:
+            raise BringupError(str(exc)) from exc
 
     def _node_kwargs(self, name: str) -> dict[str, Any]:
         cli = ["--ros-args", "--params-file", str(self.params_file)]
         if name == "ik_node" and self.compensate:
-            cli += ["-r", "target_orientation:=compensated_target",
-                    "-r", "target_orientation_stamped:=compensated_target_stamped"]
+            for old, new in COMPENSATED_REMAPS:
+                cli += ["-r", f"{old}:={new}"]
         params = dict(self.overrides.get(name, {}))
         if self.sim_time:
             params.setdefault("use_sim_time", True)
-        if name in MECHANISM_NODES or {e.name: e for e in NODE_TABLE}[name].sst_only:
+        if BY_NAME[name].takes_mechanism:
             params.setdefault("mechanism", self.mechanism)
         if name == "sst_record" and self.bag_dir is not None:
             params.setdefault("bag_dir", str(self.bag_dir))

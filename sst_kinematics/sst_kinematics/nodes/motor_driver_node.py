@@ -413,6 +413,8 @@ class MotorDriverNode(LifecycleNode):
             values["last_failure"] = self.failure
         m = self.model
         if m is None:  # unconfigured or finalized: nothing is driven
+            if state == "finalized":
+                return WARN, "finalized: shut down (start the node again to drive)", values
             if self.failure is not None:
                 return ERROR, f"{state}: {self.failure}", values
             return WARN, f"{state}: not driving (configure and activate it)", values

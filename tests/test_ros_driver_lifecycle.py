@@ -1,0 +1,263 @@
+"""The managed drive over real DDS: motor_driver_node's lifecycle driven through its standard services.
+
+The drive runs as its own process (its console script, no ``autostart``); the test is a plain rclpy
+client that calls ``<node>/get_state``, ``<node>/get_available_transitions`` and ``<node>/change_state``
+the way ``ros2 lifecycle get`` / ``ros2 lifecycle set`` do (set: look the label up among the available
+transitions, then send that transition), and watches ``joint_states``, ``<node>/transition_event`` and
+/diagnostics. Expected positions come from the test's own IK and the encoder resolution of the params file.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+from pathlib import Path
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from lifecycle_msgs.msg import State, Transition, TransitionEvent
+from lifecycle_msgs.srv import ChangeState, GetAvailableStates, GetAvailableTransitions, GetState
+from rcl_interfaces.srv import SetParameters
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+from sst_msgs_py.conversions import joint_state
+from sst_msgs_py.ros_testing import RosHarness, latest_status, start_node, status_values, stop_process
+
+from sst_kinematics import SSTDesign, inverse_kinematics, rotation_zyz
+from sst_msgs_py import qos, topics
+
+pytestmark = pytest.mark.ros
+
+ROOT = Path(__file__).resolve().parents[1]
+PARAMS = ROOT / "sst_bringup" / "config" / "isotropic.yaml"
+DESIGN = SSTDesign.isotropic()
+HOME = inverse_kinematics(DESIGN, rotation_zyz(*DESIGN.home_orientation_zyz)).gamma
+RESOLUTION = 2.0 * np.pi / 2**20  # isotropic.yaml: servo.encoder_resolution (20-bit)
+NAMES = list(topics.JOINT_NAMES)
+
+
+class Drive:
+    """The driver process and a lifecycle client for it."""
+
+    def __init__(self, h: RosHarness, ns: str, *extra: str) -> None:
+        self.h, self.ns = h, ns
+        self.node = f"/{ns}/motor_driver_node"
+        self.proc = start_node("motor_driver_node", ns, PARAMS, *extra)
+        p = h.probe
+        self.get_state_client = p.create_client(GetState, f"{self.node}/get_state")
+        self.transitions_client = p.create_client(GetAvailableTransitions, f"{self.node}/get_available_transitions")
+        self.states_client = p.create_client(GetAvailableStates, f"{self.node}/get_available_states")
+        self.change_client = p.create_client(ChangeState, f"{self.node}/change_state")
+        self.params_client = p.create_client(SetParameters, f"{self.node}/set_parameters")
+        self.js = h.collect(JointState, f"/{ns}/joint_states")
+        self.events = h.collect(TransitionEvent, f"{self.node}/transition_event", qos.RELIABLE)
+        self.diags = h.collect(DiagnosticArray, "/diagnostics")
+        self.command = h.publisher(JointState, f"/{ns}/actuator_commands")
+        for client in (self.get_state_client, self.transitions_client, self.change_client, self.params_client):
+            assert h.spin_until(client.service_is_ready, 20.0) or self._died(), f"{client.srv_name} never came up"
+
+    def _died(self) -> bool:
+        assert self.proc.poll() is None, self.proc.communicate()
+        return False
+
+    def call(self, client, request, timeout: float = 10.0):
+        future = client.call_async(request)
+        assert self.h.spin_until(future.done, timeout) or self._died(), f"no answer from {client.srv_name}"
+        return future.result()
+
+    def state(self) -> tuple[int, str]:
+        """``ros2 lifecycle get``."""
+        s = self.call(self.get_state_client, GetState.Request()).current_state
+        return s.id, s.label
+
+    def available(self) -> list[str]:
+        return [t.transition.label for t in
+                self.call(self.transitions_client, GetAvailableTransitions.Request()).available_transitions]
+
+    def set(self, label: str) -> bool:
+        """``ros2 lifecycle set <node> <label>``: the transition as listed by get_available_transitions."""
+        found = [t.transition for t in
+                 self.call(self.transitions_client, GetAvailableTransitions.Request()).available_transitions
+                 if t.transition.label == label]
+        assert found, f"{label} not available in {self.state()}: {self.available()}"
+        return self.call(self.change_client, ChangeState.Request(transition=found[0])).success
+
+    def change(self, transition_id: int = 0, label: str = "") -> bool:
+        """A raw change_state request (what any client may send, available or not)."""
+        return self.call(self.change_client, ChangeState.Request(transition=Transition(id=transition_id,
+                                                                                        label=label))).success
+
+    def set_params(self, **values) -> None:
+        req = SetParameters.Request(parameters=[Parameter(k.replace("__", "."), value=v).to_parameter_msg()
+                                                for k, v in values.items()])
+        results = self.call(self.params_client, req).results
+        assert all(r.successful for r in results), [r.reason for r in results]
+
+    def status(self) -> DiagnosticStatus | None:
+        return latest_status(self.diags, "motor_driver_node")
+
+    def wait_status(self, predicate, timeout: float = 5.0) -> DiagnosticStatus:
+        """Wait for a /diagnostics status of the drive published after now that satisfies ``predicate``."""
+        n = len(self.diags)
+
+        def fresh():
+            found = [s for a in self.diags[n:] for s in a.status if s.name.startswith("motor_driver_node:")]
+            return found[-1] if found and predicate(found[-1]) else None
+        assert self.h.spin_until(lambda: fresh() is not None, timeout) or self._died(), \
+            f"no matching diagnostics; last: {self.status()}"
+        return fresh()
+
+    def position(self) -> np.ndarray:
+        return np.array(self.js[-1].position)
+
+    def settled_on(self, gamma: np.ndarray, tol: float = 2 * RESOLUTION) -> bool:
+        return bool(self.js) and float(np.max(np.abs(self.position() - gamma))) < tol
+
+    def stop(self, sig: int = signal.SIGINT) -> tuple[float, str]:
+        return stop_process(self.proc, sig)
+
+
+@pytest.fixture
+def h():
+    with RosHarness() as harness:
+        yield harness
+
+
+def test_every_transition_over_the_lifecycle_services(h):
+    ns = f"lc_{os.getpid()}"
+    d = Drive(h, ns)
+    try:
+        # the standard interface, as ros2 lifecycle finds it
+        services = dict(h.probe.get_service_names_and_types())
+        for name, srv in (("get_state", "GetState"), ("change_state", "ChangeState"),
+                          ("get_available_states", "GetAvailableStates"),
+                          ("get_available_transitions", "GetAvailableTransitions")):
+            assert services.get(f"{d.node}/{name}") == [f"lifecycle_msgs/srv/{srv}"], name
+        assert h.spin_until(lambda: dict(h.probe.get_topic_names_and_types()).get(f"{d.node}/transition_event")
+                            == ["lifecycle_msgs/msg/TransitionEvent"], 5.0)
+        states = {s.label for s in d.call(d.states_client, GetAvailableStates.Request()).available_states}
+        assert {"unconfigured", "inactive", "active", "finalized", "configuring", "errorprocessing"} <= states
+
+        # unconfigured at start: no model, no joint_states publisher, no command subscriber
+        assert d.state() == (State.PRIMARY_STATE_UNCONFIGURED, "unconfigured")
+        assert sorted(d.available()) == ["configure", "shutdown"]
+        assert h.probe.count_publishers(f"/{ns}/joint_states") == 0
+        assert d.command.get_subscription_count() == 0
+        status = d.wait_status(lambda s: True)
+        assert status_values(status)["lifecycle_state"] == "unconfigured" and "unconfigured" in status.message
+
+        # invalid transitions are refused and the node lives on (by label and by a raw id)
+        assert d.change(label="activate") is False
+        assert d.change(Transition.TRANSITION_ACTIVATE) is False
+        assert d.change(Transition.TRANSITION_DEACTIVATE) is False
+        assert d.change(Transition.TRANSITION_ACTIVE_SHUTDOWN) is False
+        assert d.state()[1] == "unconfigured" and d.proc.poll() is None
+
+        # configure -> inactive: the command subscription exists, a command is refused and nothing is published
+        assert d.set("configure") and d.state() == (State.PRIMARY_STATE_INACTIVE, "inactive")
+        assert sorted(d.available()) == ["activate", "cleanup", "shutdown"]
+        assert h.wait_for_subscribers(d.command, timeout=10.0)
+        A = inverse_kinematics(DESIGN, rotation_zyz(0.6, 0.8, 0.05)).gamma
+        d.command.publish(joint_state(NAMES, A))
+        status = d.wait_status(lambda s: int(status_values(s).get("rejected.inactive", 0)) >= 1)
+        assert status.level == DiagnosticStatus.WARN and status.message.startswith("inactive")
+        assert status_values(status)["lifecycle_state"] == "inactive"
+        assert d.js == []  # an inactive drive publishes no joint_states ...
+        held = np.array([float(x) for x in status_values(status)["position"].split(",")])
+        assert np.max(np.abs(held - HOME)) < 1e-12  # ... and never moves
+
+        # activate: joint_states from the start position; the command sent while inactive is not replayed
+        assert d.set("activate") and d.state() == (State.PRIMARY_STATE_ACTIVE, "active")
+        assert sorted(d.available()) == ["deactivate", "shutdown"]
+        assert h.spin_until(lambda: len(d.js) >= 100, 10.0)  # 0.2 s at rate_hz 500
+        assert np.max(np.abs(np.array([m.position for m in d.js]) - HOME)) < 2 * RESOLUTION
+        d.command.publish(joint_state(NAMES, A))
+        assert h.spin_until(lambda: d.settled_on(A), 5.0), d.position()
+
+        # deactivate mid-move (a slow move, so it is surely mid-way): the drive stops dead where it is and holds;
+        # no joint_states while inactive
+        d.set_params(servo__max_velocity=0.2)
+        B = inverse_kinematics(DESIGN, rotation_zyz(0.9, 0.95, -0.1)).gamma
+        d.command.publish(joint_state(NAMES, B))
+        assert h.spin_until(lambda: np.max(np.abs(d.position() - A)) > 0.05, 5.0)
+        assert d.set("deactivate") and d.state()[1] == "inactive"
+        s1 = d.wait_status(lambda s: s.message.startswith("inactive"))  # (anything in flight has arrived by now)
+        n, last = len(d.js), d.position()
+        assert np.max(np.abs(last - B)) > 0.05  # stopped short of B
+        s2 = d.wait_status(lambda s: True)
+        p1, p2 = (np.array([float(x) for x in status_values(s)["position"].split(",")]) for s in (s1, s2))
+        assert np.array_equal(p1, p2)  # held exactly, a diagnostics period apart
+        assert np.max(np.abs(p1 - last)) < 0.01  # where the last joint_states put it (a few ms of travel at most)
+        assert len(d.js) == n
+        d.set_params(servo__max_velocity=3.0)
+
+        # reactivation resumes from the held position (not towards B); a new command is followed
+        assert d.set("activate")
+        assert h.spin_until(lambda: len(d.js) >= n + 50, 10.0)
+        after = np.array([m.position for m in d.js[n:]])
+        assert np.max(np.abs(after - p1)) < 2 * RESOLUTION
+        C = inverse_kinematics(DESIGN, rotation_zyz(0.5, 0.7, 0.0)).gamma
+        d.command.publish(joint_state(NAMES, C))
+        assert h.spin_until(lambda: d.settled_on(C), 5.0), d.position()
+        assert d.wait_status(lambda s: s.message == "following").level == DiagnosticStatus.OK
+
+        # cleanup is not a transition of active; deactivate + cleanup release the topics
+        assert d.change(Transition.TRANSITION_CLEANUP) is False and d.state()[1] == "active"
+        assert d.set("deactivate") and d.set("cleanup") and d.state()[1] == "unconfigured"
+        assert h.spin_until(lambda: h.probe.count_publishers(f"/{ns}/joint_states") == 0
+                            and d.command.get_subscription_count() == 0, 5.0)
+
+        # a configure that cannot succeed leaves it unconfigured with the reason
+        d.set_params(start_at_home=False, initial_position=[-0.5, 0.7, 0.7])
+        assert d.set("configure") is False and d.state()[1] == "unconfigured"
+        status = d.wait_status(lambda s: s.level == DiagnosticStatus.ERROR)
+        assert "configure failed" in status.message and "gamma_1 = -0.5 rad" in status.message
+        d.set_params(initial_position=[0.2, 0.7, 0.7])
+        assert d.set("configure") and d.set("activate")
+        assert h.spin_until(lambda: d.settled_on(np.array([0.2, 0.7, 0.7])), 5.0)
+        assert d.wait_status(lambda s: s.level == DiagnosticStatus.OK)
+
+        # shutdown -> finalized: nothing left but the state machine
+        assert d.set("shutdown") and d.state() == (State.PRIMARY_STATE_FINALIZED, "finalized")
+        assert d.available() == []
+        assert d.wait_status(lambda s: s.message.startswith("finalized")).level == DiagnosticStatus.WARN
+
+        # every change was announced on transition_event, in order (primary states only)
+        assert h.spin_until(lambda: sum(e.goal_state.label == "finalized" for e in d.events) == 1, 5.0)
+        primary = [e.goal_state.label for e in d.events
+                   if e.goal_state.id in (State.PRIMARY_STATE_UNCONFIGURED, State.PRIMARY_STATE_INACTIVE,
+                                          State.PRIMARY_STATE_ACTIVE, State.PRIMARY_STATE_FINALIZED)]
+        assert primary == ["inactive", "active", "inactive", "active", "inactive", "unconfigured", "unconfigured",
+                           "inactive", "active", "finalized"]
+    finally:
+        elapsed, err = d.stop(signal.SIGINT)
+    assert d.proc.returncode == 0 and elapsed < 2.0 and "Traceback" not in err, err
+
+
+@pytest.mark.parametrize(("state", "sig"), [("unconfigured", signal.SIGTERM), ("inactive", signal.SIGINT),
+                                            ("active", signal.SIGTERM)])
+def test_signals_stop_the_drive_cleanly_in_every_state(h, state, sig):
+    ns = f"lc_sig_{os.getpid()}_{state}"
+    d = Drive(h, ns)
+    try:
+        for label in {"unconfigured": [], "inactive": ["configure"], "active": ["configure", "activate"]}[state]:
+            assert d.set(label)
+        assert d.state()[1] == state
+        if state == "active":
+            assert h.spin_until(lambda: len(d.js) >= 20, 10.0)
+    finally:
+        elapsed, err = d.stop(sig)
+    assert d.proc.returncode == 0 and elapsed < 2.0 and "Traceback" not in err, err
+
+
+def test_autostart_comes_up_active(h):
+    ns = f"lc_auto_{os.getpid()}"
+    d = Drive(h, ns, "-p", "autostart:=true")
+    try:
+        assert d.state() == (State.PRIMARY_STATE_ACTIVE, "active")
+        assert h.spin_until(lambda: len(d.js) >= 20, 10.0)
+        assert np.max(np.abs(d.position() - HOME)) < 2 * RESOLUTION
+    finally:
+        elapsed, err = d.stop(signal.SIGTERM)
+    assert d.proc.returncode == 0 and elapsed < 2.0, err
