@@ -19,6 +19,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from lifecycle_msgs.msg import State, Transition, TransitionEvent
 from lifecycle_msgs.srv import ChangeState, GetAvailableStates, GetAvailableTransitions, GetState
 from rcl_interfaces.srv import SetParameters
+from rclpy.lifecycle import TransitionCallbackReturn
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from sst_msgs_py.conversions import joint_state
@@ -37,13 +38,12 @@ RESOLUTION = 2.0 * np.pi / 2**20  # isotropic.yaml: servo.encoder_resolution (20
 NAMES = list(topics.JOINT_NAMES)
 
 
-class Drive:
-    """The driver process and a lifecycle client for it."""
+class LifecycleClient:
+    """A plain rclpy client of one drive's lifecycle and parameter services (what ``ros2 lifecycle`` uses)."""
 
-    def __init__(self, h: RosHarness, ns: str, *extra: str) -> None:
+    def __init__(self, h: RosHarness, ns: str) -> None:
         self.h, self.ns = h, ns
         self.node = f"/{ns}/motor_driver_node"
-        self.proc = start_node("motor_driver_node", ns, PARAMS, *extra)
         p = h.probe
         self.get_state_client = p.create_client(GetState, f"{self.node}/get_state")
         self.transitions_client = p.create_client(GetAvailableTransitions, f"{self.node}/get_available_transitions")
@@ -54,11 +54,13 @@ class Drive:
         self.events = h.collect(TransitionEvent, f"{self.node}/transition_event", qos.RELIABLE)
         self.diags = h.collect(DiagnosticArray, "/diagnostics")
         self.command = h.publisher(JointState, f"/{ns}/actuator_commands")
+
+    def wait_ready(self) -> None:
         for client in (self.get_state_client, self.transitions_client, self.change_client, self.params_client):
-            assert h.spin_until(client.service_is_ready, 20.0) or self._died(), f"{client.srv_name} never came up"
+            assert self.h.spin_until(client.service_is_ready, 20.0) or self._died(), f"{client.srv_name} never came up"
 
     def _died(self) -> bool:
-        assert self.proc.poll() is None, self.proc.communicate()
+        """Fails with the node's output if it is gone (a process); False otherwise."""
         return False
 
     def call(self, client, request, timeout: float = 10.0):
@@ -113,6 +115,20 @@ class Drive:
 
     def settled_on(self, gamma: np.ndarray, tol: float = 2 * RESOLUTION) -> bool:
         return bool(self.js) and float(np.max(np.abs(self.position() - gamma))) < tol
+
+
+
+class Drive(LifecycleClient):
+    """The driver as its own process (its console script) and a lifecycle client for it."""
+
+    def __init__(self, h: RosHarness, ns: str, *extra: str) -> None:
+        super().__init__(h, ns)
+        self.proc = start_node("motor_driver_node", ns, PARAMS, *extra)
+        self.wait_ready()
+
+    def _died(self) -> bool:
+        assert self.proc.poll() is None, self.proc.communicate()
+        return False
 
     def stop(self, sig: int = signal.SIGINT) -> tuple[float, str]:
         return stop_process(self.proc, sig)
@@ -187,7 +203,10 @@ def test_every_transition_over_the_lifecycle_services(h):
         assert np.max(np.abs(last - B)) > 0.05  # stopped short of B
         s2 = d.wait_status(lambda s: True)
         p1, p2 = (np.array([float(x) for x in status_values(s)["position"].split(",")]) for s in (s1, s2))
-        assert np.array_equal(p1, p2)  # held exactly, a diagnostics period apart
+        assert np.array_equal(p1, p2)  # held exactly, a diagnostics period apart ...
+        values = status_values(s1)
+        assert np.array_equal(np.array([float(x) for x in values["command"].split(",")]), p1)  # ... set-point there
+        assert np.array_equal(np.array([float(x) for x in values["velocity"].split(",")]), np.zeros(3))
         assert np.max(np.abs(p1 - last)) < 0.01  # where the last joint_states put it (a few ms of travel at most)
         assert len(d.js) == n
         d.set_params(servo__max_velocity=3.0)
@@ -261,3 +280,59 @@ def test_autostart_comes_up_active(h):
     finally:
         elapsed, err = d.stop(signal.SIGTERM)
     assert d.proc.returncode == 0 and elapsed < 2.0, err
+
+
+def test_an_exception_in_a_transition_goes_through_error_processing_to_unconfigured(h):
+    """A bug in a transition (injected: the mechanism cannot be built) must end in on_error, released, not in rclpy."""
+    from sst_kinematics.nodes.motor_driver_node import MotorDriverNode
+
+    drv = h.add(MotorDriverNode("motor_driver_node", namespace=f"lc_err_{os.getpid()}", context=h.context))
+    events = h.collect(TransitionEvent, f"/lc_err_{os.getpid()}/motor_driver_node/transition_event", qos.RELIABLE)
+    build = drv._mechanism
+
+    def broken():
+        raise RuntimeError("bus not answering")
+
+    drv._mechanism = broken
+    assert drv.trigger_configure() == TransitionCallbackReturn.ERROR
+    assert drv.lifecycle_state == "unconfigured" and drv.model is None
+    level, message, values = drv._diagnostic_state()
+    assert level == DiagnosticStatus.ERROR and "error in configure: RuntimeError: bus not answering" in message
+    drv._mechanism = build
+    assert drv.bring_up() and drv.failure is None and drv._diagnostic_state()[0] == DiagnosticStatus.OK
+    # an error while active: the deactivation fails, on_error releases the topics and the model
+    drv.model.hold = broken
+    assert drv.trigger_deactivate() == TransitionCallbackReturn.ERROR
+    assert drv.lifecycle_state == "unconfigured" and drv.model is None and drv._pub is None and drv._timer is None
+    assert h.spin_until(lambda: [e.goal_state.label for e in events][-2:] == ["errorprocessing", "unconfigured"], 5.0)
+    assert drv.bring_up()  # and it comes back
+
+
+def test_lifecycle_services_on_the_bringups_events_executor_in_simulated_lock_step(h):
+    """The in-process bringup (EventsExecutor, /clock in lock-step) with the drive left unconfigured: brought up
+    over DDS, it steps on simulated time, stamps with it, and the clock's barrier picks its joint_states up."""
+    from sst_bringup.bringup import Bringup
+
+    ns = f"lc_sim_{os.getpid()}"
+    with Bringup(sim_time=True, real_time_factor=0.0, activate=False, nodes=["motor_driver_node"], namespace=ns,
+                 record=False) as b:
+        d = LifecycleClient(h, ns)
+        d.wait_ready()
+        assert d.state()[1] == "unconfigured"
+        t0 = b.now_s
+        b.wait_sim(0.2)
+        assert d.js == []
+        assert d.set("configure") and d.set("activate") and d.state()[1] == "active"
+        assert h.spin_until(lambda: len(d.js) >= 50, 20.0)
+        stamps = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in d.js])
+        assert np.all(np.diff(stamps) > 0) and stamps[0] > t0 + 0.2 - 1e-9  # simulated time, after activation
+        assert stamps[-1] <= b.now_s + 1e-9
+        assert np.max(np.abs(np.array(d.js[-1].position) - HOME)) < 2 * RESOLUTION
+        assert d.set("deactivate")
+        n = len(d.js)
+        t1 = b.now_s
+        b.wait_sim(0.3)  # the clock keeps running: its barrier drops the silent topic instead of stalling
+        assert b.now_s >= t1 + 0.3
+        h.spin_for(0.1)
+        assert len(d.js) <= n + 1  # (one may have been in flight)
+        b.check()
