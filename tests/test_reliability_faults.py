@@ -66,8 +66,10 @@ class Rig:
                               qos.RELIABLE)
         p.create_subscription(DiagnosticArray, "/diagnostics",
                               lambda m: self.diags.extend((time.monotonic(), s) for s in m.status), qos.RELIABLE)
-        p.create_subscription(DiagnosticStatus, "target_status", self.status.append, qos.RELIABLE)
-        p.create_subscription(JointState, "actuator_commands", self.cmds.append, qos.RELIABLE)
+        # counted exactly against the bag: a deep queue, so a burst the loaded executor is slow to take is
+        # not dropped from a depth-10 history (the watchdog test streams 50 commands at 100 Hz)
+        p.create_subscription(DiagnosticStatus, "target_status", self.status.append, qos.RELIABLE_INPUT)
+        p.create_subscription(JointState, "actuator_commands", self.cmds.append, qos.RELIABLE_INPUT)
         self.target = p.create_publisher(Quaternion, "target_orientation", qos.profile(topics.TARGET_ORIENTATION))
         self.command = p.create_publisher(JointState, "actuator_commands", qos.profile(topics.ACTUATOR_COMMANDS))
         self.params_client = p.create_client(SetParameters, f"/{NS}/motor_driver_node/set_parameters")
@@ -240,7 +242,10 @@ def test_sigkilled_driver_is_reported_stale_and_a_restart_resumes_with_the_recor
     time.sleep(0.5)
     t_restart, t_restart_wall = time.monotonic(), time.time()
     rig.driver = start_driver()  # nothing else is restarted
-    rig.wait(lambda: rig.settled_on(B), 20.0, "the restarted drive to take the current set-point")
+    # (and the probe to have heard it for a while: under load it may match the new publisher late, and the
+    # bag check below compares against what the probe heard since the restart)
+    rig.wait(lambda: rig.settled_on(B) and sum(1 for t, _ in rig.js if t >= t_restart) > 60, 20.0,
+             "the restarted drive to take the current set-point")
     record_property("resumed_s", round(time.monotonic() - t_restart, 3))
     rig.wait(lambda: rig.level_since("fk_node", DiagnosticStatus.OK, t_restart), DIAG_PERIOD + 2.0, "fk_node OK")
     rig.b.stop()
