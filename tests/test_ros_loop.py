@@ -9,14 +9,14 @@ from geometry_msgs.msg import Quaternion, QuaternionStamped, Vector3Stamped
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
+from sst_kinematics.drive.servo_model import ServoModel, ServoParams
 from sst_kinematics.nodes.fk_node import FKNode
 from sst_kinematics.nodes.ik_node import IKNode
 from sst_kinematics.nodes.motor_driver_node import MotorDriverNode
 from sst_kinematics.nodes.viz_node import VizNode
-from sst_kinematics.servo_model import ServoModel, ServoParams
 from sst_msgs_py.conversions import joint_state
 from sst_msgs_py.ros_testing import RosHarness, latest_status, q_of, quat_angle, unique_name
-from visualization_msgs.msg import MarkerArray
+from visualization_msgs.msg import Marker, MarkerArray
 
 from sst_kinematics import SSTDesign, inverse_kinematics, matrix_to_quaternion, rotation_zyz
 
@@ -31,7 +31,8 @@ def loop():
     with RosHarness() as h:
         ik = h.add(IKNode(unique_name("ik_node"), context=h.context))
         drv = h.add(MotorDriverNode(unique_name("motor_driver_node"), context=h.context,
-                                    parameter_overrides=[Parameter("rate_hz", value=200.0)]))
+                                    parameter_overrides=[Parameter("rate_hz", value=200.0),
+                                                         Parameter("autostart", value=True)]))
         fk = h.add(FKNode(unique_name("fk_node"), context=h.context,
                           parameter_overrides=[Parameter("stale_timeout", value=0.3)]))
         viz = h.add(VizNode(unique_name("viz_node"), context=h.context))
@@ -167,6 +168,12 @@ def test_markers_show_the_device(loop):
         u = np.cross(np.cross(v, np.eye(3)[(i + 1) % 3]), v)
         assert np.allclose([end.x, end.y, end.z], math.cos(js[i]) * v + math.sin(js[i]) * u, atol=1e-3)
     assert all(m.header.frame_id == "sst_base" for m in arr.markers)
+    # line widths: links twice the base arcs (line_width 0.01 of the radius), the tool an arrow
+    width = 0.01 * DESIGN.radius
+    assert all(m.scale.x == pytest.approx(width) for m in by_ns["base_arcs"] + by_ns["star_arcs"])
+    assert all(m.scale.x == pytest.approx(2 * width) for m in by_ns["actuator_links"])
+    tool = by_ns["tool_axis"][0]
+    assert tool.type == Marker.ARROW and (tool.scale.x, tool.scale.y) == pytest.approx((width, 2 * width))
 
 
 def test_stall_fault_is_reported_and_clears(loop):
@@ -231,7 +238,8 @@ def run_sim_time_driver(ticks: int, dt: float, command: np.ndarray) -> list[np.n
         drv = h.add(MotorDriverNode(unique_name("motor_driver_node"), namespace="simtime", context=h.context,
                                     parameter_overrides=[Parameter("use_sim_time", value=True),
                                                          Parameter("servo.noise_std", value=1e-4),
-                                                         Parameter("servo.seed", value=3)]))
+                                                         Parameter("servo.seed", value=3),
+                                                         Parameter("autostart", value=True)]))
         clock = h.publisher(Clock, "/clock")
         cmd = h.publisher(JointState, "/simtime/actuator_commands")
         js = h.collect(JointState, "/simtime/joint_states")

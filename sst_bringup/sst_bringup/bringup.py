@@ -4,7 +4,8 @@ Command line::
 
     sst_bringup [--params-file FILE] [--sim-time [--real-time-factor F] [--sim-step S]]
                 [--compensate | --no-compensate] [--record | --no-record] [--bag-dir DIR] [--namespace NS]
-                [--mechanism sst|rrr] [--without NODE ...] [--foxglove [--foxglove-port N] [--foxglove-host H]]
+                [--mechanism sst|rrr] [--without NODE ...] [--no-activate]
+                [--foxglove [--foxglove-port N] [--foxglove-host H]]
 
 In-process API (tests, the demo, bag generation)::
 
@@ -17,7 +18,9 @@ Nodes: ik_node, motor_driver_node, fk_node, viz_node, stiffness_node (SST only),
 compensator_node (SST only; ``compensate``, or ``compensate_deflection: true`` in the params
 file's ``sst_bringup`` section: ik_node's ``target_orientation`` is remapped to
 ``compensated_target``), sst_record (``record``), foxglove_bridge_node (``foxglove``: the
-live Foxglove WebSocket, docs/foxglove.md). Each node gets the params file
+live Foxglove WebSocket, docs/foxglove.md). motor_driver_node is a lifecycle node: the
+bringup configures and activates it at start (``activate=False`` / ``--no-activate`` leave it
+unconfigured). Each node gets the params file
 (default: ``share/sst_bringup/config/isotropic.yaml``, else the source tree's),
 the namespace and, with ``sim_time``, ``use_sim_time: true``; the loop then runs on
 :class:`~sst_bringup.sim_clock.SimClock` (``/clock`` in fixed steps, the driver in
@@ -43,47 +46,34 @@ import sys
 import threading
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
+from rclpy.lifecycle import LifecycleNode
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
 from .sim_clock import SimClock
+from .suite import (
+    BY_NAME,
+    COMPENSATED_REMAPS,
+    MECHANISMS,
+    NODE_NAMES,
+    NODE_TABLE,
+    NodeEntry,
+    SuiteError,
+    resolve_compensate,
+    resolve_mechanism,
+    select_nodes,
+)
+from .suite import params_file_mechanism as params_file_mechanism  # (re-exported)
 
 DISCOVERY_ENV = "ROS_AUTOMATIC_DISCOVERY_RANGE"
-
-
-@dataclass(frozen=True)
-class NodeEntry:
-    """One node of the suite: its name (= executable), module and class."""
-
-    name: str
-    module: str
-    cls: str
-    sst_only: bool = False
-
-
-NODE_TABLE: tuple[NodeEntry, ...] = (
-    NodeEntry("ik_node", "sst_kinematics.nodes.ik_node", "IKNode"),
-    NodeEntry("motor_driver_node", "sst_kinematics.nodes.motor_driver_node", "MotorDriverNode"),
-    NodeEntry("fk_node", "sst_kinematics.nodes.fk_node", "FKNode"),
-    NodeEntry("viz_node", "sst_kinematics.nodes.viz_node", "VizNode"),
-    NodeEntry("stiffness_node", "sst_stiffness.nodes.stiffness_node", "StiffnessNode", sst_only=True),
-    NodeEntry("compensator_node", "sst_stiffness.nodes.compensator_node", "CompensatorNode", sst_only=True),
-    NodeEntry("sst_record", "sst_msgs_py.recorder_node", "RecorderNode"),
-    NodeEntry("foxglove_bridge_node", "sst_bringup.foxglove_bridge_node", "FoxgloveBridgeNode"),
-)
-NODE_NAMES = tuple(e.name for e in NODE_TABLE)
-MECHANISM_NODES = ("ik_node", "motor_driver_node", "fk_node", "viz_node", "foxglove_bridge_node")
-"""Nodes that model either mechanism (``mechanism`` parameter; the SST-only nodes declare it to refuse ``rrr``)."""
-MECHANISMS = ("sst", "rrr")
 
 
 def default_params_file() -> Path:
@@ -99,44 +89,6 @@ def default_params_file() -> Path:
     except ImportError:
         pass
     return Path(__file__).resolve().parents[1] / "config" / "isotropic.yaml"
-
-
-def bringup_settings(params_file: str | Path) -> dict[str, Any]:
-    """The ``sst_bringup`` section of a params file (``compensate_deflection``, ...); {} if absent.
-
-    Raises:
-        BringupError: the file is not valid YAML.
-    """
-    import yaml
-
-    try:
-        data = yaml.safe_load(Path(params_file).read_text()) or {}
-    except (OSError, yaml.YAMLError) as exc:
-        raise BringupError(f"cannot read params file {params_file}: {exc}") from exc
-    if not isinstance(data, dict):
-        raise BringupError(f"params file {params_file} is not a mapping of node names")
-    for key in ("sst_bringup", "/sst_bringup", "/**/sst_bringup"):
-        section = data.get(key)
-        if isinstance(section, dict) and isinstance(section.get("ros__parameters"), dict):
-            return dict(section["ros__parameters"])
-    return {}
-
-
-def params_file_mechanism(params_file: str | Path) -> str | None:
-    """The ``mechanism`` a params file sets (``sst_bringup`` section, else ``/**``), or None.
-
-    Raises:
-        BringupError: the file is not valid YAML.
-    """
-    import yaml
-
-    value = bringup_settings(params_file).get("mechanism")
-    if value is None:
-        data = yaml.safe_load(Path(params_file).read_text()) or {}
-        section = data.get("/**") if isinstance(data, dict) else None
-        if isinstance(section, dict) and isinstance(section.get("ros__parameters"), dict):
-            value = section["ros__parameters"].get("mechanism")
-    return None if value is None else str(value)
 
 
 def keep_discovery_local(environ: dict[str, str] | Any = os.environ) -> str:
@@ -162,14 +114,18 @@ class Bringup:
         overrides: per-node parameter overrides {node name: {parameter: value}}, applied
             over the params file.
         namespace: ROS namespace of every node.
-        mechanism: ``sst`` or ``rrr`` (None = the params file's ``mechanism``, else ``sst``); passed
-            to every node that declares it; stiffness_node and compensator_node (SST-only) are left
-            out for ``rrr`` and ``compensate`` is ignored.
+        mechanism: ``sst`` or ``rrr`` (None = the params file's ``mechanism``, else ``sst``; one that
+            contradicts the file's is a BringupError); passed to every node that declares it;
+            stiffness_node and compensator_node (SST-only) are left out for ``rrr`` and ``compensate``
+            is ignored (:mod:`sst_bringup.suite`).
         sim_step, real_time_factor, barrier_timeout: see :class:`SimClock`.
         start_paused: with ``sim_time``, hold the clock until :meth:`resume` (wait for
             discovery first, e.g. with :meth:`wait_matched`, for a reproducible run).
         spin_period: ``spin_once`` timeout in s on wall time (bounds the stop latency).
         domain_id: ROS domain id (None = ROS_DOMAIN_ID or 0).
+        activate: configure and activate the managed (lifecycle) nodes, i.e. motor_driver_node, at
+            :meth:`start` (a failure raises BringupError with the node's reason); False leaves them
+            unconfigured for the caller (or ``ros2 lifecycle set``) to bring up.
         foxglove: also start foxglove_bridge_node (a Foxglove WebSocket on ``foxglove_host``:``foxglove_port``,
             docs/foxglove.md); port 0 = any free port.
     """
@@ -180,18 +136,16 @@ class Bringup:
                  without: Iterable[str] = (), overrides: Mapping[str, Mapping[str, Any]] | None = None,
                  namespace: str = "", mechanism: str | None = None, sim_step: float = 0.002,
                  real_time_factor: float = 1.0, barrier_timeout: float = 0.5, spin_period: float = 0.05,
-                 domain_id: int | None = None, start_paused: bool = False, foxglove: bool = False,
-                 foxglove_port: int = 8765, foxglove_host: str = "127.0.0.1") -> None:
+                 domain_id: int | None = None, start_paused: bool = False, activate: bool = True,
+                 foxglove: bool = False, foxglove_port: int = 8765, foxglove_host: str = "127.0.0.1") -> None:
         self.params_file = Path(params_file) if params_file is not None else default_params_file()
         if not self.params_file.is_file():
             raise BringupError(f"params file {self.params_file} does not exist")
-        if mechanism is None:
-            mechanism = params_file_mechanism(self.params_file) or "sst"
-        if mechanism not in MECHANISMS:
-            raise BringupError(f"mechanism must be sst or rrr, got {mechanism!r}")
-        if compensate is None:
-            compensate = bool(bringup_settings(self.params_file).get("compensate_deflection", False))
-        self.compensate = bool(compensate) and mechanism == "sst"
+        try:
+            mechanism = resolve_mechanism(self.params_file, mechanism)
+            self.compensate = resolve_compensate(self.params_file, compensate, mechanism)
+        except SuiteError as exc:
+            raise BringupError(str(exc)) from exc
         self.sim_time = bool(sim_time)
         self.record = bool(record)
         self.foxglove = bool(foxglove)
@@ -207,6 +161,7 @@ class Bringup:
         self.spin_period = float(spin_period)
         self.domain_id = domain_id
         self.start_paused = bool(start_paused)
+        self.activate = bool(activate)
         self.node_names = self._select(nodes, without)
         self.context: rclpy.Context | None = None
         self.executor = None
@@ -223,27 +178,20 @@ class Bringup:
 
     # ------------------------------------------------------------------ set-up
     def _select(self, nodes: Iterable[str] | None, without: Iterable[str]) -> list[str]:
-        wanted = list(nodes) if nodes is not None else [
-            n for n in NODE_NAMES
-            if (n != "compensator_node" or self.compensate) and (n != "sst_record" or self.record)
-            and (n != "foxglove_bridge_node" or self.foxglove)]
-        for name in wanted:
-            if name not in NODE_NAMES:
-                raise BringupError(f"unknown node {name!r}; the suite has {', '.join(NODE_NAMES)}")
-        table = {e.name: e for e in NODE_TABLE}
-        drop = set(without)
-        return [n for n in NODE_NAMES if n in wanted and n not in drop
-                and not (table[n].sst_only and self.mechanism != "sst")]
+        try:
+            return select_nodes(self.mechanism, self.compensate, self.record, nodes, without, foxglove=self.foxglove)
+        except SuiteError as exc:
+            raise BringupError(str(exc)) from exc
 
     def _node_kwargs(self, name: str) -> dict[str, Any]:
         cli = ["--ros-args", "--params-file", str(self.params_file)]
         if name == "ik_node" and self.compensate:
-            cli += ["-r", "target_orientation:=compensated_target",
-                    "-r", "target_orientation_stamped:=compensated_target_stamped"]
+            for old, new in COMPENSATED_REMAPS:
+                cli += ["-r", f"{old}:={new}"]
         params = dict(self.overrides.get(name, {}))
         if self.sim_time:
             params.setdefault("use_sim_time", True)
-        if name in MECHANISM_NODES or {e.name: e for e in NODE_TABLE}[name].sst_only:
+        if BY_NAME[name].takes_mechanism:
             params.setdefault("mechanism", self.mechanism)
         if name == "sst_record" and self.bag_dir is not None:
             params.setdefault("bag_dir", str(self.bag_dir))
@@ -281,6 +229,8 @@ class Bringup:
                     raise BringupError(f"{name}: {type(exc).__name__}: {exc}") from exc
                 self.nodes[name] = node
                 self.executor.add_node(node)
+            if self.activate:
+                self._activate_lifecycle_nodes()
             if self.sim_time:
                 clock_node = Node("sst_sim_clock", context=self.context, namespace=self.namespace or None,
                                   use_global_arguments=False)
@@ -298,6 +248,12 @@ class Bringup:
                 raise BringupError(f"could not start the nodes: {type(exc).__name__}: {exc}") from exc
             raise
         return self
+
+    def _activate_lifecycle_nodes(self) -> None:
+        """Configure and activate each managed node (the drive), as the launch file's lifecycle events do."""
+        for name, node in self.nodes.items():
+            if isinstance(node, LifecycleNode) and not node.bring_up():
+                raise BringupError(f"{name}: could not activate it (left {node.lifecycle_state}): {node.failure}")
 
     def __enter__(self) -> Bringup:
         self.start()
@@ -522,6 +478,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="with --foxglove: bind address (default 127.0.0.1, this machine only)")
     p.add_argument("--without", nargs="+", default=[], choices=NODE_NAMES, metavar="NODE",
                    help="leave these nodes out (e.g. motor_driver_node to use a real drive)")
+    p.add_argument("--no-activate", dest="activate", action="store_false",
+                   help="leave motor_driver_node (a lifecycle node) unconfigured: bring it up with "
+                        "ros2 lifecycle set <ns>/motor_driver_node configure, then activate")
     return p
 
 
@@ -531,8 +490,8 @@ def main(args: Sequence[str] | None = None) -> int:
     try:
         bringup = Bringup(ns.params_file, compensate=ns.compensate, sim_time=ns.sim_time, record=ns.record,
                           bag_dir=ns.bag_dir, without=ns.without, namespace=ns.namespace, mechanism=ns.mechanism,
-                          sim_step=ns.sim_step, real_time_factor=ns.real_time_factor, foxglove=ns.foxglove,
-                          foxglove_port=ns.foxglove_port, foxglove_host=ns.foxglove_host)
+                          sim_step=ns.sim_step, real_time_factor=ns.real_time_factor, activate=ns.activate,
+                          foxglove=ns.foxglove, foxglove_port=ns.foxglove_port, foxglove_host=ns.foxglove_host)
     except BringupError as exc:
         print(f"sst_bringup: error: {exc}", file=sys.stderr)
         return 2

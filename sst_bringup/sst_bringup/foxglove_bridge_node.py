@@ -21,8 +21,7 @@ from __future__ import annotations
 from typing import Any
 
 from rclpy.node import Node
-from sst_kinematics.nodes.design_params import DesignParameters
-from sst_kinematics.nodes.mechanism_params import MechanismParameters
+from sst_kinematics.ros_params import ModelParameters
 from sst_msgs_py.node_support import ERROR, OK, Diagnostics, ParameterSet, ParamSpec, run_node
 
 from sst_msgs_py import topics
@@ -58,8 +57,8 @@ class FoxgloveBridgeNode(Node):
     def __init__(self, node_name: str = "foxglove_bridge_node", **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
         self.params = ParameterSet(self, BRIDGE_SPECS)
-        self.design_params = DesignParameters(self, on_change=lambda _: self._design_changed())
-        self.mechanism = MechanismParameters(self, on_change=lambda _: self._design_changed())
+        self.models = ModelParameters(self, on_change=lambda _: self._design_changed())
+        self.design_params, self.mechanism = self.models.design_params, self.models.mechanism
         p = self.params
         config = BridgeConfig(host=p["host"], port=int(p["port"]), throttle_hz=p["throttle_hz"],
                               throttled_topics=tuple(p["throttled_topics"]), scene_rate_hz=p["scene_rate_hz"],
@@ -76,7 +75,7 @@ class FoxgloveBridgeNode(Node):
 
     def _scene(self, R: Any, q: Any, Rc: Any, Rd: Any) -> list:
         p = self.params
-        return device_parts(self.design_params.design, R, q, rrr=self.mechanism.rrr if self.mechanism.is_rrr else None,
+        return device_parts(self.models.model, self.design_params.design.radius, R, q,
                             R_commanded=Rc, R_deflected=Rd, deflection_scale=p["deflection_scale"],
                             line_width=p["line_width"], star_scale=p["star_scale"])
 

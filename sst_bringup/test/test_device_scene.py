@@ -10,6 +10,7 @@ from hypothesis import strategies as st
 from sst_bringup.device_scene import device_parts
 from sst_bringup.foxglove_scene import FrameNames, arrow_orientation, device_frames, scene_update
 from sst_kinematics.design import SSTDesign
+from sst_kinematics.mechanism import SSTMechanism
 
 
 def rodrigues(axis: np.ndarray, angle: float, x: np.ndarray) -> np.ndarray:
@@ -33,7 +34,7 @@ def test_deflected_axis_is_the_scaled_deflection(k):
     axis = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
     angle = 4e-3
     R_defl = np.column_stack([rodrigues(axis, angle, R[:, j]) for j in range(3)])
-    parts = {p.name: p for p in device_parts(design, R, np.array([0.3, 0.4, 0.5]), R_deflected=R_defl,
+    parts = {p.name: p for p in device_parts(SSTMechanism(design), 0.3, R, np.array([0.3, 0.4, 0.5]), R_deflected=R_defl,
                                              deflection_scale=k, star_scale=1.0)}
     tip = parts["deflected_tool_axis"].points[1]
     np.testing.assert_allclose(tip, 0.3 * rodrigues(axis, k * angle, R[:, 2]), atol=1e-12)
@@ -67,6 +68,6 @@ def test_frames_and_scene_encode():
     assert isinstance(msg, FrameTransforms)
     assert (names.tip, names.commanded, names.deflected) == ("plat_tip", "plat_commanded", "plat_deflected")
     assert msg.encode()
-    parts = device_parts(SSTDesign.isotropic(), np.eye(3), np.zeros(3))
+    parts = device_parts(SSTMechanism(SSTDesign.isotropic()), 1.0, np.eye(3), np.zeros(3))
     update = scene_update(parts, "base", 5)
     assert len(update.encode()) > 1000

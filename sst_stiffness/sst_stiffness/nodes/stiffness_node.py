@@ -31,9 +31,8 @@ from typing import Any
 import numpy as np
 from geometry_msgs.msg import QuaternionStamped, Vector3Stamped, WrenchStamped
 from rclpy.node import Node
-from sst_kinematics.nodes.design_params import DesignParameters
-from sst_kinematics.nodes.mechanism_params import require_sst
 from sst_kinematics.nodes.quat_math import multiply
+from sst_kinematics.ros_params import NORM_TOLERANCE_MIN, DesignParameters, require_sst
 from sst_msgs_py.conversions import MessageError, matrix_to_multiarray, validated_quaternion_tuple
 from sst_msgs_py.node_support import OK, WARN, Diagnostics, ParameterSet, ParamSpec, run_node
 from std_msgs.msg import Float64MultiArray
@@ -43,13 +42,14 @@ from sst_msgs_py import qos, topics
 from ..errors import SingularConfigurationError
 from .fem_worker import FEM_SPECS, FEMJob, FEMWorker, model_check
 from .material_params import SST_ONLY, MaterialParameters
+from .repeated_rejections import RepeatedRejections
 from .stiffness_model import StiffnessModel, StiffnessResult, quaternion_rows, rotvec_quaternion
 from .wrench_input import WRENCH_SPECS, ToolWrench, read_wrench, wrench_age, wrench_is_stale
 
 STIFFNESS_SPECS: tuple[ParamSpec, ...] = (
     *WRENCH_SPECS,
-    ParamSpec("norm_tolerance", 1e-3, "largest |norm - 1| of a measured quaternion that is normalised",
-              lo=0.0, hi=0.5),
+    ParamSpec("norm_tolerance", 1e-3, "largest |norm - 1| of a measured quaternion that is normalised (at least 1e-6)",
+              lo=NORM_TOLERANCE_MIN, hi=0.5),
     ParamSpec("publish_on_orientation", True,
               "also publish on every measured orientation once a wrench is held (else only on wrenches)"),
     ParamSpec("orientation_rate_hz", 0.0,
@@ -71,6 +71,7 @@ class StiffnessNode(Node):
         self.needs_wait_set_executor = allow_fem  # model fem signals results with a guard condition
         require_sst(self, SST_ONLY)  # the SST's compliance model; refuse mechanism rrr
         self.diagnostics = Diagnostics(self, "stiffness", self._diagnostic_state)
+        self._singular = RepeatedRejections(self.diagnostics)
         self.params = ParameterSet(self, STIFFNESS_SPECS)
         self._fem: FEMWorker | None = None
         self._fem_guard: Any = None
@@ -160,7 +161,7 @@ class StiffnessNode(Node):
             result = self._model.evaluate(self._q, R, torque)  # fem: its K is published, singular poses refused
         except SingularConfigurationError as exc:
             self._last_error = str(exc)
-            self.diagnostics.reject("singular", str(exc))
+            self._singular.reject("singular", str(exc))
             return
         self._last_error = ""
         if fem:
