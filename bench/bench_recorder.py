@@ -12,7 +12,7 @@ Usage: bench/bench_recorder.py [--quick] [--seconds S]
 2. Writing the same messages to MCAP offline: our BagWriter (serialized bytes, as
    the recorder does) beside plain ``mcap_ros2.writer.Writer`` (encodes each
    message from Python objects), messages/s and the ratio.
-3. Player timing: a 1 kHz bag replayed by :class:`sst_msgs_py.player.Player`;
+3. Player timing: a 1 kHz bag replayed by :class:`sst_msgs_py.bag.player.Player`;
    |publish time - recorded offset| per message, p50/p99/max in ms.
 
 ``--quick`` (CI): 1 s phases, a few seconds in all. Full run: 60 s at 1 kHz. Exits 0.
@@ -90,8 +90,8 @@ def _publish_phase(pubs: dict, msgs: dict, seconds: float, rate: float | None) -
 def bench_recorder(seconds: float, publisher_depth: int | None = None, catch_up_timeout: float = 60.0) -> list[dict]:
     """One sst_record subprocess; phases at 1 kHz/topic then flat out, counted by log-time window."""
     import rclpy
-    from sst_msgs_py.bag_reader import BagReader
-    from sst_msgs_py.bag_writer import PROGRESS_FILE
+    from sst_msgs_py.bag.reader import BagReader
+    from sst_msgs_py.bag.writer import PROGRESS_FILE
 
     from sst_msgs_py import qos, topics
 
@@ -158,7 +158,7 @@ def bench_offline(n: int) -> dict:
     """Messages/s writing ``n`` loop messages: BagWriter (bytes) vs plain mcap_ros2 Writer (objects)."""
     from mcap_ros2.writer import Writer as Ros2Writer
     from rclpy.serialization import serialize_message
-    from sst_msgs_py.bag_writer import BagWriter
+    from sst_msgs_py.bag.writer import BagWriter
     from sst_msgs_py.msg_definitions import message_definition
     from sst_msgs_py.topics import BY_NAME
 
@@ -200,9 +200,9 @@ def bench_player(seconds: float) -> dict:
     import rclpy
     from geometry_msgs.msg import Quaternion
     from rclpy.serialization import serialize_message
-    from sst_msgs_py.bag_reader import BagReader
-    from sst_msgs_py.bag_writer import BagWriter
-    from sst_msgs_py.player import Player
+    from sst_msgs_py.bag.player import Player
+    from sst_msgs_py.bag.reader import BagReader
+    from sst_msgs_py.bag.writer import BagWriter
 
     tmp = Path(tempfile.mkdtemp(prefix="bench_play_"))
     n = int(1000 * seconds)

@@ -98,7 +98,7 @@ class Load:
         self.thread.start()
 
     def _spin(self) -> None:
-        from sst_msgs_py.node_support import spin_until_stopped
+        from sst_msgs_py.node import spin_until_stopped
 
         spin_until_stopped(self.executor, self.stop, context=self.context, spin_period_s=0.05)
 
@@ -184,7 +184,7 @@ def start_suite(layout: str, params: Path, bag: Path) -> list[subprocess.Popen]:
 def bag_timing(reader, t0_ns: int, t1_ns: int) -> tuple[np.ndarray, int]:
     """From the bag, for messages logged in [t0_ns, t1_ns): latencies in s of ``actuator_commands`` (recorder's
     receive time - the header stamp, which is the target's send time) and the number of ``joint_states``."""
-    from sst_msgs_py.recorder_node import header_stamp_ns
+    from sst_msgs_py.bag.recorder import header_stamp_ns
 
     lat, js = [], 0
     cmd, jst = f"/{NS}/actuator_commands", f"/{NS}/joint_states"
@@ -203,7 +203,7 @@ def bag_timing(reader, t0_ns: int, t1_ns: int) -> tuple[np.ndarray, int]:
 def run(rate: float, duration: float, warmup: float, progress: bool = True, layout: str = "bringup",
         probe_commands: bool = False) -> dict:
     import psutil
-    from sst_msgs_py.bag_reader import BagReader
+    from sst_msgs_py.bag.reader import BagReader
     from tqdm import tqdm
 
     from sst_kinematics import matrix_to_quaternion, rotation_zyz

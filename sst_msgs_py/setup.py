@@ -22,9 +22,9 @@ setup(
     extras_require={"test": ["pytest"]},
     entry_points={
         "console_scripts": [
-            "sst_record = sst_msgs_py.recorder_node:main",
-            "sst_play = sst_msgs_py.player:main",
-            "sst_bag = sst_msgs_py.bag_cli:main",
+            "sst_record = sst_msgs_py.bag.recorder:main",
+            "sst_play = sst_msgs_py.bag.player:main",
+            "sst_bag = sst_msgs_py.bag.cli:main",
         ],
     },
 )

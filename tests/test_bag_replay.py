@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from sst_bringup.bag_scenarios import SCENARIOS, replay
-from sst_msgs_py.bag_reader import BagReader
+from sst_msgs_py.bag.reader import BagReader
 
 pytestmark = pytest.mark.ros
 

@@ -199,7 +199,7 @@ def test_canonical_copy_depends_only_on_the_messages(tmp_path):
     from geometry_msgs.msg import Vector3Stamped
     from rclpy.serialization import serialize_message
     from sst_bringup.bag_scenarios import canonical_copy
-    from sst_msgs_py.bag_writer import BagWriter
+    from sst_msgs_py.bag.writer import BagWriter
 
     def msg(t_ns: int, x: float) -> bytes:
         m = Vector3Stamped()

@@ -9,7 +9,7 @@ import re
 from pathlib import Path
 
 import yaml
-from sst_msgs_py.ament_layout import console_scripts
+from sst_msgs_py.testing.ament_layout import console_scripts
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCKER = ROOT / "docker"

@@ -19,7 +19,7 @@ import time
 from pathlib import Path
 
 import pytest
-from sst_msgs_py.ament_layout import console_scripts
+from sst_msgs_py.testing.ament_layout import console_scripts
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("sst_msgs_py", "sst_kinematics", "sst_stiffness", "sst_bringup")

@@ -9,7 +9,7 @@ import ast
 from pathlib import Path
 
 import pytest
-from sst_msgs_py.ament_layout import console_scripts
+from sst_msgs_py.testing.ament_layout import console_scripts
 
 ROOT = Path(__file__).resolve().parents[1]
 LAUNCH = ROOT / "sst_bringup" / "launch" / "sst.launch.py"

@@ -22,7 +22,7 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from sst_kinematics.nodes.ik_node import IKNode
 from sst_kinematics.nodes.viz_node import VizNode
-from sst_msgs_py.ros_testing import RosHarness, unique_name
+from sst_msgs_py.testing.ros import RosHarness, unique_name
 from sst_stiffness.nodes.compensator_node import CompensatorNode
 from sst_stiffness.nodes.stiffness_node import StiffnessNode
 from visualization_msgs.msg import MarkerArray

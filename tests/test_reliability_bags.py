@@ -23,8 +23,8 @@ from geometry_msgs.msg import Quaternion
 from mcap.reader import make_reader
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.typesys import Stores, get_typestore
-from sst_msgs_py.bag_metadata import qos_dict
-from sst_msgs_py.bag_writer import BagWriter
+from sst_msgs_py.bag.metadata import qos_dict
+from sst_msgs_py.bag.writer import BagWriter
 
 pytestmark = pytest.mark.ros
 

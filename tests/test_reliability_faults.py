@@ -25,9 +25,9 @@ from rcl_interfaces.srv import SetParameters
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from sst_bringup.bringup import Bringup
-from sst_msgs_py.bag_reader import BagReader
+from sst_msgs_py.bag.reader import BagReader
 from sst_msgs_py.conversions import joint_state
-from sst_msgs_py.ros_testing import start_node
+from sst_msgs_py.testing.ros import start_node
 
 from sst_kinematics import SSTDesign, inverse_kinematics, matrix_to_quaternion, rotation_zyz
 from sst_msgs_py import qos, topics

@@ -17,7 +17,7 @@ from geometry_msgs.msg import Quaternion, QuaternionStamped, Vector3Stamped, Wre
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from sst_bringup.bringup import Bringup
-from sst_msgs_py.bag_reader import BagReader
+from sst_msgs_py.bag.reader import BagReader
 
 from sst_kinematics import SSTDesign, inverse_kinematics, matrix_to_quaternion, quaternion_to_matrix, rotation_zyz
 from sst_msgs_py import qos, topics
@@ -171,7 +171,7 @@ def test_busy_consumer_loses_no_input(case):
     (DDS acknowledges a sample once it is queued); the nodes now use ``qos.input_profile``."""
     import importlib
 
-    from sst_msgs_py.ros_testing import RosHarness, unique_name
+    from sst_msgs_py.testing.ros import RosHarness, unique_name
 
     module, cls, topic, msg_type, make, counter = BUSY_CASES[case]
     node_cls = getattr(importlib.import_module(module), cls)

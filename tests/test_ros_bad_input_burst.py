@@ -9,7 +9,7 @@ from sensor_msgs.msg import JointState
 from sst_kinematics.nodes.fk_node import FKNode
 from sst_kinematics.nodes.ik_node import IKNode
 from sst_kinematics.nodes.motor_driver_node import MotorDriverNode
-from sst_msgs_py.ros_testing import RosHarness, unique_name
+from sst_msgs_py.testing.ros import RosHarness, unique_name
 
 from sst_kinematics import SSTDesign, inverse_kinematics, matrix_to_quaternion, rotation_zyz
 

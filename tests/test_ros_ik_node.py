@@ -10,7 +10,7 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from sensor_msgs.msg import JointState
 from sst_kinematics.nodes.ik_node import IKNode
-from sst_msgs_py.ros_testing import RosHarness, status_values, unique_name
+from sst_msgs_py.testing.ros import RosHarness, status_values, unique_name
 from std_msgs.msg import Float64MultiArray
 
 from sst_kinematics import SSTDesign, inverse_kinematics, matrix_to_quaternion, quaternion_to_matrix, rotation_zyz

@@ -15,7 +15,7 @@ from sst_kinematics.nodes.motor_driver_node import MotorDriverNode
 from sst_kinematics.nodes.viz_node import VizNode
 from sst_kinematics.servo_model import ServoModel, ServoParams
 from sst_msgs_py.conversions import joint_state
-from sst_msgs_py.ros_testing import RosHarness, latest_status, q_of, quat_angle, unique_name
+from sst_msgs_py.testing.ros import RosHarness, latest_status, q_of, quat_angle, unique_name
 from visualization_msgs.msg import MarkerArray
 
 from sst_kinematics import SSTDesign, inverse_kinematics, matrix_to_quaternion, rotation_zyz

@@ -17,7 +17,7 @@ from sst_kinematics.nodes.motor_driver_node import MotorDriverNode
 from sst_kinematics.nodes.viz_node import VizNode
 from sst_kinematics.rrr_design import RRRDesign
 from sst_kinematics.rrr_kinematics import inverse_kinematics
-from sst_msgs_py.ros_testing import RosHarness, q_of, quat_angle, status_values, unique_name
+from sst_msgs_py.testing.ros import RosHarness, q_of, quat_angle, status_values, unique_name
 from visualization_msgs.msg import MarkerArray
 
 from sst_kinematics import matrix_to_quaternion, rotvec_to_matrix

@@ -9,7 +9,7 @@ from sensor_msgs.msg import JointState
 from sst_bringup.bringup import Bringup, params_file_mechanism
 from sst_kinematics.rrr_design import RRRDesign
 from sst_kinematics.rrr_kinematics import inverse_kinematics
-from sst_msgs_py.ros_testing import quat_angle
+from sst_msgs_py.testing.ros import quat_angle
 
 from sst_kinematics import matrix_to_quaternion, rotvec_to_matrix
 from sst_msgs_py import qos

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 from rclpy.parameter import Parameter
 from sst_kinematics.nodes.mechanism_params import UnsupportedMechanismError
-from sst_msgs_py.ros_testing import RosHarness, unique_name
+from sst_msgs_py.testing.ros import RosHarness, unique_name
 from sst_stiffness.nodes.compensator_node import CompensatorNode
 from sst_stiffness.nodes.stiffness_node import StiffnessNode
 

@@ -18,8 +18,8 @@ from mcap.reader import make_reader
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.typesys import Stores, get_typestore
 from rosgraph_msgs.msg import Clock
-from sst_msgs_py.bag_metadata import qos_dict
-from sst_msgs_py.bag_writer import BagWriter
+from sst_msgs_py.bag.metadata import qos_dict
+from sst_msgs_py.bag.writer import BagWriter
 
 pytestmark = pytest.mark.ros
 BIN = Path(sys.executable).parent

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from geometry_msgs.msg import Quaternion, QuaternionStamped
 from sensor_msgs.msg import JointState
-from sst_msgs_py.ros_testing import RosHarness, latest_status, start_node, stop_process
+from sst_msgs_py.testing.ros import RosHarness, latest_status, start_node, stop_process
 
 from sst_kinematics import SSTDesign, inverse_kinematics, matrix_to_quaternion, rotation_zyz
 
@@ -118,7 +118,7 @@ def test_sigkilled_driver_process_is_reported_stale_and_a_restart_resumes_the_lo
     from rclpy.parameter import Parameter
     from sst_kinematics.nodes.fk_node import FKNode
     from sst_kinematics.nodes.ik_node import IKNode
-    from sst_msgs_py.ros_testing import unique_name
+    from sst_msgs_py.testing.ros import unique_name
 
     ns = f"proc_kill_{os.getpid()}"
     design = SSTDesign.isotropic()

@@ -17,9 +17,9 @@ from geometry_msgs.msg import Quaternion, WrenchStamped
 from rclpy.duration import Duration
 from rosbags.rosbag2 import Reader
 from sensor_msgs.msg import JointState
-from sst_msgs_py.bag_reader import BagReader
-from sst_msgs_py.bag_writer import PROGRESS_FILE
-from sst_msgs_py.ros_testing import unique_name
+from sst_msgs_py.bag.reader import BagReader
+from sst_msgs_py.bag.writer import PROGRESS_FILE
+from sst_msgs_py.testing.ros import unique_name
 
 from sst_msgs_py import qos, topics
 

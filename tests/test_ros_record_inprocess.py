@@ -9,8 +9,8 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
-from sst_msgs_py.bag_reader import BagReader
-from sst_msgs_py.recorder_node import Recorder
+from sst_msgs_py.bag.reader import BagReader
+from sst_msgs_py.bag.recorder import Recorder
 from std_msgs.msg import String
 
 pytestmark = pytest.mark.ros

@@ -8,7 +8,7 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import Quaternion, QuaternionStamped, WrenchStamped
 from sst_bringup.bringup import Bringup
 from sst_kinematics.rotations import matrix_to_quaternion, rotation_zyz
-from sst_msgs_py.ros_testing import RosHarness, quat_angle, unique_name
+from sst_msgs_py.testing.ros import RosHarness, quat_angle, unique_name
 from sst_stiffness.nodes.compensator_node import CompensatorNode
 
 from sst_kinematics import SSTDesign

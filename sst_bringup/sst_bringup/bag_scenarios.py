@@ -342,8 +342,8 @@ def canonical_copy(src: str | Path, dst: str | Path, *, custom_data: dict[str, s
     chunks closed every :data:`CHUNK_DURATION` s of log time; publish time = log time.
     """
     from mcap.reader import make_reader
-    from sst_msgs_py.bag_metadata import read_metadata
-    from sst_msgs_py.bag_writer import BagWriter
+    from sst_msgs_py.bag.metadata import read_metadata
+    from sst_msgs_py.bag.writer import BagWriter
 
     src = Path(src)
     meta = read_metadata(src)
@@ -378,7 +378,7 @@ def input_schedule(bag: str | Path) -> list[tuple[int, str, bytes]]:
     published at); an unstamped target was received on the tick before it was due,
     so it is due one simulated step (``sim_step`` in the bag's custom_data) later.
     """
-    from sst_msgs_py.bag_reader import BagReader
+    from sst_msgs_py.bag.reader import BagReader
 
     with BagReader(bag) as reader:
         custom = (reader.metadata.custom_data if reader.metadata is not None else None) or {}
@@ -399,8 +399,8 @@ def replay(bag: str | Path, scenario: Scenario | None = None, *, progress: bool 
     same executor, each with its header stamp (or its receive time if it has none).
     """
     from geometry_msgs.msg import Quaternion, WrenchStamped
-    from sst_msgs_py.bag_reader import BagReader
-    from sst_msgs_py.player import message_class
+    from sst_msgs_py.bag.player import message_class
+    from sst_msgs_py.bag.reader import BagReader
 
     from sst_msgs_py import qos
 

@@ -76,7 +76,7 @@ NODE_TABLE: tuple[NodeEntry, ...] = (
     NodeEntry("viz_node", "sst_kinematics.nodes.viz_node", "VizNode"),
     NodeEntry("stiffness_node", "sst_stiffness.nodes.stiffness_node", "StiffnessNode", sst_only=True),
     NodeEntry("compensator_node", "sst_stiffness.nodes.compensator_node", "CompensatorNode", sst_only=True),
-    NodeEntry("sst_record", "sst_msgs_py.recorder_node", "RecorderNode"),
+    NodeEntry("sst_record", "sst_msgs_py.bag.recorder", "RecorderNode"),
 )
 NODE_NAMES = tuple(e.name for e in NODE_TABLE)
 MECHANISM_NODES = ("ik_node", "motor_driver_node", "fk_node", "viz_node")

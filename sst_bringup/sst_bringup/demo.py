@@ -175,7 +175,7 @@ class ExternalRunner:
         self.compensation_available = False
 
     def _spin(self) -> None:
-        from sst_msgs_py.node_support import spin_until_stopped
+        from sst_msgs_py.node import spin_until_stopped
 
         spin_until_stopped(self.executor, self._stop, context=self.context, spin_period_s=0.05)
 
@@ -362,7 +362,7 @@ def demo_domain(requested: int | None, environ: Mapping[str, str]) -> int:
 
 def _default_bag_dir() -> Path | None:
     try:
-        from sst_msgs_py.recorder_node import default_bag_dir
+        from sst_msgs_py.bag.recorder import default_bag_dir
     except ImportError:
         return None
     return default_bag_dir()

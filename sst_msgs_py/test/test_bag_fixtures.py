@@ -6,8 +6,8 @@ from pathlib import Path
 
 import numpy as np
 from rosbags.typesys import Stores, get_typestore
-from sst_msgs_py.bag_metadata import qos_dict
-from sst_msgs_py.bag_writer import BagWriter
+from sst_msgs_py.bag.metadata import qos_dict
+from sst_msgs_py.bag.writer import BagWriter
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 T0 = 1_765_000_000_000_000_000

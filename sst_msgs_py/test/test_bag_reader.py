@@ -12,15 +12,15 @@ from mcap.reader import make_reader
 from rosbags.rosbag2 import Reader
 
 sys.path.insert(0, str(Path(__file__).parent))
-from sst_msgs_py.bag_reader import (
+from sst_msgs_py.bag.reader import (
     BagNotFoundError,
     BagReader,
     CorruptBagError,
     NotABagError,
     UnfinishedBagError,
 )
-from sst_msgs_py.bag_reindex import reindex
-from sst_msgs_py.bag_writer import PROGRESS_FILE
+from sst_msgs_py.bag.reindex import reindex
+from sst_msgs_py.bag.writer import PROGRESS_FILE
 from test_bag_fixtures import TOPICS, write_sample_bag
 
 

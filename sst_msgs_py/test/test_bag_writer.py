@@ -14,7 +14,7 @@ from rosbags.rosbag2 import Reader
 from rosbags.typesys import get_types_from_msg
 
 sys.path.insert(0, str(Path(__file__).parent))
-from sst_msgs_py.bag_writer import BagWriter
+from sst_msgs_py.bag.writer import BagWriter
 from sst_msgs_py.msg_definitions import UnknownMessageTypeError, message_definition
 from test_bag_fixtures import T0, TOPICS, TYPESTORE, write_sample_bag
 

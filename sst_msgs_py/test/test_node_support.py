@@ -3,7 +3,7 @@
 import math
 
 import pytest
-from sst_msgs_py.node_support import KeyedThrottle, ParamSpec
+from sst_msgs_py.node import KeyedThrottle, ParamSpec
 
 
 def test_scalar_ranges_open_and_closed():
@@ -63,7 +63,7 @@ def test_node_processes_get_the_events_executor_unless_on_simulated_time():
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
-    from sst_msgs_py.node_support import executor_for, is_events_executor, spin_until_stopped
+    from sst_msgs_py.node import executor_for, is_events_executor, spin_until_stopped
 
     ctx = rclpy.Context()
     rclpy.init(context=ctx)

@@ -3,7 +3,7 @@
 from pathlib import Path
 
 import pytest
-from sst_msgs_py.ament_layout import check_installed_layout, check_source_layout, installed_prefix
+from sst_msgs_py.testing.ament_layout import check_installed_layout, check_source_layout, installed_prefix
 
 PACKAGE_DIR = Path(__file__).resolve().parents[1]
 

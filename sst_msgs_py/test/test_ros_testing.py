@@ -1,6 +1,6 @@
 """The test harness picks the contract's QoS for plain and namespaced topic names."""
 
-from sst_msgs_py.ros_testing import contract_profile
+from sst_msgs_py.testing.ros import contract_profile
 
 from sst_msgs_py import qos, topics
 

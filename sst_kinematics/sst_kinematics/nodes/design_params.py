@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 from rclpy.node import Node
-from sst_msgs_py.node_support import ParameterSet, ParamSpec
+from sst_msgs_py.node import ParameterSet, ParamSpec
 
 from ..design import SSTDesign
 

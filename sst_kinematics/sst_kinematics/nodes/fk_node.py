@@ -27,7 +27,7 @@ from sst_msgs_py.conversions import (
     joint_state_floats,
     validated_quaternion_tuple,
 )
-from sst_msgs_py.node_support import OK, STALE, WARN, Diagnostics, ParameterSet, ParamSpec, run_node
+from sst_msgs_py.node import OK, STALE, WARN, Diagnostics, ParameterSet, ParamSpec, run_node
 
 from sst_msgs_py import qos, topics
 

@@ -28,7 +28,7 @@ from sst_msgs_py.conversions import (
     validated_quaternion_tuple,
     vector_to_multiarray,
 )
-from sst_msgs_py.node_support import OK, WARN, Diagnostics, ParameterSet, ParamSpec, level_byte, run_node
+from sst_msgs_py.node import OK, WARN, Diagnostics, ParameterSet, ParamSpec, level_byte, run_node
 from std_msgs.msg import Float64MultiArray
 
 from sst_msgs_py import qos, topics

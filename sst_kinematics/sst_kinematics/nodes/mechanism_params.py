@@ -24,7 +24,7 @@ from collections.abc import Callable, Mapping
 from typing import Any
 
 from rclpy.node import Node
-from sst_msgs_py.node_support import ParameterSet, ParamSpec
+from sst_msgs_py.node import ParameterSet, ParamSpec
 
 from ..mechanism import RRRMechanism
 from ..rrr_design import RRRDesign

@@ -26,7 +26,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from sst_msgs_py.conversions import MessageError, joint_state, joint_state_floats
-from sst_msgs_py.node_support import ERROR, OK, WARN, Diagnostics, ParameterSet, ParamSpec, run_node
+from sst_msgs_py.node import ERROR, OK, WARN, Diagnostics, ParameterSet, ParamSpec, run_node
 
 from sst_msgs_py import qos, topics
 

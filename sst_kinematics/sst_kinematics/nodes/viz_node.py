@@ -18,7 +18,7 @@ from geometry_msgs.msg import Point, QuaternionStamped, Vector3
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from sst_msgs_py.conversions import MessageError, joint_state_arrays, validated_quaternion_tuple
-from sst_msgs_py.node_support import OK, STALE, Diagnostics, ParameterSet, ParamSpec, run_node
+from sst_msgs_py.node import OK, STALE, Diagnostics, ParameterSet, ParamSpec, run_node
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 

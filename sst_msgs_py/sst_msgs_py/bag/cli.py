@@ -17,8 +17,8 @@ import json
 import sys
 from datetime import UTC, datetime
 
-from .bag_reader import BagError, BagReader
-from .bag_reindex import reindex
+from .reader import BagError, BagReader
+from .reindex import reindex
 
 
 def _human_size(n: int) -> str:
@@ -84,7 +84,7 @@ def _cmd_reindex(ns: argparse.Namespace) -> int:
 
 
 def _cmd_plot(ns: argparse.Namespace) -> int:
-    from .bag_plot import plot_bag
+    from .plot import plot_bag
 
     notes = plot_bag(BagReader(ns.bag), ns.output)
     for note in notes:

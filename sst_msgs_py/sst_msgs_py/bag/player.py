@@ -1,6 +1,6 @@
 """``sst_play``: publish a bag's messages with their recorded timing (:class:`Player`).
 
-The bag is validated completely (:class:`~sst_msgs_py.bag_reader.BagReader`) and
+The bag is validated completely (:class:`~sst_msgs_py.bag.reader.BagReader`) and
 every selected topic's message type resolved *before* the first message is
 published, so a bad bag or an unknown type is refused, never half played.
 Messages go out as the recorded serialized bytes (no decoding), on publishers
@@ -35,11 +35,11 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from . import qos as contract_qos
-from .bag_metadata import INFINITE_NS
-from .bag_reader import BagError, BagReader
-from .msg_definitions import UnknownMessageTypeError, split_type
-from .topics import CLOCK
+from .. import qos as contract_qos
+from ..msg_definitions import UnknownMessageTypeError, split_type
+from ..topics import CLOCK
+from .metadata import INFINITE_NS
+from .reader import BagError, BagReader
 
 
 class PlayError(BagError):

@@ -18,8 +18,8 @@ from collections.abc import Iterable
 
 import numpy as np
 
-from .bag_reader import BagReader
-from .topics import ACTUATOR_COMMANDS, DEFLECTION, JOINT_NAMES, JOINT_STATES, TRACKING_ERROR, TopicSpec
+from ..topics import ACTUATOR_COMMANDS, DEFLECTION, JOINT_NAMES, JOINT_STATES, TRACKING_ERROR, TopicSpec
+from .reader import BagReader
 
 
 def find_topic(bag: BagReader, spec: TopicSpec) -> str | None:

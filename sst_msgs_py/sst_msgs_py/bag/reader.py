@@ -1,7 +1,7 @@
 """Open a rosbag2 MCAP bag for replay, inspection or plotting, after validating all of it.
 
 :class:`BagReader` accepts a bag directory (``metadata.yaml`` + MCAP) or one
-``.mcap`` file. Opening scans the whole file (:mod:`sst_msgs_py.bag_scan`) and
+``.mcap`` file. Opening scans the whole file (:mod:`sst_msgs_py.bag.scan`) and
 raises a :class:`BagError` subclass with a message saying what is wrong and what
 to do (e.g. run ``sst_bag reindex``) for a missing path, a non-bag, an unfinished
 recording, a truncated, empty, wrong-format or corrupted file, or metadata that
@@ -19,7 +19,7 @@ from typing import Any
 
 from mcap.reader import make_reader
 
-from .bag_metadata import (
+from .metadata import (
     METADATA_FILE,
     BagMetadata,
     BagMetadataError,
@@ -27,7 +27,7 @@ from .bag_metadata import (
     parse_qos_profiles,
     read_metadata,
 )
-from .bag_scan import McapScan, scan_mcap
+from .scan import McapScan, scan_mcap
 
 
 class BagError(ValueError):

@@ -2,7 +2,7 @@
 
 :class:`Recorder` attaches to any node (in-process use by the bringup or a test):
 it subscribes with ``raw=True`` (the serialized CDR bytes go straight to the
-:class:`~sst_msgs_py.bag_writer.BagWriter`; nothing is decoded on the hot path),
+:class:`~sst_msgs_py.bag.writer.BagWriter`; nothing is decoded on the hot path),
 stamps each message with the receive time of the node's clock (sim time under
 ``use_sim_time``) or, by option, with its header stamp, and records the QoS the
 publishers offer. Reliable topics are subscribed with KEEP_ALL history so a
@@ -46,12 +46,12 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
-from . import qos as contract_qos
-from .bag_metadata import BagMetadata, qos_dict, qos_dict_from_profile
-from .bag_writer import BagWriter
-from .msg_definitions import UnknownMessageTypeError, has_header_first, message_definition
-from .node_support import ParameterSet, ParamSpec, executor_for, install_stop_signals, spin_until_stopped
-from .topics import ALL_TOPICS, BY_NAME, TopicSpec
+from .. import qos as contract_qos
+from ..msg_definitions import UnknownMessageTypeError, has_header_first, message_definition
+from ..node import ParameterSet, ParamSpec, executor_for, install_stop_signals, spin_until_stopped
+from ..topics import ALL_TOPICS, BY_NAME, TopicSpec
+from .metadata import BagMetadata, qos_dict, qos_dict_from_profile
+from .writer import BagWriter
 
 DEFAULT_RUNS_DIR = "runs"
 

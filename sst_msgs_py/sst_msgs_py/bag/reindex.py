@@ -18,10 +18,10 @@ from pathlib import Path
 import yaml
 from mcap.writer import CompressionType, Writer
 
-from .bag_metadata import METADATA_FILE, BagMetadata, FileRecord, TopicRecord, parse_qos_profiles, write_metadata
-from .bag_reader import BagNotFoundError, NotABagError
-from .bag_scan import scan_mcap
-from .bag_writer import PROFILE, PROGRESS_FILE, library_identifier, storage_file_name
+from .metadata import METADATA_FILE, BagMetadata, FileRecord, TopicRecord, parse_qos_profiles, write_metadata
+from .reader import BagNotFoundError, NotABagError
+from .scan import scan_mcap
+from .writer import PROFILE, PROGRESS_FILE, library_identifier, storage_file_name
 
 
 @dataclass

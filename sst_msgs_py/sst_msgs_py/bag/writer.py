@@ -34,14 +34,14 @@ from mcap.opcode import Opcode
 from mcap.records import MessageIndex
 from mcap.writer import CompressionType, Writer
 
-from .bag_metadata import (
+from ..msg_definitions import message_definition, split_type, type_description_hash
+from .metadata import (
     BagMetadata,
     FileRecord,
     TopicRecord,
     qos_yaml_string,
     write_metadata,
 )
-from .msg_definitions import message_definition, split_type, type_description_hash
 
 PROFILE = "ros2"
 SCHEMA_ENCODING = "ros2msg"

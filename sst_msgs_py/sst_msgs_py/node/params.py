@@ -1,55 +1,27 @@
-"""Shared node machinery: validated parameters, diagnostics with rejection counters, throttled logs, main().
+"""Declared, validated node parameters: :class:`ParamSpec` and :class:`ParameterSet`.
 
-* :class:`ParamSpec` / :class:`ParameterSet`: declare parameters with a
-  ``ParameterDescriptor`` (description, range) and validate every set in an
-  on-set callback: an invalid value is refused with the reason and the old value
-  kept; arrays are validated whole; cross-parameter checks run on the proposed
-  values merged with the current ones. Several sets may live on one node (each
-  validates only its own names).
-* :class:`Diagnostics`: publishes ``/diagnostics`` (DiagnosticArray) at ~1 Hz with
-  the node's state, its counters and its rejected inputs by reason; logs each
-  rejection with a per-reason throttle.
-* :func:`run_node`: the ``main()`` body of every node: init, spin in 0.1 s slices
-  (:func:`spin_until_stopped`) on the executor :func:`executor_for` picks, clean exit
-  on SIGINT/SIGTERM (:func:`install_stop_signals`, :func:`spin_until_stopped` for
-  custom mains).
+A :class:`ParamSpec` becomes a ``ParameterDescriptor`` (description, range,
+constraints text); a :class:`ParameterSet` declares its specs on a node and
+validates every later set in an on-set callback: an invalid value is refused
+with the reason and the old value kept; arrays are validated whole;
+cross-parameter checks run on the proposed values merged with the current
+ones. Several sets may live on one node (each validates only its own names).
 """
 
 from __future__ import annotations
 
 import math
-import signal
 import sys
-import threading
-import time
-from collections import Counter
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-import rclpy
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
-from rclpy._rclpy_pybind11 import RCLError
-from rclpy.context import Context
-from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
-from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.exceptions import InvalidParameterValueException
 from rclpy.node import Node
-from rclpy.signals import SignalHandlerOptions
-
-from . import qos
-from .conversions import key_values
-from .topics import DIAGNOSTICS
-
-OK = DiagnosticStatus.OK
-WARN = DiagnosticStatus.WARN
-ERROR = DiagnosticStatus.ERROR
-STALE = DiagnosticStatus.STALE
 
 _BIG = sys.float_info.max
 
-
-# --------------------------------------------------------------------------- parameters
 
 @dataclass(frozen=True)
 class ParamSpec:
@@ -209,200 +181,3 @@ def _plain(value: Any) -> Any:
     if isinstance(value, str | bool | int | float) or value is None:
         return value
     return list(value)
-
-
-# --------------------------------------------------------------------------- logging and diagnostics
-
-class KeyedThrottle:
-    """Log at most once per ``period_s`` (wall clock) per key; reports how many were suppressed."""
-
-    def __init__(self, logger: Any, period_s: float = 1.0) -> None:
-        self._logger = logger
-        self._period = period_s
-        self._last: dict[str, float] = {}
-        self._suppressed: Counter[str] = Counter()
-
-    def warn(self, key: str, message: str) -> bool:
-        """Log ``message`` as a warning unless ``key`` was logged within the period; True if logged."""
-        now = time.monotonic()
-        last = self._last.get(key)
-        if last is not None and now - last < self._period:
-            self._suppressed[key] += 1
-            return False
-        n = self._suppressed.pop(key, 0)
-        self._last[key] = now
-        self._logger.warning(message + (f" ({n} similar suppressed)" if n else ""))
-        return True
-
-
-StatusFn = Callable[[], "tuple[int, str, dict[str, object]]"]
-"""Returns (level, message, key-values) of the node's state for its diagnostics status."""
-
-
-class Diagnostics:
-    """``/diagnostics`` publisher of one node with rejection counters by reason.
-
-    Args:
-        node: the node; the status is named ``"<node name>: <component>"``.
-        component: what the status describes (e.g. ``"inverse kinematics"``).
-        status: callable giving (level, message, key-values) of the current state.
-        period_s: publish period in s on the node's clock (ROS time, so /clock with sim time).
-        hardware_id: DiagnosticStatus.hardware_id.
-    """
-
-    def __init__(self, node: Node, component: str, status: StatusFn, period_s: float = 1.0,
-                 hardware_id: str = "sst") -> None:
-        self._node = node
-        self._name = f"{node.get_name()}: {component}"
-        self._status = status
-        self._hardware_id = hardware_id
-        self.rejections: Counter[str] = Counter()
-        self.counters: Counter[str] = Counter()
-        self.throttle = KeyedThrottle(node.get_logger())
-        self._pub = node.create_publisher(DiagnosticArray, DIAGNOSTICS.name, qos.profile(DIAGNOSTICS))
-        self._timer = node.create_timer(period_s, self.publish)
-
-    def reject(self, reason: str, message: str) -> None:
-        """Count a rejected input under ``reason`` and log it (throttled per reason)."""
-        self.rejections[reason] += 1
-        self.throttle.warn(reason, f"rejected ({reason}): {message}")
-
-    def status_msg(self) -> DiagnosticStatus:
-        """The current DiagnosticStatus: the node's state plus counters and rejections."""
-        level, message, values = self._status()
-        values = dict(values)
-        for key, n in sorted(self.counters.items()):
-            values[key] = n
-        values["rejected_total"] = sum(self.rejections.values())
-        for reason, n in sorted(self.rejections.items()):
-            values[f"rejected.{reason}"] = n
-        return DiagnosticStatus(level=level_byte(level), name=self._name,
-                                message=message, hardware_id=self._hardware_id, values=key_values(values))
-
-    def publish(self) -> None:
-        """Publish the status now (also called by the timer)."""
-        msg = DiagnosticArray(status=[self.status_msg()])
-        msg.header.stamp = self._node.get_clock().now().to_msg()
-        self._pub.publish(msg)
-
-
-def level_byte(level: int) -> bytes:
-    """DiagnosticStatus.level value (a byte) from an int level (OK/WARN/ERROR/STALE)."""
-    return level if isinstance(level, bytes) else bytes([level])
-
-
-# --------------------------------------------------------------------------- main()
-
-def install_stop_signals() -> threading.Event:
-    """Make SIGINT and SIGTERM set (and return) an Event instead of raising or shutting rclpy down.
-
-    The spin loop checks the event between ``spin_once`` calls, so the context stays
-    valid until the loop exits: no callback ever runs on a shut-down context.
-    """
-    stop = threading.Event()
-
-    def _handler(signum: int, frame: object) -> None:
-        stop.set()
-
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, _handler)
-    return stop
-
-
-def uses_sim_time(node: Node) -> bool:
-    """True if the node's ``use_sim_time`` parameter is set."""
-    return node.has_parameter("use_sim_time") and bool(node.get_parameter("use_sim_time").value)
-
-
-def executor_for(nodes: Sequence[Node], context: Context | None = None) -> Executor:
-    """The executor a node process spins: rclpy's EventsExecutor, SingleThreadedExecutor under simulated time.
-
-    The EventsExecutor dispatches each ready entity from a C++ event queue instead of
-    rebuilding a wait set in Python per ``spin_once``: at 1 kHz it halves a node's CPU
-    (``bench/soak_loop.py``; docs/reliability.md). It is only ever spun with a timeout
-    (:func:`spin_until_stopped`; its ``spin()`` without one never dispatches in rclpy
-    7.1.6). Its timers follow the steady/system clock, so a node on simulated time
-    (``use_sim_time``, timers driven by ``/clock``) gets the SingleThreadedExecutor, as does
-    a node that has or may create guard conditions (the EventsExecutor of rclpy 7.1.6 raises
-    "Guard conditions not supported"): it says so with a true ``needs_wait_set_executor``
-    attribute (stiffness_node with ``allow_fem``).
-    """
-    from rclpy.experimental import EventsExecutor
-
-    if any(uses_sim_time(n) or getattr(n, "needs_wait_set_executor", False) or list(n.guards) for n in nodes):
-        return SingleThreadedExecutor(context=context)
-    return EventsExecutor(context=context)
-
-
-def is_events_executor(executor: object) -> bool:
-    """True for rclpy's EventsExecutor (a C++ class that only looks like an ``Executor``)."""
-    from rclpy.impl.implementation_singleton import rclpy_implementation
-
-    return isinstance(executor, rclpy_implementation.EventsExecutor)
-
-
-def spin_until_stopped(executor: Executor, stop: threading.Event, context: Context | None = None,
-                       spin_period_s: float = 0.1) -> None:
-    """Spin ``executor`` until ``stop`` is set or the context shuts down, returning to Python every ``spin_period_s``.
-
-    An EventsExecutor runs ``spin_until_future_complete`` on a future that never
-    completes, with ``timeout_sec=spin_period_s``: it dispatches every event of that
-    period in C++ (a ``spin_once`` loop would pay a Python round trip per message);
-    any other executor runs ``spin_once(timeout_sec=spin_period_s)``. Either way no
-    call blocks longer than ``spin_period_s``, so a stop request is seen within it.
-    """
-    from rclpy.task import Future
-
-    never = Future() if is_events_executor(executor) else None
-    while not stop.is_set() and rclpy.ok(context=context):
-        try:
-            if never is not None:
-                executor.spin_until_future_complete(never, timeout_sec=spin_period_s)
-            else:
-                executor.spin_once(timeout_sec=spin_period_s)
-        except (KeyboardInterrupt, ExternalShutdownException):
-            return
-        except RCLError:
-            if rclpy.ok(context=context):
-                raise
-            return
-
-
-def run_node(factory: Callable[[], Node], args: list[str] | None = None, spin_period_s: float = 0.1) -> int:
-    """Init rclpy, build the node, spin until SIGINT/SIGTERM, shut down; returns the exit status.
-
-    SIGINT and SIGTERM stop the spin loop within ``spin_period_s`` (see
-    :func:`install_stop_signals`); an external shutdown of the context also ends it.
-    An invalid parameter (e.g. from ``--params-file``), an unreadable params file or
-    bad ``--ros-args`` are reported on stderr with the reason and give exit status 2.
-    """
-    stop = install_stop_signals()
-    try:
-        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    except RCLError as exc:  # unreadable params file, bad --ros-args
-        print(f"error: cannot start: {exc}", file=sys.stderr)
-        return 2
-    node = None
-    executor: Executor | None = None
-    status = 0
-    try:
-        node = factory()
-        executor = executor_for([node])
-        executor.add_node(node)
-        spin_until_stopped(executor, stop, spin_period_s=spin_period_s)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (InvalidParameterValueException, InvalidParameterTypeException, ValueError) as exc:
-        if node is not None:
-            raise
-        hint = " (write doubles with a decimal point, e.g. 1.0)" if ("of type 'INTEGER" in str(exc)
-                                                                 and "expecting type 'DOUBLE" in str(exc)) else ""
-        print(f"error: invalid parameters: {exc}{hint}", file=sys.stderr)
-        status = 2
-    finally:
-        if executor is not None:
-            executor.shutdown(timeout_sec=0.5)
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return status

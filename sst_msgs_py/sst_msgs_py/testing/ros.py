@@ -23,8 +23,8 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
-from . import qos
-from .topics import BY_NAME
+from .. import qos
+from ..topics import BY_NAME
 
 _counter = itertools.count()
 BIN = Path(sys.executable).parent

@@ -32,7 +32,7 @@ from sst_kinematics.nodes.geodesic import relative_rotvec
 from sst_kinematics.nodes.mechanism_params import require_sst
 from sst_kinematics.rotations import matrix_to_quaternion, quaternion_to_matrix
 from sst_msgs_py.conversions import MessageError, array_to_quaternion, key_values, validated_quaternion
-from sst_msgs_py.node_support import OK, WARN, Diagnostics, ParameterSet, ParamSpec, level_byte, run_node
+from sst_msgs_py.node import OK, WARN, Diagnostics, ParameterSet, ParamSpec, level_byte, run_node
 
 from sst_msgs_py import qos, topics
 

@@ -35,7 +35,7 @@ from multiprocessing.connection import Connection
 from pathlib import Path
 from typing import Any
 
-from sst_msgs_py.node_support import ParamSpec
+from sst_msgs_py.node import ParamSpec
 
 from sst_kinematics import SSTDesign
 

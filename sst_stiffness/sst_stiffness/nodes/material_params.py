@@ -16,7 +16,7 @@ from collections.abc import Callable, Mapping
 from typing import Any
 
 from rclpy.node import Node
-from sst_msgs_py.node_support import ParameterSet, ParamSpec
+from sst_msgs_py.node import ParameterSet, ParamSpec
 
 from ..material import Material, Section
 

@@ -23,7 +23,7 @@ from typing import Any
 
 from geometry_msgs.msg import WrenchStamped
 from sst_msgs_py.conversions import MessageError, wrench_floats
-from sst_msgs_py.node_support import ParamSpec
+from sst_msgs_py.node import ParamSpec
 
 from sst_msgs_py import topics
 
