@@ -147,23 +147,62 @@ def test_bad_arguments(tmp_path):
             bag.add_topic("/j", "geometry_msgs/msg/Quaternion")
 
 
-def test_fast_chunk_path_matches_mcap_public_api(tmp_path):
-    """The recorder's one-pack message path writes what mcap's own Writer.add_message writes."""
+def test_file_and_topic_message_counts_match_an_independent_count(tmp_path):
+    """metadata.yaml ``files[].message_count`` (and its start / duration, the per-topic and total counts,
+    and the copy embedded in the MCAP) equal what rosbags and a plain mcap reader count message by message."""
     import test_bag_fixtures as fx
 
-    def run(path, fast: bool):
-        with BagWriter(path, chunk_duration=0.3) as bag:
-            if not fast:
-                bag._fast = None  # mcap's public add_message
-            assert (bag._fast is not None) == fast
-            ch = bag.add_topic("/j", "sensor_msgs/msg/JointState")
-            for i in range(200):
-                bag.write(ch, fx.cdr(fx.joint_state(i), "sensor_msgs/msg/JointState"), fx.T0 + (199 - i % 7) * 1000 + i * 7_000_000)
-        with (path / f"{path.name}_0.mcap").open("rb") as f:
-            reader = make_reader(f)
-            summary = reader.get_summary()
-            msgs = [(m.channel_id, m.sequence, m.log_time, m.publish_time, m.data) for _s, _c, m in reader.iter_messages()]
-            chunks = [(c.message_start_time, c.message_end_time, c.uncompressed_size) for c in summary.chunk_indexes]
-            return msgs, chunks, summary.statistics
+    bag = tmp_path / "counts"
+    per_topic = {"/a": 37, "/b": 5, "/c": 120}  # unequal, spread over many chunks
+    with BagWriter(bag, chunk_duration=0.05) as writer:
+        channels = {name: writer.add_topic(name, "geometry_msgs/msg/Quaternion") for name in per_topic}
+        for name, n in per_topic.items():
+            for i in range(n):
+                writer.write(channels[name], fx.cdr(fx.quaternion(i), "geometry_msgs/msg/Quaternion"),
+                             fx.T0 + 7_000_000 * i + len(name) * 1000)
+    with Reader(bag) as reader:
+        by_rosbags: dict[str, int] = {}
+        stamps = []
+        for conn, t, _raw in reader.messages():
+            by_rosbags[conn.topic] = by_rosbags.get(conn.topic, 0) + 1
+            stamps.append(t)
+    with (bag / "counts_0.mcap").open("rb") as f:
+        by_mcap: dict[str, int] = {}
+        for _s, channel, _m in make_reader(f).iter_messages():
+            by_mcap[channel.topic] = by_mcap.get(channel.topic, 0) + 1
+        f.seek(0)
+        embedded = {m.name: m.metadata for m in make_reader(f).iter_metadata()}["rosbag2"]
+    assert by_rosbags == by_mcap == per_topic
+    total = sum(per_topic.values())
+    for info in (yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"],
+                 yaml.safe_load(embedded["serialized_metadata"])):
+        (file,) = info["files"]
+        assert file["path"] == "counts_0.mcap"
+        assert file["message_count"] == total
+        assert file["starting_time"]["nanoseconds_since_epoch"] == min(stamps)
+        assert file["duration"]["nanoseconds"] == max(stamps) - min(stamps)
+        assert info["message_count"] == total
+        assert {e["topic_metadata"]["name"]: e["message_count"] for e in info["topics_with_message_count"]} \
+            == per_topic
 
-    assert run(tmp_path / "fast", True) == run(tmp_path / "slow", False)
+
+def test_writer_uses_only_the_public_api_of_its_libraries():
+    """No module of the bag library imports a private module of mcap / rosbags or touches a name-mangled
+    (``_Class__attr``) or private attribute of their objects."""
+    import ast
+
+    import sst_msgs_py.bag as bag_pkg
+
+    problems = []
+    for path in sorted(Path(bag_pkg.__file__).parent.glob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                parts = node.module.split(".")
+                if parts[0] in ("mcap", "mcap_ros2", "rosbags") and any(p.startswith("_") for p in parts):
+                    problems.append(f"{path.name}:{node.lineno} imports {node.module}")
+            if isinstance(node, ast.Attribute) and node.attr.startswith("_") and "__" in node.attr.strip("_"):
+                problems.append(f"{path.name}:{node.lineno} uses name-mangled attribute {node.attr}")
+            if (isinstance(node, ast.Attribute) and node.attr.startswith("_") and not node.attr.startswith("__")
+                    and isinstance(node.value, ast.Attribute) and node.value.attr == "_writer"):
+                problems.append(f"{path.name}:{node.lineno} uses private attribute {node.attr} of the mcap Writer")
+    assert not problems, problems

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import json
 import os
-import struct
 import threading
 import time
 from dataclasses import dataclass, field
@@ -29,9 +28,6 @@ from pathlib import Path
 from typing import Any
 
 import yaml
-from mcap._chunk_builder import ChunkBuilder
-from mcap.opcode import Opcode
-from mcap.records import MessageIndex
 from mcap.writer import CompressionType, Writer
 
 from ..msg_definitions import message_definition, split_type, type_description_hash
@@ -63,50 +59,6 @@ def library_identifier() -> str:
 def storage_file_name(bag_dir: Path) -> str:
     """rosbag2's storage file name for a bag directory: ``<dirname>_0.mcap``."""
     return f"{bag_dir.resolve().name}_0.mcap"
-
-
-class _FastChunkBuilder(ChunkBuilder):
-    """mcap's ChunkBuilder with a one-``pack`` message path for already serialized data.
-
-    Same records, same message indexes; it only skips building a ``Message`` object
-    and five small writes per message (the recorder's hot path).
-    """
-
-    def add_raw_message(self, channel_id: int, sequence: int, log_time: int, publish_time: int,
-                        data: bytes) -> None:
-        if self.num_messages == 0:
-            self.message_start_time = log_time
-        elif log_time < self.message_start_time:
-            self.message_start_time = log_time
-        if log_time > self.message_end_time:
-            self.message_end_time = log_time
-        index = self.message_indices.get(channel_id)
-        if index is None:
-            index = self.message_indices[channel_id] = MessageIndex(channel_id=channel_id, records=[])
-        buffer = self.record_writer._buffer
-        index.records.append((log_time, buffer.tell()))
-        buffer.write(_MESSAGE_HEADER.pack(Opcode.MESSAGE, 22 + len(data), channel_id, sequence, log_time,
-                                          publish_time))
-        buffer.write(data)
-        self.num_messages += 1
-
-
-_MESSAGE_HEADER = struct.Struct("<BQHIQQ")
-
-
-def _install_fast_path(writer: Writer) -> tuple[_FastChunkBuilder, Any, int] | None:
-    """Swap in the fast chunk builder if this mcap version has the expected internals, else None."""
-    try:
-        old = writer._Writer__chunk_builder
-        stats = writer._Writer__statistics
-        chunk_size = writer._Writer__chunk_size
-    except AttributeError:
-        return None
-    if not isinstance(old, ChunkBuilder) or old.num_messages or old.count:
-        return None
-    fast = _FastChunkBuilder()
-    writer._Writer__chunk_builder = fast
-    return fast, stats, chunk_size
 
 
 @dataclass
@@ -156,7 +108,6 @@ class BagWriter:
         self._writer = Writer(self._stream, chunk_size=chunk_size, compression=_COMPRESSION[compression])
         self._writer.start(profile=PROFILE, library=library_identifier())
         self._stream.flush()
-        self._fast = _install_fast_path(self._writer)
         self._schemas: dict[str, int] = {}
         self._topics: dict[str, _Topic] = {}
         self._by_channel: dict[int, _Topic] = {}
@@ -217,19 +168,7 @@ class BagWriter:
                 self._chunk.first_log_ns = log_time_ns
                 self._chunk.opened_wall = time.monotonic()
             publish = log_time_ns if publish_time_ns is None else publish_time_ns
-            if self._fast is not None:
-                builder, stats, chunk_size = self._fast
-                if stats.message_count == 0 or log_time_ns < stats.message_start_time:
-                    stats.message_start_time = log_time_ns
-                if log_time_ns > stats.message_end_time:
-                    stats.message_end_time = log_time_ns
-                stats.channel_message_counts[channel_id] += 1
-                stats.message_count += 1
-                builder.add_raw_message(channel_id, topic.sequence, log_time_ns, publish, data)
-                if builder.count > chunk_size:
-                    self._flush_locked()
-            else:
-                self._writer.add_message(channel_id, log_time_ns, bytes(data), publish, sequence=topic.sequence)
+            self._writer.add_message(channel_id, log_time_ns, data, publish, sequence=topic.sequence)
             topic.sequence += 1
             topic.record.message_count += 1
             self._chunk.messages += 1
