@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import argparse
 import re
-import signal
 import struct
 import sys
 import time
@@ -38,17 +37,14 @@ from collections.abc import Callable, Iterable
 from datetime import UTC, datetime
 from pathlib import Path
 
-import rclpy
 from rclpy.clock import ClockType
-from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
-from rclpy.executors import Executor, ExternalShutdownException
+from rclpy.executors import Executor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.signals import SignalHandlerOptions
 
 from .. import qos as contract_qos
 from ..msg_definitions import UnknownMessageTypeError, has_header_first, message_definition
-from ..node import ParameterSet, ParamSpec, executor_for, install_stop_signals, spin_until_stopped
+from ..node import ParameterSet, ParamSpec, run_node
 from ..topics import ALL_TOPICS, BY_NAME, TopicSpec
 from .metadata import BagMetadata, qos_dict, qos_dict_from_profile
 from .writer import BagWriter
@@ -352,49 +348,33 @@ def drain(executor: Executor, recorder: Recorder, timeout: float) -> int:
     return last - start
 
 
-def main(args: list[str] | None = None) -> int:
-    """Console script ``sst_record``."""
+def ros_arguments(argv: list[str]) -> list[str]:
+    """rclpy's arguments for ``sst_record`` called with ``argv`` (``argv[0]`` = program): the ``--ros-args``
+    given, then the convenience options as ``-p`` overrides (which therefore win)."""
     from rclpy.utilities import remove_ros_args
 
-    argv = sys.argv if args is None else ["sst_record", *args]
-    own = remove_ros_args(argv)[1:]
-    overrides = _cli_overrides(own)
+    overrides = _cli_overrides(remove_ros_args(argv)[1:])
     ros_part = argv[argv.index("--ros-args"):] if "--ros-args" in argv else []
-    rclpy.init(args=["sst_record", *ros_part, *(["--ros-args", *overrides] if overrides else [])],
-               signal_handler_options=SignalHandlerOptions.NO)
-    previous = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
-    stop = install_stop_signals()
-    node = None
-    executor: Executor | None = None
-    status = 0
-    try:
-        node = RecorderNode()
-        executor = executor_for([node])
-        executor.add_node(node)
-        print(f"sst_record: recording into {node.recorder.bag_dir}", flush=True)
-        spin_until_stopped(executor, stop, spin_period_s=0.05)
-        if stop.is_set():
-            drain(executor, node.recorder, DRAIN_TIMEOUT_S)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (ValueError, FileExistsError, InvalidParameterValueException, InvalidParameterTypeException) as exc:
-        print(f"sst_record: error: {exc}", file=sys.stderr)
-        status = 2
-    finally:
-        if node is not None:
-            metadata = node.recorder.close()
-            print(f"sst_record: wrote {node.recorder.bag_dir}: {metadata.message_count} messages, "
-                  + ", ".join(f"{t.name}={t.message_count}" for t in metadata.topics), flush=True)
-            try:
-                node.destroy_node()
-            except Exception:  # context already shut down
-                pass
-        if executor is not None:
-            executor.shutdown(timeout_sec=0.2)
-        rclpy.try_shutdown()
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
-    return status
+    return ["sst_record", *ros_part, *(["--ros-args", *overrides] if overrides else [])]
+
+
+def _announce(node: RecorderNode) -> None:
+    print(f"sst_record: recording into {node.recorder.bag_dir}", flush=True)
+
+
+def _finish(node: RecorderNode, executor: Executor, signalled: bool) -> None:
+    """Take what was already delivered (after a signal), finalise the bag, print its summary."""
+    if signalled:
+        drain(executor, node.recorder, DRAIN_TIMEOUT_S)
+    metadata = node.recorder.close()
+    print(f"sst_record: wrote {node.recorder.bag_dir}: {metadata.message_count} messages, "
+          + ", ".join(f"{t.name}={t.message_count}" for t in metadata.topics), flush=True)
+
+
+def main(args: list[str] | None = None) -> int:
+    """Console script ``sst_record``: :class:`RecorderNode` on the shared runner (:func:`~sst_msgs_py.node.run_node`)."""
+    argv = sys.argv if args is None else ["sst_record", *args]
+    return run_node(RecorderNode, ros_arguments(argv), spin_period_s=0.05, on_started=_announce, on_stopped=_finish)
 
 
 if __name__ == "__main__":

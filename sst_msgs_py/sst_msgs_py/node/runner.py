@@ -95,19 +95,29 @@ def spin_until_stopped(executor: Executor, stop: threading.Event, context: Conte
             return
 
 
-def run_node(factory: Callable[[], Node], args: list[str] | None = None, spin_period_s: float = 0.1) -> int:
+def run_node(factory: Callable[[], Node], args: list[str] | None = None, spin_period_s: float = 0.1, *,
+             on_started: Callable[[Node], None] | None = None,
+             on_stopped: Callable[[Node, Executor, bool], None] | None = None) -> int:
     """Init rclpy, build the node, spin until SIGINT/SIGTERM, shut down; returns the exit status.
 
     SIGINT and SIGTERM stop the spin loop within ``spin_period_s`` (see
     :func:`install_stop_signals`); an external shutdown of the context also ends it.
-    An invalid parameter (e.g. from ``--params-file``), an unreadable params file or
-    bad ``--ros-args`` are reported on stderr with the reason and give exit status 2.
+    An invalid parameter (e.g. from ``--params-file``), an unreadable params file,
+    bad ``--ros-args`` or a resource the node cannot open (``OSError`` while it is
+    built) are reported on stderr with the reason and give exit status 2.
+
+    ``on_started(node)`` runs once the node spins; ``on_stopped(node, executor,
+    signalled)`` runs after the spin loop ends (``signalled``: by SIGINT/SIGTERM),
+    while the executor can still spin, before the node is destroyed. The signal
+    handlers in place before the call are restored on return.
     """
+    previous = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
     stop = install_stop_signals()
     try:
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     except RCLError as exc:  # unreadable params file, bad --ros-args
         print(f"error: cannot start: {exc}", file=sys.stderr)
+        _restore(previous)
         return 2
     node = None
     executor: Executor | None = None
@@ -116,6 +126,8 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None, spin_pe
         node = factory()
         executor = executor_for([node])
         executor.add_node(node)
+        if on_started is not None:
+            on_started(node)
         spin_until_stopped(executor, stop, spin_period_s=spin_period_s)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -126,10 +138,25 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None, spin_pe
                                                                  and "expecting type 'DOUBLE" in str(exc)) else ""
         print(f"error: invalid parameters: {exc}{hint}", file=sys.stderr)
         status = 2
-    finally:
-        if executor is not None:
-            executor.shutdown(timeout_sec=0.5)
+    except OSError as exc:
         if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+            raise
+        print(f"error: cannot start: {exc}", file=sys.stderr)
+        status = 2
+    finally:
+        try:
+            if node is not None and executor is not None and on_stopped is not None:
+                on_stopped(node, executor, stop.is_set())
+        finally:
+            if executor is not None:
+                executor.shutdown(timeout_sec=0.5)
+            if node is not None:
+                node.destroy_node()
+            rclpy.try_shutdown()
+            _restore(previous)
     return status
+
+
+def _restore(handlers: dict) -> None:
+    for sig, handler in handlers.items():
+        signal.signal(sig, handler)
