@@ -1,17 +1,21 @@
 #!/usr/bin/env python3
-"""Recorder throughput and player timing, beside plain mcap-ros2-support writing, in one run.
+"""Recorder throughput before/after, writers side by side, player timing: all in one run.
 
-Usage: bench/bench_recorder.py [--quick] [--seconds S]
+Usage: bench/bench_recorder.py [--quick] [--seconds S] [--baseline COMMIT]
 
-1. ``sst_record`` (a subprocess, over DDS on this host) records the loop's topics
+1. The recorder (a subprocess, over DDS on this host) records the loop's topics
    (targets, wrench, actuator commands, joint states, measured orientation,
    tracking error, deflection: 7 topics) published by this process at 1 kHz each,
-   then flat out. Printed: published vs recorded counts (must be equal on the
-   reliable topics), sustained messages/s and the recorder's CPU (% of one core,
-   from /proc).
-2. Writing the same messages to MCAP offline: our BagWriter (serialized bytes, as
-   the recorder does) beside plain ``mcap_ros2.writer.Writer`` (encodes each
-   message from Python objects), messages/s and the ratio.
+   then flat out; once with the recorder of ``--baseline`` (default 6663a62, the
+   code before the issue-13 rebuild, from ``bench/baseline.py``) and once with this
+   tree's ``sst_record``, alternately, twice each. Printed per run: published vs
+   recorded counts (must be equal on the reliable topics), sustained messages/s and
+   the recorder's CPU (% of one core and µs per message, from /proc); then the
+   after/before ratio of the flat-out sustained rate and of the CPU per message.
+2. Writing the same messages to MCAP offline, messages/s: this tree's BagWriter
+   (serialized bytes, as the recorder does), the baseline's BagWriter, rosbags'
+   rosbag2 Writer (MCAP storage), and plain ``mcap_ros2.writer.Writer`` (encodes each
+   message from Python objects).
 3. Player timing: a 1 kHz bag replayed by :class:`sst_msgs_py.bag.player.Player`;
    |publish time - recorded offset| per message, p50/p99/max in ms.
 
@@ -87,8 +91,24 @@ def _publish_phase(pubs: dict, msgs: dict, seconds: float, rate: float | None) -
     return sent, time.perf_counter() - t0
 
 
-def bench_recorder(seconds: float, publisher_depth: int | None = None, catch_up_timeout: float = 60.0) -> list[dict]:
-    """One sst_record subprocess; phases at 1 kHz/topic then flat out, counted by log-time window."""
+RECORDER_MAIN = {"after": "sst_msgs_py.bag.recorder", "before": "sst_msgs_py.recorder_node"}
+"""Module of the recorder's ``main`` in this tree and in the baseline commit."""
+
+
+def recorder_process(side: str, commit: str | None, args: list[str]) -> subprocess.Popen:
+    """The recorder of this tree (``side='after'``) or of ``commit`` (``'before'``) as a subprocess."""
+    from baseline import source_roots
+
+    env = os.environ.copy()
+    env["PYTHONPATH"] = os.pathsep.join(source_roots(commit if side == "before" else None))
+    code = f"import sys; from {RECORDER_MAIN[side]} import main; sys.exit(main())"
+    return subprocess.Popen([sys.executable, "-c", code, *args], env=env, stdout=subprocess.DEVNULL,
+                            stderr=open(os.environ.get("SST_BENCH_LOG", os.devnull), "w"))
+
+
+def bench_recorder(seconds: float, publisher_depth: int | None = None, catch_up_timeout: float = 60.0,
+                   side: str = "after", commit: str | None = None) -> list[dict]:
+    """One recorder subprocess (this tree's or ``commit``'s); phases at 1 kHz/topic then flat out."""
     import rclpy
     from sst_msgs_py.bag.reader import BagReader
     from sst_msgs_py.bag.writer import PROGRESS_FILE
@@ -96,9 +116,8 @@ def bench_recorder(seconds: float, publisher_depth: int | None = None, catch_up_
     from sst_msgs_py import qos, topics
 
     tmp = Path(tempfile.mkdtemp(prefix="bench_rec_"))
-    ns = f"b{os.getpid()}"
-    proc = subprocess.Popen([str(BIN / "sst_record"), "-o", str(tmp / "bag"), "--ros-args", "-r", f"__ns:=/{ns}"],
-                            stdout=subprocess.DEVNULL, stderr=open(os.environ.get("SST_BENCH_LOG", os.devnull), "w"))
+    ns = f"b{os.getpid()}{side}{random.randint(0, 10**6)}"
+    proc = recorder_process(side, commit, ["-o", str(tmp / "bag"), "--ros-args", "-r", f"__ns:=/{ns}"])
     context = rclpy.Context()
     rclpy.init(context=context)
     node = rclpy.create_node("bench_pub", context=context)
@@ -136,7 +155,8 @@ def bench_recorder(seconds: float, publisher_depth: int | None = None, catch_up_
         cpu1, w1 = cpu_seconds(proc.pid), time.perf_counter()
         phases.append({"label": label, "sent": sum(sent.values()), "publish_rate": sum(sent.values()) / dt,
                        "sustained": sum(sent.values()) / (w1 - w0), "lag": (w1 - w0) - dt,
-                       "caught_up": caught_up, "cpu": 100.0 * (cpu1 - cpu0) / (w1 - w0)})
+                       "caught_up": caught_up, "cpu": 100.0 * (cpu1 - cpu0) / (w1 - w0),
+                       "cpu_us_per_msg": 1e6 * (cpu1 - cpu0) / max(1, sum(sent.values()))})
     time.sleep(0.2)
     t_stop = time.perf_counter()
     proc.send_signal(signal.SIGINT)
@@ -152,6 +172,59 @@ def bench_recorder(seconds: float, publisher_depth: int | None = None, catch_up_
     phases.append(summary)
     shutil.rmtree(tmp, ignore_errors=True)
     return phases
+
+
+OFFLINE_SNIPPET = """
+import json, shutil, sys, tempfile, time
+from pathlib import Path
+from rclpy.serialization import serialize_message
+sys.path.insert(0, {bench!r})
+from bench_recorder import LOOP, make_messages
+from sst_msgs_py.{writer_module} import BagWriter
+from sst_msgs_py.topics import BY_NAME
+data = {{name: serialize_message(m) for name, m in make_messages().items()}}
+tmp = Path(tempfile.mkdtemp(prefix="bench_off_"))
+t0 = time.perf_counter()
+with BagWriter(tmp / "bag") as bag:
+    chans = {{name: bag.add_topic(f"/{{name}}", BY_NAME[name].type) for name in LOOP}}
+    for i in range({n}):
+        name = LOOP[i % len(LOOP)]
+        bag.write(chans[name], data[name], i * 1000)
+rate = {n} / (time.perf_counter() - t0)
+shutil.rmtree(tmp, ignore_errors=True)
+print(json.dumps(rate))
+"""
+
+
+def bench_bag_writer(n: int, commit: str | None) -> float:
+    """Messages/s of the BagWriter of this tree (``commit`` None) or of ``commit``, in a fresh interpreter."""
+    from baseline import run
+
+    module = "bag.writer" if commit is None else "bag_writer"
+    return float(run(commit, OFFLINE_SNIPPET.format(bench=str(Path(__file__).parent), writer_module=module, n=n)))
+
+
+def bench_rosbags_writer(n: int) -> float:
+    """Messages/s of rosbags' rosbag2 Writer (version 9, MCAP storage) on the same serialized messages."""
+    from rclpy.serialization import serialize_message
+    from rosbags.rosbag2 import StoragePlugin
+    from rosbags.rosbag2 import Writer as RosbagsWriter
+    from sst_msgs_py.msg_definitions import message_definition, type_description_hash
+    from sst_msgs_py.topics import BY_NAME
+
+    data = {name: serialize_message(m) for name, m in make_messages().items()}
+    tmp = Path(tempfile.mkdtemp(prefix="bench_rosbags_"))
+    t0 = time.perf_counter()
+    with RosbagsWriter(tmp / "bag", version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        conns = {name: writer.add_connection(f"/{name}", BY_NAME[name].type,
+                                             msgdef=message_definition(BY_NAME[name].type),
+                                             rihs01=type_description_hash(BY_NAME[name].type)) for name in LOOP}
+        for i in range(n):
+            name = LOOP[i % len(LOOP)]
+            writer.write(conns[name], i * 1000, data[name])
+    rate = n / (time.perf_counter() - t0)
+    shutil.rmtree(tmp, ignore_errors=True)
+    return rate
 
 
 def bench_offline(n: int) -> dict:
@@ -224,32 +297,58 @@ def bench_player(seconds: float) -> dict:
             "p99": float(np.percentile(late, 99)), "max": float(late.max())}
 
 
+def print_recording(side: str, phases: list[dict], summary: dict) -> None:
+    for r in phases:
+        print(f"  {side:6s} {r['label']:12s} published {r['sent']:7d} at {r['publish_rate']:7.0f} msg/s; recorder "
+              f"sustained {r['sustained']:7.0f} msg/s (caught up {r['lag']:5.2f} s after the publisher"
+              f"{'' if r['caught_up'] else ', NEVER: messages lost'}), CPU {r['cpu']:5.1f} % of a core, "
+              f"{r['cpu_us_per_msg']:5.1f} us/msg")
+    sent = sum(summary["total_sent"].values())
+    got = sum(summary["recorded"].values())
+    be = ", ".join(f"{n} {g}/{t}" for n, g, t in summary["best_effort"])
+    print(f"  {side:6s} bag: {got} of {sent} messages; reliable topics published = recorded: "
+          f"{'yes' if summary['reliable_equal'] else 'NO'}; best effort: {be}; "
+          f"SIGINT to finalised bag: {summary['stop_s']:.2f} s")
+
+
 def main(argv: list[str] | None = None) -> int:
+    from baseline import BASELINE
+
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="1 s phases for CI")
-    ap.add_argument("--seconds", type=float, help="length of each recording phase (default 60, quick 1)")
+    ap.add_argument("--seconds", type=float, help="length of each recording phase (default 20, quick 1)")
+    ap.add_argument("--rounds", type=int, help="before/after recorder runs each (default 2, quick 1)")
+    ap.add_argument("--baseline", default=BASELINE, help=f"commit measured as 'before' (default {BASELINE})")
     ap.add_argument("--publisher-depth", type=int, help="publisher KEEP_LAST depth (default: the contract QoS)")
     args = ap.parse_args(argv)
-    seconds = args.seconds or (1.0 if args.quick else 60.0)
+    seconds = args.seconds or (1.0 if args.quick else 20.0)
+    rounds = args.rounds or (1 if args.quick else 2)
     try:
         depth = args.publisher_depth or "contract QoS"
-        print(f"recorder, {len(LOOP)} loop topics, {seconds:g} s per phase, publisher depth {depth} "
+        print(f"recorder, {len(LOOP)} loop topics, {seconds:g} s per phase, publisher depth {depth}, before = "
+              f"{args.baseline}, after = this tree, {rounds} round(s) alternately "
               f"(ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']})")
-        *phases, summary = bench_recorder(seconds, args.publisher_depth, 5.0 if args.quick else 60.0)
-        for r in phases:
-            print(f"  {r['label']:12s} published {r['sent']:7d} at {r['publish_rate']:7.0f} msg/s; recorder "
-                  f"sustained {r['sustained']:7.0f} msg/s (caught up {r['lag']:5.2f} s after the publisher"
-                  f"{'' if r['caught_up'] else ', NEVER: messages lost'}), CPU {r['cpu']:5.1f} % of a core")
-        sent = sum(summary["total_sent"].values())
-        got = sum(summary["recorded"].values())
-        be = ", ".join(f"{n} {g}/{t}" for n, g, t in summary["best_effort"])
-        print(f"  bag: {got} of {sent} messages; reliable topics published = recorded: "
-              f"{'yes' if summary['reliable_equal'] else 'NO'}; best effort: {be}")
-        print(f"  SIGINT to finalised bag: {summary['stop_s']:.2f} s")
+        flat: dict[str, list[dict]] = {"before": [], "after": []}
+        for _ in range(rounds):
+            for side in ("before", "after"):
+                *phases, summary = bench_recorder(seconds, args.publisher_depth, 5.0 if args.quick else 60.0,
+                                                  side=side, commit=args.baseline)
+                print_recording(side, phases, summary)
+                flat[side].append(phases[-1])
+        best = {side: max(r["sustained"] for r in runs) for side, runs in flat.items()}
+        cpu = {side: min(r["cpu_us_per_msg"] for r in runs) for side, runs in flat.items()}
+        print(f"  recorder flat out, best of {rounds}: sustained before {best['before']:7.0f} msg/s, after "
+              f"{best['after']:7.0f} msg/s, after/before {best['after'] / best['before']:.2f}; recorder CPU per "
+              f"message before {cpu['before']:.1f} us, after {cpu['after']:.1f} us, after/before "
+              f"{cpu['after'] / cpu['before']:.2f}")
         n = 20_000 if args.quick else 200_000
+        before_w, after_w = bench_bag_writer(n, args.baseline), bench_bag_writer(n, None)
+        rosbags_w = bench_rosbags_writer(n)
         o = bench_offline(n)
-        print(f"offline write of {n} loop messages: BagWriter (serialized bytes) {o['ours']:9.0f} msg/s, plain "
-              f"mcap-ros2-support Writer (objects) {o['plain']:9.0f} msg/s, ratio {o['ours'] / o['plain']:.1f}x")
+        print(f"offline write of {n} loop messages, msg/s: BagWriter after (mcap public API) {after_w:9.0f}, "
+              f"before (private chunk builder) {before_w:9.0f}, after/before {after_w / before_w:.2f}; rosbags "
+              f"Writer {rosbags_w:9.0f}; plain mcap-ros2-support Writer (objects) {o['plain']:9.0f}, "
+              f"BagWriter/plain {o['ours'] / o['plain']:.1f}x")
         p = bench_player(min(seconds, 10.0))
         print(f"player at 1 kHz: published {p['published']}/{p['expected']}, |publish time - recorded offset| "
               f"p50 {p['p50']:.3f} ms  p99 {p['p99']:.3f} ms  max {p['max']:.3f} ms")
