@@ -130,34 +130,61 @@ def bench_recorder(seconds: float, publisher_depth: int | None = None, catch_up_
     deadline = time.monotonic() + 20
     while any(p.get_subscription_count() == 0 for p in pubs.values()) and time.monotonic() < deadline:
         time.sleep(0.05)
-    time.sleep(0.3)
     reliable = [n for n in LOOP if topics.BY_NAME[n].qos == "reliable"]
     progress = tmp / "bag" / PROGRESS_FILE
-    total = dict.fromkeys(LOOP, 0)
-    phases = []
-    for label, rate in (("1 kHz/topic", 1000.0), ("flat out", None)):
-        cpu0, w0 = cpu_seconds(proc.pid), time.perf_counter()
-        sent, dt = _publish_phase(pubs, msgs, seconds, rate)
+
+    def received() -> dict[str, int]:
+        """What the recorder says it has received per loop topic (its progress file, rewritten at 10 Hz)."""
+        try:
+            return {k.rsplit("/", 1)[1]: v for k, v in json.loads(progress.read_text())["received"].items()}
+        except (OSError, ValueError, KeyError):
+            return {}
+
+    # handshake: probes until the recorder has one on every topic (a reader drops samples of a writer it has
+    # not discovered yet), so the counted phases start on a fully matched graph
+    end = time.monotonic() + 20
+    while not all(received().get(n, 0) >= 1 for n in LOOP) and time.monotonic() < end:
         for n in LOOP:
-            total[n] += sent[n]
-        # wait until the recorder has taken every reliable message (its 10 Hz progress note)
-        caught_up = False
-        end = time.monotonic() + catch_up_timeout
-        while time.monotonic() < end:
-            try:
-                got = {k.rsplit("/", 1)[1]: v for k, v in json.loads(progress.read_text())["received"].items()}
-            except (OSError, ValueError, KeyError):
-                got = {}
-            if all(got.get(n, 0) >= total[n] for n in reliable):
-                caught_up = True
-                break
-            time.sleep(0.02)
-        cpu1, w1 = cpu_seconds(proc.pid), time.perf_counter()
-        phases.append({"label": label, "sent": sum(sent.values()), "publish_rate": sum(sent.values()) / dt,
-                       "sustained": sum(sent.values()) / (w1 - w0), "lag": (w1 - w0) - dt,
-                       "caught_up": caught_up, "cpu": 100.0 * (cpu1 - cpu0) / (w1 - w0),
-                       "cpu_us_per_msg": 1e6 * (cpu1 - cpu0) / max(1, sum(sent.values()))})
-    time.sleep(0.2)
+            pubs[n].publish(msgs[n])
+        time.sleep(0.05)
+    time.sleep(0.4)
+    total = {n: received().get(n, 0) for n in LOOP}
+    phases = []
+    # phase 1: an offered rate the recorder keeps up with: every reliable message must arrive; CPU per message
+    cpu0, w0 = cpu_seconds(proc.pid), time.perf_counter()
+    sent, dt = _publish_phase(pubs, msgs, seconds, 1000.0)
+    for n in LOOP:
+        total[n] += sent[n]
+    caught_up = False
+    end = time.monotonic() + catch_up_timeout
+    while time.monotonic() < end:
+        if all(received().get(n, 0) >= total[n] for n in reliable):
+            caught_up = True
+            break
+        time.sleep(0.02)
+    cpu1, w1 = cpu_seconds(proc.pid), time.perf_counter()
+    got = received()
+    phases.append({"label": "1 kHz/topic", "sent": sum(sent.values()), "publish_rate": sum(sent.values()) / dt,
+                   "sustained": sum(sent.values()) / (w1 - w0), "lag": (w1 - w0) - dt, "caught_up": caught_up,
+                   "cpu": 100.0 * (cpu1 - cpu0) / (w1 - w0),
+                   "cpu_us_per_msg": 1e6 * (cpu1 - cpu0) / max(1, sum(sent.values())),
+                   "reliable_lost": {n: total[n] - got.get(n, 0) for n in reliable}})
+    # phase 2: flat out; the recorder is the bottleneck, its rate = messages it took per second of the phase
+    before, cpu0, w0 = received(), cpu_seconds(proc.pid), time.perf_counter()
+    sent, dt = _publish_phase(pubs, msgs, seconds, None)
+    time.sleep(0.15)  # the progress note lags by up to 0.1 s
+    after, cpu1, w1 = received(), cpu_seconds(proc.pid), time.perf_counter()
+    took = sum(after.get(n, 0) - before.get(n, 0) for n in LOOP)
+    phases.append({"label": "flat out", "sent": sum(sent.values()), "publish_rate": sum(sent.values()) / dt,
+                   "sustained": took / (w1 - w0), "lag": 0.0, "caught_up": True,
+                   "cpu": 100.0 * (cpu1 - cpu0) / (w1 - w0), "cpu_us_per_msg": 1e6 * (cpu1 - cpu0) / max(1, took)})
+    # let the backlog drain (until the counts stop moving) before stopping
+    end, last, still = time.monotonic() + catch_up_timeout, -1, time.monotonic()
+    while time.monotonic() < end and time.monotonic() - still < 0.5:
+        now_count = sum(received().values())
+        if now_count != last:
+            last, still = now_count, time.monotonic()
+        time.sleep(0.05)
     t_stop = time.perf_counter()
     proc.send_signal(signal.SIGINT)
     proc.wait(timeout=20)
@@ -166,9 +193,8 @@ def bench_recorder(seconds: float, publisher_depth: int | None = None, catch_up_
     rclpy.shutdown(context=context)
     bag = BagReader(tmp / "bag")
     recorded = {name.rsplit("/", 1)[1]: t.message_count for name, t in bag.topics.items()}
-    summary = {"total_sent": total, "recorded": recorded, "stop_s": stop_s,
-               "reliable_equal": all(recorded.get(n, 0) == total[n] for n in reliable),
-               "best_effort": [(n, recorded.get(n, 0), total[n]) for n in LOOP if n not in reliable]}
+    summary = {"stop_s": stop_s, "recorded": sum(recorded.values()), "received": sum(received().values()) if
+               progress.exists() else None, "phase1_reliable_lost": phases[0]["reliable_lost"]}
     phases.append(summary)
     shutil.rmtree(tmp, ignore_errors=True)
     return phases
@@ -300,14 +326,12 @@ def bench_player(seconds: float) -> dict:
 def print_recording(side: str, phases: list[dict], summary: dict) -> None:
     for r in phases:
         print(f"  {side:6s} {r['label']:12s} published {r['sent']:7d} at {r['publish_rate']:7.0f} msg/s; recorder "
-              f"sustained {r['sustained']:7.0f} msg/s (caught up {r['lag']:5.2f} s after the publisher"
-              f"{'' if r['caught_up'] else ', NEVER: messages lost'}), CPU {r['cpu']:5.1f} % of a core, "
-              f"{r['cpu_us_per_msg']:5.1f} us/msg")
-    sent = sum(summary["total_sent"].values())
-    got = sum(summary["recorded"].values())
-    be = ", ".join(f"{n} {g}/{t}" for n, g, t in summary["best_effort"])
-    print(f"  {side:6s} bag: {got} of {sent} messages; reliable topics published = recorded: "
-          f"{'yes' if summary['reliable_equal'] else 'NO'}; best effort: {be}; "
+              f"took {r['sustained']:7.0f} msg/s"
+              + (f" (caught up {r['lag']:5.2f} s after the publisher{'' if r['caught_up'] else ', NEVER'})"
+                 if r["label"] != "flat out" else "")
+              + f", CPU {r['cpu']:5.1f} % of a core, {r['cpu_us_per_msg']:5.1f} us/msg")
+    lost = sum(summary["phase1_reliable_lost"].values())
+    print(f"  {side:6s} reliable messages lost at 1 kHz/topic: {lost}; bag holds {summary['recorded']} messages; "
           f"SIGINT to finalised bag: {summary['stop_s']:.2f} s")
 
 
@@ -329,18 +353,20 @@ def main(argv: list[str] | None = None) -> int:
               f"{args.baseline}, after = this tree, {rounds} round(s) alternately "
               f"(ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']})")
         flat: dict[str, list[dict]] = {"before": [], "after": []}
+        steady: dict[str, list[dict]] = {"before": [], "after": []}
         for _ in range(rounds):
             for side in ("before", "after"):
                 *phases, summary = bench_recorder(seconds, args.publisher_depth, 5.0 if args.quick else 60.0,
                                                   side=side, commit=args.baseline)
                 print_recording(side, phases, summary)
-                flat[side].append(phases[-1])
+                steady[side].append(phases[0])
+                flat[side].append(phases[1])
         best = {side: max(r["sustained"] for r in runs) for side, runs in flat.items()}
-        cpu = {side: min(r["cpu_us_per_msg"] for r in runs) for side, runs in flat.items()}
-        print(f"  recorder flat out, best of {rounds}: sustained before {best['before']:7.0f} msg/s, after "
-              f"{best['after']:7.0f} msg/s, after/before {best['after'] / best['before']:.2f}; recorder CPU per "
-              f"message before {cpu['before']:.1f} us, after {cpu['after']:.1f} us, after/before "
-              f"{cpu['after'] / cpu['before']:.2f}")
+        cpu = {side: min(r["cpu_us_per_msg"] for r in runs) for side, runs in steady.items()}
+        print(f"  recorder sustained rate flat out, best of {rounds}: before {best['before']:7.0f} msg/s, after "
+              f"{best['after']:7.0f} msg/s, after/before {best['after'] / best['before']:.2f}; CPU per message at "
+              f"1 kHz/topic, best of {rounds}: before {cpu['before']:.1f} us, after {cpu['after']:.1f} us, "
+              f"after/before {cpu['after'] / cpu['before']:.2f}")
         n = 20_000 if args.quick else 200_000
         before_w, after_w = bench_bag_writer(n, args.baseline), bench_bag_writer(n, None)
         rosbags_w = bench_rosbags_writer(n)

@@ -174,18 +174,16 @@ class Recorder:
 
         sim = self._sim_time
 
-        def record(data: bytes) -> None:
+        def on_message(data: bytes) -> None:
+            if self.closed:
+                return
             received[name] += 1
-            # the node clock; system time read directly while simulated time is off (3x cheaper)
+            # the node clock; system time read directly while simulated time is off
             now = clock.now().nanoseconds if sim[0] else time.time_ns()
             log_time = (header_stamp_ns(data) or now) if header else now
             if not channel:
                 channel.append(writer.add_topic(name, msgtype, offered_qos_profiles=self._offered(name, contract)))
             writer.write(channel[0], data, log_time, now)
-
-        def on_message(data: bytes) -> None:
-            if not self.closed:
-                record(data)
         return on_message
 
     def _offered(self, name: str, contract: QoSProfile | None) -> list[dict]:

@@ -157,7 +157,8 @@ class BagWriter:
     def write(self, channel_id: int, data: bytes, log_time_ns: int, publish_time_ns: int | None = None) -> None:
         """Append one serialized (CDR) message to a channel; times in ns."""
         with self._lock:
-            self._check_open()
+            if self.closed:
+                raise ValueError(f"bag {self.path} is closed")
             topic = self._by_channel[channel_id]
             chunk = self._chunk
             if chunk.first_log_ns is None:
@@ -165,15 +166,19 @@ class BagWriter:
                 chunk.opened_wall = time.monotonic()
             elif abs(log_time_ns - chunk.first_log_ns) >= self.chunk_duration_ns:
                 self._flush_locked()
-                self._chunk.first_log_ns = log_time_ns
-                self._chunk.opened_wall = time.monotonic()
-            publish = log_time_ns if publish_time_ns is None else publish_time_ns
-            self._writer.add_message(channel_id, log_time_ns, data, publish, sequence=topic.sequence)
+                chunk = self._chunk
+                chunk.first_log_ns = log_time_ns
+                chunk.opened_wall = time.monotonic()
+            self._writer.add_message(channel_id, log_time_ns, data,
+                                     log_time_ns if publish_time_ns is None else publish_time_ns,
+                                     sequence=topic.sequence)
             topic.sequence += 1
             topic.record.message_count += 1
-            self._chunk.messages += 1
-            self._start_ns = log_time_ns if self._start_ns is None else min(self._start_ns, log_time_ns)
-            self._end_ns = max(self._end_ns, log_time_ns)
+            chunk.messages += 1
+            if self._start_ns is None or log_time_ns < self._start_ns:
+                self._start_ns = log_time_ns
+            if log_time_ns > self._end_ns:
+                self._end_ns = log_time_ns
 
     def flush(self) -> None:
         """Close the open chunk and push it to the file (the OS), so a crash after this loses nothing."""

@@ -1,0 +1,204 @@
+"""The layering picture in docs/architecture.md is what the imports do.
+
+Every production module (the four packages' source trees) is parsed with ``ast``; its imports give
+module -> module edges, lifted to package -> package and layer -> layer edges. The test fails on
+
+* a package importing against the direction sst_msgs_py <- sst_kinematics <- sst_stiffness <- sst_bringup;
+* any import of another package's ``nodes`` subpackage;
+* a math module (a module of sst_kinematics / sst_stiffness outside ``nodes/``) importing rclpy or a ROS
+  interface package;
+* a module under ``nodes/`` that is no ROS adapter (imports neither rclpy, a ROS interface package nor
+  sst_msgs_py): pure math belongs in the library;
+* a layer -> layer edge the diagram does not show, and an edge of the diagram no import makes.
+
+``KNOWN_VIOLATIONS`` lists the violations present when the test was written, each with the branch of
+issue 13 that removes it; an entry that no longer occurs fails too, so the list only shrinks.
+"""
+
+from __future__ import annotations
+
+import ast
+import re
+from collections import defaultdict
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+DOC = ROOT / "docs" / "architecture.md"
+PACKAGES = ("sst_msgs_py", "sst_kinematics", "sst_stiffness", "sst_bringup")
+"""In dependency order: a package may import only itself and the packages before it."""
+ROS_TOP_LEVEL = {"rclpy", "rosidl_runtime_py", "rosidl_parser", "rosidl_generator_py", "rpyutils", "rosgraph_msgs",
+                 "builtin_interfaces", "rcl_interfaces", "lifecycle_msgs", "launch", "launch_ros", "ament_index_python"}
+ROS_SUFFIXES = ("_msgs", "_srvs", "_interfaces")
+
+NOT_AN_ADAPTER = "(pure math under nodes/: no rclpy, ROS interface or sst_msgs_py import)"
+KNOWN_VIOLATIONS = {
+    # branch `mech` (Mechanism interface, ik/fk/viz nodes): sst_stiffness's nodes stop importing sst_kinematics.nodes
+    ("sst_stiffness.nodes.compensator_node", "sst_kinematics.nodes.design_params"): "mech",
+    ("sst_stiffness.nodes.compensator_node", "sst_kinematics.nodes.geodesic"): "mech",
+    ("sst_stiffness.nodes.compensator_node", "sst_kinematics.nodes.mechanism_params"): "mech",
+    ("sst_stiffness.nodes.stiffness_node", "sst_kinematics.nodes.design_params"): "mech",
+    ("sst_stiffness.nodes.stiffness_node", "sst_kinematics.nodes.mechanism_params"): "mech",
+    ("sst_stiffness.nodes.stiffness_node", "sst_kinematics.nodes.quat_math"): "mech",
+    ("sst_stiffness.nodes.stiffness_model", "sst_kinematics.nodes.quat_math"): "core",
+    # branches `core` / `mech`: pure math moves out of sst_kinematics/nodes/ into the library
+    ("sst_kinematics.nodes.device_geometry", NOT_AN_ADAPTER): "mech",
+    ("sst_kinematics.nodes.geodesic", NOT_AN_ADAPTER): "core",
+    ("sst_kinematics.nodes.quat_math", NOT_AN_ADAPTER): "core",
+    ("sst_kinematics.nodes.rrr_scalar", NOT_AN_ADAPTER): "core",
+    # branch `core` (sst_stiffness library): the stiffness model and compensation math move out of nodes/
+    ("sst_stiffness.nodes.compensation", NOT_AN_ADAPTER): "core",
+    ("sst_stiffness.nodes.stiffness_model", NOT_AN_ADAPTER): "core",
+    ("sst_stiffness.nodes.fem_solver_process", NOT_AN_ADAPTER): "core",
+}
+"""(module, imported module or reason) -> branch that removes it. The lead deletes this at merge."""
+
+
+def production_modules() -> dict[str, Path]:
+    """Dotted module name -> file, for every module of the four packages (tests excluded)."""
+    out = {}
+    for pkg in PACKAGES:
+        for path in sorted((ROOT / pkg / pkg).rglob("*.py")):
+            parts = list(path.relative_to(ROOT / pkg).with_suffix("").parts)
+            if parts[-1] == "__init__":
+                parts = parts[:-1]
+            out[".".join(parts)] = path
+    return out
+
+
+MODULES = production_modules()
+
+
+def imports_of(name: str, path: Path) -> set[str]:
+    """Every module ``name`` imports (absolute names; ``from pkg import sub`` counts as ``pkg.sub`` when
+    ``sub`` is a module), anywhere in the file (functions and TYPE_CHECKING blocks included)."""
+    is_package = path.name == "__init__.py"
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Import):
+            out.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = name.split(".") if is_package else name.split(".")[:-1]
+                base = base[:len(base) - (node.level - 1)]
+                module = ".".join([*base, *([node.module] if node.module else [])])
+            else:
+                module = node.module or ""
+            for alias in node.names:
+                sub = f"{module}.{alias.name}"
+                out.add(sub if sub in MODULES else module)
+    return out
+
+
+IMPORTS = {name: imports_of(name, path) for name, path in MODULES.items()}
+
+
+def package_of(module: str) -> str:
+    return module.split(".")[0]
+
+
+def layer_of(module: str) -> str:
+    """The diagram node a production module belongs to."""
+    parts = module.split(".")
+    if parts[0] == "sst_msgs_py":
+        return {"node": "msgs_node", "bag": "msgs_bag", "testing": "msgs_testing"}.get(
+            parts[1] if len(parts) > 1 else "", "msgs_contract")
+    if parts[0] == "sst_bringup":
+        return "bringup"
+    prefix = {"sst_kinematics": "kin", "sst_stiffness": "stiff"}[parts[0]]
+    return f"{prefix}_nodes" if len(parts) > 1 and parts[1] == "nodes" else f"{prefix}_math"
+
+
+def is_ros(module: str) -> bool:
+    top = module.split(".")[0]
+    return top in ROS_TOP_LEVEL or top.endswith(ROS_SUFFIXES)
+
+
+def internal_edges() -> set[tuple[str, str]]:
+    """(module, imported production module) over the whole code base."""
+    return {(a, b) for a, targets in IMPORTS.items() for b in targets if package_of(b) in PACKAGES}
+
+
+def violations() -> dict[tuple[str, str], str]:
+    """Every rule broken: (module, imported module or reason) -> the rule."""
+    found = {}
+    rank = {p: k for k, p in enumerate(PACKAGES)}
+    for a, b in internal_edges():
+        pa, pb = package_of(a), package_of(b)
+        if rank[pb] > rank[pa]:
+            found[(a, b)] = f"{pa} must not import {pb} (direction {' <- '.join(PACKAGES)})"
+        if pa != pb and b.split(".")[1:2] == ["nodes"]:
+            found[(a, b)] = f"{a} imports another package's nodes subpackage ({b})"
+    for module, targets in IMPORTS.items():
+        layer = layer_of(module)
+        if layer in ("kin_math", "stiff_math"):
+            for t in sorted(targets):
+                if is_ros(t):
+                    found[(module, t)] = f"math module {module} imports ROS ({t})"
+        if layer in ("kin_nodes", "stiff_nodes") and not module.endswith(".nodes"):
+            if not any(is_ros(t) or package_of(t) == "sst_msgs_py" for t in targets):
+                found[(module, NOT_AN_ADAPTER)] = f"{module} is under nodes/ but is no ROS adapter"
+    return found
+
+
+def layer_edges() -> dict[tuple[str, str], list[str]]:
+    """Layer -> layer edges the imports make (known violations left out), with an example import each."""
+    out: dict[tuple[str, str], list[str]] = defaultdict(list)
+    for a, b in sorted(internal_edges()):
+        if (a, b) in KNOWN_VIOLATIONS:
+            continue
+        la, lb = layer_of(a), layer_of(b)
+        if la != lb:
+            out[(la, lb)].append(f"{a} -> {b}")
+    return out
+
+
+def diagram() -> tuple[set[str], set[tuple[str, str]]]:
+    """(nodes, edges) of the mermaid diagram in docs/architecture.md (``A --> B``: A imports B)."""
+    text = DOC.read_text()
+    block = re.search(r"```mermaid\n(.*?)```", text, re.S)
+    assert block, f"{DOC} has no ```mermaid block"
+    nodes = set(re.findall(r"^\s*(\w+)\[", block.group(1), re.M))
+    edges = set(re.findall(r"^\s*(\w+)\s*-->\s*(\w+)\s*$", block.group(1), re.M))
+    return nodes, edges
+
+
+def test_no_import_breaks_a_layering_rule():
+    found = violations()
+    new = {k: v for k, v in found.items() if k not in KNOWN_VIOLATIONS}
+    assert not new, "layering rules broken:\n" + "\n".join(sorted(new.values()))
+
+
+def test_known_violations_are_still_there():
+    """An allow-listed violation that is fixed must leave the list (it only shrinks)."""
+    gone = sorted(set(KNOWN_VIOLATIONS) - set(violations()))
+    assert not gone, f"fixed, delete from KNOWN_VIOLATIONS: {gone}"
+
+
+def test_the_diagram_shows_exactly_the_layer_imports():
+    nodes, edges = diagram()
+    layers = {layer_of(m) for m in MODULES}
+    assert nodes == layers, f"diagram nodes {sorted(nodes)} != layers {sorted(layers)}"
+    actual = layer_edges()
+    missing = sorted(set(actual) - edges)
+    stale = sorted(edges - set(actual))
+    assert not missing, "imports the diagram does not show:\n" + "\n".join(
+        f"{a} --> {b}  (e.g. {actual[(a, b)][0]})" for a, b in missing)
+    assert not stale, f"diagram edges no import makes: {stale}"
+
+
+def test_the_rules_catch_what_they_claim(monkeypatch):
+    """Each rule fires on a planted import (the analysis itself can fail)."""
+    planted = {
+        "sst_kinematics.design": {"sst_stiffness.compliance"},  # against the direction
+        "sst_bringup.demo": {"sst_kinematics.nodes.ik_node"},  # another package's nodes
+        "sst_kinematics.rotations": {"rclpy.node"},  # ROS in a math module
+        "sst_kinematics.nodes.ik_node": set(),  # (stripped of its imports: no adapter any more)
+    }
+    for module, targets in planted.items():
+        monkeypatch.setitem(IMPORTS, module, IMPORTS[module] | targets if targets else set())
+    found = violations()
+    assert ("sst_kinematics.design", "sst_stiffness.compliance") in found
+    assert ("sst_bringup.demo", "sst_kinematics.nodes.ik_node") in found
+    assert ("sst_kinematics.rotations", "rclpy.node") in found
+    assert ("sst_kinematics.nodes.ik_node", NOT_AN_ADAPTER) in found
+    assert ("bringup", "kin_nodes") in layer_edges()
