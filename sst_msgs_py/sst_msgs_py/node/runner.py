@@ -42,17 +42,12 @@ def uses_sim_time(node: Node) -> bool:
 
 
 def executor_for(nodes: Sequence[Node], context: Context | None = None) -> Executor:
-    """The executor a node process spins: rclpy's EventsExecutor, SingleThreadedExecutor under simulated time.
+    """The executor a node process spins: rclpy's EventsExecutor, or the SingleThreadedExecutor for a node on
+    simulated time (``use_sim_time``: its timers follow ``/clock``), with guard conditions, or whose
+    ``needs_wait_set_executor`` attribute is true (it may create guard conditions later).
 
-    The EventsExecutor dispatches each ready entity from a C++ event queue instead of
-    rebuilding a wait set in Python per ``spin_once``: at 1 kHz it halves a node's CPU
-    (``bench/soak_loop.py``; docs/reliability.md). It is only ever spun with a timeout
-    (:func:`spin_until_stopped`; its ``spin()`` without one never dispatches in rclpy
-    7.1.6). Its timers follow the steady/system clock, so a node on simulated time
-    (``use_sim_time``, timers driven by ``/clock``) gets the SingleThreadedExecutor, as does
-    a node that has or may create guard conditions (the EventsExecutor of rclpy 7.1.6 raises
-    "Guard conditions not supported"): it says so with a true ``needs_wait_set_executor``
-    attribute (stiffness_node with ``allow_fem``).
+    Why, and what it saves: docs/ros_interface.md ("Running the nodes"). Spin it only with a timeout
+    (:func:`spin_until_stopped`).
     """
     from rclpy.experimental import EventsExecutor
 
@@ -73,10 +68,9 @@ def spin_until_stopped(executor: Executor, stop: threading.Event, context: Conte
     """Spin ``executor`` until ``stop`` is set or the context shuts down, returning to Python every ``spin_period_s``.
 
     An EventsExecutor runs ``spin_until_future_complete`` on a future that never
-    completes, with ``timeout_sec=spin_period_s``: it dispatches every event of that
-    period in C++ (a ``spin_once`` loop would pay a Python round trip per message);
-    any other executor runs ``spin_once(timeout_sec=spin_period_s)``. Either way no
-    call blocks longer than ``spin_period_s``, so a stop request is seen within it.
+    completes, with ``timeout_sec=spin_period_s`` (it dispatches that period's events in
+    C++); any other executor runs ``spin_once(timeout_sec=spin_period_s)``. No call blocks
+    longer than ``spin_period_s``, so a stop request is seen within it.
     """
     from rclpy.task import Future
 
