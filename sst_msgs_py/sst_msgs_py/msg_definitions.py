@@ -13,6 +13,7 @@ Jazzy type store (without comments). Pure Python, no rclpy.
 
 from __future__ import annotations
 
+import importlib
 import json
 import os
 import re
@@ -44,6 +45,18 @@ def split_type(msgtype: str) -> tuple[str, str]:
     if len(parts) == 2 and all(parts):
         return parts[0], parts[1]
     raise UnknownMessageTypeError(f"{msgtype!r} is not a message type name of the form pkg/msg/Name")
+
+
+def message_class(msgtype: str) -> type:
+    """The Python message class of ``pkg/msg/Name`` (imports ``pkg.msg``); UnknownMessageTypeError if not
+    importable."""
+    pkg, name = split_type(msgtype)
+    try:
+        return getattr(importlib.import_module(f"{pkg}.msg"), name)
+    except (ImportError, AttributeError):
+        raise UnknownMessageTypeError(
+            f"cannot resolve message type {msgtype}: Python module {pkg}.msg (class {name}) is not installed"
+        ) from None
 
 
 def share_prefixes() -> list[Path]:

@@ -21,7 +21,6 @@ Command line::
 from __future__ import annotations
 
 import argparse
-import importlib
 import re
 import sys
 import time
@@ -36,7 +35,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from .. import qos as contract_qos
-from ..msg_definitions import UnknownMessageTypeError, split_type
+from ..msg_definitions import UnknownMessageTypeError, message_class
 from ..topics import CLOCK
 from .metadata import INFINITE_NS
 from .reader import BagError, BagReader
@@ -44,17 +43,6 @@ from .reader import BagError, BagReader
 
 class PlayError(BagError):
     """A bag that cannot be played as asked (unknown type, empty selection, bad remap)."""
-
-
-def message_class(msgtype: str) -> type:
-    """The rclpy message class of ``pkg/msg/Name``; UnknownMessageTypeError if not importable."""
-    pkg, name = split_type(msgtype)
-    try:
-        return getattr(importlib.import_module(f"{pkg}.msg"), name)
-    except (ImportError, AttributeError):
-        raise UnknownMessageTypeError(
-            f"cannot resolve message type {msgtype}: Python module {pkg}.msg (class {name}) is not installed"
-        ) from None
 
 
 def _ns(t: dict[str, Any]) -> int:

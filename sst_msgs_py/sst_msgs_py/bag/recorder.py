@@ -43,7 +43,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from .. import qos as contract_qos
-from ..msg_definitions import UnknownMessageTypeError, has_header_first, message_definition
+from ..msg_definitions import UnknownMessageTypeError, has_header_first, message_class, message_definition, split_type
 from ..node import ParameterSet, ParamSpec, run_node
 from ..topics import ALL_TOPICS, BY_NAME, TopicSpec
 from .metadata import BagMetadata, qos_dict, qos_dict_from_profile
@@ -68,20 +68,6 @@ def header_stamp_ns(data: bytes) -> int | None:
     little = data[1] & 1
     sec, nsec = struct.unpack_from("<iI" if little else ">iI", data, 4)
     return sec * 1_000_000_000 + nsec
-
-
-def _type_name(t: str) -> str:
-    return t if t.count("/") == 2 else t.replace("/", "/msg/", 1)
-
-
-def _msg_class(msgtype: str):
-    import importlib
-
-    pkg, _, name = msgtype.split("/")
-    try:
-        return getattr(importlib.import_module(f"{pkg}.msg"), name)
-    except (ImportError, AttributeError) as exc:
-        raise UnknownMessageTypeError(f"message type {msgtype} is not importable ({pkg}.msg.{name})") from exc
 
 
 class Recorder:
@@ -157,7 +143,7 @@ class Recorder:
     def _subscribe(self, name: str, msgtype: str, offered: QoSProfile | None) -> None:
         try:
             message_definition(msgtype)
-            cls = _msg_class(msgtype)
+            cls = message_class(msgtype)
         except UnknownMessageTypeError as exc:
             self._node.get_logger().error(f"not recording {name}: {exc}")
             return
@@ -207,7 +193,8 @@ class Recorder:
             if self._exclude and self._exclude.search(name):
                 continue
             if name in self._wanted or (self._regex and self._regex.search(name)):
-                msgtype = _type_name(types[0])
+                pkg, type_name = split_type(types[0])
+                msgtype = f"{pkg}/msg/{type_name}"
                 infos = self._node.get_publishers_info_by_topic(name)
                 if not infos and name not in self._wanted:
                     continue
