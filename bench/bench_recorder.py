@@ -200,6 +200,65 @@ def bench_recorder(seconds: float, publisher_depth: int | None = None, catch_up_
     return phases
 
 
+def bench_recorders_together(seconds: float, commit: str, catch_up_timeout: float = 60.0) -> dict[str, dict]:
+    """The baseline's and this tree's recorder on the same topics at the same time (same load on both):
+    per recorder, messages taken per second and CPU per message, at 1 kHz/topic and flat out."""
+    import rclpy
+    from sst_msgs_py.bag.writer import PROGRESS_FILE
+
+    from sst_msgs_py import qos, topics
+
+    tmp = Path(tempfile.mkdtemp(prefix="bench_rec2_"))
+    ns = f"t{os.getpid()}{random.randint(0, 10**6)}"
+    procs = {side: recorder_process(side, commit, ["-o", str(tmp / side), "--ros-args", "-r", f"__ns:=/{ns}",
+                                                   "-r", f"__node:=rec_{side}"]) for side in ("before", "after")}
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node("bench_pub2", context=context)
+    msgs = make_messages()
+    pubs = {n: node.create_publisher(type(msgs[n]), f"/{ns}/{n}", qos.profile(topics.BY_NAME[n])) for n in LOOP}
+
+    def received(side: str) -> dict[str, int]:
+        try:
+            got = json.loads((tmp / side / PROGRESS_FILE).read_text())["received"]
+            return {k.rsplit("/", 1)[1]: v for k, v in got.items()}
+        except (OSError, ValueError, KeyError):
+            return {}
+
+    end = time.monotonic() + 30
+    while time.monotonic() < end and not all(received(s).get(n, 0) >= 1 for s in procs for n in LOOP):
+        for n in LOOP:
+            pubs[n].publish(msgs[n])
+        time.sleep(0.05)
+    time.sleep(0.4)
+    out: dict[str, dict] = {side: {} for side in procs}
+    for label, rate in (("1 kHz/topic", 1000.0), ("flat out", None)):
+        start = {s: (sum(received(s).values()), cpu_seconds(p.pid)) for s, p in procs.items()}
+        w0 = time.perf_counter()
+        sent, dt = _publish_phase(pubs, msgs, seconds, rate)
+        time.sleep(0.15)
+        w1 = time.perf_counter()
+        for side, proc in procs.items():
+            took = sum(received(side).values()) - start[side][0]
+            cpu = cpu_seconds(proc.pid) - start[side][1]
+            out[side][label] = {"sent": sum(sent.values()), "rate": took / (w1 - w0),
+                                "cpu_us_per_msg": 1e6 * cpu / max(1, took), "cpu": 100.0 * cpu / (w1 - w0)}
+        end, last, still = time.monotonic() + catch_up_timeout, -1, time.monotonic()
+        while time.monotonic() < end and time.monotonic() - still < 0.5:  # both drain their backlog
+            now_count = sum(sum(received(s).values()) for s in procs)
+            if now_count != last:
+                last, still = now_count, time.monotonic()
+            time.sleep(0.05)
+    for proc in procs.values():
+        proc.send_signal(signal.SIGINT)
+    for proc in procs.values():
+        proc.wait(timeout=20)
+    node.destroy_node()
+    rclpy.shutdown(context=context)
+    shutil.rmtree(tmp, ignore_errors=True)
+    return out
+
+
 OFFLINE_SNIPPET = """
 import json, shutil, sys, tempfile, time
 from pathlib import Path
@@ -367,6 +426,14 @@ def main(argv: list[str] | None = None) -> int:
               f"{best['after']:7.0f} msg/s, after/before {best['after'] / best['before']:.2f}; CPU per message at "
               f"1 kHz/topic, best of {rounds}: before {cpu['before']:.1f} us, after {cpu['after']:.1f} us, "
               f"after/before {cpu['after'] / cpu['before']:.2f}")
+        for k in range(rounds):
+            both = bench_recorders_together(seconds, args.baseline, 5.0 if args.quick else 60.0)
+            for label in ("1 kHz/topic", "flat out"):
+                b, a = both["before"][label], both["after"][label]
+                print(f"  together, round {k + 1}, {label:12s}: published {b['sent']:7d}; took before {b['rate']:7.0f} "
+                      f"msg/s ({b['cpu_us_per_msg']:5.1f} us/msg), after {a['rate']:7.0f} msg/s "
+                      f"({a['cpu_us_per_msg']:5.1f} us/msg); after/before rate {a['rate'] / b['rate']:.2f}, "
+                      f"CPU per message {a['cpu_us_per_msg'] / b['cpu_us_per_msg']:.2f}")
         n = 20_000 if args.quick else 200_000
         before_w, after_w = bench_bag_writer(n, args.baseline), bench_bag_writer(n, None)
         rosbags_w = bench_rosbags_writer(n)
