@@ -31,24 +31,27 @@ ROS_TOP_LEVEL = {"rclpy", "rosidl_runtime_py", "rosidl_parser", "rosidl_generato
 ROS_SUFFIXES = ("_msgs", "_srvs", "_interfaces")
 
 NOT_AN_ADAPTER = "(pure math under nodes/: no rclpy, ROS interface or sst_msgs_py import)"
+ROS_GLUE = {"sst_kinematics.ros_params"}
+"""Library modules that are ROS adapters without being nodes: parameter groups the nodes of both model
+packages declare (layer ``kin_ros``). A new module of this kind must be added here and to the diagram."""
+
 KNOWN_VIOLATIONS = {
-    # branch `mech` (Mechanism interface, ik/fk/viz nodes): sst_stiffness's nodes stop importing sst_kinematics.nodes
-    ("sst_stiffness.nodes.compensator_node", "sst_kinematics.nodes.design_params"): "mech",
-    ("sst_stiffness.nodes.compensator_node", "sst_kinematics.nodes.geodesic"): "mech",
-    ("sst_stiffness.nodes.compensator_node", "sst_kinematics.nodes.mechanism_params"): "mech",
-    ("sst_stiffness.nodes.stiffness_node", "sst_kinematics.nodes.design_params"): "mech",
-    ("sst_stiffness.nodes.stiffness_node", "sst_kinematics.nodes.mechanism_params"): "mech",
-    ("sst_stiffness.nodes.stiffness_node", "sst_kinematics.nodes.quat_math"): "mech",
+    # branch `mech` (merged): sst_stiffness's nodes still import sst_kinematics.nodes' pure math
+    ("sst_stiffness.nodes.compensator_node", "sst_kinematics.nodes.geodesic"): "core",
+    ("sst_stiffness.nodes.stiffness_node", "sst_kinematics.nodes.quat_math"): "core",
     ("sst_stiffness.nodes.stiffness_model", "sst_kinematics.nodes.quat_math"): "core",
-    # branches `core` / `mech`: pure math moves out of sst_kinematics/nodes/ into the library
-    ("sst_kinematics.nodes.device_geometry", NOT_AN_ADAPTER): "mech",
+    # branch `core`: the SO(3) helpers move out of sst_kinematics/nodes/ into the library
     ("sst_kinematics.nodes.geodesic", NOT_AN_ADAPTER): "core",
     ("sst_kinematics.nodes.quat_math", NOT_AN_ADAPTER): "core",
-    ("sst_kinematics.nodes.rrr_scalar", NOT_AN_ADAPTER): "core",
+    # branch `drive`: motor_driver_node imports sst_kinematics.ros_params; then these shims are deleted
+    ("sst_kinematics.nodes.design_params", NOT_AN_ADAPTER): "drive",
+    ("sst_kinematics.nodes.mechanism_params", NOT_AN_ADAPTER): "drive",
     # branch `core` (sst_stiffness library): the stiffness model and compensation math move out of nodes/
     ("sst_stiffness.nodes.compensation", NOT_AN_ADAPTER): "core",
     ("sst_stiffness.nodes.stiffness_model", NOT_AN_ADAPTER): "core",
     ("sst_stiffness.nodes.fem_solver_process", NOT_AN_ADAPTER): "core",
+    # lead (at merge): log-throttling helper of the nodes, pure Python; its home is sst_msgs_py.node
+    ("sst_stiffness.nodes.repeated_rejections", NOT_AN_ADAPTER): "lead",
 }
 """(module, imported module or reason) -> branch that removes it. The lead deletes this at merge."""
 
@@ -105,6 +108,8 @@ def layer_of(module: str) -> str:
     if parts[0] == "sst_bringup":
         return "bringup"
     prefix = {"sst_kinematics": "kin", "sst_stiffness": "stiff"}[parts[0]]
+    if module in ROS_GLUE:
+        return f"{prefix}_ros"
     return f"{prefix}_nodes" if len(parts) > 1 and parts[1] == "nodes" else f"{prefix}_math"
 
 
