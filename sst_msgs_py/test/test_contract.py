@@ -80,11 +80,14 @@ def _doc_table() -> tuple[dict[str, tuple], dict[str, tuple[str, str]]]:
         dur = {"VOLATILE": VOL}[words[1]]
         hist, depth = words[2].split()
         kinds[kind] = (rel, dur, {"KEEP_LAST": KL}[hist], int(depth))
+    lines = section.splitlines()
+    header = next(k for k, line in enumerate(lines) if re.match(r"\|\s*topic\s*\|\s*type\s*\|\s*QoS\s*\|", line))
     rows = {}
-    for line in section.splitlines():
+    for line in lines[header + 2:]:  # after the header and its |---| line, up to the end of the table
+        if not line.startswith("|"):
+            break
         cells = [c.strip() for c in line.strip().strip("|").split("|")]
-        if len(cells) >= 3 and cells[0].startswith("`"):
-            rows[cells[0].strip("`")] = (cells[1], cells[2])
+        rows[cells[0].strip("`")] = (cells[1], cells[2])
     return kinds, rows
 
 
