@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import os
 import signal
+import time
 from pathlib import Path
 
 import numpy as np
@@ -23,7 +24,7 @@ from rclpy.lifecycle import TransitionCallbackReturn
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from sst_msgs_py.conversions import joint_state
-from sst_msgs_py.ros_testing import RosHarness, latest_status, start_node, status_values, stop_process
+from sst_msgs_py.testing.ros import RosHarness, latest_status, start_node, status_values, stop_process
 
 from sst_kinematics import SSTDesign, inverse_kinematics, rotation_zyz
 from sst_msgs_py import qos, topics
@@ -56,8 +57,23 @@ class LifecycleClient:
         self.command = h.publisher(JointState, f"/{ns}/actuator_commands")
 
     def wait_ready(self) -> None:
-        for client in (self.get_state_client, self.transitions_client, self.change_client, self.params_client):
+        """Every service ready AND answering: ``service_is_ready`` says the server's request reader matched,
+        not that the server has matched this client's response reader yet, so a first request can be answered
+        into the void. Handshake with requests that change nothing (an unknown transition id is refused,
+        an empty parameter list sets nothing), resent until one is answered."""
+        harmless = ((self.get_state_client, GetState.Request()),
+                    (self.transitions_client, GetAvailableTransitions.Request()),
+                    (self.change_client, ChangeState.Request(transition=Transition(id=255))),
+                    (self.params_client, SetParameters.Request()))
+        for client, request in harmless:
             assert self.h.spin_until(client.service_is_ready, 20.0) or self._died(), f"{client.srv_name} never came up"
+            deadline = time.monotonic() + 20.0
+            while True:
+                future = client.call_async(request)
+                if self.h.spin_until(future.done, 0.5) or self._died():
+                    break
+                client.remove_pending_request(future)
+                assert time.monotonic() < deadline, f"{client.srv_name} never answered"
 
     def _died(self) -> bool:
         """Fails with the node's output if it is gone (a process); False otherwise."""

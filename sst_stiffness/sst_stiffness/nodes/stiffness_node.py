@@ -34,7 +34,7 @@ from rclpy.node import Node
 from sst_kinematics.nodes.quat_math import multiply
 from sst_kinematics.ros_params import NORM_TOLERANCE_MIN, DesignParameters, require_sst
 from sst_msgs_py.conversions import MessageError, matrix_to_multiarray, validated_quaternion_tuple
-from sst_msgs_py.node_support import OK, WARN, Diagnostics, ParameterSet, ParamSpec, run_node
+from sst_msgs_py.node import OK, WARN, Diagnostics, ParameterSet, ParamSpec, run_node
 from std_msgs.msg import Float64MultiArray
 
 from sst_msgs_py import qos, topics
