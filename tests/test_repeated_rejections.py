@@ -2,8 +2,8 @@
 
 import pytest
 from rclpy.node import Node
-from sst_msgs_py.node_support import Diagnostics
-from sst_msgs_py.ros_testing import RosHarness, unique_name
+from sst_msgs_py.node import Diagnostics
+from sst_msgs_py.testing.ros import RosHarness, unique_name
 from sst_stiffness.nodes.repeated_rejections import RepeatedRejections
 
 pytestmark = pytest.mark.ros

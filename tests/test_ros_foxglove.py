@@ -460,7 +460,7 @@ def test_console_script_serves_a_suite_started_otherwise_and_stops_on_sigint():
     """foxglove_bridge_node as its own process (as `ros2 run sst_bringup foxglove_bridge_node`), in a namespace."""
     from pathlib import Path
 
-    from sst_msgs_py.ros_testing import start_node, stop_process, unique_name
+    from sst_msgs_py.testing.ros import start_node, stop_process, unique_name
 
     ns = unique_name("fox")
     port = _free_port()
@@ -491,8 +491,8 @@ def test_frames_of_a_replayed_bag_equal_the_fk_of_its_recorded_joint_states():
 
     from rosbags.rosbag2 import Reader
     from rosbags.typesys import Stores, get_typestore
-    from sst_msgs_py.bag_reader import BagReader
-    from sst_msgs_py.player import Player
+    from sst_msgs_py.bag.player import Player
+    from sst_msgs_py.bag.reader import BagReader
 
     bag = Path(__file__).resolve().parents[1] / "bags" / "step_targets"
     store = get_typestore(Stores.ROS2_JAZZY)
@@ -534,7 +534,7 @@ def test_sst_bringup_foxglove_flag_serves_the_whole_suite():
     import sys
     from pathlib import Path
 
-    from sst_msgs_py.ros_testing import stop_process
+    from sst_msgs_py.testing.ros import stop_process
 
     port = _free_port()
     exe = Path(sys.executable).parent / "sst_bringup"

@@ -46,10 +46,9 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
+from sst_msgs_py.bag.recorder import header_stamp_ns
 from sst_msgs_py.conversions import MessageError, joint_state_arrays, validated_quaternion_tuple
-from sst_msgs_py.msg_definitions import message_definition
-from sst_msgs_py.player import message_class
-from sst_msgs_py.recorder_node import header_stamp_ns
+from sst_msgs_py.msg_definitions import message_class, message_definition
 from sst_msgs_py.topics import TopicSpec
 
 from sst_msgs_py import topics

@@ -22,7 +22,7 @@ from typing import Any
 
 from rclpy.node import Node
 from sst_kinematics.ros_params import ModelParameters
-from sst_msgs_py.node_support import ERROR, OK, Diagnostics, ParameterSet, ParamSpec, run_node
+from sst_msgs_py.node import ERROR, OK, Diagnostics, ParameterSet, ParamSpec, run_node
 
 from sst_msgs_py import topics
 

@@ -49,7 +49,7 @@ from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackRet
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from sst_msgs_py.conversions import MessageError, joint_state, joint_state_floats
-from sst_msgs_py.node_support import ERROR, OK, WARN, Diagnostics, ParameterSet, ParamSpec, run_node
+from sst_msgs_py.node import ERROR, OK, WARN, Diagnostics, ParameterSet, ParamSpec, run_node
 
 from sst_msgs_py import qos, topics
 
@@ -361,6 +361,10 @@ class MotorDriverNode(LifecycleNode):
         self._advance(self.get_clock().now())
 
     def _advance(self, now: Any) -> None:
+        if not self._following:
+            # a timer or /clock event queued before deactivate/cleanup destroyed its source is still
+            # dispatched afterwards (the EventsExecutor's queue): an inactive drive never steps
+            return
         t = now.nanoseconds
         if self._last_step is None or t < self._last_step:
             # first tick, or time went backwards (sim restart, bag loop): resynchronise, do not integrate

@@ -16,7 +16,7 @@ REPEAT_PERIOD_S = 60.0
 
 
 class RepeatedRejections:
-    """Wraps a node's :class:`sst_msgs_py.node_support.Diagnostics` for rejections that repeat."""
+    """Wraps a node's :class:`sst_msgs_py.node.Diagnostics` for rejections that repeat."""
 
     def __init__(self, diagnostics: Any, period_s: float = REPEAT_PERIOD_S) -> None:
         self._diagnostics = diagnostics
