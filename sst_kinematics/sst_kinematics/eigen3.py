@@ -2,16 +2,22 @@
 
 Used for the singular values of the SST Jacobian: sigma_i(J)^2 are the
 eigenvalues of a Gram matrix, so the KCI sigma_min / sigma_max (Eq. 22) needs no SVD.
-Arrays are given component-wise (six arrays of any common shape) so large batches
-stay contiguous and numpy never builds (..., 3, 3) temporaries.
+Matrices are given component-wise (six floats, or six arrays of any common shape) so one source
+serves one matrix and a batch, and numpy never builds (..., 3, 3) temporaries.
 """
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .array_ns import NUMPY
+
 _SQRT3 = float(np.sqrt(3.0))
+_THIRD = 1.0 / 3.0
+_SIXTH = 1.0 / 6.0
 _PAIR_MIN = 1e-10
 """Refine lambda_min only when lambda_mid lambda_max exceeds this fraction of tr^2 (else rank <= 1)."""
 
@@ -20,6 +26,22 @@ def symmetric_eigvals_3x3(a11: ArrayLike, a22: ArrayLike, a33: ArrayLike,
                           a12: ArrayLike, a13: ArrayLike, a23: ArrayLike,
                           det: ArrayLike | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Eigenvalues (lambda_min, lambda_mid, lambda_max) of the symmetric matrices [[a11, a12, a13], ...].
+
+    numpy entry point of :func:`eigvals_3x3` (see there).
+
+    Args:
+        a11, a22, a33, a12, a13, a23: array-like, broadcastable; the six distinct entries.
+        det: optional determinant of A computed more accurately by the caller.
+
+    Returns:
+        three arrays of the broadcast shape, ascending.
+    """
+    a11, a22, a33, a12, a13, a23 = (np.asarray(a, dtype=float) for a in (a11, a22, a33, a12, a13, a23))
+    return eigvals_3x3(NUMPY, a11, a22, a33, a12, a13, a23, det)
+
+
+def eigvals_3x3(xp: SimpleNamespace, a11, a22, a33, a12, a13, a23, det=None) -> tuple:
+    """Eigenvalues (lambda_min, lambda_mid, lambda_max) of a symmetric 3x3 matrix, component-wise over ``xp``.
 
     Trigonometric (Smith 1961) method: with q = tr/3, p = sqrt(|A - qI|_F^2 / 6) and
     B = (A - qI)/p, the eigenvalues are q + 2p cos(acos(det(B)/2)/3 + 2k pi/3). The
@@ -32,35 +54,32 @@ def symmetric_eigvals_3x3(a11: ArrayLike, a22: ArrayLike, a33: ArrayLike,
     spread carry an error of order 1e-8 of the spread (the acos is ill-conditioned there).
 
     Args:
-        a11, a22, a33, a12, a13, a23: array-like, broadcastable; the six distinct entries.
+        xp: :data:`~sst_kinematics.array_ns.SCALAR` (floats) or :data:`~sst_kinematics.array_ns.NUMPY` (arrays).
+        a11, a22, a33, a12, a13, a23: the six distinct entries.
         det: optional determinant of A computed more accurately by the caller.
-
-    Returns:
-        three arrays of the broadcast shape, ascending.
     """
-    a11, a22, a33, a12, a13, a23 = (np.asarray(a, dtype=float) for a in (a11, a22, a33, a12, a13, a23))
     tr = a11 + a22 + a33
-    q = tr * (1.0 / 3.0)
+    q = tr * _THIRD
     b11 = a11 - q
     b22 = a22 - q
     b33 = a33 - q
-    s12, s13, s23 = a12 * a12, a13 * a13, a23 * a23
-    p2 = (b11 * b11 + b22 * b22 + b33 * b33 + 2.0 * (s12 + s13 + s23)) * (1.0 / 6.0)
-    p = np.sqrt(p2)
+    s12 = a12 * a12
+    s13 = a13 * a13
+    s23 = a23 * a23
+    p2 = (b11 * b11 + b22 * b22 + b33 * b33 + 2.0 * (s12 + s13 + s23)) * _SIXTH
+    p = xp.sqrt(p2)
     detb = b11 * (b22 * b33 - s23) - a12 * (a12 * b33 - a23 * a13) + a13 * (a12 * a23 - b22 * a13)
     if det is None:
         det = a11 * (a22 * a33 - s23) - a12 * (a12 * a33 - a23 * a13) + a13 * (a12 * a23 - a22 * a13)
     minors = (a11 * a22 - s12) + (a11 * a33 - s13) + (a22 * a33 - s23)
     # p = 0 (multiple of I): detb = 0 too, so rr = 0 and the three roots equal q.
-    rr = detb / np.maximum(2.0 * p * p2, 1e-300)
-    np.clip(rr, -1.0, 1.0, out=rr)
-    c = np.cos(np.arccos(rr) * (1.0 / 3.0))  # angle in [0, pi/3]: c in [1/2, 1]
-    sn = np.sqrt(np.maximum(1.0 - c * c, 0.0))
+    rr = xp.clip(detb / xp.maximum(2.0 * p * p2, 1e-300), -1.0, 1.0)
+    c = xp.cos(xp.acos(rr) * _THIRD)  # angle in [0, pi/3]: c in [1/2, 1]
+    sn = xp.sqrt(xp.maximum(1.0 - c * c, 0.0))
     lmax = q + 2.0 * p * c
     lmin_t = q - p * (c + _SQRT3 * sn)  # q + 2p cos(angle + 2 pi / 3)
     # refine lambda_min = det / (lambda_mid lambda_max), lambda_mid lambda_max = M2 - lambda_min (tr - lambda_min)
     pair = minors - lmin_t * (tr - lmin_t)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        lmin = np.where(pair > _PAIR_MIN * (tr * tr), det / pair, lmin_t)
+    lmin = xp.div_where(pair > _PAIR_MIN * (tr * tr), det, pair, lmin_t)
     lmid = tr - lmax - lmin
     return lmin, lmid, lmax

@@ -23,12 +23,17 @@ from numpy.typing import ArrayLike
 
 from .design import SSTDesign
 from .inverse_kinematics import _inverse_kinematics, branch_normals
-from .rotations import _matrix_to_quaternion, _quaternion_to_matrix, as_rotation_matrix, rotation_zyz, skew
+from .rotations import _matrix_to_quaternion, _quaternion_to_matrix, _rotvec_to_matrix, as_rotation_matrix, rotation_zyz
 
 FK_TOL = 1e-12
-"""Convergence tolerance on the residuals |r_i . t_i| (Eq. 13)."""
+"""Convergence tolerance on the residuals |r_i . t_i| (Eq. 13), batch and scalar FK."""
 BRANCH_TOL = 1e-9
 """The solved pose must reproduce gamma through Eq. 15 to this many rad (wrapped)."""
+FK_MAX_ITER = 50
+"""Newton iterations per solve (per continuation step in the batch FK)."""
+FK_MAX_STEP = 0.25
+"""Largest Newton rotation step in rad, and the largest actuator change per continuation step of the
+batch FK (see docs/kinematics.md, "FK step cap")."""
 
 
 class ForwardKinematicsError(ValueError):
@@ -45,16 +50,6 @@ class ForwardKinematicsError(ValueError):
 
 def _wrap(a: np.ndarray) -> np.ndarray:
     return np.remainder(a + np.pi, 2.0 * np.pi) - np.pi
-
-
-def _exp(dw: np.ndarray) -> np.ndarray:
-    angle = np.linalg.norm(dw, axis=-1)[..., None, None]
-    K = skew(dw)
-    small = angle < 1e-8
-    safe = np.where(small, 1.0, angle)
-    a = np.where(small, 1.0 - angle**2 / 6.0, np.sin(safe) / safe)
-    b = np.where(small, 0.5 - angle**2 / 24.0, (1.0 - np.cos(safe)) / safe**2)
-    return np.eye(3) + a * K + b * (K @ K)
 
 
 def _residual(design: SSTDesign, R: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -82,7 +77,7 @@ def _newton(design: SSTDesign, R: np.ndarray, gamma: np.ndarray, tol: float, max
         dw[~ok] = 0.0
         ang = np.linalg.norm(dw, axis=-1, keepdims=True)
         dw = np.where(ang > max_step, dw * (max_step / np.maximum(ang, 1e-300)), dw)
-        R[idx] = _exp(dw) @ R[idx]
+        R[idx] = _rotvec_to_matrix(dw) @ R[idx]
     R = _quaternion_to_matrix(_matrix_to_quaternion(R))  # re-orthonormalise
     f, _ = _residual(design, R, r)
     return R, np.max(np.abs(f), axis=-1) <= tol
@@ -94,8 +89,8 @@ def home_pose(design: SSTDesign) -> np.ndarray:
 
 
 def forward_kinematics(design: SSTDesign, gamma: ArrayLike, initial: ArrayLike | None = None,
-                       return_status: bool = False, *, tol: float = FK_TOL, max_iter: int = 50,
-                       max_step: float = 0.25) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+                       return_status: bool = False, *, tol: float = FK_TOL, max_iter: int = FK_MAX_ITER,
+                       max_step: float = FK_MAX_STEP) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
     """Orientations R (..., 3, 3) with actuator angles gamma (..., 3) in rad, by Newton on SO(3).
 
     Args:

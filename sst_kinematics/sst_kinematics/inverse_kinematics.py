@@ -15,11 +15,13 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .array_ns import NUMPY
 from .design import SSTDesign
+from .legs import STROKE_TOL, leg_angles, leg_constants, stroke_excess, unit_r
+from .legs import branch_normals as _branch_normals
 from .rotations import as_rotation_matrix
 
-STROKE_TOL = 1e-9
-"""Tolerance in rad on the stroke limits: gamma within [lo - tol, hi + tol] is reachable."""
+__all__ = ["STROKE_TOL", "IKSolution", "branch_normals", "inverse_kinematics", "stroke_violation"]
 
 
 @dataclass(frozen=True)
@@ -46,22 +48,24 @@ class IKSolution:
     violation: np.ndarray
 
 
+def _columns(R: np.ndarray) -> tuple[tuple, tuple, tuple]:
+    """Columns R e_x, R e_y, R e_z of R (..., 3, 3), each a 3-tuple of (...) arrays."""
+    return tuple(tuple(R[..., i, j] for i in range(3)) for j in range(3))
+
+
 def branch_normals(design: SSTDesign, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(s, t) for orientations R (..., 3, 3): s (..., 3) and t (..., 3, 3), Eqs. 5-10."""
-    s = R[..., :, 2]
-    t1 = R[..., :, 1]
-    sxt1 = -R[..., :, 0]  # s x t1 = e_z x e_y rotated = -R e_x
-    a1, a2, a3 = design.alpha
-    t2 = np.cos(a3) * t1 + np.sin(a3) * sxt1
-    t3 = np.cos(a2) * t1 - np.sin(a2) * sxt1
-    return s, np.stack([t1, t2, t3], axis=-2)
+    R = np.asarray(R, dtype=float)
+    ex, ey, _ = _columns(R)
+    t = _branch_normals(leg_constants(design), ex, ey)
+    return R[..., :, 2], np.stack([np.stack(ti, axis=-1) for ti in t], axis=-2)
 
 
 def stroke_violation(design: SSTDesign, gamma: np.ndarray) -> np.ndarray:
-    """Signed excess (..., 3) of gamma over the strokes in rad; 0 inside [lo, hi]."""
-    lo = design.strokes[:, 0]
-    hi = design.strokes[:, 1]
-    return np.where(gamma < lo, gamma - lo, np.where(gamma > hi, gamma - hi, 0.0))
+    """Signed excess (..., 3) of gamma over the strokes in rad; 0 within STROKE_TOL of [lo, hi]."""
+    gamma = np.asarray(gamma, dtype=float)
+    e = stroke_excess(leg_constants(design), NUMPY, tuple(np.moveaxis(gamma, -1, 0)))
+    return np.stack(e, axis=-1)
 
 
 def inverse_kinematics(design: SSTDesign, R: ArrayLike) -> IKSolution:
@@ -75,14 +79,15 @@ def inverse_kinematics(design: SSTDesign, R: ArrayLike) -> IKSolution:
 
 
 def _inverse_kinematics(design: SSTDesign, R: np.ndarray) -> IKSolution:
-    s, t = branch_normals(design, R)
-    vt = np.einsum("ij,...ij->...i", design.v, t)
-    ut = np.einsum("ij,...ij->...i", design.u, t)
-    gamma = np.arctan2(-vt, ut)
-    c, sn = np.cos(gamma), np.sin(gamma)
-    r = c[..., None] * design.v + sn[..., None] * design.u
-    beta = np.arccos(np.clip(np.einsum("...ij,...j->...i", r, s), -1.0, 1.0))
-    violation = stroke_violation(design, gamma)
-    reachable = np.all(np.abs(violation) <= STROKE_TOL, axis=-1)
-    violation = np.where(np.abs(violation) <= STROKE_TOL, 0.0, violation)
-    return IKSolution(gamma=gamma, beta=beta, r=r, t=t, s=s, reachable=reachable, violation=violation)
+    k = leg_constants(design)
+    ex, ey, ez = _columns(R)
+    t, vts, uts, gs = leg_angles(k, NUMPY, ex, ey)
+    rs, _ = unit_r(k, NUMPY, vts, uts)
+    with np.errstate(invalid="ignore"):
+        beta = tuple(np.arccos(np.clip(r[0] * ez[0] + r[1] * ez[1] + r[2] * ez[2], -1.0, 1.0)) for r in rs)  # Eq. 16
+    violation = np.stack(stroke_excess(k, NUMPY, gs), axis=-1)
+    gamma = np.stack(gs, axis=-1)
+    r = np.stack([np.stack(ri, axis=-1) for ri in rs], axis=-2)
+    return IKSolution(gamma=gamma, beta=np.stack(beta, axis=-1), r=r,
+                      t=np.stack([np.stack(ti, axis=-1) for ti in t], axis=-2), s=R[..., :, 2],
+                      reachable=np.all(violation == 0.0, axis=-1), violation=violation)

@@ -7,8 +7,12 @@ raise ``ValueError`` with the reason; the underscored twins skip the checks.
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 from numpy.typing import ArrayLike
+
+from .array_ns import NUMPY
 
 ROTATION_TOL = 1e-6
 """Tolerance on |R^T R - I| and |det R - 1| for accepting a rotation matrix."""
@@ -26,20 +30,20 @@ def rotation_zyz(theta: ArrayLike, phi: ArrayLike, psi: ArrayLike) -> np.ndarray
     theta, phi, psi = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (theta, phi, psi)))
     if not (np.all(np.isfinite(theta)) and np.all(np.isfinite(phi)) and np.all(np.isfinite(psi))):
         raise ValueError("Euler angles must be finite")
-    ct, st = np.cos(theta), np.sin(theta)
-    cf, sf = np.cos(phi), np.sin(phi)
-    cp, sp = np.cos(psi), np.sin(psi)
+    ex, ey, ez = zyz_columns(np.cos(theta), np.sin(theta), np.cos(phi), np.sin(phi), np.cos(psi), np.sin(psi))
     R = np.empty(theta.shape + (3, 3))
-    R[..., 0, 0] = ct * cf * cp - st * sp
-    R[..., 0, 1] = -ct * cf * sp - st * cp
-    R[..., 0, 2] = ct * sf
-    R[..., 1, 0] = st * cf * cp + ct * sp
-    R[..., 1, 1] = -st * cf * sp + ct * cp
-    R[..., 1, 2] = st * sf
-    R[..., 2, 0] = -sf * cp
-    R[..., 2, 1] = sf * sp
-    R[..., 2, 2] = cf
+    for j, col in enumerate((ex, ey, ez)):
+        for i in range(3):
+            R[..., i, j] = col[i]
     return R
+
+
+def zyz_columns(ct, st, cf, sf, cp, sp) -> tuple[tuple, tuple, tuple]:
+    """Columns (R e_x, R e_y, R e_z) of R = Rz(theta) Ry(phi) Rz(psi) (Eq. 3) from the cosines and sines
+    of theta, phi, psi; floats or broadcastable arrays, component-wise."""
+    return ((ct * cf * cp - st * sp, st * cf * cp + ct * sp, -sf * cp),
+            (-ct * cf * sp - st * cp, -st * cf * sp + ct * cp, sf * sp),
+            (ct * sf, st * sf, cf))
 
 
 def zyz_from_matrix(R: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -99,18 +103,57 @@ def quaternion_to_matrix(q: ArrayLike, norm_tolerance: float | None = None) -> n
 
 
 def _quaternion_to_matrix(q: np.ndarray) -> np.ndarray:
-    x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    R = np.empty(q.shape[:-1] + (3, 3))
-    R[..., 0, 0] = 1 - 2 * (y * y + z * z)
-    R[..., 0, 1] = 2 * (x * y - z * w)
-    R[..., 0, 2] = 2 * (x * z + y * w)
-    R[..., 1, 0] = 2 * (x * y + z * w)
-    R[..., 1, 1] = 1 - 2 * (x * x + z * z)
-    R[..., 1, 2] = 2 * (y * z - x * w)
-    R[..., 2, 0] = 2 * (x * z - y * w)
-    R[..., 2, 1] = 2 * (y * z + x * w)
-    R[..., 2, 2] = 1 - 2 * (x * x + y * y)
-    return R
+    """Rotation matrices of unit quaternions (..., 4), no checks."""
+    ex, ey, ez = quaternion_columns(q[..., 0], q[..., 1], q[..., 2], q[..., 3], 2.0)
+    return np.stack([np.stack(ex, axis=-1), np.stack(ey, axis=-1), np.stack(ez, axis=-1)], axis=-1)
+
+
+def quaternion_columns(x, y, z, w, s) -> tuple[tuple, tuple, tuple]:
+    """Columns (R e_x, R e_y, R e_z) of the rotation of the quaternion (x, y, z, w), component-wise.
+
+    ``s`` = 2 / (x^2 + y^2 + z^2 + w^2) (2.0 for a unit quaternion), so any non-zero quaternion
+    gives a rotation. Floats (one quaternion) or arrays of a common shape (a batch).
+    """
+    xs = x * s
+    ys = y * s
+    zs = z * s
+    xx = x * xs
+    yy = y * ys
+    zz = z * zs
+    xy = x * ys
+    xz = x * zs
+    yz = y * zs
+    wx = w * xs
+    wy = w * ys
+    wz = w * zs
+    return ((1.0 - (yy + zz), xy + wz, xz - wy), (xy - wz, 1.0 - (xx + zz), yz + wx),
+            (xz + wy, yz - wx, 1.0 - (xx + yy)))
+
+
+def quaternion_from_columns(xp: SimpleNamespace, ex: tuple, ey: tuple, ez: tuple) -> tuple:
+    """Unit quaternion (x, y, z, w), w >= 0, of the rotation with columns ex, ey, ez, component-wise over ``xp``.
+
+    Shepperd's method: the branch on the largest of (trace, m00, m11, m22) (the first on ties).
+    """
+    m00, m10, m20 = ex
+    m01, m11, m21 = ey
+    m02, m12, m22 = ez
+    tr = m00 + m11 + m22
+    sqrt, maximum, where = xp.sqrt, xp.maximum, xp.where
+    s0 = sqrt(maximum(1.0 + tr, 1e-300)) * 2.0
+    s1 = sqrt(maximum(1.0 + m00 - m11 - m22, 1e-300)) * 2.0
+    s2 = sqrt(maximum(1.0 + m11 - m00 - m22, 1e-300)) * 2.0
+    s3 = sqrt(maximum(1.0 + m22 - m00 - m11, 1e-300)) * 2.0
+    q3 = ((m02 + m20) / s3, (m12 + m21) / s3, 0.25 * s3, (m10 - m01) / s3)
+    q2 = ((m01 + m10) / s2, 0.25 * s2, (m12 + m21) / s2, (m02 - m20) / s2)
+    q1 = (0.25 * s1, (m01 + m10) / s1, (m02 + m20) / s1, (m21 - m12) / s1)
+    q0 = ((m21 - m12) / s0, (m02 - m20) / s0, (m10 - m01) / s0, 0.25 * s0)
+    qa = where(m11 >= m22, q2, q3)
+    qa = where((m00 >= m11) & (m00 >= m22), q1, qa)
+    x, y, z, w = where((tr >= m00) & (tr >= m11) & (tr >= m22), q0, qa)
+    n = sqrt(x * x + y * y + z * z + w * w)
+    n = where(w < 0.0, -n, n)
+    return (x / n, y / n, z / n, w / n)
 
 
 def matrix_to_quaternion(R: ArrayLike) -> np.ndarray:
@@ -123,27 +166,9 @@ def matrix_to_quaternion(R: ArrayLike) -> np.ndarray:
 
 
 def _matrix_to_quaternion(R: np.ndarray) -> np.ndarray:
-    m00, m11, m22 = R[..., 0, 0], R[..., 1, 1], R[..., 2, 2]
-    tr = m00 + m11 + m22
-    cand = np.stack([tr, m00, m11, m22], axis=-1)
-    k = np.argmax(cand, axis=-1)
-    q = np.empty(R.shape[:-2] + (4,))
-    # branch w largest
-    s0 = np.sqrt(np.maximum(1.0 + tr, 1e-300)) * 2.0
-    q0 = np.stack([(R[..., 2, 1] - R[..., 1, 2]) / s0, (R[..., 0, 2] - R[..., 2, 0]) / s0,
-                   (R[..., 1, 0] - R[..., 0, 1]) / s0, 0.25 * s0], axis=-1)
-    s1 = np.sqrt(np.maximum(1.0 + m00 - m11 - m22, 1e-300)) * 2.0
-    q1 = np.stack([0.25 * s1, (R[..., 0, 1] + R[..., 1, 0]) / s1, (R[..., 0, 2] + R[..., 2, 0]) / s1,
-                   (R[..., 2, 1] - R[..., 1, 2]) / s1], axis=-1)
-    s2 = np.sqrt(np.maximum(1.0 + m11 - m00 - m22, 1e-300)) * 2.0
-    q2 = np.stack([(R[..., 0, 1] + R[..., 1, 0]) / s2, 0.25 * s2, (R[..., 1, 2] + R[..., 2, 1]) / s2,
-                   (R[..., 0, 2] - R[..., 2, 0]) / s2], axis=-1)
-    s3 = np.sqrt(np.maximum(1.0 + m22 - m00 - m11, 1e-300)) * 2.0
-    q3 = np.stack([(R[..., 0, 2] + R[..., 2, 0]) / s3, (R[..., 1, 2] + R[..., 2, 1]) / s3, 0.25 * s3,
-                   (R[..., 1, 0] - R[..., 0, 1]) / s3], axis=-1)
-    q = np.choose(k[..., None], [q0, q1, q2, q3])
-    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    return np.where(q[..., 3:4] < 0.0, -q, q)
+    q = quaternion_from_columns(NUMPY, (R[..., 0, 0], R[..., 1, 0], R[..., 2, 0]),
+                                (R[..., 0, 1], R[..., 1, 1], R[..., 2, 1]), (R[..., 0, 2], R[..., 1, 2], R[..., 2, 2]))
+    return np.stack(q, axis=-1)
 
 
 def skew(v: ArrayLike) -> np.ndarray:
@@ -163,6 +188,10 @@ def rotvec_to_matrix(phi: ArrayLike) -> np.ndarray:
         raise ValueError(f"rotation vectors must have shape (..., 3), got {phi.shape}")
     if not np.all(np.isfinite(phi)):
         raise ValueError("rotation vector contains NaN or Inf")
+    return _rotvec_to_matrix(phi)
+
+
+def _rotvec_to_matrix(phi: np.ndarray) -> np.ndarray:
     angle = np.linalg.norm(phi, axis=-1)[..., None, None]
     K = skew(phi)
     small = angle < 1e-8

@@ -23,6 +23,7 @@ import numpy as np
 
 from .conditioning import _ik_kci_columns
 from .design import SSTDesign
+from .rotations import zyz_columns
 
 DEFAULT_RESOLUTION = math.radians(1.0)
 """Default grid step in rad (1 deg)."""
@@ -116,21 +117,14 @@ def midpoints(lo: float, hi: float, step: float) -> np.ndarray:
     return lo + (np.arange(n) + 0.5) * ((hi - lo) / n)
 
 
-def _columns(theta: np.ndarray, phi: np.ndarray, psi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """R e_x and R e_y (Eq. 3) for the grid psi x theta x phi, each (3, k * n_t * n_p)."""
+def _columns(theta: np.ndarray, phi: np.ndarray, psi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """R e_x, R e_y, R e_z (Eq. 3) for the grid psi x theta x phi, each (3, k * n_t * n_p)."""
     ct, st = np.cos(theta)[None, :, None], np.sin(theta)[None, :, None]
     cf, sf = np.cos(phi)[None, None, :], np.sin(phi)[None, None, :]
     cp, sp = np.cos(psi)[:, None, None], np.sin(psi)[:, None, None]
     shape = (len(psi), len(theta), len(phi))
-    ex = np.empty((3,) + shape)
-    ey = np.empty((3,) + shape)
-    ex[0] = ct * cf * cp - st * sp
-    ex[1] = st * cf * cp + ct * sp
-    ex[2] = -sf * cp
-    ey[0] = -ct * cf * sp - st * cp
-    ey[1] = -st * cf * sp + ct * cp
-    ey[2] = sf * sp
-    return ex.reshape(3, -1), ey.reshape(3, -1)
+    return tuple(np.stack([np.broadcast_to(c, shape) for c in col]).reshape(3, -1)
+                 for col in zyz_columns(ct, st, cf, sf, cp, sp))
 
 
 @dataclass(frozen=True)
@@ -163,13 +157,13 @@ def _sweep(design: SSTDesign, theta: np.ndarray, phi: np.ndarray, psi: np.ndarra
     try:
         for s0 in starts:
             sl = slice(s0, min(s0 + block, k))
-            ex, ey = _columns(theta, phi, psi[sl])
+            ex, ey, ez = _columns(theta, phi, psi[sl])
             # pass 1: IK only, for feasibility; pass 2: KCI on the feasible cells only
-            _, viol, _, assembled = _ik_kci_columns(design, ex, ey, want_kci=False)
+            _, viol, _, assembled = _ik_kci_columns(design, ex, ey, ez, want_kci=False)
             feas_flat = ~np.any(viol != 0.0, axis=0) & assembled
             kc = np.full(feas_flat.shape, np.nan)
             if feas_flat.any():
-                kc[feas_flat] = _ik_kci_columns(design, ex[:, feas_flat], ey[:, feas_flat])[2]
+                kc[feas_flat] = _ik_kci_columns(design, ex[:, feas_flat], ey[:, feas_flat], ez[:, feas_flat])[2]
             feas = feas_flat.reshape(-1, len(theta), len(phi))
             kc = kc.reshape(feas.shape)
             fw = (feas * w).sum(axis=(1, 2))

@@ -1,0 +1,80 @@
+"""Array namespaces: the few elementary operations the component-wise formulas need.
+
+Every formula of the library is written once, component by component, against a namespace
+``xp`` passed in: :data:`SCALAR` runs it on Python floats (one pose per call, the nodes'
+per-message path; :mod:`math` costs tens of nanoseconds where numpy on 3-vectors costs
+microseconds) and :data:`NUMPY` / :data:`NUMPY_FAST` run it on numpy arrays of any common shape
+(a batch over a leading axis). Arithmetic, comparisons, ``abs`` and ``&`` are Python operators
+and work on both; only what differs between floats and arrays lives here.
+"""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+
+
+def _s_clip(x: float, lo: float, hi: float) -> float:
+    return lo if x < lo else (hi if x > hi else x)
+
+
+def _s_where(c: bool, a: float, b: float) -> float:
+    return a if c else b
+
+
+def _s_div_where(c: bool, num: float, den: float, other: float) -> float:
+    return num / den if c else other
+
+
+def _s_unit_clip(x: float) -> float:
+    return x if 0.0 <= x <= 1.0 else (1.0 if x > 1.0 else 0.0)
+
+
+def _s_atan2r(y: float, x: float, r: float) -> float:
+    return math.atan2(y, x)
+
+
+SCALAR = SimpleNamespace(
+    name="scalar", sqrt=math.sqrt, cos=math.cos, sin=math.sin, acos=math.acos, atan2=math.atan2,
+    atan2r=_s_atan2r, clip=_s_clip, maximum=max, where=_s_where, div_where=_s_div_where,
+    unit_clip=_s_unit_clip)
+"""Python floats with :mod:`math` (one pose). ``div_where(c, n, d, o)`` is n / d where c else o;
+``unit_clip`` clamps to [0, 1] with NaN -> 0; ``atan2r(y, x, r)`` is atan2(y, x) given r = hypot(x, y)."""
+
+
+def _n_div_where(c: np.ndarray, num: np.ndarray, den: np.ndarray, other: np.ndarray) -> np.ndarray:
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(c, num / den, other)
+
+
+def _n_unit_clip(x: np.ndarray) -> np.ndarray:
+    return np.fmin(np.fmax(x, 0.0), 1.0)  # fmax first: NaN -> 0
+
+
+def _n_atan2r(y: np.ndarray, x: np.ndarray, r: np.ndarray) -> np.ndarray:
+    return np.arctan2(y, x)
+
+
+def _n_atan2_half(y: np.ndarray, x: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """atan2(y, x) with r = hypot(x, y), by the half-angle tangent (np.arctan is ~3x cheaper than np.arctan2).
+
+    tan(a/2) = y / (r + x) for x >= 0 and (r - x) / y for x < 0 (no cancellation either way);
+    x = -r, y = -0 gives -pi like atan2, and r = 0 gives 0.
+    """
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        t = np.where(x >= 0.0, y / (r + x), (r - x) / y)
+    out = np.arctan(t, out=t)
+    out *= 2.0
+    out[r == 0.0] = 0.0
+    return out
+
+
+NUMPY = SimpleNamespace(
+    name="numpy", sqrt=np.sqrt, cos=np.cos, sin=np.sin, acos=np.arccos, atan2=np.arctan2, atan2r=_n_atan2r,
+    clip=np.clip, maximum=np.maximum, where=np.where, div_where=_n_div_where, unit_clip=_n_unit_clip)
+"""numpy arrays (a batch); same operations as :data:`SCALAR`, elementwise."""
+
+NUMPY_FAST = SimpleNamespace(**{**vars(NUMPY), "name": "numpy_fast", "atan2r": _n_atan2_half})
+""":data:`NUMPY` with the half-angle ``atan2r`` (agrees with np.arctan2 to ~1 ulp; for large batches)."""

@@ -1,0 +1,203 @@
+"""The SST leg formulas, written once, component-wise over an array namespace (Eqs. 1, 5-22).
+
+Every function takes the columns R e_x, R e_y (and R e_z) of the platform orientation R as
+3-tuples of components, each a float (one pose, :data:`~sst_kinematics.array_ns.SCALAR`) or a
+numpy array (a batch, :data:`~sst_kinematics.array_ns.NUMPY`), so the nodes' per-message path
+and the batched workspace kernels run the same source. Leg i, with the design's constants
+(v_i, u_i, w_i) of :class:`LegConstants`:
+
+* t_1 = R e_y, t_2 = cos(alpha_3) t_1 + sin(alpha_3) s x t_1, t_3 = cos(alpha_2) t_1 - sin(alpha_2) s x t_1
+  with s = R e_z and s x t_1 = -R e_x (Eqs. 5-10), so t_i = a_i R e_y - b_i R e_x;
+* gamma_i = atan2(-v_i . t_i, u_i . t_i) (Eq. 15), h_i = hypot(u_i . t_i, v_i . t_i);
+* h_i r_i = (u_i . t_i) v_i - (v_i . t_i) u_i (Eq. 12 with the cos and sin of Eq. 15);
+* Jacobian rows n_i = r_i x t_i and c_i = n_i . w_i (Eqs. 18-20), J = N^-1 diag(c) (Eq. 21);
+* assembled (the sign of Eq. 1): (s x r_i) . t_i >= 0. With h_i r_i = t_i x w_i this is
+  (t_i x w_i) . (t_i x s) / h_i = (w_i . s) / h_i (|t_i| = 1, t_i . s = 0): s on the inner side of
+  the base edge P_i P_i+1;
+* KCI = sigma_min / sigma_max of J (Eq. 22) = sqrt(lambda_min / lambda_max) of the Gram matrix of
+  the rows n_i / c_i of J^-1, scaled by (c_1 c_2 c_3)^2 so a zero c_i is a rank drop, not a
+  division by zero. The KCI is invariant to the per-leg scale h_i, so the kernel uses h_i n_i
+  and h_i c_i (entries h_i^2 (c_j c_k)^2 on the diagonal, (n_i . n_j) c_i c_j c_k^2 off it,
+  det = (c_1 c_2 c_3)^4 (det N)^2), eigenvalues by :func:`~sst_kinematics.eigen3.eigvals_3x3`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from types import SimpleNamespace
+
+from .design import SSTDesign
+from .eigen3 import eigvals_3x3
+
+Vec3 = tuple[float, float, float]
+
+STROKE_TOL = 1e-9
+"""Tolerance in rad on the stroke limits: gamma within [lo - tol, hi + tol] is reachable (every path)."""
+ASSEMBLY_TOL = 1e-9
+"""Tolerance on (s x r_i) . t_i (unit vectors) for the Eq. 1 branch test."""
+
+
+@dataclass(frozen=True)
+class LegConstants:
+    """Per-design constants of the leg formulas as floats, built once (:func:`leg_constants`).
+
+    Attributes:
+        v, u, w: per leg, the unit vectors v_i, u_i = w_i x v_i, w_i (Eqs. 2, 12) as 3-tuples.
+        t23: ((a_2, b_2), (a_3, b_3)) with t_i = a_i R e_y - b_i R e_x (Eqs. 9-10).
+        lo, hi: stroke limits of gamma_i in rad.
+    """
+
+    v: tuple[Vec3, Vec3, Vec3]
+    u: tuple[Vec3, Vec3, Vec3]
+    w: tuple[Vec3, Vec3, Vec3]
+    t23: tuple[tuple[float, float], tuple[float, float]]
+    lo: Vec3
+    hi: Vec3
+
+
+_CACHE_ATTR = "_leg_constants"
+
+
+def leg_constants(design: SSTDesign) -> LegConstants:
+    """The :class:`LegConstants` of ``design``, built once and cached on the design object."""
+    k = design.__dict__.get(_CACHE_ATTR)
+    if k is None:
+        _, a2, a3 = (float(x) for x in design.alpha)
+
+        def rows(m):
+            return tuple(tuple(float(x) for x in row) for row in m)
+
+        k = LegConstants(v=rows(design.v), u=rows(design.u), w=rows(design.w),
+                         t23=((math.cos(a3), math.sin(a3)), (math.cos(a2), -math.sin(a2))),
+                         lo=tuple(float(x) for x in design.strokes[:, 0]),
+                         hi=tuple(float(x) for x in design.strokes[:, 1]))
+        object.__setattr__(design, _CACHE_ATTR, k)
+    return k
+
+
+def branch_normals(k: LegConstants, ex: tuple, ey: tuple) -> tuple[tuple, tuple, tuple]:
+    """(t_1, t_2, t_3), the unit normals of the branch planes O E R_i (Eqs. 6, 9-10), each 3 components."""
+    (a2, b2), (a3, b3) = k.t23
+    ex0, ex1, ex2 = ex
+    ey0, ey1, ey2 = ey
+    return (ey, (a2 * ey0 - b2 * ex0, a2 * ey1 - b2 * ex1, a2 * ey2 - b2 * ex2),
+            (a3 * ey0 - b3 * ex0, a3 * ey1 - b3 * ex1, a3 * ey2 - b3 * ex2))
+
+
+def leg_dots(k: LegConstants, ex: tuple, ey: tuple) -> tuple[tuple, tuple, tuple]:
+    """(t, vt, ut): the normals t_i (Eqs. 6, 9-10) and vt_i = v_i . t_i, ut_i = u_i . t_i, per leg."""
+    t = branch_normals(k, ex, ey)
+    vts = []
+    uts = []
+    for (t0, t1, t2), (v0, v1, v2), (u0, u1, u2) in zip(t, k.v, k.u):
+        vts.append(v0 * t0 + v1 * t1 + v2 * t2)
+        uts.append(u0 * t0 + u1 * t1 + u2 * t2)
+    return t, tuple(vts), tuple(uts)
+
+
+def leg_angles(k: LegConstants, xp: SimpleNamespace, ex: tuple, ey: tuple) -> tuple[tuple, tuple, tuple, tuple]:
+    """Eq. 15 per leg: (t, vt, ut, gamma) of :func:`leg_dots` and gamma_i = atan2(-vt_i, ut_i) in rad."""
+    t, vts, uts = leg_dots(k, ex, ey)
+    atan2 = xp.atan2
+    return t, vts, uts, (atan2(-vts[0], uts[0]), atan2(-vts[1], uts[1]), atan2(-vts[2], uts[2]))
+
+
+def unit_r(k: LegConstants, xp: SimpleNamespace, vts: tuple, uts: tuple) -> tuple[tuple, tuple]:
+    """(r, h): the unit vectors r_i = ((u_i . t_i) v_i - (v_i . t_i) u_i) / h_i (Eq. 12 with Eq. 15) and
+    h_i = hypot(u_i . t_i, v_i . t_i). Where t_i is along w_i (h_i = 0, gamma_i = atan2(0, 0) = 0), r_i = v_i."""
+    rs = []
+    hs = []
+    where = xp.where
+    for (v0, v1, v2), (u0, u1, u2), vt, ut in zip(k.v, k.u, vts, uts):
+        h = xp.sqrt(ut * ut + vt * vt)
+        ok = h > 0.0
+        ut = where(ok, ut, 1.0)
+        d = where(ok, h, 1.0)
+        rs.append(((v0 * ut - u0 * vt) / d, (v1 * ut - u1 * vt) / d, (v2 * ut - u2 * vt) / d))
+        hs.append(h)
+    return tuple(rs), tuple(hs)
+
+
+def jacobian_rows(k: LegConstants, xp: SimpleNamespace, ex: tuple, ey: tuple) -> tuple[tuple, tuple]:
+    """(n, c): the unit rows n_i = r_i x t_i of N = -J2 (Eq. 19) and c_i = n_i . w_i (J1 = diag(c), Eqs. 18, 20)."""
+    t, vts, uts = leg_dots(k, ex, ey)
+    rs, _ = unit_r(k, xp, vts, uts)
+    ns = []
+    cs = []
+    for (r0, r1, r2), (t0, t1, t2), (w0, w1, w2) in zip(rs, t, k.w):
+        n = (r1 * t2 - r2 * t1, r2 * t0 - r0 * t2, r0 * t1 - r1 * t0)
+        ns.append(n)
+        cs.append(n[0] * w0 + n[1] * w1 + n[2] * w2)
+    return tuple(ns), tuple(cs)
+
+
+def stroke_excess(k: LegConstants, xp: SimpleNamespace, gamma: tuple) -> tuple:
+    """Signed excess of each gamma_i over its stroke in rad (below lo: negative); 0 within STROKE_TOL."""
+    out = []
+    for g, lo, hi in zip(gamma, k.lo, k.hi):
+        e = g - xp.clip(g, lo, hi)
+        out.append(xp.where(abs(e) > STROKE_TOL, e, 0.0))
+    return tuple(out)
+
+
+def solve(k: LegConstants, xp: SimpleNamespace, ex: tuple, ey: tuple, ez: tuple, want_kci: bool = True
+          ) -> tuple[tuple, tuple, object, object, object]:
+    """IK (Eq. 15), stroke excess, reachable, KCI (Eq. 22; None without ``want_kci``) and assembled (Eq. 1).
+
+    Returns (gamma, violation, reachable, kci, assembled): gamma and violation 3-tuples in rad.
+    """
+    sqrt = xp.sqrt
+    atan2r = xp.atan2r
+    ez0, ez1, ez2 = ez
+    t = branch_normals(k, ex, ey)
+    gs = []
+    hs = []
+    assembled = True
+    normals = []
+    cs = []
+    for (t0, t1, t2), (v0, v1, v2), (u0, u1, u2), (w0, w1, w2) in zip(t, k.v, k.u, k.w):
+        vt = v0 * t0 + v1 * t1 + v2 * t2
+        ut = u0 * t0 + u1 * t1 + u2 * t2
+        h = ut * ut + vt * vt
+        rh = sqrt(h)
+        gs.append(atan2r(-vt, ut, rh))
+        # Eq. 1: h_i (s x r_i) . t_i = w_i . s
+        assembled = assembled & (w0 * ez0 + w1 * ez1 + w2 * ez2 >= -ASSEMBLY_TOL * rh)
+        if not want_kci:
+            continue
+        r0 = v0 * ut - u0 * vt
+        r1 = v1 * ut - u1 * vt
+        r2 = v2 * ut - u2 * vt
+        n0 = r1 * t2 - r2 * t1
+        n1 = r2 * t0 - r0 * t2
+        n2 = r0 * t1 - r1 * t0
+        hs.append(h)
+        normals.append((n0, n1, n2))
+        cs.append(w0 * n0 + w1 * n1 + w2 * n2)
+    gamma = tuple(gs)
+    e0, e1, e2 = stroke_excess(k, xp, gamma)
+    reachable = (e0 == 0.0) & (e1 == 0.0) & (e2 == 0.0)
+    if not want_kci:
+        return gamma, (e0, e1, e2), reachable, None, assembled
+    return gamma, (e0, e1, e2), reachable, kci_from_normals(xp, normals, cs, hs), assembled
+
+
+def kci_from_normals(xp: SimpleNamespace, normals: list, cs: list, hs: list) -> object:
+    """KCI (Eq. 22) from the rows h_i n_i, h_i c_i and h_i^2 of the three legs (see the module docstring)."""
+    (n00, n01, n02), (n10, n11, n12), (n20, n21, n22) = normals
+    c0, c1, c2 = cs
+    h0, h1, h2 = hs
+    d01 = n00 * n10 + n01 * n11 + n02 * n12
+    d02 = n00 * n20 + n01 * n21 + n02 * n22
+    d12 = n10 * n20 + n11 * n21 + n12 * n22
+    detn = (n00 * (n11 * n22 - n12 * n21) + n01 * (n12 * n20 - n10 * n22) + n02 * (n10 * n21 - n11 * n20))
+    c01 = c0 * c1
+    c02 = c0 * c2
+    c12 = c1 * c2
+    q2 = c01 * c2
+    det = q2 * q2 * detn
+    det = det * det
+    lmin, _, lmax = eigvals_3x3(xp, h0 * (c12 * c12), h1 * (c02 * c02), h2 * (c01 * c01),
+                                d01 * c01 * (c2 * c2), d02 * c02 * (c1 * c1), d12 * c12 * (c0 * c0), det)
+    return xp.sqrt(xp.unit_clip(xp.div_where(lmax > 0.0, lmin, lmax, 0.0)))
