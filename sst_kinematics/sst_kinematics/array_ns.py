@@ -38,8 +38,8 @@ def _s_atan2r(y: float, x: float, r: float) -> float:
 
 SCALAR = SimpleNamespace(
     name="scalar", sqrt=math.sqrt, cos=math.cos, sin=math.sin, acos=math.acos, atan2=math.atan2,
-    atan2r=_s_atan2r, clip=_s_clip, maximum=max, where=_s_where, div_where=_s_div_where,
-    unit_clip=_s_unit_clip)
+    atan2r=_s_atan2r, clip=_s_clip, maximum=max, minimum=min, where=_s_where, div_where=_s_div_where,
+    unit_clip=_s_unit_clip, fold=False)
 """Python floats with :mod:`math` (one pose). ``div_where(c, n, d, o)`` is n / d where c else o;
 ``unit_clip`` clamps to [0, 1] with NaN -> 0; ``atan2r(y, x, r)`` is atan2(y, x) given r = hypot(x, y)."""
 
@@ -73,8 +73,64 @@ def _n_atan2_half(y: np.ndarray, x: np.ndarray, r: np.ndarray) -> np.ndarray:
 
 NUMPY = SimpleNamespace(
     name="numpy", sqrt=np.sqrt, cos=np.cos, sin=np.sin, acos=np.arccos, atan2=np.arctan2, atan2r=_n_atan2r,
-    clip=np.clip, maximum=np.maximum, where=np.where, div_where=_n_div_where, unit_clip=_n_unit_clip)
+    clip=np.clip, maximum=np.maximum, minimum=np.minimum, where=np.where, div_where=_n_div_where,
+    unit_clip=_n_unit_clip, fold=False)
 """numpy arrays (a batch); same operations as :data:`SCALAR`, elementwise."""
 
-NUMPY_FAST = SimpleNamespace(**{**vars(NUMPY), "name": "numpy_fast", "atan2r": _n_atan2_half})
-""":data:`NUMPY` with the half-angle ``atan2r`` (agrees with np.arctan2 to ~1 ulp; for large batches)."""
+NUMPY_FAST = SimpleNamespace(**{**vars(NUMPY), "name": "numpy_fast", "atan2r": _n_atan2_half, "fold": True})
+""":data:`NUMPY` with the half-angle ``atan2r`` (agrees with np.arctan2 to ~1 ulp) and ``fold``: the
+design constants that are exactly 0 or 1 are given as :data:`ZERO` / :data:`ONE` (see
+:func:`fold`), so a term with a zero coefficient costs no array operation (for large batches)."""
+
+
+class _Zero:
+    """Exact 0 as a design constant: 0 * x = 0, x + 0 = x, x - 0 = x, 0 - x = -x (no array operation)."""
+
+    __slots__ = ()
+    __array_ufunc__ = None  # numpy defers to these methods
+
+    def __mul__(self, other):
+        return self
+
+    __rmul__ = __mul__
+
+    def __add__(self, other):
+        return other
+
+    __radd__ = __add__
+
+    def __sub__(self, other):
+        return -other
+
+    def __rsub__(self, other):
+        return other
+
+    def __neg__(self):
+        return self
+
+    def __repr__(self) -> str:
+        return "ZERO"
+
+
+class _One:
+    """Exact 1 as a design constant: 1 * x = x (no array operation)."""
+
+    __slots__ = ()
+    __array_ufunc__ = None
+
+    def __mul__(self, other):
+        return other
+
+    __rmul__ = __mul__
+
+    def __repr__(self) -> str:
+        return "ONE"
+
+
+ZERO = _Zero()
+ONE = _One()
+
+
+def fold(c: float) -> object:
+    """The design constant c as :data:`ZERO` / :data:`ONE` when it is exactly 0 / 1, else c."""
+    return ZERO if c == 0.0 else (ONE if c == 1.0 else c)

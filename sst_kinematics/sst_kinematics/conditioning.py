@@ -51,7 +51,7 @@ class IKConditioning(NamedTuple):
 
 def _kernel(design: SSTDesign, ex: np.ndarray, ey: np.ndarray, ez: np.ndarray, want_kci: bool
             ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray]:
-    gamma, violation, _, kci, assembled = solve(leg_constants(design), NUMPY_FAST, ex, ey, ez, want_kci)
+    gamma, violation, _, kci, assembled = solve(leg_constants(design, folded=True), NUMPY_FAST, ex, ey, ez, want_kci)
     return np.array(gamma), np.array(violation), kci, np.asarray(assembled)
 
 

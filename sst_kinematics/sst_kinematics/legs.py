@@ -27,6 +27,7 @@ import math
 from dataclasses import dataclass
 from types import SimpleNamespace
 
+from .array_ns import fold
 from .design import SSTDesign
 from .eigen3 import eigvals_3x3
 
@@ -56,51 +57,55 @@ class LegConstants:
     hi: Vec3
 
 
-_CACHE_ATTR = "_leg_constants"
+def leg_constants(design: SSTDesign, folded: bool = False) -> LegConstants:
+    """The :class:`LegConstants` of ``design``, built once and cached on the design object.
 
-
-def leg_constants(design: SSTDesign) -> LegConstants:
-    """The :class:`LegConstants` of ``design``, built once and cached on the design object."""
-    k = design.__dict__.get(_CACHE_ATTR)
+    ``folded``: v, u, w entries exactly 0 or 1 as :data:`~sst_kinematics.array_ns.ZERO` /
+    :data:`~sst_kinematics.array_ns.ONE` (for :data:`~sst_kinematics.array_ns.NUMPY_FAST`).
+    """
+    attr = "_leg_constants_folded" if folded else "_leg_constants"
+    k = design.__dict__.get(attr)
     if k is None:
         _, a2, a3 = (float(x) for x in design.alpha)
+        conv = fold if folded else float
 
         def rows(m):
-            return tuple(tuple(float(x) for x in row) for row in m)
+            return tuple(tuple(conv(float(x)) for x in row) for row in m)
 
         k = LegConstants(v=rows(design.v), u=rows(design.u), w=rows(design.w),
                          t23=((math.cos(a3), math.sin(a3)), (math.cos(a2), -math.sin(a2))),
                          lo=tuple(float(x) for x in design.strokes[:, 0]),
                          hi=tuple(float(x) for x in design.strokes[:, 1]))
-        object.__setattr__(design, _CACHE_ATTR, k)
+        object.__setattr__(design, attr, k)
     return k
 
 
 def branch_normals(k: LegConstants, ex: tuple, ey: tuple) -> tuple[tuple, tuple, tuple]:
     """(t_1, t_2, t_3), the unit normals of the branch planes O E R_i (Eqs. 6, 9-10), each 3 components."""
-    (a2, b2), (a3, b3) = k.t23
-    ex0, ex1, ex2 = ex
-    ey0, ey1, ey2 = ey
-    return (ey, (a2 * ey0 - b2 * ex0, a2 * ey1 - b2 * ex1, a2 * ey2 - b2 * ex2),
-            (a3 * ey0 - b3 * ex0, a3 * ey1 - b3 * ex1, a3 * ey2 - b3 * ex2))
+    return leg_dots(k, ex, ey)[0]
 
 
 def leg_dots(k: LegConstants, ex: tuple, ey: tuple) -> tuple[tuple, tuple, tuple]:
-    """(t, vt, ut): the normals t_i (Eqs. 6, 9-10) and vt_i = v_i . t_i, ut_i = u_i . t_i, per leg."""
-    t = branch_normals(k, ex, ey)
-    vts = []
-    uts = []
-    for (t0, t1, t2), (v0, v1, v2), (u0, u1, u2) in zip(t, k.v, k.u):
-        vts.append(v0 * t0 + v1 * t1 + v2 * t2)
-        uts.append(u0 * t0 + u1 * t1 + u2 * t2)
-    return t, tuple(vts), tuple(uts)
+    """(t, vt, ut): the normals t_i = a_i R e_y - b_i R e_x (Eqs. 6, 9-10) and vt_i = v_i . t_i, ut_i = u_i . t_i."""
+    (a2, b2), (a3, b3) = k.t23
+    ex0, ex1, ex2 = ex
+    ey0, ey1, ey2 = ey
+    t = (ey, (a2 * ey0 - b2 * ex0, a2 * ey1 - b2 * ex1, a2 * ey2 - b2 * ex2),
+         (a3 * ey0 - b3 * ex0, a3 * ey1 - b3 * ex1, a3 * ey2 - b3 * ex2))
+    (v00, v01, v02), (v10, v11, v12), (v20, v21, v22) = k.v
+    (u00, u01, u02), (u10, u11, u12), (u20, u21, u22) = k.u
+    (t00, t01, t02), (t10, t11, t12), (t20, t21, t22) = t
+    return t, (v00 * t00 + v01 * t01 + v02 * t02, v10 * t10 + v11 * t11 + v12 * t12,
+               v20 * t20 + v21 * t21 + v22 * t22), (u00 * t00 + u01 * t01 + u02 * t02,
+                                                     u10 * t10 + u11 * t11 + u12 * t12,
+                                                     u20 * t20 + u21 * t21 + u22 * t22)
 
 
 def leg_angles(k: LegConstants, xp: SimpleNamespace, ex: tuple, ey: tuple) -> tuple[tuple, tuple, tuple, tuple]:
     """Eq. 15 per leg: (t, vt, ut, gamma) of :func:`leg_dots` and gamma_i = atan2(-vt_i, ut_i) in rad."""
-    t, vts, uts = leg_dots(k, ex, ey)
+    t, (vt0, vt1, vt2), (ut0, ut1, ut2) = leg_dots(k, ex, ey)
     atan2 = xp.atan2
-    return t, vts, uts, (atan2(-vts[0], uts[0]), atan2(-vts[1], uts[1]), atan2(-vts[2], uts[2]))
+    return t, (vt0, vt1, vt2), (ut0, ut1, ut2), (atan2(-vt0, ut0), atan2(-vt1, ut1), atan2(-vt2, ut2))
 
 
 def unit_r(k: LegConstants, xp: SimpleNamespace, vts: tuple, uts: tuple) -> tuple[tuple, tuple]:
@@ -134,10 +139,11 @@ def jacobian_rows(k: LegConstants, xp: SimpleNamespace, ex: tuple, ey: tuple) ->
 
 def stroke_excess(k: LegConstants, xp: SimpleNamespace, gamma: tuple) -> tuple:
     """Signed excess of each gamma_i over its stroke in rad (below lo: negative); 0 within STROKE_TOL."""
+    maximum, minimum = xp.maximum, xp.minimum
     out = []
     for g, lo, hi in zip(gamma, k.lo, k.hi):
-        e = g - xp.clip(g, lo, hi)
-        out.append(xp.where(abs(e) > STROKE_TOL, e, 0.0))
+        e = g - minimum(maximum(g, lo), hi)
+        out.append(e * (abs(e) > STROKE_TOL) + 0.0)  # + 0.0: -0.0 -> 0.0
     return tuple(out)
 
 
@@ -150,15 +156,13 @@ def solve(k: LegConstants, xp: SimpleNamespace, ex: tuple, ey: tuple, ez: tuple,
     sqrt = xp.sqrt
     atan2r = xp.atan2r
     ez0, ez1, ez2 = ez
-    t = branch_normals(k, ex, ey)
+    t, vts, uts = leg_dots(k, ex, ey)
     gs = []
     hs = []
     assembled = True
     normals = []
     cs = []
-    for (t0, t1, t2), (v0, v1, v2), (u0, u1, u2), (w0, w1, w2) in zip(t, k.v, k.u, k.w):
-        vt = v0 * t0 + v1 * t1 + v2 * t2
-        ut = u0 * t0 + u1 * t1 + u2 * t2
+    for (t0, t1, t2), (v0, v1, v2), (u0, u1, u2), (w0, w1, w2), vt, ut in zip(t, k.v, k.u, k.w, vts, uts):
         h = ut * ut + vt * vt
         rh = sqrt(h)
         gs.append(atan2r(-vt, ut, rh))

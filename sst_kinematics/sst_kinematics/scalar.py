@@ -162,7 +162,7 @@ class ScalarKinematics:
             ns = []
             for t, r in zip(branch_normals(k, ex, ey), rs):
                 f.append(r[0] * t[0] + r[1] * t[1] + r[2] * t[2])
-                ns.append(cross(r, t))
+                ns.append((r[1] * t[2] - r[2] * t[1], r[2] * t[0] - r[0] * t[2], r[0] * t[1] - r[1] * t[0]))
             if max(abs(f[0]), abs(f[1]), abs(f[2])) <= tol:
                 converged = True
                 break
