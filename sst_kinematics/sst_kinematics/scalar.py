@@ -21,9 +21,9 @@ from typing import NamedTuple
 
 from .array_ns import SCALAR
 from .design import SSTDesign
-from .forward_kinematics import BRANCH_TOL, FK_MAX_ITER, FK_MAX_STEP, FK_TOL, home_pose
+from .forward_kinematics import BRANCH_TOL, FK_MAX_ITER, FK_MAX_STEP, FK_TOL
 from .legs import branch_normals, jacobian_rows, leg_angles, leg_constants, solve
-from .rotations import ROTATION_TOL, quaternion_columns, quaternion_from_columns
+from .rotations import ROTATION_TOL, quaternion_columns, quaternion_from_columns, zyz_columns
 
 Vec3 = tuple[float, float, float]
 Mat3 = tuple[Vec3, Vec3, Vec3]
@@ -69,6 +69,22 @@ def quaternion_columns_checked(q: Sequence[float]) -> tuple[Vec3, Vec3, Vec3]:
     return quaternion_columns(x, y, z, w, 2.0 / n2)
 
 
+def _start_columns(q: Sequence[float]) -> tuple[Vec3, Vec3]:
+    """R e_x, R e_y of the FK start quaternion q (normalised here), rounded as the FK always did.
+
+    The same rotation as :func:`.rotations.quaternion_columns` with a different operation order
+    (s (y^2 + z^2) instead of y (y s) + z (z s)); kept so the committed bags' measured orientation
+    stays byte-identical (see docs/formulas.md, "Remaining duplicate").
+    """
+    x, y, z, w = (float(c) for c in q)
+    n2 = x * x + y * y + z * z + w * w
+    if not (math.isfinite(n2) and n2 > 1e-24):
+        raise ValueError(f"quaternion must be finite and non-zero, got {tuple(q)!r}")
+    s = 2.0 / n2
+    return ((1.0 - s * (y * y + z * z), s * (x * y + z * w), s * (x * z - y * w)),
+            (s * (x * y - z * w), 1.0 - s * (x * x + z * z), s * (y * z + x * w)))
+
+
 def matrix_columns(R: Sequence[Sequence[float]], check: bool = True) -> tuple[Vec3, Vec3, Vec3]:
     """Columns (R e_x, R e_y, R e_z) of a rotation given as 3 rows; with ``check``, reject NaN/Inf and
     non-rotations (|R^T R - I| or |R e_x x R e_y - R e_z| above ROTATION_TOL)."""
@@ -104,9 +120,9 @@ class ScalarKinematics:
     def __init__(self, design: SSTDesign) -> None:
         self.design = design
         self._k = leg_constants(design)
-        H = home_pose(design)
-        self.home_columns = (tuple(float(x) for x in H[:, 0]), tuple(float(x) for x in H[:, 1]),
-                             tuple(float(x) for x in H[:, 2]))
+        th, ph, ps = design.home_orientation_zyz
+        self.home_columns = zyz_columns(math.cos(th), math.sin(th), math.cos(ph), math.sin(ph), math.cos(ps),
+                                        math.sin(ps))
 
     # ------------------------------------------------------------------ IK
     def ik(self, R: Sequence[Sequence[float]], check: bool = True) -> Vec3:
@@ -147,7 +163,7 @@ class ScalarKinematics:
         if initial is None:
             ex, ey, _ = self.home_columns
         elif len(initial) == 4:
-            ex, ey, _ = quaternion_columns_checked(initial)
+            ex, ey = _start_columns(initial)
         else:
             ex, ey, _ = matrix_columns(initial, True)
         k = self._k
