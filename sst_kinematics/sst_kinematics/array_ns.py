@@ -32,16 +32,21 @@ def _s_unit_clip(x: float) -> float:
     return x if 0.0 <= x <= 1.0 else (1.0 if x > 1.0 else 0.0)
 
 
-def _s_atan2r(y: float, x: float, r: float) -> float:
-    return math.atan2(y, x)
+def _s_maximum(a: float, b: float) -> float:
+    return a if a >= b else b
+
+
+def _s_minimum(a: float, b: float) -> float:
+    return a if a <= b else b
 
 
 SCALAR = SimpleNamespace(
     name="scalar", sqrt=math.sqrt, cos=math.cos, sin=math.sin, acos=math.acos, atan2=math.atan2,
-    atan2r=_s_atan2r, clip=_s_clip, maximum=max, minimum=min, where=_s_where, div_where=_s_div_where,
+    atan2r=None, clip=_s_clip, maximum=_s_maximum, minimum=_s_minimum, where=_s_where, div_where=_s_div_where,
     unit_clip=_s_unit_clip, fold=False)
 """Python floats with :mod:`math` (one pose). ``div_where(c, n, d, o)`` is n / d where c else o;
-``unit_clip`` clamps to [0, 1] with NaN -> 0; ``atan2r(y, x, r)`` is atan2(y, x) given r = hypot(x, y)."""
+``unit_clip`` clamps to [0, 1] with NaN -> 0; ``atan2r(y, x, r)`` is atan2(y, x) given r = hypot(x, y),
+or None where plain ``atan2`` is as fast (a caller uses ``atan2`` then)."""
 
 
 def _n_div_where(c: np.ndarray, num: np.ndarray, den: np.ndarray, other: np.ndarray) -> np.ndarray:
@@ -51,10 +56,6 @@ def _n_div_where(c: np.ndarray, num: np.ndarray, den: np.ndarray, other: np.ndar
 
 def _n_unit_clip(x: np.ndarray) -> np.ndarray:
     return np.fmin(np.fmax(x, 0.0), 1.0)  # fmax first: NaN -> 0
-
-
-def _n_atan2r(y: np.ndarray, x: np.ndarray, r: np.ndarray) -> np.ndarray:
-    return np.arctan2(y, x)
 
 
 def _n_atan2_half(y: np.ndarray, x: np.ndarray, r: np.ndarray) -> np.ndarray:
@@ -72,7 +73,7 @@ def _n_atan2_half(y: np.ndarray, x: np.ndarray, r: np.ndarray) -> np.ndarray:
 
 
 NUMPY = SimpleNamespace(
-    name="numpy", sqrt=np.sqrt, cos=np.cos, sin=np.sin, acos=np.arccos, atan2=np.arctan2, atan2r=_n_atan2r,
+    name="numpy", sqrt=np.sqrt, cos=np.cos, sin=np.sin, acos=np.arccos, atan2=np.arctan2, atan2r=None,
     clip=np.clip, maximum=np.maximum, minimum=np.minimum, where=np.where, div_where=_n_div_where,
     unit_clip=_n_unit_clip, fold=False)
 """numpy arrays (a batch); same operations as :data:`SCALAR`, elementwise."""

@@ -73,9 +73,9 @@ def eigvals_3x3(xp: SimpleNamespace, a11, a22, a33, a12, a13, a23, det=None) -> 
         det = a11 * (a22 * a33 - s23) - a12 * (a12 * a33 - a23 * a13) + a13 * (a12 * a23 - a22 * a13)
     minors = (a11 * a22 - s12) + (a11 * a33 - s13) + (a22 * a33 - s23)
     # p = 0 (multiple of I): detb = 0 too, so rr = 0 and the three roots equal q.
-    rr = xp.minimum(xp.maximum(detb / xp.maximum(2.0 * p * p2, 1e-300), -1.0), 1.0)
+    rr = xp.clip(detb / xp.maximum(2.0 * p * p2, 1e-300), -1.0, 1.0)
     c = xp.cos(xp.acos(rr) * _THIRD)  # angle in [0, pi/3]: c in [1/2, 1]
-    sn = xp.sqrt(xp.maximum(1.0 - c * c, 0.0))
+    sn = xp.sqrt(1.0 - c * c)  # |c| <= 1, so 1 - c^2 >= 0 in floating point too
     lmax = q + 2.0 * p * c
     lmin_t = q - p * (c + _SQRT3 * sn)  # q + 2p cos(angle + 2 pi / 3)
     # refine lambda_min = det / (lambda_mid lambda_max), lambda_mid lambda_max = M2 - lambda_min (tr - lambda_min)

@@ -81,17 +81,18 @@ def leg_constants(design: SSTDesign, folded: bool = False) -> LegConstants:
 
 
 def branch_normals(k: LegConstants, ex: tuple, ey: tuple) -> tuple[tuple, tuple, tuple]:
-    """(t_1, t_2, t_3), the unit normals of the branch planes O E R_i (Eqs. 6, 9-10), each 3 components."""
-    return leg_dots(k, ex, ey)[0]
-
-
-def leg_dots(k: LegConstants, ex: tuple, ey: tuple) -> tuple[tuple, tuple, tuple]:
-    """(t, vt, ut): the normals t_i = a_i R e_y - b_i R e_x (Eqs. 6, 9-10) and vt_i = v_i . t_i, ut_i = u_i . t_i."""
+    """(t_1, t_2, t_3): the unit normals t_i = a_i R e_y - b_i R e_x of the branch planes O E R_i
+    (Eqs. 6, 9-10), each 3 components."""
     (a2, b2), (a3, b3) = k.t23
     ex0, ex1, ex2 = ex
     ey0, ey1, ey2 = ey
-    t = (ey, (a2 * ey0 - b2 * ex0, a2 * ey1 - b2 * ex1, a2 * ey2 - b2 * ex2),
-         (a3 * ey0 - b3 * ex0, a3 * ey1 - b3 * ex1, a3 * ey2 - b3 * ex2))
+    return (ey, (a2 * ey0 - b2 * ex0, a2 * ey1 - b2 * ex1, a2 * ey2 - b2 * ex2),
+            (a3 * ey0 - b3 * ex0, a3 * ey1 - b3 * ex1, a3 * ey2 - b3 * ex2))
+
+
+def leg_dots(k: LegConstants, ex: tuple, ey: tuple) -> tuple[tuple, tuple, tuple]:
+    """(t, vt, ut): the normals t_i of :func:`branch_normals` and vt_i = v_i . t_i, ut_i = u_i . t_i."""
+    t = branch_normals(k, ex, ey)
     (v00, v01, v02), (v10, v11, v12), (v20, v21, v22) = k.v
     (u00, u01, u02), (u10, u11, u12), (u20, u21, u22) = k.u
     (t00, t01, t02), (t10, t11, t12), (t20, t21, t22) = t
@@ -139,10 +140,10 @@ def jacobian_rows(k: LegConstants, xp: SimpleNamespace, ex: tuple, ey: tuple) ->
 
 def stroke_excess(k: LegConstants, xp: SimpleNamespace, gamma: tuple) -> tuple:
     """Signed excess of each gamma_i over its stroke in rad (below lo: negative); 0 within STROKE_TOL."""
-    maximum, minimum = xp.maximum, xp.minimum
+    clip = xp.clip
     out = []
     for g, lo, hi in zip(gamma, k.lo, k.hi):
-        e = g - minimum(maximum(g, lo), hi)
+        e = g - clip(g, lo, hi)
         out.append(e * (abs(e) > STROKE_TOL) + 0.0)  # + 0.0: -0.0 -> 0.0
     return tuple(out)
 
@@ -154,6 +155,7 @@ def solve(k: LegConstants, xp: SimpleNamespace, ex: tuple, ey: tuple, ez: tuple,
     Returns (gamma, violation, reachable, kci, assembled): gamma and violation 3-tuples in rad.
     """
     sqrt = xp.sqrt
+    atan2 = xp.atan2
     atan2r = xp.atan2r
     ez0, ez1, ez2 = ez
     t, vts, uts = leg_dots(k, ex, ey)
@@ -165,7 +167,7 @@ def solve(k: LegConstants, xp: SimpleNamespace, ex: tuple, ey: tuple, ez: tuple,
     for (t0, t1, t2), (v0, v1, v2), (u0, u1, u2), (w0, w1, w2), vt, ut in zip(t, k.v, k.u, k.w, vts, uts):
         h = ut * ut + vt * vt
         rh = sqrt(h)
-        gs.append(atan2r(-vt, ut, rh))
+        gs.append(atan2(-vt, ut) if atan2r is None else atan2r(-vt, ut, rh))
         # Eq. 1: h_i (s x r_i) . t_i = w_i . s
         assembled = assembled & (w0 * ez0 + w1 * ez1 + w2 * ez2 >= -ASSEMBLY_TOL * rh)
         if not want_kci:
