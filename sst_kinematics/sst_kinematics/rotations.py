@@ -7,6 +7,7 @@ raise ``ValueError`` with the reason; the underscored twins skip the checks.
 
 from __future__ import annotations
 
+import math
 from types import SimpleNamespace
 
 import numpy as np
@@ -215,3 +216,22 @@ def _quaternion_to_rotvec(q: np.ndarray) -> np.ndarray:
     small = n < 1e-12
     scale = np.where(small, 2.0 / np.where(w == 0, 1.0, w), angle / np.where(small, 1.0, n))
     return v * scale[..., None]
+
+
+def rotvec_matrix(x: float, y: float, z: float) -> list[list[float]]:
+    """Exp map of one rotation vector (x, y, z) in rad on floats: R as 3 nested rows (Rodrigues, Eq. 4)."""
+    a2 = x * x + y * y + z * z
+    if a2 < 1e-16:
+        s, c = 1.0 - a2 / 6.0, 0.5 - a2 / 24.0
+    else:
+        a = math.sqrt(a2)
+        s, c = math.sin(a) / a, (1.0 - math.cos(a)) / a2
+    return [[1.0 - c * (y * y + z * z), c * x * y - s * z, c * x * z + s * y],
+            [c * x * y + s * z, 1.0 - c * (x * x + z * z), c * y * z - s * x],
+            [c * x * z - s * y, c * y * z + s * x, 1.0 - c * (x * x + y * y)]]
+
+
+def rotation_angle(R) -> float:
+    """Rotation angle in [0, pi] rad of one rotation R (3 nested rows), accurate near 0."""
+    x, y, z = R[2][1] - R[1][2], R[0][2] - R[2][0], R[1][0] - R[0][1]
+    return math.atan2(0.5 * math.sqrt(x * x + y * y + z * z), 0.5 * (R[0][0] + R[1][1] + R[2][2] - 1.0))

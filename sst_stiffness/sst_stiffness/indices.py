@@ -20,8 +20,10 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
+from sst_kinematics.array_ns import NUMPY
 from sst_kinematics.eigen3 import symmetric_eigvals_3x3
-from sst_kinematics.inverse_kinematics import STROKE_TOL
+from sst_kinematics.legs import leg_angles, stroke_excess
+from sst_kinematics.rotations import zyz_columns
 
 from sst_kinematics import SSTDesign
 
@@ -134,15 +136,11 @@ def _slice_ksi(k: KernelConstants, strokes: np.ndarray, theta: np.ndarray, phi: 
         sl = slice(start, min(start + CHUNK, n))
         a, b, c, d = ct[sl], st[sl], cf[sl], sf[sl]
         # columns of R = Rz(theta) Ry(phi) Rz(psi) (Eq. 3)
-        ex = np.stack([a * c * cp - b * sp, b * c * cp + a * sp, -d * cp])
-        ey = np.stack([-a * c * sp - b * cp, -b * c * sp + a * cp, d * sp])
-        ez = np.stack([a * d, b * d, c])
+        ex, ey, ez = (np.stack(col) for col in zyz_columns(a, b, c, d, cp, sp))
         # reachability first (Eq. 15), so the compliance kernel only runs on the workspace
-        reach = np.ones(sl.stop - sl.start, dtype=bool)
-        for i, (la, lb, v, u, _w) in enumerate(k.legs):
-            t = (la * ey[0] - lb * ex[0], la * ey[1] - lb * ex[1], la * ey[2] - lb * ex[2])
-            g = np.arctan2(-(v[0] * t[0] + v[1] * t[1] + v[2] * t[2]), u[0] * t[0] + u[1] * t[1] + u[2] * t[2])
-            reach &= (g >= strokes[i, 0] - STROKE_TOL) & (g <= strokes[i, 1] + STROKE_TOL)
+        gamma = leg_angles(k.legs, NUMPY, tuple(ex), tuple(ey))[3]
+        e0, e1, e2 = stroke_excess(k.legs, NUMPY, gamma)
+        reach = (e0 == 0.0) & (e1 == 0.0) & (e2 == 0.0)
         (c11, c22, c33, c12, c13, c23), singular, _ = compliance_columns(
             k, (ex[:, reach], ey[:, reach], ez[:, reach]))
         ok = ~singular

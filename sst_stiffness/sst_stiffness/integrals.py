@@ -16,8 +16,11 @@ Both are vectorised (array in, array out) and exact for b in [0, pi].
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 from numpy.typing import ArrayLike
+from sst_kinematics.array_ns import NUMPY
 
 
 def sin2_integral(beta: ArrayLike) -> np.ndarray:
@@ -25,10 +28,7 @@ def sin2_integral(beta: ArrayLike) -> np.ndarray:
 
     Below beta = 0.01 rad the series beta^3/3 - beta^5/15 + 2 beta^7/315 is used (no cancellation).
     """
-    b = np.asarray(beta, dtype=float)
-    b2 = b * b
-    series = b**3 * (1.0 / 3.0 - b2 * (1.0 / 15.0 - 2.0 * b2 / 315.0))
-    return np.where(np.abs(b) < 0.01, series, 0.5 * b - 0.25 * np.sin(2.0 * b))
+    return _s2(NUMPY, np.asarray(beta, dtype=float))
 
 
 def sin4_half_integral(beta: ArrayLike) -> np.ndarray:
@@ -37,8 +37,22 @@ def sin4_half_integral(beta: ArrayLike) -> np.ndarray:
     Below beta = 0.1 rad the Taylor series beta^5/80 - beta^7/672 + beta^9/11520 is used
     (the closed form cancels there; the two agree to ~1e-10 relative at the switch).
     """
-    b = np.asarray(beta, dtype=float)
-    closed = 0.375 * b - 0.5 * np.sin(b) + 0.0625 * np.sin(2.0 * b)
+    return _s4(NUMPY, np.asarray(beta, dtype=float))
+
+
+def arc_integrals(xp: SimpleNamespace, b):
+    """(S2(b), S4(b)) of :func:`sin2_integral` and :func:`sin4_half_integral`, component-wise over ``xp``."""
+    return _s2(xp, b), _s4(xp, b)
+
+
+def _s2(xp: SimpleNamespace, b):
+    b2 = b * b
+    series = b**3 * (1.0 / 3.0 - b2 * (1.0 / 15.0 - 2.0 * b2 / 315.0))
+    return xp.where(abs(b) < 0.01, series, 0.5 * b - 0.25 * xp.sin(2.0 * b))
+
+
+def _s4(xp: SimpleNamespace, b):
+    closed = 0.375 * b - 0.5 * xp.sin(b) + 0.0625 * xp.sin(2.0 * b)
     b2 = b * b
     series = b**5 * (1.0 / 80.0 - b2 * (1.0 / 672.0 - b2 / 11520.0))
-    return np.where(np.abs(b) < 0.1, series, closed)
+    return xp.where(abs(b) < 0.1, series, closed)

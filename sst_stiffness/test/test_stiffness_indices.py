@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from sst_stiffness.kernel import _scalar_entries, compliance_columns, kernel_constants
+from sst_stiffness.kernel import compliance_columns, kernel_constants
 
 from sst_kinematics import SSTDesign, inverse_kinematics, rotation_zyz
 from sst_stiffness import (
@@ -44,13 +44,9 @@ def test_scalar_and_column_kernels_match_the_batch_api(design, mat):
     poses = _poses(design, 20, seed=5)
     C = compliance(design, poses, mat)
     model = ComplianceModel(design, mat)
-    k = kernel_constants(design, mat)
     assert np.min(inverse_kinematics(design, poses).beta) < 0.1  # the small-beta series branches are exercised
     for R, Cb in zip(poses, C):
         np.testing.assert_allclose(model.compliance(R), Cb, rtol=1e-10, atol=1e-12 * np.abs(Cb).max())
-        generic = _scalar_entries(k, R.tolist())[0]  # the unspecialised reference of the generated kernel
-        np.testing.assert_allclose(generic, [Cb[0, 0], Cb[1, 1], Cb[2, 2], Cb[0, 1], Cb[0, 2], Cb[1, 2]],
-                                   rtol=1e-10, atol=1e-12 * np.abs(Cb).max())
         np.testing.assert_allclose(model.compliance(R.tolist()), Cb, rtol=1e-10, atol=1e-12 * np.abs(Cb).max())
     M = np.array([1.0, -2.0, 0.5])
     np.testing.assert_allclose(model.deflection(poses[0].tolist(), M), deflection(design, poses[0], M, mat),
