@@ -1,19 +1,22 @@
-"""Rotation representations: w-v-w (ZYZ) Euler angles, quaternions, rotation vectors.
+"""SO(3): w-v-w (ZYZ) Euler angles, quaternions, rotation vectors, exp/log, geodesics.
 
-Quaternions are in ROS order (x, y, z, w) everywhere. All functions are
-vectorised over leading batch axes. Public functions validate their input and
-raise ``ValueError`` with the reason; the underscored twins skip the checks.
+Quaternions are in ROS order (x, y, z, w) everywhere. The numpy functions are vectorised over
+leading batch axes; public ones validate their input and raise ``ValueError`` with the reason,
+the underscored twins skip the checks. The component-wise formulas (``quaternion_columns``,
+``quaternion_from_columns``, ``quaternion_to_rotvec``, ``zyz_columns``, ...) take floats (one
+rotation, the nodes' per-message path) or arrays and are what the numpy functions run.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from types import SimpleNamespace
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .array_ns import NUMPY
+from .array_ns import NUMPY, SCALAR
 
 ROTATION_TOL = 1e-6
 """Tolerance on |R^T R - I| and |det R - 1| for accepting a rotation matrix."""
@@ -209,13 +212,65 @@ def matrix_to_rotvec(R: ArrayLike) -> np.ndarray:
 
 
 def _quaternion_to_rotvec(q: np.ndarray) -> np.ndarray:
-    v = q[..., :3]
-    w = q[..., 3]
-    n = np.linalg.norm(v, axis=-1)
-    angle = 2.0 * np.arctan2(n, w)
+    return np.stack(quaternion_to_rotvec(NUMPY, q[..., 0], q[..., 1], q[..., 2], q[..., 3]), axis=-1)
+
+
+def quaternion_to_rotvec(xp: SimpleNamespace, x, y, z, w) -> tuple:
+    """Log map of a unit quaternion (x, y, z, w), component-wise over ``xp``: the rotation vector in rad,
+    angle in [0, pi] (q and -q give the same vector)."""
+    flip = w < 0.0
+    x, y, z, w = xp.where(flip, -x, x), xp.where(flip, -y, y), xp.where(flip, -z, z), xp.where(flip, -w, w)
+    n = xp.sqrt(x * x + y * y + z * z)
     small = n < 1e-12
-    scale = np.where(small, 2.0 / np.where(w == 0, 1.0, w), angle / np.where(small, 1.0, n))
-    return v * scale[..., None]
+    scale = xp.where(small, 2.0 / xp.where(w == 0.0, 1.0, w), 2.0 * xp.atan2(n, w) / xp.where(small, 1.0, n))
+    return (x * scale, y * scale, z * scale)
+
+
+def quaternion_multiply(a: Sequence, b: Sequence) -> tuple:
+    """Hamilton product a * b of quaternions (x, y, z, w) (the rotation b first, then a); floats or arrays."""
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b
+    return (aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+            aw * bw - ax * bx - ay * by - az * bz)
+
+
+def quaternion_conjugate(q: Sequence) -> tuple:
+    """(-x, -y, -z, w): the inverse rotation of a unit quaternion."""
+    x, y, z, w = q
+    return (-x, -y, -z, w)
+
+
+def rotvec_between(q_from: Sequence[float], q_to: Sequence[float]) -> tuple[float, float, float]:
+    """phi (rad, base frame) with R_to = Exp(phi) R_from, for unit quaternions as float tuples:
+    Log(q_to * conj(q_from))."""
+    return quaternion_to_rotvec(SCALAR, *quaternion_multiply(q_to, quaternion_conjugate(q_from)))
+
+
+def relative_rotvec(R0: ArrayLike, R1: ArrayLike) -> np.ndarray:
+    """Rotation vector (3,) rad, base frame, of R1 R0^T (angle in [0, pi])."""
+    R0 = np.asarray(R0, dtype=float)
+    return matrix_to_rotvec(np.asarray(R1, dtype=float) @ R0.T)
+
+
+def geodesic(R0: ArrayLike, R1: ArrayLike, s: ArrayLike) -> np.ndarray:
+    """Orientations (..., 3, 3) at fractions s (...) of the geodesic from R0 (3, 3) to R1 (3, 3).
+
+    R(s) = Exp(s Log(R1 R0^T)) R0: constant angular velocity about a fixed axis (base frame), the
+    shortest rotation from R0 to R1 (slerp).
+    """
+    R0 = np.asarray(R0, dtype=float)
+    phi = relative_rotvec(R0, R1)
+    s = np.asarray(s, dtype=float)
+    return rotvec_to_matrix(s[..., None] * phi) @ R0
+
+
+def geodesic_samples(R0: ArrayLike, R1: ArrayLike, max_step: float) -> np.ndarray:
+    """(n, 3, 3) orientations along the geodesic, both ends included, at most ``max_step`` rad apart."""
+    angle = float(np.linalg.norm(relative_rotvec(R0, R1)))
+    n = max(2, int(np.ceil(angle / max_step)) + 1)
+    return geodesic(R0, R1, np.linspace(0.0, 1.0, n))
 
 
 def rotvec_matrix(x: float, y: float, z: float) -> list[list[float]]:

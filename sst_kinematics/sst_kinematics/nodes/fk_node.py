@@ -38,7 +38,7 @@ from ..rotations import matrix_to_quaternion, quaternion_to_matrix
 from ..scalar import ik_scalar, scalar_kinematics
 from .design_params import DesignParameters
 from .mechanism_params import MechanismParameters
-from .quat_math import rotvec_between
+from ..rotations import rotvec_between
 from .rrr_scalar import ScalarRRR
 
 RRR_CONTINUATION_STEPS = 8

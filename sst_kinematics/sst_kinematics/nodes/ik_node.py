@@ -40,7 +40,7 @@ from ..mechanism import RRRMechanism
 from ..rotations import matrix_to_quaternion, quaternion_to_matrix
 from ..scalar import ik_scalar
 from .design_params import DesignParameters
-from .geodesic import geodesic, geodesic_samples, relative_rotvec
+from ..rotations import geodesic, geodesic_samples, relative_rotvec
 from .mechanism_params import MechanismParameters
 from .rrr_scalar import ScalarRRR
 

@@ -15,7 +15,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from sst_kinematics.nodes.quat_math import multiply
+from sst_kinematics.rotations import quaternion_multiply as multiply
 
 from sst_kinematics import SSTDesign
 

@@ -33,7 +33,7 @@ from geometry_msgs.msg import QuaternionStamped, Vector3Stamped, WrenchStamped
 from rclpy.node import Node
 from sst_kinematics.nodes.design_params import DesignParameters
 from sst_kinematics.nodes.mechanism_params import require_sst
-from sst_kinematics.nodes.quat_math import multiply
+from sst_kinematics.rotations import quaternion_multiply as multiply
 from sst_msgs_py.conversions import MessageError, matrix_to_multiarray, validated_quaternion_tuple
 from sst_msgs_py.node_support import OK, WARN, Diagnostics, ParameterSet, ParamSpec, run_node
 from std_msgs.msg import Float64MultiArray
