@@ -42,11 +42,10 @@ def _s_minimum(a: float, b: float) -> float:
 
 SCALAR = SimpleNamespace(
     name="scalar", sqrt=math.sqrt, cos=math.cos, sin=math.sin, acos=math.acos, atan2=math.atan2,
-    atan2r=None, clip=_s_clip, maximum=_s_maximum, minimum=_s_minimum, where=_s_where, div_where=_s_div_where,
+    clip=_s_clip, maximum=_s_maximum, minimum=_s_minimum, where=_s_where, div_where=_s_div_where,
     unit_clip=_s_unit_clip, fold=False)
 """Python floats with :mod:`math` (one pose). ``div_where(c, n, d, o)`` is n / d where c else o;
-``unit_clip`` clamps to [0, 1] with NaN -> 0; ``atan2r(y, x, r)`` is atan2(y, x) given r = hypot(x, y),
-or None where plain ``atan2`` is as fast (a caller uses ``atan2`` then)."""
+``unit_clip`` clamps to [0, 1] with NaN -> 0;"""
 
 
 def _n_div_where(c: np.ndarray, num: np.ndarray, den: np.ndarray, other: np.ndarray) -> np.ndarray:
@@ -58,12 +57,13 @@ def _n_unit_clip(x: np.ndarray) -> np.ndarray:
     return np.fmin(np.fmax(x, 0.0), 1.0)  # fmax first: NaN -> 0
 
 
-def _n_atan2_half(y: np.ndarray, x: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """atan2(y, x) with r = hypot(x, y), by the half-angle tangent (np.arctan is ~3x cheaper than np.arctan2).
+def _n_atan2_half(y: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """atan2(y, x) by the half-angle tangent with r = hypot(x, y) (np.arctan is ~3x cheaper than np.arctan2).
 
     tan(a/2) = y / (r + x) for x >= 0 and (r - x) / y for x < 0 (no cancellation either way);
     x = -r, y = -0 gives -pi like atan2, and r = 0 gives 0.
     """
+    r = np.sqrt(x * x + y * y)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         t = np.where(x >= 0.0, y / (r + x), (r - x) / y)
     out = np.arctan(t, out=t)
@@ -73,13 +73,13 @@ def _n_atan2_half(y: np.ndarray, x: np.ndarray, r: np.ndarray) -> np.ndarray:
 
 
 NUMPY = SimpleNamespace(
-    name="numpy", sqrt=np.sqrt, cos=np.cos, sin=np.sin, acos=np.arccos, atan2=np.arctan2, atan2r=None,
+    name="numpy", sqrt=np.sqrt, cos=np.cos, sin=np.sin, acos=np.arccos, atan2=np.arctan2,
     clip=np.clip, maximum=np.maximum, minimum=np.minimum, where=np.where, div_where=_n_div_where,
     unit_clip=_n_unit_clip, fold=False)
 """numpy arrays (a batch); same operations as :data:`SCALAR`, elementwise."""
 
-NUMPY_FAST = SimpleNamespace(**{**vars(NUMPY), "name": "numpy_fast", "atan2r": _n_atan2_half, "fold": True})
-""":data:`NUMPY` with the half-angle ``atan2r`` (agrees with np.arctan2 to ~1 ulp) and ``fold``: the
+NUMPY_FAST = SimpleNamespace(**{**vars(NUMPY), "name": "numpy_fast", "atan2": _n_atan2_half, "fold": True})
+""":data:`NUMPY` with the half-angle ``atan2`` (agrees with np.arctan2 to ~1 ulp) and ``fold``: the
 design constants that are exactly 0 or 1 are given as :data:`ZERO` / :data:`ONE` (see
 :func:`fold`), so a term with a zero coefficient costs no array operation (for large batches)."""
 

@@ -103,39 +103,65 @@ def leg_dots(k: LegConstants, ex: tuple, ey: tuple) -> tuple[tuple, tuple, tuple
 
 
 def leg_angles(k: LegConstants, xp: SimpleNamespace, ex: tuple, ey: tuple) -> tuple[tuple, tuple, tuple, tuple]:
-    """Eq. 15 per leg: (t, vt, ut, gamma) of :func:`leg_dots` and gamma_i = atan2(-vt_i, ut_i) in rad."""
-    t, (vt0, vt1, vt2), (ut0, ut1, ut2) = leg_dots(k, ex, ey)
+    """(t, vt, ut, gamma): :func:`leg_dots` and the actuator angles of :func:`leg_gamma`."""
+    t, vts, uts = leg_dots(k, ex, ey)
+    return t, vts, uts, leg_gamma(xp, vts, uts)
+
+
+def leg_gamma(xp: SimpleNamespace, vts: tuple, uts: tuple) -> tuple:
+    """gamma_i = atan2(-v_i . t_i, u_i . t_i) in rad, in (-pi, pi] (Eq. 15)."""
     atan2 = xp.atan2
-    return t, (vt0, vt1, vt2), (ut0, ut1, ut2), (atan2(-vt0, ut0), atan2(-vt1, ut1), atan2(-vt2, ut2))
+    return (atan2(-vts[0], uts[0]), atan2(-vts[1], uts[1]), atan2(-vts[2], uts[2]))
+
+
+def scaled_r(k: LegConstants, vts: tuple, uts: tuple) -> tuple:
+    """h_i r_i = (u_i . t_i) v_i - (v_i . t_i) u_i: Eq. 12 with the cos and sin of Eq. 15 times h_i."""
+    return tuple((v0 * ut - u0 * vt, v1 * ut - u1 * vt, v2 * ut - u2 * vt)
+                 for (v0, v1, v2), (u0, u1, u2), vt, ut in zip(k.v, k.u, vts, uts))
 
 
 def unit_r(k: LegConstants, xp: SimpleNamespace, vts: tuple, uts: tuple) -> tuple[tuple, tuple]:
-    """(r, h): the unit vectors r_i = ((u_i . t_i) v_i - (v_i . t_i) u_i) / h_i (Eq. 12 with Eq. 15) and
-    h_i = hypot(u_i . t_i, v_i . t_i). Where t_i is along w_i (h_i = 0, gamma_i = atan2(0, 0) = 0), r_i = v_i."""
+    """(r, h): the unit vectors r_i (Eq. 12, :func:`scaled_r` / h_i) and h_i = hypot(u_i . t_i, v_i . t_i).
+
+    Where t_i is along w_i (h_i = 0, gamma_i = atan2(0, 0) = 0), r_i = v_i.
+    """
+    where, sqrt = xp.where, xp.sqrt
+    hs = tuple(sqrt(ut * ut + vt * vt) for vt, ut in zip(vts, uts))
+    ok = tuple(h > 0.0 for h in hs)
+    hr = scaled_r(k, vts, tuple(where(o, ut, 1.0) for o, ut in zip(ok, uts)))
     rs = []
-    hs = []
-    where = xp.where
-    for (v0, v1, v2), (u0, u1, u2), vt, ut in zip(k.v, k.u, vts, uts):
-        h = xp.sqrt(ut * ut + vt * vt)
-        ok = h > 0.0
-        ut = where(ok, ut, 1.0)
-        d = where(ok, h, 1.0)
-        rs.append(((v0 * ut - u0 * vt) / d, (v1 * ut - u1 * vt) / d, (v2 * ut - u2 * vt) / d))
-        hs.append(h)
-    return tuple(rs), tuple(hs)
+    for (x, y, z), o, h in zip(hr, ok, hs):
+        d = where(o, h, 1.0)
+        rs.append((x / d, y / d, z / d))
+    return tuple(rs), hs
 
 
-def jacobian_rows(k: LegConstants, xp: SimpleNamespace, ex: tuple, ey: tuple) -> tuple[tuple, tuple]:
-    """(n, c): the unit rows n_i = r_i x t_i of N = -J2 (Eq. 19) and c_i = n_i . w_i (J1 = diag(c), Eqs. 18, 20)."""
-    t, vts, uts = leg_dots(k, ex, ey)
-    rs, _ = unit_r(k, xp, vts, uts)
+def normal_rows(k: LegConstants, t: tuple, rs: tuple) -> tuple[tuple, tuple]:
+    """(n, c): n_i = r_i x t_i, the rows of N = -J2 (Eq. 19), and c_i = n_i . w_i (J1 = diag(c), Eqs. 18, 20)."""
     ns = []
     cs = []
     for (r0, r1, r2), (t0, t1, t2), (w0, w1, w2) in zip(rs, t, k.w):
-        n = (r1 * t2 - r2 * t1, r2 * t0 - r0 * t2, r0 * t1 - r1 * t0)
-        ns.append(n)
-        cs.append(n[0] * w0 + n[1] * w1 + n[2] * w2)
+        n0 = r1 * t2 - r2 * t1
+        n1 = r2 * t0 - r0 * t2
+        n2 = r0 * t1 - r1 * t0
+        ns.append((n0, n1, n2))
+        cs.append(w0 * n0 + w1 * n1 + w2 * n2)
     return tuple(ns), tuple(cs)
+
+
+def jacobian_rows(k: LegConstants, xp: SimpleNamespace, ex: tuple, ey: tuple) -> tuple[tuple, tuple]:
+    """(n, c) of :func:`normal_rows` with the unit r_i: J = N^-1 diag(c) (Eq. 21)."""
+    t, vts, uts = leg_dots(k, ex, ey)
+    return normal_rows(k, t, unit_r(k, xp, vts, uts)[0])
+
+
+def assembled(k: LegConstants, ez: tuple, hs: tuple) -> object:
+    """Eq. 1's sign for every leg: (s x r_i) . t_i = (w_i . s) / h_i >= -ASSEMBLY_TOL (module docstring)."""
+    ez0, ez1, ez2 = ez
+    out = True
+    for (w0, w1, w2), h in zip(k.w, hs):
+        out = out & (w0 * ez0 + w1 * ez1 + w2 * ez2 >= -ASSEMBLY_TOL * h)
+    return out
 
 
 def stroke_excess(k: LegConstants, xp: SimpleNamespace, gamma: tuple) -> tuple:
@@ -154,42 +180,20 @@ def solve(k: LegConstants, xp: SimpleNamespace, ex: tuple, ey: tuple, ez: tuple,
 
     Returns (gamma, violation, reachable, kci, assembled): gamma and violation 3-tuples in rad.
     """
-    sqrt = xp.sqrt
-    atan2 = xp.atan2
-    atan2r = xp.atan2r
-    ez0, ez1, ez2 = ez
     t, vts, uts = leg_dots(k, ex, ey)
-    gs = []
-    hs = []
-    assembled = True
-    normals = []
-    cs = []
-    for (t0, t1, t2), (v0, v1, v2), (u0, u1, u2), (w0, w1, w2), vt, ut in zip(t, k.v, k.u, k.w, vts, uts):
-        h = ut * ut + vt * vt
-        rh = sqrt(h)
-        gs.append(atan2(-vt, ut) if atan2r is None else atan2r(-vt, ut, rh))
-        # Eq. 1: h_i (s x r_i) . t_i = w_i . s
-        assembled = assembled & (w0 * ez0 + w1 * ez1 + w2 * ez2 >= -ASSEMBLY_TOL * rh)
-        if not want_kci:
-            continue
-        r0 = v0 * ut - u0 * vt
-        r1 = v1 * ut - u1 * vt
-        r2 = v2 * ut - u2 * vt
-        n0 = r1 * t2 - r2 * t1
-        n1 = r2 * t0 - r0 * t2
-        n2 = r0 * t1 - r1 * t0
-        hs.append(h)
-        normals.append((n0, n1, n2))
-        cs.append(w0 * n0 + w1 * n1 + w2 * n2)
-    gamma = tuple(gs)
+    gamma = leg_gamma(xp, vts, uts)
+    h2 = tuple(ut * ut + vt * vt for vt, ut in zip(vts, uts))
+    sqrt = xp.sqrt
+    ok = assembled(k, ez, (sqrt(h2[0]), sqrt(h2[1]), sqrt(h2[2])))
     e0, e1, e2 = stroke_excess(k, xp, gamma)
     reachable = (e0 == 0.0) & (e1 == 0.0) & (e2 == 0.0)
     if not want_kci:
-        return gamma, (e0, e1, e2), reachable, None, assembled
-    return gamma, (e0, e1, e2), reachable, kci_from_normals(xp, normals, cs, hs), assembled
+        return gamma, (e0, e1, e2), reachable, None, ok
+    ns, cs = normal_rows(k, t, scaled_r(k, vts, uts))
+    return gamma, (e0, e1, e2), reachable, kci_from_normals(xp, ns, cs, h2), ok
 
 
-def kci_from_normals(xp: SimpleNamespace, normals: list, cs: list, hs: list) -> object:
+def kci_from_normals(xp: SimpleNamespace, normals: tuple, cs: tuple, hs: tuple) -> object:
     """KCI (Eq. 22) from the rows h_i n_i, h_i c_i and h_i^2 of the three legs (see the module docstring)."""
     (n00, n01, n02), (n10, n11, n12), (n20, n21, n22) = normals
     c0, c1, c2 = cs

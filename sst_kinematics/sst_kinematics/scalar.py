@@ -258,17 +258,12 @@ def orthonormalise(ex: Sequence[float], ey: Sequence[float]) -> tuple[Vec3, Vec3
     return ex, (ey[0] / ny, ey[1] / ny, ey[2] / ny)
 
 
-def _quat_columns(q: Sequence[float]) -> tuple[Vec3, Vec3]:
-    """(R e_x, R e_y) of a quaternion; kept for callers of the former private name."""
-    ex, ey, _ = quaternion_columns_checked(q)
-    return ex, ey
-
-
 def _quaternion_from_columns(ex: Vec3, ey: Vec3) -> tuple[float, float, float, float]:
     """Quaternion of the columns ex, ey; kept for callers of the former private name."""
     return quaternion_from_columns(SCALAR, ex, ey, cross(ex, ey))
 
 
+_quat_columns = _start_columns
 _solve3 = solve3
 _rotate = rotate
 _orthonormalise = orthonormalise

@@ -132,6 +132,6 @@ def test_half_angle_atan2_matches_numpy_on_edge_cases():
 
     y = np.array([0.0, -0.0, 0.0, -0.0, 1.0, -1.0, 0.0, 1e-300, -1e-300, 3.0, -2.0, 1e-17])
     x = np.array([-1.0, -1.0, 1.0, 1.0, 0.0, 0.0, 0.0, -1.0, -1.0, -4.0, -1e-17, 1.0])
-    out = NUMPY_FAST.atan2r(y, x, np.hypot(x, y))
+    out = NUMPY_FAST.atan2(y, x)
     np.testing.assert_array_equal(np.signbit(out[:2]), np.signbit(np.arctan2(y, x)[:2]))
     np.testing.assert_allclose(out, np.arctan2(y, x), atol=1e-15)

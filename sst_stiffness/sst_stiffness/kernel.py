@@ -24,7 +24,7 @@ from types import SimpleNamespace
 import numpy as np
 from numpy.typing import ArrayLike
 from sst_kinematics.array_ns import NUMPY, SCALAR
-from sst_kinematics.legs import STROKE_TOL, LegConstants, leg_angles, leg_constants, leg_dots, unit_r
+from sst_kinematics.legs import STROKE_TOL, LegConstants, leg_angles, leg_constants, leg_dots, normal_rows, unit_r
 from sst_kinematics.rotations import rotation_angle, rotvec_matrix
 
 from sst_kinematics import SSTDesign
@@ -77,17 +77,9 @@ def compliance_entries(k: KernelConstants, xp: SimpleNamespace, ex: tuple, ey: t
     t, vts, uts = leg_dots(legs, ex, ey)
     rs, hs = unit_r(legs, xp, vts, uts)
     ez0, ez1, ez2 = ez
-    ns = []
-    cs = []
-    betas = []
+    ns, cs = normal_rows(legs, t, rs)  # Eq. 34: c_i is the motor lever
     acos, clip = xp.acos, xp.clip
-    for (q0, q1, q2), (t0, t1, t2), (w0, w1, w2) in zip(rs, t, legs.w):
-        n0 = q1 * t2 - q2 * t1
-        n1 = q2 * t0 - q0 * t2
-        n2 = q0 * t1 - q1 * t0
-        ns.append((n0, n1, n2))
-        cs.append(w0 * n0 + w1 * n1 + w2 * n2)  # Eq. 34: the motor lever c_i
-        betas.append(acos(clip(q0 * ez0 + q1 * ez1 + q2 * ez2, -1.0, 1.0)))  # Eq. 16
+    betas = [acos(clip(q0 * ez0 + q1 * ez1 + q2 * ez2, -1.0, 1.0)) for q0, q1, q2 in rs]  # Eq. 16
     m0 = _cross(ns[1], ns[2])
     m1 = _cross(ns[2], ns[0])
     m2 = _cross(ns[0], ns[1])

@@ -1,0 +1,118 @@
+"""The SST leg formulas (sst_kinematics.legs) against independent derivations written here.
+
+Once scalar and batch paths run one source, their agreement no longer catches a formula bug: each
+formula is checked here against its definition (Eqs. 1, 6, 9-10, 12-16), on a general design whose
+star angles and leg frames are all different (so a swapped index or a sign shows).
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from sst_kinematics import (
+    SSTDesign,
+    forward_kinematics,
+    ik_kci,
+    ik_scalar,
+    inverse_kinematics,
+    quaternion_to_matrix,
+    rotation_zyz,
+    rotvec_to_matrix,
+)
+
+ISO = SSTDesign.isotropic()
+_B = np.array([[1.0, 0.1, 0.0], [0.0, 1.0, 0.2], [0.1, 0.0, 1.0]])
+GENERAL = SSTDesign(base=(_B / np.linalg.norm(_B, axis=1, keepdims=True)).T, alpha=[2.0, 2.2, 2 * np.pi - 4.2])
+
+
+def _random_rotations(n, seed):
+    return quaternion_to_matrix(np.random.default_rng(seed).normal(size=(n, 4)))
+
+
+@pytest.mark.parametrize("design", [ISO, GENERAL])
+def test_branch_normals_make_the_star_angles(design):
+    """t_1 = R e_y, |t_i| = 1, t_i . s = 0, and t_1 -> t_2 (t_3) is a turn by +alpha_3 (-alpha_2) about s."""
+    R = _random_rotations(500, 1)
+    sol = inverse_kinematics(design, R)
+    t1, t2, t3 = sol.t[:, 0], sol.t[:, 1], sol.t[:, 2]
+    s = R[:, :, 2]
+    np.testing.assert_allclose(t1, R[:, :, 1], atol=1e-15)
+    np.testing.assert_allclose(np.linalg.norm(sol.t, axis=-1), 1.0, atol=1e-14)
+    np.testing.assert_allclose(np.einsum("nij,nj->ni", sol.t, s), 0.0, atol=1e-14)
+    a1, a2, a3 = design.alpha
+    for ti, cos_, sin_ in ((t2, math.cos(a3), math.sin(a3)), (t3, math.cos(a2), -math.sin(a2))):
+        np.testing.assert_allclose(np.einsum("nj,nj->n", t1, ti), cos_, atol=1e-14)
+        np.testing.assert_allclose(np.einsum("nj,nj->n", np.cross(t1, ti), s), sin_, atol=1e-14)
+
+
+@pytest.mark.parametrize("design", [ISO, GENERAL])
+def test_gamma_is_the_rising_root_of_the_constraint(design):
+    """gamma_i solves f(g) = r_i(g) . t_i = 0 with r_i(g) = Rodrigues(w_i, g) v_i (Eqs. 11-13), and Eq. 15's
+    branch is the root where f grows (f'(gamma_i) = c_i-direction > 0): checked by bisection-free sampling."""
+    R = _random_rotations(300, 2)
+    sol = inverse_kinematics(design, R)
+    for i in range(3):
+        g = sol.gamma[:, i]
+        Q = rotvec_to_matrix(g[:, None] * design.w[i])
+        r = Q @ design.v[i]
+        np.testing.assert_allclose(r, sol.r[:, i], atol=1e-12)
+        f = np.einsum("nj,nj->n", r, sol.t[:, i])
+        np.testing.assert_allclose(f, 0.0, atol=1e-12)
+        h = 1e-6
+        fp = np.einsum("nj,nj->n", rotvec_to_matrix((g + h)[:, None] * design.w[i]) @ design.v[i], sol.t[:, i])
+        assert np.all(fp > 0.0)
+        np.testing.assert_allclose(sol.beta[:, i], np.arccos(np.clip(np.einsum("nj,nj->n", r, R[:, :, 2]), -1, 1)),
+                                   atol=1e-12)  # Eq. 16
+
+
+@pytest.mark.parametrize("design", [ISO, GENERAL])
+def test_assembled_is_the_sign_of_eq1(design):
+    """assembled <=> (s x r_i) . t_i >= 0 for every leg, with r_i from Rodrigues(w_i, gamma_i) v_i here."""
+    R = rotation_zyz(*np.random.default_rng(3).uniform([-0.5, 0.0, -2.0], [2.0, 2.0, 2.0], (3000, 3)).T)
+    res = ik_kci(design, R)
+    sol = inverse_kinematics(design, R)
+    r = np.stack([rotvec_to_matrix(sol.gamma[:, i, None] * design.w[i]) @ design.v[i] for i in range(3)], axis=1)
+    side = np.einsum("nij,nij->ni", np.cross(R[:, None, :, 2], r), sol.t)
+    clear = np.all(np.abs(side) > 1e-6, axis=1)
+    assert clear.sum() > 2500 and 0 < res.assembled[clear].sum() < clear.sum()  # both outcomes occur
+    np.testing.assert_array_equal(res.assembled[clear], np.all(side >= 0.0, axis=1)[clear])
+    for Ri, want in zip(R[clear][:200], np.all(side >= 0.0, axis=1)[clear][:200]):
+        assert ik_scalar(design, Ri.tolist()).assembled == want
+
+
+def _pose_just_outside(design, gamma, leg, side, max_ulps=400):
+    """R with gamma_leg a few ulp beyond its stroke limit in the scalar and both batch paths.
+
+    R = Exp(d w_leg) R0 turns the platform about w_leg: gamma_leg grows by d, the other legs move by O(d).
+    """
+    R0 = forward_kinematics(design, gamma)
+    limit = design.strokes[leg, 1 if side > 0 else 0]
+    ulp = math.ulp(max(abs(limit), 1.0))
+    for k in range(1, max_ulps):
+        R = rotvec_to_matrix(side * k * ulp * design.w[leg]) @ R0
+        gs = (ik_scalar(design, R.tolist()).gamma[leg], float(ik_kci(design, R).gamma[leg]),
+              float(inverse_kinematics(design, R).gamma[leg]))
+        if all((g - limit) * side > 0.0 for g in gs):
+            assert all(abs(g - limit) < 1e-13 for g in gs)
+            return R
+    raise AssertionError("no pose found a few ulp outside the stroke")
+
+
+@pytest.mark.parametrize("leg, side", [(0, 1), (1, -1), (2, 1)])
+def test_pose_on_the_stroke_limit_is_reachable_in_every_path(leg, side):
+    """A pose exactly on a stroke limit (gamma a few ulp outside) is reachable in the scalar and batch IK;
+    one 1e-6 rad outside is not, in any of them (one STROKE_TOL shared by all paths)."""
+    gamma = np.full(3, math.pi / 4)
+    gamma[leg] = math.pi / 2 if side > 0 else 0.0
+    R = _pose_just_outside(ISO, gamma, leg, side)
+    s = ik_scalar(ISO, R.tolist())
+    b = ik_kci(ISO, R)
+    ik = inverse_kinematics(ISO, R)
+    assert s.reachable and bool(b.reachable) and bool(ik.reachable)
+    assert s.violation[leg] == 0.0 and b.violation[leg] == 0.0 and ik.violation[leg] == 0.0
+    out = rotvec_to_matrix(side * 1e-6 * ISO.w[leg]) @ R
+    s, b, ik = ik_scalar(ISO, out.tolist()), ik_kci(ISO, out), inverse_kinematics(ISO, out)
+    assert not s.reachable and not bool(b.reachable) and not bool(ik.reachable)
+    for v in (s.violation[leg], b.violation[leg], ik.violation[leg]):
+        assert v * side == pytest.approx(1e-6, rel=1e-3)
