@@ -116,8 +116,10 @@ def leg_gamma(xp: SimpleNamespace, vts: tuple, uts: tuple) -> tuple:
 
 def scaled_r(k: LegConstants, vts: tuple, uts: tuple) -> tuple:
     """h_i r_i = (u_i . t_i) v_i - (v_i . t_i) u_i: Eq. 12 with the cos and sin of Eq. 15 times h_i."""
-    return tuple((v0 * ut - u0 * vt, v1 * ut - u1 * vt, v2 * ut - u2 * vt)
-                 for (v0, v1, v2), (u0, u1, u2), vt, ut in zip(k.v, k.u, vts, uts))
+    out = []
+    for (v0, v1, v2), (u0, u1, u2), vt, ut in zip(k.v, k.u, vts, uts):
+        out.append((v0 * ut - u0 * vt, v1 * ut - u1 * vt, v2 * ut - u2 * vt))
+    return tuple(out)
 
 
 def unit_r(k: LegConstants, xp: SimpleNamespace, vts: tuple, uts: tuple) -> tuple[tuple, tuple]:
@@ -126,14 +128,19 @@ def unit_r(k: LegConstants, xp: SimpleNamespace, vts: tuple, uts: tuple) -> tupl
     Where t_i is along w_i (h_i = 0, gamma_i = atan2(0, 0) = 0), r_i = v_i.
     """
     where, sqrt = xp.where, xp.sqrt
-    hs = tuple(sqrt(ut * ut + vt * vt) for vt, ut in zip(vts, uts))
-    ok = tuple(h > 0.0 for h in hs)
-    hr = scaled_r(k, vts, tuple(where(o, ut, 1.0) for o, ut in zip(ok, uts)))
+    hs = []
+    ds = []
+    guarded = []
+    for vt, ut in zip(vts, uts):
+        h = sqrt(ut * ut + vt * vt)
+        ok = h > 0.0
+        hs.append(h)
+        ds.append(where(ok, h, 1.0))
+        guarded.append(where(ok, ut, 1.0))
     rs = []
-    for (x, y, z), o, h in zip(hr, ok, hs):
-        d = where(o, h, 1.0)
+    for (x, y, z), d in zip(scaled_r(k, vts, guarded), ds):
         rs.append((x / d, y / d, z / d))
-    return tuple(rs), hs
+    return tuple(rs), tuple(hs)
 
 
 def normal_rows(k: LegConstants, t: tuple, rs: tuple) -> tuple[tuple, tuple]:
@@ -182,9 +189,14 @@ def solve(k: LegConstants, xp: SimpleNamespace, ex: tuple, ey: tuple, ez: tuple,
     """
     t, vts, uts = leg_dots(k, ex, ey)
     gamma = leg_gamma(xp, vts, uts)
-    h2 = tuple(ut * ut + vt * vt for vt, ut in zip(vts, uts))
     sqrt = xp.sqrt
-    ok = assembled(k, ez, (sqrt(h2[0]), sqrt(h2[1]), sqrt(h2[2])))
+    h2 = []
+    hs = []
+    for vt, ut in zip(vts, uts):
+        h = ut * ut + vt * vt
+        h2.append(h)
+        hs.append(sqrt(h))
+    ok = assembled(k, ez, hs)
     e0, e1, e2 = stroke_excess(k, xp, gamma)
     reachable = (e0 == 0.0) & (e1 == 0.0) & (e2 == 0.0)
     if not want_kci:

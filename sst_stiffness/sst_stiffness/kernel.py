@@ -99,10 +99,11 @@ def compliance_entries(k: KernelConstants, xp: SimpleNamespace, ex: tuple, ey: t
     g = xp.div_where(detr != 0.0, -1.0, detr, 0.0)
     h11, h22, h33 = ka
     h12 = h13 = h23 = 0.0
+    (t00, t01, t02), (t10, t11, t12), (t20, t21, t22) = t
     for (px, py, pz), kbi in zip(p, kb):
-        g1 = g * (px * t[0][0] + py * t[0][1] + pz * t[0][2])
-        g2 = g * (px * t[1][0] + py * t[1][1] + pz * t[1][2])
-        g3 = g * (px * t[2][0] + py * t[2][1] + pz * t[2][2])
+        g1 = g * (px * t00 + py * t01 + pz * t02)
+        g2 = g * (px * t10 + py * t11 + pz * t12)
+        g3 = g * (px * t20 + py * t21 + pz * t22)
         k1 = kbi * g1
         k2 = kbi * g2
         h11 = h11 + k1 * g1
@@ -111,17 +112,17 @@ def compliance_entries(k: KernelConstants, xp: SimpleNamespace, ex: tuple, ey: t
         h12 = h12 + k1 * g2
         h13 = h13 + k1 * g3
         h23 = h23 + k2 * g3
-    # H M (rows r), then C_ab = f^2 sum_r M_ra (H M)_rb
-    u0 = tuple(h11 * m0[c] + h12 * m1[c] + h13 * m2[c] for c in range(3))
-    u1 = tuple(h12 * m0[c] + h22 * m1[c] + h23 * m2[c] for c in range(3))
-    u2 = tuple(h13 * m0[c] + h23 * m1[c] + h33 * m2[c] for c in range(3))
+    # U = H M (rows r), then C_ab = f^2 sum_r M_ra U_rb
+    (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = m0, m1, m2
+    u00, u01, u02 = h11 * m00 + h12 * m10 + h13 * m20, h11 * m01 + h12 * m11 + h13 * m21, h11 * m02 + h12 * m12 + h13 * m22
+    u10, u11, u12 = h12 * m00 + h22 * m10 + h23 * m20, h12 * m01 + h22 * m11 + h23 * m21, h12 * m02 + h22 * m12 + h23 * m22
+    u20, u21, u22 = h13 * m00 + h23 * m10 + h33 * m20, h13 * m01 + h23 * m11 + h33 * m21, h13 * m02 + h23 * m12 + h33 * m22
     rd = k.radius * detn
     f2 = xp.div_where(detn != 0.0, 1.0, rd * rd, 0.0)
-
-    def entry(a: int, b: int):
-        return f2 * (m0[a] * u0[b] + m1[a] * u1[b] + m2[a] * u2[b])
-
-    return (entry(0, 0), entry(1, 1), entry(2, 2), entry(0, 1), entry(0, 2), entry(1, 2)), singular, (detn, detr)
+    return ((f2 * (m00 * u00 + m10 * u10 + m20 * u20), f2 * (m01 * u01 + m11 * u11 + m21 * u21),
+             f2 * (m02 * u02 + m12 * u12 + m22 * u22), f2 * (m00 * u01 + m10 * u11 + m20 * u21),
+             f2 * (m00 * u02 + m10 * u12 + m20 * u22), f2 * (m01 * u02 + m11 * u12 + m21 * u22)),
+            singular, (detn, detr))
 
 
 def compliance_columns(k: KernelConstants, R_columns: ArrayLike
