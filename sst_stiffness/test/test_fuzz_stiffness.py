@@ -52,7 +52,9 @@ def test_deflection_of_any_torque_is_an_error_or_C_times_it(q, M):
     C = compliance(DESIGN, R, STEEL)
     expected = C @ M
     if np.all(np.isfinite(expected)):
-        assert np.allclose(d, expected, rtol=1e-12, atol=1e-300)
+        # the two sums run in different orders: a cancelling component is exact only to eps |C| |M|
+        scale = float(np.abs(C).max() * np.abs(M).max())
+        assert np.allclose(d, expected, rtol=1e-12, atol=1e-13 * scale + 1e-300)
 
 
 @FUZZ
