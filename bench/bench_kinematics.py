@@ -6,7 +6,11 @@ Prints, measured side by side in one run:
 * scalar IK per call: ``ScalarKinematics`` (math on floats) vs a plain-numpy per-call IK on 3-vectors;
 * batch IK + KCI per orientation on 10^6 orientations: the closed-form kernel (``ik_kci``) vs a
   straightforward numpy version (``inverse_kinematics`` + Jacobian + ``np.linalg.svd``);
-* the GCI over a 1 deg grid: the psi = 0 slice and the theta-phi-psi volume (~2.9e6 cells).
+* the GCI over a 1 deg grid: the psi = 0 slice and the theta-phi-psi volume (~2.9e6 cells);
+* before vs after: the same snippet (per-call scalar IK, IK + KCI, FK per call, batch IK + KCI per
+  orientation) run against the packages of commit ``baseline.BASELINE`` (before the one-model
+  rebuild) and against this tree, alternately in fresh interpreters, best of the rounds; on the
+  isotropic design and on a general design (no zero coefficients to fold).
 
 ``--quick`` (CI): tiny sizes, a few seconds, checks the two paths agree.
 """
@@ -17,8 +21,59 @@ import argparse
 import math
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from baseline import BASELINE, run  # noqa: E402
+
+SNIPPET = """
+import json, math, time
+import numpy as np
+from sst_kinematics import ScalarKinematics, SSTDesign, ik_kci, quaternion_to_matrix, rotation_zyz
+N_SCALAR, N_BATCH, ROUNDS = {n_scalar}, {n_batch}, {rounds}
+iso = SSTDesign.isotropic()
+general = SSTDesign(base=rotation_zyz(0.3, 0.2, 0.1), alpha=iso.alpha, strokes=iso.strokes)
+rng = np.random.default_rng(0)
+qs = [tuple(q) for q in rng.normal(size=(N_SCALAR, 4)).tolist()]
+def best(fn, n):
+    b = math.inf
+    for _ in range(ROUNDS):
+        t = time.perf_counter(); fn(); b = min(b, time.perf_counter() - t)
+    return b / n * 1e6
+out = {{}}
+for name, d in (("iso", iso), ("general", general)):
+    k = ScalarKinematics(d)
+    ikq, solve = k.ik_quaternion, k.solve_quaternion
+    out[name + " IK per call"] = best(lambda: [ikq(q) for q in qs], len(qs))
+    out[name + " IK+KCI per call"] = best(lambda: [solve(q) for q in qs], len(qs))
+    g0 = k.ik_quaternion((0.2, 0.3, 0.1, 0.9))
+    gs = [tuple(np.add(g0, 0.002 * i)) for i in range(50)]
+    def fk_path():
+        q = (0.2, 0.3, 0.1, 0.9)
+        for g in gs:
+            q = k.fk(g, q).quaternion
+    out[name + " FK per call (warm start)"] = best(fk_path, len(gs))
+R = quaternion_to_matrix(rng.normal(size=(N_BATCH, 4)))
+out["iso batch IK+KCI per pose"] = best(lambda: ik_kci(iso, R, validate=False), N_BATCH)
+print(json.dumps(out))
+"""
+
+
+def before_after(quick: bool) -> None:
+    """Print the snippet's timings before (BASELINE) and after (this tree), side by side, with the ratio."""
+    code = SNIPPET.format(n_scalar=200 if quick else 2000, n_batch=20000 if quick else 10**6, rounds=3 if quick else 7)
+    rounds = 1 if quick else 3
+    before: dict[str, float] = {}
+    after: dict[str, float] = {}
+    for _ in range(rounds):  # alternate, so both sides see the same machine load
+        for side, commit in ((before, BASELINE), (after, None)):
+            for key, value in run(commit, code).items():
+                side[key] = min(side.get(key, math.inf), value)
+    print(f"before ({BASELINE}) vs after (this tree), best of {rounds} alternating runs, us")
+    for key in after:
+        print(f"  {key:36s} {before[key]:9.3f}  {after[key]:9.3f}   after/before {after[key] / before[key]:5.2f}")
 
 
 def _numpy_ik_per_call(design, q: np.ndarray) -> np.ndarray:
@@ -135,6 +190,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  psi = 0 slice ({s0.feasible.size} cells)       GCI {s0.gci:.4f}   {t_s0 * 1e3:8.1f} ms")
     print(f"  theta-phi-psi volume ({cells:.2e} cells) GCI {vol.gci:.4f}   {t_vol:8.3f} s"
           f"  ({t_vol / cells * 1e6:.3f} us/cell)")
+    sys.stdout.flush()
+    before_after(args.quick)
     return 0
 
 

@@ -11,6 +11,10 @@ Usage: bench/bench_stiffness.py [--quick]
    random subsample of the grid and extrapolated to the grid's point count, and beside the batched
    numpy API on the whole grid.
 
+3. Before vs after: the scalar compliance per configuration and the GSI, run against the packages of
+   commit ``baseline.BASELINE`` (before the one-model rebuild) and this tree, alternately in fresh
+   interpreters, best of the rounds.
+
 ``--quick`` (CI): a 6 deg grid and small samples, a few seconds. Exits 0.
 """
 
@@ -21,8 +25,47 @@ import math
 import statistics
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from baseline import BASELINE, run  # noqa: E402
+
+SNIPPET = """
+import json, math, time
+from sst_kinematics import SSTDesign, rotation_zyz
+from sst_stiffness import ComplianceModel, Material, gsi
+N, ROUNDS, STEP = {n}, {rounds}, math.radians({step})
+d, m = SSTDesign.isotropic(), Material.steel_paper()
+model = ComplianceModel(d, m)
+Rl = rotation_zyz(0.7, 0.9, 0.2).tolist()
+def best(fn, n):
+    b = math.inf
+    for _ in range(ROUNDS):
+        t = time.perf_counter(); fn(); b = min(b, time.perf_counter() - t)
+    return b / n
+c, f = model.compliance, model.deflection
+out = {{"compliance per configuration, us": 1e6 * best(lambda: [c(Rl) for _ in range(N)], N),
+        "deflection per configuration, us": 1e6 * best(lambda: [f(Rl, (1.0, 2.0, 3.0)) for _ in range(N)], N),
+        "GSI on the grid, s": best(lambda: gsi(d, m, step=STEP), 1)}}
+print(json.dumps(out))
+"""
+
+
+def before_after(quick: bool) -> None:
+    """Print the snippet's timings before (BASELINE) and after (this tree), side by side, with the ratio."""
+    code = SNIPPET.format(n=500 if quick else 5000, rounds=3 if quick else 5, step=6.0 if quick else 1.0)
+    rounds = 1 if quick else 3
+    before: dict[str, float] = {}
+    after: dict[str, float] = {}
+    for _ in range(rounds):
+        for side, commit in ((before, BASELINE), (after, None)):
+            for key, value in run(commit, code).items():
+                side[key] = min(side.get(key, math.inf), value)
+    print(f"before ({BASELINE}) vs after (this tree), best of {rounds} alternating runs")
+    for key in after:
+        print(f"  {key:36s} {before[key]:9.3f}  {after[key]:9.3f}   after/before {after[key] / before[key]:5.2f}")
 
 
 def _per_call(fn, n: int, repeats: int = 5) -> float:
@@ -103,6 +146,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  naive per-point loop (extrapolated from {n_sample}):     {t_naive_grid:8.1f} s    "
           f"({t_naive_grid / t_gsi:.0f}x slower)")
     sys.stdout.flush()
+    before_after(args.quick)
     return 0
 
 

@@ -109,6 +109,15 @@ class _Zero:
     def __neg__(self):
         return self
 
+    def __truediv__(self, other):
+        return self
+
+    def __abs__(self):
+        return self
+
+    def __float__(self) -> float:
+        return 0.0
+
     def __repr__(self) -> str:
         return "ZERO"
 
@@ -123,6 +132,9 @@ class _One:
         return other
 
     __rmul__ = __mul__
+
+    def __float__(self) -> float:
+        return 1.0
 
     def __repr__(self) -> str:
         return "ONE"

@@ -65,7 +65,8 @@ def ksi(design: SSTDesign, R: ArrayLike, material: Material) -> np.ndarray:
         ValueError: bad R or material; SingularConfigurationError at singular poses.
     """
     lam = np.linalg.eigvalsh(compliance(design, R, material))
-    return lam[..., 0] / lam[..., -1]
+    # C is positive semi-definite: a lambda_min a rounding error below 0 near a singularity is 0
+    return np.clip(lam[..., 0] / lam[..., -1], 0.0, 1.0)
 
 
 @dataclass(frozen=True)

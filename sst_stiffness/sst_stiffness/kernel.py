@@ -23,7 +23,7 @@ from types import SimpleNamespace
 
 import numpy as np
 from numpy.typing import ArrayLike
-from sst_kinematics.array_ns import NUMPY, SCALAR
+from sst_kinematics.array_ns import NUMPY, NUMPY_FAST, SCALAR
 from sst_kinematics.legs import STROKE_TOL, LegConstants, leg_angles, leg_constants, leg_dots, normal_rows, unit_r
 from sst_kinematics.rotations import rotation_angle, rotvec_matrix
 
@@ -40,6 +40,7 @@ class KernelConstants:
     """Design and material constants of the kernel (floats), built once by :func:`kernel_constants`."""
 
     legs: LegConstants
+    legs_folded: LegConstants  # the same with exact 0 / 1 folded, for the numpy batch path
     radius: float
     bend: float  # r^3 / (E I_s), multiplies S2(beta)
     tors: float  # 4 r^3 / (G J_s), multiplies S4(beta)
@@ -56,7 +57,7 @@ def kernel_constants(design: SSTDesign, material: Material) -> KernelConstants:
     E, G = material.youngs_modulus, material.shear_modulus
     bs, ls = material.branch_section, material.link_section
     L = r if material.link_length is None else material.link_length
-    return KernelConstants(legs=leg_constants(design), radius=r, bend=r**3 / (E * bs.inertia),
+    return KernelConstants(legs=leg_constants(design), legs_folded=leg_constants(design, folded=True), radius=r, bend=r**3 / (E * bs.inertia),
                            tors=4.0 * r**3 / (G * bs.polar), link_bend=L**3 / (3.0 * E * ls.inertia),
                            link_axial=L / (E * ls.area),
                            motor=tuple(r * r / float(k) for k in material.motor_stiffness_array))
@@ -73,7 +74,7 @@ def compliance_entries(k: KernelConstants, xp: SimpleNamespace, ex: tuple, ey: t
     ex, ey, ez: the columns of R, 3 components each (floats or arrays). ``singular`` marks some
     h_i = 0, |det N| or |det[r]| < ``SINGULAR_DET_TOL``; the entries are not meaningful there.
     """
-    legs = k.legs
+    legs = k.legs_folded if xp.fold else k.legs
     t, vts, uts = leg_dots(legs, ex, ey)
     rs, hs = unit_r(legs, xp, vts, uts)
     ez0, ez1, ez2 = ez
@@ -136,10 +137,12 @@ def compliance_columns(k: KernelConstants, R_columns: ArrayLike
     """
     cols = np.asarray(R_columns, dtype=float)
     ex, ey, ez = tuple(cols[0]), tuple(cols[1]), tuple(cols[2])
+    n = cols.shape[-1]
     with np.errstate(divide="ignore", invalid="ignore"):
-        entries, singular, _ = compliance_entries(k, NUMPY, ex, ey, ez)
+        entries, singular, _ = compliance_entries(k, NUMPY_FAST, ex, ey, ez)
+    entries = tuple(e if isinstance(e, np.ndarray) else np.full(n, float(e)) for e in entries)  # a folded ZERO
     gamma = leg_angles(k.legs, NUMPY, ex, ey)[3]
-    return entries, np.asarray(singular), np.array(gamma)
+    return entries, np.broadcast_to(singular, (n,)).copy(), np.array(gamma)
 
 
 class ComplianceModel:
