@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from baseline import BASELINE, run  # noqa: E402
+from baseline import BASELINE, run
 
 SNIPPET = """
 import json, math, time

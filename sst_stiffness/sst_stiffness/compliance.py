@@ -21,16 +21,22 @@ Hence C = A^T diag(k_a) A + B^T diag(k_b) B with per-leg coefficients k_a, k_b (
 
 from __future__ import annotations
 
+import dataclasses
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from sst_kinematics import SSTDesign, inverse_kinematics
+from sst_kinematics import SSTDesign, as_rotation_matrix
 
-from .forces import ForceMatrices, _force_matrices, _torque_array
-from .integrals import sin2_integral, sin4_half_integral
+from .errors import SingularConfigurationError
+from .forces import _torque_array
+from .kernel import KernelConstants, compliance_columns, kernel_constants
 from .material import Material
+
+TERMS = ("star", "links", "motors")
+"""Compliance terms C_s, C_l, C_m; ``terms=`` selects a subset (e.g. to see which member sets the KSI)."""
 
 
 @dataclass(frozen=True)
@@ -46,31 +52,34 @@ class ComplianceParts:
         return self.star + self.links + self.motors
 
 
-def _check_material(material: Material) -> None:
-    if not isinstance(material, Material):
-        raise ValueError(f"material must be a sst_stiffness.Material, got {type(material).__name__}")
+def term_constants(design: SSTDesign, material: Material, terms: Sequence[str] = TERMS) -> KernelConstants:
+    """:func:`~.kernel.kernel_constants` with only the compliance ``terms`` (subset of :data:`TERMS`) kept."""
+    k = kernel_constants(design, material)
+    bad = set(terms) - set(TERMS)
+    if bad or not terms:
+        raise ValueError(f"terms must be a non-empty subset of {TERMS}, got {tuple(terms)!r}")
+    changes = {}
+    if "star" not in terms:
+        changes.update(bend=0.0, tors=0.0)
+    if "links" not in terms:
+        changes.update(link_bend=0.0, link_axial=0.0)
+    if "motors" not in terms:
+        changes.update(motor=(0.0, 0.0, 0.0))
+    return dataclasses.replace(k, **changes) if changes else k
 
 
-def _gram(M: np.ndarray, k: np.ndarray) -> np.ndarray:
-    """sum_i k_i m_i m_i^T for rows m_i of M (..., 3, 3), k (..., 3)."""
-    return np.einsum("...ki,...k,...kj->...ij", M, k, M)
-
-
-def _parts(design: SSTDesign, fm: ForceMatrices, material: Material) -> ComplianceParts:
-    r = design.radius
-    E, G = material.youngs_modulus, material.shear_modulus
-    bs, ls = material.branch_section, material.link_section
-    L = r if material.link_length is None else material.link_length
-    beta = fm.ik.beta
-    s2 = sin2_integral(beta)
-    s4 = sin4_half_integral(beta)
-    bend = r**3 / (E * bs.inertia) * s2
-    star = _gram(fm.A, bend + 4.0 * r**3 / (G * bs.polar) * s4) + _gram(fm.B, bend)
-    ones = np.ones_like(beta)
-    links = _gram(fm.A, ones * (L**3 / (3.0 * E * ls.inertia))) + _gram(fm.B, ones * (L / (E * ls.area)))
-    km = material.motor_stiffness_array
-    motors = _gram(fm.A, r * r * fm.c * fm.c / km)
-    return ComplianceParts(star=star, links=links, motors=motors)
+def _matrices(k: KernelConstants, R: np.ndarray) -> np.ndarray:
+    """C (..., 3, 3) from the kernel entries at validated R (..., 3, 3); raises at singular poses."""
+    shape = R.shape[:-2]
+    flat = R.reshape(-1, 3, 3)
+    (c11, c22, c33, c12, c13, c23), singular, _ = compliance_columns(k, flat.transpose(2, 1, 0))
+    if np.any(singular):
+        idx = np.unravel_index(int(np.argmax(singular)), shape) if shape else ()
+        raise SingularConfigurationError(
+            f"singular configuration (at batch index {tuple(int(i) for i in idx)}): det[r1 r2 r3] or "
+            "det[r_i x t_i] vanishes; the reaction forces are unbounded there (E at or near a base vertex?)")
+    C = np.stack([np.stack([c11, c12, c13], -1), np.stack([c12, c22, c23], -1), np.stack([c13, c23, c33], -1)], -2)
+    return C.reshape(shape + (3, 3))
 
 
 def compliance_parts(design: SSTDesign, R: ArrayLike, material: Material) -> ComplianceParts:
@@ -79,16 +88,15 @@ def compliance_parts(design: SSTDesign, R: ArrayLike, material: Material) -> Com
     Raises:
         ValueError: bad R or material; SingularConfigurationError at singular poses.
     """
-    _check_material(material)
-    ik = inverse_kinematics(design, R)
-    return _parts(design, _force_matrices(design, ik), material)
+    R = as_rotation_matrix(R)
+    return ComplianceParts(*(_matrices(term_constants(design, material, (t,)), R) for t in TERMS))
 
 
 def compliance(design: SSTDesign, R: ArrayLike, material: Material) -> np.ndarray:
     """Compliance matrix C = C_s + C_l + C_m (Eq. 37), shape (..., 3, 3), rad/(N m).
 
     delta phi = C M_e maps an external torque on the MSS (base frame, N m) to the small rotation
-    vector of the MSS (base frame, rad).
+    vector of the MSS (base frame, rad). The entries are those of :func:`.kernel.compliance_entries`.
 
     Args:
         design: the SST design (radius r in m).
@@ -104,7 +112,7 @@ def compliance(design: SSTDesign, R: ArrayLike, material: Material) -> np.ndarra
         >>> C.shape
         (3, 3)
     """
-    return compliance_parts(design, R, material).total
+    return _matrices(kernel_constants(design, material), as_rotation_matrix(R))
 
 
 def stiffness(design: SSTDesign, R: ArrayLike, material: Material) -> np.ndarray:

@@ -13,7 +13,6 @@ vertices) and the trapezoid rule in psi (nodes k * step including psi = 0 and th
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -27,8 +26,8 @@ from sst_kinematics.rotations import zyz_columns
 
 from sst_kinematics import SSTDesign
 
-from .compliance import compliance
-from .kernel import KernelConstants, compliance_columns, kernel_constants
+from .compliance import TERMS, compliance, term_constants
+from .kernel import KernelConstants, compliance_columns
 from .material import Material
 
 THETA_RANGE = (0.0, math.pi / 2)
@@ -37,25 +36,12 @@ PSI_RANGE = (-math.pi / 3, math.pi / 3)
 """Default grid bounds in rad: the isotropic design's workspace (Figs. 4, 9 and 11 of the paper)."""
 
 CHUNK = 1 << 15
-TERMS = ("star", "links", "motors")
-"""Compliance terms C_s, C_l, C_m; ``terms=`` selects a subset (e.g. to see which member sets the KSI)."""
 MEASURES = ("sphere", "euler")
 """GSI measures: sin(phi) dtheta dphi [dpsi] (area on the sphere) or dtheta dphi [dpsi] (uniform in the angles)."""
 
 
 def _constants(design: SSTDesign, material: Material, terms: Sequence[str]) -> KernelConstants:
-    k = kernel_constants(design, material)
-    bad = set(terms) - set(TERMS)
-    if bad or not terms:
-        raise ValueError(f"terms must be a non-empty subset of {TERMS}, got {tuple(terms)!r}")
-    changes = {}
-    if "star" not in terms:
-        changes.update(bend=0.0, tors=0.0)
-    if "links" not in terms:
-        changes.update(link_bend=0.0, link_axial=0.0)
-    if "motors" not in terms:
-        changes.update(motor=(0.0, 0.0, 0.0))
-    return dataclasses.replace(k, **changes) if changes else k
+    return term_constants(design, material, terms)
 
 
 def ksi(design: SSTDesign, R: ArrayLike, material: Material) -> np.ndarray:

@@ -34,11 +34,10 @@ from sst_msgs_py import qos, topics
 from ..design import SSTDesign
 from ..forward_kinematics import forward_kinematics, home_pose
 from ..mechanism import RRRMechanism
-from ..rotations import matrix_to_quaternion, quaternion_to_matrix
+from ..rotations import matrix_to_quaternion, quaternion_to_matrix, rotvec_between
 from ..scalar import ik_scalar, scalar_kinematics
 from .design_params import DesignParameters
 from .mechanism_params import MechanismParameters
-from ..rotations import rotvec_between
 from .rrr_scalar import ScalarRRR
 
 RRR_CONTINUATION_STEPS = 8

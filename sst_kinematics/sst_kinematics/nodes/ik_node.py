@@ -37,10 +37,9 @@ from ..conditioning import ik_kci
 from ..design import SSTDesign
 from ..forward_kinematics import home_pose
 from ..mechanism import RRRMechanism
-from ..rotations import matrix_to_quaternion, quaternion_to_matrix
+from ..rotations import geodesic, geodesic_samples, matrix_to_quaternion, quaternion_to_matrix, relative_rotvec
 from ..scalar import ik_scalar
 from .design_params import DesignParameters
-from ..rotations import geodesic, geodesic_samples, relative_rotvec
 from .mechanism_params import MechanismParameters
 from .rrr_scalar import ScalarRRR
 

@@ -28,9 +28,8 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import Quaternion, QuaternionStamped, WrenchStamped
 from rclpy.node import Node
 from sst_kinematics.nodes.design_params import DesignParameters
-from sst_kinematics.rotations import relative_rotvec
 from sst_kinematics.nodes.mechanism_params import require_sst
-from sst_kinematics.rotations import matrix_to_quaternion, quaternion_to_matrix
+from sst_kinematics.rotations import matrix_to_quaternion, quaternion_to_matrix, relative_rotvec
 from sst_msgs_py.conversions import MessageError, array_to_quaternion, key_values, validated_quaternion
 from sst_msgs_py.node_support import OK, WARN, Diagnostics, ParameterSet, ParamSpec, level_byte, run_node
 
