@@ -196,13 +196,22 @@ def rotvec_to_matrix(phi: ArrayLike) -> np.ndarray:
 
 
 def _rotvec_to_matrix(phi: np.ndarray) -> np.ndarray:
-    angle = np.linalg.norm(phi, axis=-1)[..., None, None]
-    K = skew(phi)
-    small = angle < 1e-8
-    safe = np.where(small, 1.0, angle)
-    a = np.where(small, 1.0 - angle**2 / 6.0, np.sin(safe) / safe)
-    b = np.where(small, 0.5 - angle**2 / 24.0, (1.0 - np.cos(safe)) / safe**2)
-    return np.eye(3) + a * K + b * (K @ K)
+    ex, ey, ez = rotvec_columns(NUMPY, phi[..., 0], phi[..., 1], phi[..., 2])
+    return np.stack([np.stack(ex, axis=-1), np.stack(ey, axis=-1), np.stack(ez, axis=-1)], axis=-1)
+
+
+def rotvec_columns(xp: SimpleNamespace, x, y, z) -> tuple[tuple, tuple, tuple]:
+    """Exp map, component-wise over ``xp``: the columns of R = I + sin(a)/a [phi]x + (1 - cos a)/a^2 [phi]x^2
+    for the rotation vector phi = (x, y, z) in rad, a = |phi| (Rodrigues, Eq. 4); Taylor terms below
+    a = 1e-8."""
+    a2 = x * x + y * y + z * z
+    small = a2 < 1e-16
+    a = xp.sqrt(xp.where(small, 1.0, a2))
+    s = xp.where(small, 1.0 - a2 / 6.0, xp.sin(a) / a)
+    c = xp.where(small, 0.5 - a2 / 24.0, (1.0 - xp.cos(a)) / xp.where(small, 1.0, a2))
+    return ((1.0 - c * (y * y + z * z), c * x * y + s * z, c * x * z - s * y),
+            (c * x * y - s * z, 1.0 - c * (x * x + z * z), c * y * z + s * x),
+            (c * x * z + s * y, c * y * z - s * x, 1.0 - c * (x * x + y * y)))
 
 
 def matrix_to_rotvec(R: ArrayLike) -> np.ndarray:
@@ -274,16 +283,9 @@ def geodesic_samples(R0: ArrayLike, R1: ArrayLike, max_step: float) -> np.ndarra
 
 
 def rotvec_matrix(x: float, y: float, z: float) -> list[list[float]]:
-    """Exp map of one rotation vector (x, y, z) in rad on floats: R as 3 nested rows (Rodrigues, Eq. 4)."""
-    a2 = x * x + y * y + z * z
-    if a2 < 1e-16:
-        s, c = 1.0 - a2 / 6.0, 0.5 - a2 / 24.0
-    else:
-        a = math.sqrt(a2)
-        s, c = math.sin(a) / a, (1.0 - math.cos(a)) / a2
-    return [[1.0 - c * (y * y + z * z), c * x * y - s * z, c * x * z + s * y],
-            [c * x * y + s * z, 1.0 - c * (x * x + z * z), c * y * z - s * x],
-            [c * x * z - s * y, c * y * z + s * x, 1.0 - c * (x * x + y * y)]]
+    """Exp map of one rotation vector (x, y, z) in rad on floats: R as 3 nested rows (:func:`rotvec_columns`)."""
+    (r00, r10, r20), (r01, r11, r21), (r02, r12, r22) = rotvec_columns(SCALAR, x, y, z)
+    return [[r00, r01, r02], [r10, r11, r12], [r20, r21, r22]]
 
 
 def rotation_angle(R) -> float:
