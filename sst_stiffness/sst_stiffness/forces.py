@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 from sst_kinematics.inverse_kinematics import IKSolution
+from sst_kinematics.legs import leg_constants, normal_rows
 
 from sst_kinematics import SSTDesign, inverse_kinematics
 
@@ -74,7 +75,11 @@ def force_matrices(design: SSTDesign, R: ArrayLike) -> ForceMatrices:
 
 
 def _force_matrices(design: SSTDesign, ik: IKSolution) -> ForceMatrices:
-    n = np.cross(ik.r, ik.t)  # rows r_i x t_i
+    def legs(a: np.ndarray) -> tuple:
+        return tuple(tuple(np.moveaxis(a[..., i, :], -1, 0)) for i in range(3))
+
+    ns, cs = normal_rows(leg_constants(design), legs(ik.t), legs(ik.r))
+    n = np.stack([np.stack(ni, axis=-1) for ni in ns], axis=-2)  # rows r_i x t_i (Eq. 19)
     Nc = _columns(n)
     Rc = _columns(ik.r)
     det_n = np.linalg.det(Nc)
@@ -89,8 +94,7 @@ def _force_matrices(design: SSTDesign, ik: IKSolution) -> ForceMatrices:
             "the reaction forces are unbounded there (E at or near a base vertex?)")
     A = -np.linalg.inv(design.radius * Nc)
     B = -np.linalg.solve(Rc, _columns(ik.t) @ A)
-    c = np.einsum("...ij,ij->...i", n, design.w)
-    return ForceMatrices(A=A, B=B, c=c, ik=ik)
+    return ForceMatrices(A=A, B=B, c=np.stack(cs, axis=-1), ik=ik)
 
 
 def _torque_array(torque: ArrayLike, name: str = "torque") -> np.ndarray:

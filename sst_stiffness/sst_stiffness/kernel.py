@@ -24,7 +24,7 @@ from types import SimpleNamespace
 import numpy as np
 from numpy.typing import ArrayLike
 from sst_kinematics.array_ns import NUMPY, NUMPY_FAST, SCALAR
-from sst_kinematics.legs import STROKE_TOL, LegConstants, leg_angles, leg_constants, leg_dots, normal_rows, unit_r
+from sst_kinematics.legs import LegConstants, leg_angles, leg_constants, leg_dots, normal_rows, stroke_excess, unit_r
 from sst_kinematics.rotations import rotation_angle, rotvec_matrix
 
 from sst_kinematics import SSTDesign
@@ -201,8 +201,8 @@ class ComplianceModel:
 
     def reachable(self, R) -> bool:
         """True if every gamma_i at R is inside its stroke (tolerance ``STROKE_TOL``)."""
-        legs = self._k.legs
-        return all(lo - STROKE_TOL <= g <= hi + STROKE_TOL for g, lo, hi in zip(self.gamma(R), legs.lo, legs.hi))
+        e0, e1, e2 = stroke_excess(self._k.legs, SCALAR, self.gamma(R))
+        return e0 == 0.0 and e1 == 0.0 and e2 == 0.0
 
     def compensate(self, R_target, torque, tol: float = 1e-10, max_iter: int = 50):
         """Scalar fixed-point twin of :func:`~sst_stiffness.compensate` (fast for small deflections).
