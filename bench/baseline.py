@@ -64,3 +64,25 @@ def run(commit: str | None, code: str, *, timeout: float = 600.0) -> object:
         raise RuntimeError(f"baseline run ({commit or 'this tree'}) failed:\n{proc.stderr[-4000:]}")
     lines = [line for line in proc.stdout.splitlines() if line.strip()]
     return json.loads(lines[-1])
+
+
+def before_after(code: str, rounds: int, unit: str = "") -> None:
+    """Print ``code``'s JSON timings before (BASELINE) and after (this tree), side by side with the ratio.
+
+    The two sides run alternately ``rounds`` times in fresh interpreters (so both see the same machine
+    load); each figure is the best of its rounds.
+    """
+    try:
+        checkout(BASELINE)
+    except subprocess.CalledProcessError:
+        print(f"before/after skipped: commit {BASELINE} is not in this clone (a shallow checkout?)")
+        return
+    before: dict[str, float] = {}
+    after: dict[str, float] = {}
+    for _ in range(rounds):
+        for side, commit in ((before, BASELINE), (after, None)):
+            for key, value in run(commit, code).items():
+                side[key] = min(side.get(key, float("inf")), value)
+    print(f"before ({BASELINE}) vs after (this tree), best of {rounds} alternating runs{unit}")
+    for key in after:
+        print(f"  {key:36s} {before[key]:9.3f}  {after[key]:9.3f}   after/before {after[key] / before[key]:5.2f}")

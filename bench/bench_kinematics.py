@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from baseline import BASELINE, run
+from baseline import before_after
 
 SNIPPET = """
 import json, math, time
@@ -61,19 +61,10 @@ print(json.dumps(out))
 """
 
 
-def before_after(quick: bool) -> None:
+def _before_after(quick: bool) -> None:
     """Print the snippet's timings before (BASELINE) and after (this tree), side by side, with the ratio."""
     code = SNIPPET.format(n_scalar=200 if quick else 2000, n_batch=20000 if quick else 10**6, rounds=3 if quick else 7)
-    rounds = 1 if quick else 3
-    before: dict[str, float] = {}
-    after: dict[str, float] = {}
-    for _ in range(rounds):  # alternate, so both sides see the same machine load
-        for side, commit in ((before, BASELINE), (after, None)):
-            for key, value in run(commit, code).items():
-                side[key] = min(side.get(key, math.inf), value)
-    print(f"before ({BASELINE}) vs after (this tree), best of {rounds} alternating runs, us")
-    for key in after:
-        print(f"  {key:36s} {before[key]:9.3f}  {after[key]:9.3f}   after/before {after[key] / before[key]:5.2f}")
+    before_after(code, 1 if quick else 3, ", us")
 
 
 def _numpy_ik_per_call(design, q: np.ndarray) -> np.ndarray:
@@ -191,7 +182,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  theta-phi-psi volume ({cells:.2e} cells) GCI {vol.gci:.4f}   {t_vol:8.3f} s"
           f"  ({t_vol / cells * 1e6:.3f} us/cell)")
     sys.stdout.flush()
-    before_after(args.quick)
+    _before_after(args.quick)
     return 0
 
 

@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from baseline import BASELINE, run
+from baseline import before_after
 
 SNIPPET = """
 import json, math, time
@@ -53,19 +53,10 @@ print(json.dumps(out))
 """
 
 
-def before_after(quick: bool) -> None:
+def _before_after(quick: bool) -> None:
     """Print the snippet's timings before (BASELINE) and after (this tree), side by side, with the ratio."""
     code = SNIPPET.format(n=500 if quick else 5000, rounds=3 if quick else 5, step=6.0 if quick else 1.0)
-    rounds = 1 if quick else 3
-    before: dict[str, float] = {}
-    after: dict[str, float] = {}
-    for _ in range(rounds):
-        for side, commit in ((before, BASELINE), (after, None)):
-            for key, value in run(commit, code).items():
-                side[key] = min(side.get(key, math.inf), value)
-    print(f"before ({BASELINE}) vs after (this tree), best of {rounds} alternating runs")
-    for key in after:
-        print(f"  {key:36s} {before[key]:9.3f}  {after[key]:9.3f}   after/before {after[key] / before[key]:5.2f}")
+    before_after(code, 1 if quick else 3, "")
 
 
 def _per_call(fn, n: int, repeats: int = 5) -> float:
@@ -146,7 +137,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  naive per-point loop (extrapolated from {n_sample}):     {t_naive_grid:8.1f} s    "
           f"({t_naive_grid / t_gsi:.0f}x slower)")
     sys.stdout.flush()
-    before_after(args.quick)
+    _before_after(args.quick)
     return 0
 
 
