@@ -116,3 +116,19 @@ def test_pose_on_the_stroke_limit_is_reachable_in_every_path(leg, side):
     assert not s.reachable and not bool(b.reachable) and not bool(ik.reachable)
     for v in (s.violation[leg], b.violation[leg], ik.violation[leg]):
         assert v * side == pytest.approx(1e-6, rel=1e-3)
+
+
+@pytest.mark.parametrize("design", [ISO, GENERAL])
+def test_scalar_jacobian_against_finite_differences(design):
+    """omega = J gamma_dot (Eq. 21): turning the platform by Exp(eps a) changes gamma by eps J^-1 a."""
+    from sst_kinematics import scalar_kinematics
+
+    kin = scalar_kinematics(design)
+    rng = np.random.default_rng(6)
+    R_all = rotation_zyz(*rng.uniform([0.2, 0.3, -0.5], [1.3, 1.2, 0.5], (20, 3)).T)
+    eps = 1e-6
+    for R in R_all:
+        J = np.array(kin.jacobian(R.tolist()))
+        for a in np.eye(3):
+            dg = (np.array(kin.ik(rotvec_to_matrix(eps * a) @ R)) - np.array(kin.ik(rotvec_to_matrix(-eps * a) @ R)))
+            np.testing.assert_allclose(J @ (dg / (2 * eps)), a, atol=1e-6)

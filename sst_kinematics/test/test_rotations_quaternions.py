@@ -126,3 +126,7 @@ def test_small_and_half_turn_angles():
     assert np.allclose(to_rotvec(q), [1e-9, -2e-9, 0.5e-9], atol=1e-18, rtol=1e-6)
     assert np.allclose(to_rotvec((0.0, 0.0, 1.0, 0.0)), [0.0, 0.0, np.pi])
     assert np.allclose(to_rotvec((0.0, 0.0, -0.6, -0.8)), to_rotvec((0.0, 0.0, 0.6, 0.8)))
+    # below |q_v| = 1e-12 the series Log(q) = 2 q_v / w (the angle 2 atan2(|q_v|, w) ~ 2 |q_v| / w)
+    np.testing.assert_allclose(to_rotvec((1e-13, -2e-13, 0.5e-13, 1.0)), [2e-13, -4e-13, 1e-13], rtol=1e-12)
+    np.testing.assert_allclose(matrix_to_rotvec(rotvec_to_matrix([3e-13, 0.0, -1e-13])), [3e-13, 0.0, -1e-13],
+                               rtol=1e-3, atol=1e-16)
