@@ -40,9 +40,10 @@ def sin4_half_integral(beta: ArrayLike) -> np.ndarray:
     return _s4(NUMPY, np.asarray(beta, dtype=float))
 
 
-def arc_integrals(xp: SimpleNamespace, b):
-    """(S2(b), S4(b)) of :func:`sin2_integral` and :func:`sin4_half_integral`, component-wise over ``xp``."""
-    return _s2(xp, b), _s4(xp, b)
+def arc_integrals(xp: SimpleNamespace, betas) -> tuple[list, list]:
+    """([S2(b) for b in betas], [S4(b) for b in betas]) of :func:`sin2_integral` and :func:`sin4_half_integral`,
+    component-wise over ``xp`` (floats or arrays)."""
+    return [_s2(xp, b) for b in betas], [_s4(xp, b) for b in betas]
 
 
 def _s2(xp: SimpleNamespace, b):

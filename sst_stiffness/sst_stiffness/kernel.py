@@ -63,10 +63,6 @@ def kernel_constants(design: SSTDesign, material: Material) -> KernelConstants:
                            motor=tuple(r * r / float(k) for k in material.motor_stiffness_array))
 
 
-def _cross(a: tuple, b: tuple) -> tuple:
-    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
-
-
 def compliance_entries(k: KernelConstants, xp: SimpleNamespace, ex: tuple, ey: tuple, ez: tuple
                        ) -> tuple[tuple, object, object]:
     """Entries (c11, c22, c33, c12, c13, c23) of C in rad/(N m), ``singular`` and (det N, det[r]).
@@ -81,21 +77,24 @@ def compliance_entries(k: KernelConstants, xp: SimpleNamespace, ex: tuple, ey: t
     ns, cs = normal_rows(legs, t, rs)  # Eq. 34: c_i is the motor lever
     acos, clip = xp.acos, xp.clip
     betas = [acos(clip(q0 * ez0 + q1 * ez1 + q2 * ez2, -1.0, 1.0)) for q0, q1, q2 in rs]  # Eq. 16
-    m0 = _cross(ns[1], ns[2])
-    m1 = _cross(ns[2], ns[0])
-    m2 = _cross(ns[0], ns[1])
-    detn = ns[0][0] * m0[0] + ns[0][1] * m0[1] + ns[0][2] * m0[2]
-    p = (_cross(rs[1], rs[2]), _cross(rs[2], rs[0]), _cross(rs[0], rs[1]))
-    detr = rs[0][0] * p[0][0] + rs[0][1] * p[0][1] + rs[0][2] * p[0][2]
+    # rows m_i = n_j x n_k of det N [n_1 n_2 n_3]^-1 and p_i = r_j x r_k of det[r] [r_1 r_2 r_3]^-1
+    (n00, n01, n02), (n10, n11, n12), (n20, n21, n22) = ns
+    m0 = (n11 * n22 - n12 * n21, n12 * n20 - n10 * n22, n10 * n21 - n11 * n20)
+    m1 = (n21 * n02 - n22 * n01, n22 * n00 - n20 * n02, n20 * n01 - n21 * n00)
+    m2 = (n01 * n12 - n02 * n11, n02 * n10 - n00 * n12, n00 * n11 - n01 * n10)
+    detn = n00 * m0[0] + n01 * m0[1] + n02 * m0[2]
+    (q00, q01, q02), (q10, q11, q12), (q20, q21, q22) = rs
+    p = ((q11 * q22 - q12 * q21, q12 * q20 - q10 * q22, q10 * q21 - q11 * q20),
+         (q21 * q02 - q22 * q01, q22 * q00 - q20 * q02, q20 * q01 - q21 * q00),
+         (q01 * q12 - q02 * q11, q02 * q10 - q00 * q12, q00 * q11 - q01 * q10))
+    detr = q00 * p[0][0] + q01 * p[0][1] + q02 * p[0][2]
     singular = ((hs[0] == 0.0) | (hs[1] == 0.0) | (hs[2] == 0.0) | (abs(detn) < SINGULAR_DET_TOL)
                 | (abs(detr) < SINGULAR_DET_TOL))
     bend, tors, lb, la, mot = k.bend, k.tors, k.link_bend, k.link_axial, k.motor
     ka = []
     kb = []
-    for i in range(3):
-        s2, s4 = arc_integrals(xp, betas[i])
-        c = cs[i]
-        ka.append(bend * s2 + tors * s4 + lb + mot[i] * c * c)  # Eqs. 62, 77, 86: the a_i a_i^T terms
+    for s2, s4, c, mi in zip(*arc_integrals(xp, betas), cs, mot):
+        ka.append(bend * s2 + tors * s4 + lb + mi * c * c)  # Eqs. 62, 77, 86: the a_i a_i^T terms
         kb.append(bend * s2 + la)  # the b_i b_i^T terms
     g = xp.div_where(detr != 0.0, -1.0, detr, 0.0)
     h11, h22, h33 = ka
