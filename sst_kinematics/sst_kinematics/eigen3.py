@@ -20,6 +20,8 @@ _THIRD = 1.0 / 3.0
 _SIXTH = 1.0 / 6.0
 _PAIR_MIN = 1e-10
 """Refine lambda_min only when lambda_mid lambda_max exceeds this fraction of tr^2 (else rank <= 1)."""
+_SMALL_PAIR = 1e-2
+"""Below lambda_mid + lambda_min = this fraction of lambda_max, the two small roots come from a quadratic."""
 
 
 def symmetric_eigvals_3x3(a11: ArrayLike, a22: ArrayLike, a33: ArrayLike,
@@ -50,8 +52,11 @@ def eigvals_3x3(xp: SimpleNamespace, a11, a22, a33, a12, a13, a23, det=None) -> 
 
     lambda_min is then refined as det / (lambda_mid lambda_max) through the invariants
     (trace, sum of principal minors), which keeps it accurate in the relative sense for a
-    nearly singular positive semi-definite matrix. Two roots closer than ~1e-8 of the
-    spread carry an error of order 1e-8 of the spread (the acos is ill-conditioned there).
+    nearly singular positive semi-definite matrix. When both smaller roots are below 1e-2 of
+    lambda_max (a matrix near rank one, e.g. the KCI Gram matrix near an actuator singularity) they
+    are taken from the quadratic l^2 - (tr - lambda_max) l + det / lambda_max instead, since the
+    acos puts an error of ~1e-8 lambda_max on them. Two larger roots closer than ~1e-8 of the
+    spread still carry an error of order 1e-8 of the spread.
 
     Args:
         xp: :data:`~sst_kinematics.array_ns.SCALAR` (floats) or :data:`~sst_kinematics.array_ns.NUMPY` (arrays).
@@ -82,4 +87,15 @@ def eigvals_3x3(xp: SimpleNamespace, a11, a22, a33, a12, a13, a23, det=None) -> 
     pair = minors - lmin_t * (tr - lmin_t)
     lmin = xp.div_where(pair > _PAIR_MIN * (tr * tr), det, pair, lmin_t)
     lmid = tr - lmax - lmin
+    # Both small roots below _SMALL_PAIR lambda_max: the acos puts an error of ~1e-8 lambda_max on each,
+    # as large as the roots themselves. They are the roots of l^2 - S l + P with S = tr - lambda_max and
+    # P = det / lambda_max (lambda_max is well conditioned): take the larger without cancellation and
+    # lambda_min = P / lambda_mid.
+    small = lmid + lmin < _SMALL_PAIR * lmax
+    S = tr - lmax
+    P = xp.div_where(lmax > 0.0, det, lmax, 0.0)
+    lmid_q = 0.5 * (S + xp.sqrt(xp.maximum(S * S - 4.0 * P, 0.0)))
+    # (rounding can make S^2 < 4 P for a matrix of rank <= 1: the roots are then both ~ S / 2)
+    lmin = xp.where(small, xp.minimum(xp.div_where(lmid_q > 0.0, P, lmid_q, 0.0), lmid_q), lmin)
+    lmid = xp.where(small, lmid_q, lmid)
     return lmin, lmid, lmax

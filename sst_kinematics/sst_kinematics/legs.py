@@ -127,16 +127,16 @@ def unit_r(k: LegConstants, xp: SimpleNamespace, vts: tuple, uts: tuple) -> tupl
 
     Where t_i is along w_i (h_i = 0, gamma_i = atan2(0, 0) = 0), r_i = v_i.
     """
-    where, sqrt = xp.where, xp.sqrt
+    sqrt = xp.sqrt
     hs = []
     ds = []
     guarded = []
     for vt, ut in zip(vts, uts):
         h = sqrt(ut * ut + vt * vt)
-        ok = h > 0.0
+        zero = h == 0.0  # then ut = vt = 0: r_i = (1 v_i - 0 u_i) / 1
         hs.append(h)
-        ds.append(where(ok, h, 1.0))
-        guarded.append(where(ok, ut, 1.0))
+        ds.append(h + zero)
+        guarded.append(ut + zero)
     rs = []
     for (x, y, z), d in zip(scaled_r(k, vts, guarded), ds):
         rs.append((x / d, y / d, z / d))

@@ -132,3 +132,33 @@ def test_scalar_jacobian_against_finite_differences(design):
         for a in np.eye(3):
             dg = (np.array(kin.ik(rotvec_to_matrix(eps * a) @ R)) - np.array(kin.ik(rotvec_to_matrix(-eps * a) @ R)))
             np.testing.assert_allclose(J @ (dg / (2 * eps)), a, atol=1e-6)
+
+
+@pytest.mark.parametrize("design", [ISO, GENERAL])
+def test_kci_near_an_actuator_singularity_matches_the_svd(design):
+    """Near c_i = 0 the KCI Gram matrix is close to rank one; the closed-form KCI must still match the SVD
+    of J (np.linalg.svd) to a small relative error (it was 3 % off at KCI 1e-4 before the quadratic step)."""
+    rng = np.random.default_rng(11)
+    axes = np.vstack([[0.0, 1.0, 1.0], rng.normal(size=(30, 3))])
+    checked = 0
+    for axis in axes:
+        for eps in (1e-2, 1e-3, 1e-4, 1e-5):
+            q = np.append(axis, eps)
+            R = quaternion_to_matrix(q / np.linalg.norm(q))
+            J = np.linalg.inv(jacobian_inverse(design, R))
+            s = np.linalg.svd(J, compute_uv=False)
+            want = s[-1] / s[0]
+            if not 1e-7 < want < 1e-1:
+                continue
+            checked += 1
+            assert float(ik_kci(design, R).kci) == pytest.approx(want, rel=1e-6)
+            assert ik_scalar(design, R.tolist()).kci == pytest.approx(want, rel=1e-6)
+    assert checked > 20
+
+
+def jacobian_inverse(design, R):
+    """J^-1 = diag(1/c) N from the Jacobian rows, computed here from the IK solution (Eqs. 18-21)."""
+    sol = inverse_kinematics(design, R)
+    n = np.cross(sol.r, sol.t)
+    c = np.einsum("ij,ij->i", n, design.w)
+    return n / c[:, None]

@@ -28,7 +28,7 @@ def sin2_integral(beta: ArrayLike) -> np.ndarray:
 
     Below beta = 0.01 rad the series beta^3/3 - beta^5/15 + 2 beta^7/315 is used (no cancellation).
     """
-    return _s2(NUMPY, np.asarray(beta, dtype=float))
+    return arc_integrals(NUMPY, (np.asarray(beta, dtype=float),))[0][0]
 
 
 def sin4_half_integral(beta: ArrayLike) -> np.ndarray:
@@ -37,23 +37,20 @@ def sin4_half_integral(beta: ArrayLike) -> np.ndarray:
     Below beta = 0.1 rad the Taylor series beta^5/80 - beta^7/672 + beta^9/11520 is used
     (the closed form cancels there; the two agree to ~1e-10 relative at the switch).
     """
-    return _s4(NUMPY, np.asarray(beta, dtype=float))
+    return arc_integrals(NUMPY, (np.asarray(beta, dtype=float),))[1][0]
 
 
 def arc_integrals(xp: SimpleNamespace, betas) -> tuple[list, list]:
     """([S2(b) for b in betas], [S4(b) for b in betas]) of :func:`sin2_integral` and :func:`sin4_half_integral`,
     component-wise over ``xp`` (floats or arrays)."""
-    return [_s2(xp, b) for b in betas], [_s4(xp, b) for b in betas]
-
-
-def _s2(xp: SimpleNamespace, b):
-    b2 = b * b
-    series = b**3 * (1.0 / 3.0 - b2 * (1.0 / 15.0 - 2.0 * b2 / 315.0))
-    return xp.where(abs(b) < 0.01, series, 0.5 * b - 0.25 * xp.sin(2.0 * b))
-
-
-def _s4(xp: SimpleNamespace, b):
-    closed = 0.375 * b - 0.5 * xp.sin(b) + 0.0625 * xp.sin(2.0 * b)
-    b2 = b * b
-    series = b**5 * (1.0 / 80.0 - b2 * (1.0 / 672.0 - b2 / 11520.0))
-    return xp.where(abs(b) < 0.1, series, closed)
+    where, sin = xp.where, xp.sin
+    s2s = []
+    s4s = []
+    for b in betas:
+        b2 = b * b
+        sin2b = sin(2.0 * b)
+        s2s.append(where(abs(b) < 0.01, b**3 * (1.0 / 3.0 - b2 * (1.0 / 15.0 - 2.0 * b2 / 315.0)),
+                         0.5 * b - 0.25 * sin2b))
+        s4s.append(where(abs(b) < 0.1, b**5 * (1.0 / 80.0 - b2 * (1.0 / 672.0 - b2 / 11520.0)),
+                         0.375 * b - 0.5 * sin(b) + 0.0625 * sin2b))
+    return s2s, s4s
