@@ -13,20 +13,21 @@ vertices) and the trapezoid rule in psi (nodes k * step including psi = 0 and th
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
+from sst_kinematics.array_ns import NUMPY
 from sst_kinematics.eigen3 import symmetric_eigvals_3x3
-from sst_kinematics.inverse_kinematics import STROKE_TOL
+from sst_kinematics.legs import leg_angles, stroke_excess
+from sst_kinematics.rotations import zyz_columns
 
 from sst_kinematics import SSTDesign
 
-from .compliance import compliance
-from .kernel import KernelConstants, compliance_columns, kernel_constants
+from .compliance import TERMS, compliance, term_constants
+from .kernel import KernelConstants, compliance_columns
 from .material import Material
 
 THETA_RANGE = (0.0, math.pi / 2)
@@ -35,25 +36,12 @@ PSI_RANGE = (-math.pi / 3, math.pi / 3)
 """Default grid bounds in rad: the isotropic design's workspace (Figs. 4, 9 and 11 of the paper)."""
 
 CHUNK = 1 << 15
-TERMS = ("star", "links", "motors")
-"""Compliance terms C_s, C_l, C_m; ``terms=`` selects a subset (e.g. to see which member sets the KSI)."""
 MEASURES = ("sphere", "euler")
 """GSI measures: sin(phi) dtheta dphi [dpsi] (area on the sphere) or dtheta dphi [dpsi] (uniform in the angles)."""
 
 
 def _constants(design: SSTDesign, material: Material, terms: Sequence[str]) -> KernelConstants:
-    k = kernel_constants(design, material)
-    bad = set(terms) - set(TERMS)
-    if bad or not terms:
-        raise ValueError(f"terms must be a non-empty subset of {TERMS}, got {tuple(terms)!r}")
-    changes = {}
-    if "star" not in terms:
-        changes.update(bend=0.0, tors=0.0)
-    if "links" not in terms:
-        changes.update(link_bend=0.0, link_axial=0.0)
-    if "motors" not in terms:
-        changes.update(motor=(0.0, 0.0, 0.0))
-    return dataclasses.replace(k, **changes) if changes else k
+    return term_constants(design, material, terms)
 
 
 def ksi(design: SSTDesign, R: ArrayLike, material: Material) -> np.ndarray:
@@ -63,7 +51,8 @@ def ksi(design: SSTDesign, R: ArrayLike, material: Material) -> np.ndarray:
         ValueError: bad R or material; SingularConfigurationError at singular poses.
     """
     lam = np.linalg.eigvalsh(compliance(design, R, material))
-    return lam[..., 0] / lam[..., -1]
+    # C is positive semi-definite: a lambda_min a rounding error below 0 near a singularity is 0
+    return np.clip(lam[..., 0] / lam[..., -1], 0.0, 1.0)
 
 
 @dataclass(frozen=True)
@@ -134,15 +123,11 @@ def _slice_ksi(k: KernelConstants, strokes: np.ndarray, theta: np.ndarray, phi: 
         sl = slice(start, min(start + CHUNK, n))
         a, b, c, d = ct[sl], st[sl], cf[sl], sf[sl]
         # columns of R = Rz(theta) Ry(phi) Rz(psi) (Eq. 3)
-        ex = np.stack([a * c * cp - b * sp, b * c * cp + a * sp, -d * cp])
-        ey = np.stack([-a * c * sp - b * cp, -b * c * sp + a * cp, d * sp])
-        ez = np.stack([a * d, b * d, c])
+        ex, ey, ez = (np.stack(col) for col in zyz_columns(a, b, c, d, cp, sp))
         # reachability first (Eq. 15), so the compliance kernel only runs on the workspace
-        reach = np.ones(sl.stop - sl.start, dtype=bool)
-        for i, (la, lb, v, u, _w) in enumerate(k.legs):
-            t = (la * ey[0] - lb * ex[0], la * ey[1] - lb * ex[1], la * ey[2] - lb * ex[2])
-            g = np.arctan2(-(v[0] * t[0] + v[1] * t[1] + v[2] * t[2]), u[0] * t[0] + u[1] * t[1] + u[2] * t[2])
-            reach &= (g >= strokes[i, 0] - STROKE_TOL) & (g <= strokes[i, 1] + STROKE_TOL)
+        gamma = leg_angles(k.legs, NUMPY, tuple(ex), tuple(ey))[3]
+        e0, e1, e2 = stroke_excess(k.legs, NUMPY, gamma)
+        reach = (e0 == 0.0) & (e1 == 0.0) & (e2 == 0.0)
         (c11, c22, c33, c12, c13, c23), singular, _ = compliance_columns(
             k, (ex[:, reach], ey[:, reach], ez[:, reach]))
         ok = ~singular
