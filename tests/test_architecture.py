@@ -36,13 +36,6 @@ ROS_GLUE = {"sst_kinematics.ros_params"}
 packages declare (layer ``kin_ros``). A new module of this kind must be added here and to the diagram."""
 
 KNOWN_VIOLATIONS = {
-    # branch `mech` (merged): sst_stiffness's nodes still import sst_kinematics.nodes' pure math
-    ("sst_stiffness.nodes.compensator_node", "sst_kinematics.nodes.geodesic"): "core",
-    ("sst_stiffness.nodes.stiffness_node", "sst_kinematics.nodes.quat_math"): "core",
-    ("sst_stiffness.nodes.stiffness_model", "sst_kinematics.nodes.quat_math"): "core",
-    # branch `core`: the SO(3) helpers move out of sst_kinematics/nodes/ into the library
-    ("sst_kinematics.nodes.geodesic", NOT_AN_ADAPTER): "core",
-    ("sst_kinematics.nodes.quat_math", NOT_AN_ADAPTER): "core",
     # branch `core` (sst_stiffness library): the stiffness model and compensation math move out of nodes/
     ("sst_stiffness.nodes.compensation", NOT_AN_ADAPTER): "core",
     ("sst_stiffness.nodes.stiffness_model", NOT_AN_ADAPTER): "core",

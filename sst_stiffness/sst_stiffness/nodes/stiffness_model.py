@@ -5,7 +5,7 @@ here builds small numpy arrays: the orientation stays a unit quaternion (x, y, z
 and a nested 3x3 list, the compliance comes from the library's scalar path
 (:class:`sst_stiffness.ComplianceModel`, C(R) of Eq. 37, kept for the last R), and
 the loaded orientation Exp(delta phi) R is the quaternion product
-q(delta phi) * q(R) (:func:`sst_kinematics.nodes.quat_math.multiply`). The KSI
+q(delta phi) * q(R) (:func:`sst_kinematics.rotations.quaternion_multiply`). The KSI
 (Eq. 87) is :func:`sst_stiffness.ksi`, called at the diagnostics rate only.
 """
 
