@@ -31,8 +31,8 @@ from typing import Any
 import numpy as np
 from geometry_msgs.msg import QuaternionStamped, Vector3Stamped, WrenchStamped
 from rclpy.node import Node
-from sst_kinematics.nodes.quat_math import multiply
 from sst_kinematics.ros_params import NORM_TOLERANCE_MIN, DesignParameters, require_sst
+from sst_kinematics.rotations import quaternion_multiply as multiply
 from sst_msgs_py.conversions import MessageError, matrix_to_multiarray, validated_quaternion_tuple
 from sst_msgs_py.node import OK, WARN, Diagnostics, ParameterSet, ParamSpec, run_node
 from std_msgs.msg import Float64MultiArray
