@@ -26,15 +26,3 @@ for _pkg in ("sst_msgs_py", "sst_kinematics", "sst_stiffness", "sst_bringup"):
         sys.path.insert(0, str(_ROOT / _pkg))
     importlib.import_module(_pkg)
 
-
-def pytest_collection_modifyitems(config, items):
-    """Tests over real DDS get up to two reruns (pytest-rerunfailures).
-
-    They depend on discovery and scheduling on a shared 2-core machine; a rerun is
-    reported as such in the summary ("R"), and a test that fails three times fails.
-    """
-    import pytest
-
-    for item in items:
-        if item.get_closest_marker("ros") is not None and item.get_closest_marker("flaky") is None:
-            item.add_marker(pytest.mark.flaky(reruns=2, reruns_delay=1))
