@@ -4,7 +4,7 @@ Subcommands::
 
     sst_bag info BAG [--json]            topics, types, counts, duration (like `ros2 bag info`)
     sst_bag reindex BAG [--no-backup]    recover a killed/damaged recording, report the loss
-    sst_bag plot BAG -o FILE.png         gamma commanded vs measured, tracking error, deflection
+    sst_bag plot BAG -o FILE.png         gamma commanded (held) vs measured, rejections, orientation error, deflection
 
 A bad bag gives a one-line error naming the problem (and ``sst_bag reindex`` when
 it helps) and exit status 1; bad usage exits 2. No tracebacks for bad input.
