@@ -16,7 +16,7 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import Quaternion, QuaternionStamped, Vector3Stamped, WrenchStamped
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
-from sst_bringup.bringup import Bringup
+from sst_bringup.bringup import Bringup, BringupError
 from sst_msgs_py.bag_reader import BagReader
 
 from sst_kinematics import SSTDesign, inverse_kinematics, matrix_to_quaternion, quaternion_to_matrix, rotation_zyz
@@ -59,7 +59,10 @@ def test_whole_loop_at_200hz_loses_nothing_on_reliable_topics(tmp_path, record_p
     dropout = {"motor_driver_node": {"fault.encoder_dropout": [True, True, True]}}
     with Bringup(record=True, bag_dir=bag, namespace=NS, without=("viz_node",), overrides=dropout) as b:
         probe = b.create_node("load_probe")
-        rel = qos.RELIABLE
+        # a counting probe must not drop what it is sent: under load the bringup's one executor falls
+        # behind, and a KEEP_LAST 10 reader queue then overwrites samples DDS has already acknowledged
+        # (the nodes' own inputs use the same deep profile, qos.input_profile)
+        rel = qos.RELIABLE_INPUT
         probe.create_subscription(JointState, "actuator_commands", counter(
             "actuator_commands", lambda m: all(math.isfinite(x) for x in m.position)), rel)
         probe.create_subscription(DiagnosticStatus, "target_status", counter("target_status"), rel)
@@ -73,7 +76,8 @@ def test_whole_loop_at_200hz_loses_nothing_on_reliable_topics(tmp_path, record_p
         b.wait_for(lambda: tgt.get_subscription_count() >= 3 and wr.get_subscription_count() >= 2, 15.0,
                    "ik_node, fk_node and the recorder on target_orientation")
         b.wait_for(lambda: all(f"/{NS}/{name}" in rec.received for name in TOPICS), 15.0, "the recorder")
-        time.sleep(1.0)  # matched on both sides; ik_node's re-send to new subscribers done
+        # one participant (one context) holds every endpoint here, so both ends of each match are made
+        # at once; ik_node holds no command yet, so a match gives no re-send to wait for
 
         def published() -> dict[str, int]:
             c = ik.diagnostics.counters
@@ -109,10 +113,23 @@ def test_whole_loop_at_200hz_loses_nothing_on_reliable_topics(tmp_path, record_p
         while received["target_status"] - base_recv.get("target_status", 0) < n and time.monotonic() < deadline:
             time.sleep(0.01)
         drv.set_parameters([Parameter("fault.encoder_dropout", value=[True, True, True])])
-        time.sleep(1.0)
-        end_pub, end_rec, end_recv = published(), recorded(), dict(received)
+        snapshot: dict[str, dict[str, int]] = {}
+
+        def settled() -> bool:
+            """Every message counted by its publisher has reached the probe and the recorder (read at one instant)."""
+            pub, recd, recv = published(), recorded(), dict(received)
+            snapshot.update(pub=pub, rec=recd, recv=recv)
+            return (all(recv.get(name, 0) - base_recv.get(name, 0) == pub[name] - base_pub[name] for name in PROBED)
+                    and all(recd[name] - base_rec[name] == pub[name] - base_pub[name] for name in TOPICS))
+
+        try:
+            b.wait_for(settled, 10.0, "the probe and the recorder to receive what was published")
+        except BringupError:
+            pass  # the assertions below say what is missing
+        end_pub, end_rec, end_recv = snapshot["pub"], snapshot["rec"], snapshot["recv"]
         wrenches_used = st.diagnostics.counters["wrenches_received"]
         rejected = sum(ik.diagnostics.rejections.values())
+    recorder_total = recorded()  # after close: a joint_state in flight at the drop-out may follow the snapshot
     final = {name: end_pub[name] - base_pub[name] for name in TOPICS}
     got = {name: end_recv.get(name, 0) - base_recv.get(name, 0) for name in PROBED}
     in_recorder = {name: end_rec[name] - base_rec[name] for name in TOPICS}
@@ -124,7 +141,7 @@ def test_whole_loop_at_200hz_loses_nothing_on_reliable_topics(tmp_path, record_p
     in_bag = {name: reader.topics[f"/{NS}/{name}"].message_count for name in TOPICS}
     assert got == {name: final[name] for name in PROBED}, (got, final)
     assert in_recorder == final, (in_recorder, final)
-    assert in_bag == {name: end_rec[name] for name in TOPICS}  # the bag holds all the recorder received
+    assert in_bag == recorder_total  # the bag holds all the recorder received
     record_property("reliable_messages", sum(final.values()))
     record_property("wrench_loss", n - reader.topics[f"/{NS}/wrench"].message_count)
     # best effort (sensor-data QoS) wrench: nearly all on localhost

@@ -167,7 +167,7 @@ def test_sigkill_idle_then_reindex_loses_nothing(ros_node, tmp_path):
     # everything published had been received and flushed before the kill
     for name in RELIABLE_TOPICS:
         assert counts[f"/{ns}" + name] == published[f"/{ns}" + name]
-    assert "lost 0 messages" in fix.stdout
+    assert "lost 0 messages" in fix.stdout, fix.stdout
     assert BagReader(bag).message_count == sum(counts.values())
 
 

@@ -38,10 +38,27 @@ def _topic(namespace: str, spec: topics.TopicSpec) -> str:
 
 
 def _wait_for_subscriber(node, pub, timeout_s: float, executor) -> bool:
+    """Spin until ``pub`` has matched every subscription of its topic that the graph knows (at least one).
+
+    A topic may have several subscribers (with the launch file ``target_orientation`` has ik_node
+    or compensator_node, fk_node and sst_record); publishing when the first one matches would
+    leave the others without the message (the topics are volatile).
+    """
     deadline = time.monotonic() + timeout_s
-    while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+    while time.monotonic() < deadline:
+        matched = pub.get_subscription_count()
+        if matched >= 1 and matched >= len(node.get_subscriptions_info_by_topic(pub.topic_name)):
+            return True
         executor.spin_once(timeout_sec=0.05)
-    return pub.get_subscription_count() > 0
+    return False
+
+
+def _wait_for_publisher(sub, timeout_s: float, executor) -> bool:
+    """Spin until ``sub`` has matched a publisher (the node that answers on it)."""
+    deadline = time.monotonic() + timeout_s
+    while sub.get_publisher_count() == 0 and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.05)
+    return sub.get_publisher_count() > 0
 
 
 def _cmd_target(args: argparse.Namespace, node, executor) -> int:
@@ -50,14 +67,22 @@ def _cmd_target(args: argparse.Namespace, node, executor) -> int:
     else:
         q = args.quat  # sent as given: ik_node validates and reports
     statuses: list[DiagnosticStatus] = []
-    node.create_subscription(DiagnosticStatus, _topic(args.namespace, topics.TARGET_STATUS),
-                             statuses.append, qos.profile(topics.TARGET_STATUS))
+    status_sub = node.create_subscription(DiagnosticStatus, _topic(args.namespace, topics.TARGET_STATUS),
+                                          statuses.append, qos.profile(topics.TARGET_STATUS))
     pub = node.create_publisher(Quaternion, _topic(args.namespace, topics.TARGET_ORIENTATION),
                                 qos.profile(topics.TARGET_ORIENTATION))
     if not _wait_for_subscriber(node, pub, args.timeout, executor):
         print(f"sst_command: no subscriber on {pub.topic_name} (is ik_node running?)", file=sys.stderr)
         return 3
-    time.sleep(0.2)  # let the status subscription match too
+    if not _wait_for_publisher(status_sub, args.timeout, executor):
+        print(f"sst_command: nothing publishes {status_sub.topic_name} (is ik_node running?)", file=sys.stderr)
+        return 3
+    # our side of both matches is made; the remote side (ik_node's status writer learning of our
+    # reader) completes in the same discovery exchange: a short grace covers its scheduling
+    time.sleep(0.2)
+    if not _wait_for_subscriber(node, pub, args.timeout, executor):  # endpoints announced meanwhile
+        print(f"sst_command: lost the subscribers of {pub.topic_name}", file=sys.stderr)
+        return 3
     pub.publish(array_to_quaternion(q))
     deadline = time.monotonic() + args.timeout
     while not statuses and time.monotonic() < deadline:
