@@ -128,6 +128,7 @@ def test_whole_loop_at_200hz_loses_nothing_on_reliable_topics(tmp_path, record_p
             pass  # the assertions below say what is missing
         end_pub, end_rec, end_recv = snapshot["pub"], snapshot["rec"], snapshot["recv"]
         wrenches_used = st.diagnostics.counters["wrenches_received"]
+        held_wrench = st._wrench
         rejected = sum(ik.diagnostics.rejections.values())
     recorder_total = recorded()  # after close: a joint_state in flight at the drop-out may follow the snapshot
     final = {name: end_pub[name] - base_pub[name] for name in TOPICS}
@@ -146,7 +147,11 @@ def test_whole_loop_at_200hz_loses_nothing_on_reliable_topics(tmp_path, record_p
     record_property("wrench_loss", n - reader.topics[f"/{NS}/wrench"].message_count)
     # best effort (sensor-data QoS) wrench: nearly all on localhost
     assert reader.topics[f"/{NS}/wrench"].message_count >= 0.95 * n
-    assert wrenches_used >= 0.95 * n
+    # stiffness_node reads the wrench with the sensor-data profile (KEEP_LAST 5): when its executor falls
+    # behind (one executor runs every node here, on a loaded host) older wrenches give way to newer ones,
+    # by design, so the share it used depends on the machine; what it must hold is the newest one sent
+    assert 0 < wrenches_used <= n
+    assert held_wrench is not None and held_wrench.torque == pytest.approx((0.0, 5.0, 2.0 + 0.001 * (n - 1)), abs=1e-12)
     # the recorded commands are the library's IK of the recorded targets, in order
     design = SSTDesign.isotropic()
     cmds = [m for _, _, m in reader.decoded_messages([f"/{NS}/actuator_commands"])]

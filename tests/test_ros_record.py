@@ -18,6 +18,7 @@ from rclpy.duration import Duration
 from rosbags.rosbag2 import Reader
 from sensor_msgs.msg import JointState
 from sst_msgs_py.bag_reader import BagReader
+from sst_msgs_py.bag_scan import scan_mcap
 from sst_msgs_py.bag_writer import PROGRESS_FILE
 from sst_msgs_py.ros_testing import unique_name
 
@@ -144,12 +145,30 @@ def test_counts_equal_published_and_signal_finalises(ros_node, tmp_path, sig, ra
     assert len(zs) == published[f"/t_{int(sig)}/target_orientation"]
 
 
+def on_disk(bag: Path) -> int:
+    """Messages in the complete chunks of the recorder's MCAP file now."""
+    files = sorted(bag.glob("*.mcap"))
+    return scan_mcap(files[0]).message_count if files else 0
+
+
 def test_sigkill_idle_then_reindex_loses_nothing(ros_node, tmp_path):
+    """Idle means idle: only the test's four topics are recorded. By default the recorder also takes
+    the global ``/diagnostics`` (its own among them, 1 Hz), so a chunk was nearly always open at the kill
+    and a few messages were lost by design (that first-attempt failure needed the reruns)."""
     bag = tmp_path / "killed"
-    ns = unique_name("idle_kill")  # fresh per attempt: a rerun must not match the killed recorder's ghost
-    proc = start_recorder(bag, ns, "--chunk-duration", "0.5")
+    ns = unique_name("idle_kill")  # fresh per test: the killed recorder's ghost stays in discovery for a while
+    proc = start_recorder(bag, ns, "--chunk-duration", "0.5", *(name.lstrip("/") for name in TOPICS))
     published, _ = publish(ros_node, ns, 200.0, 2.5, proc, bag)
-    time.sleep(0.8)  # > one chunk duration: the timer has closed the last chunk
+    # the kill comes once the recorder has received every reliable message and its timer has closed the
+    # chunk holding the last ones (<= chunk duration + one 0.1 s tick after the last message: waited on)
+    deadline = time.monotonic() + 15.0
+    while True:
+        got = read_progress(bag)
+        if (all(got.get(f"/{ns}{name}", 0) == published[f"/{ns}{name}"] for name in RELIABLE_TOPICS)
+                and on_disk(bag) == sum(got.values())):
+            break
+        assert time.monotonic() < deadline, (got, on_disk(bag), published)
+        time.sleep(0.05)
     proc.send_signal(signal.SIGKILL)
     proc.communicate(timeout=10)
     assert not (bag / "metadata.yaml").exists()
@@ -174,8 +193,8 @@ def test_sigkill_idle_then_reindex_loses_nothing(ros_node, tmp_path):
 def test_sigkill_mid_stream_loss_is_bounded_and_reported(ros_node, tmp_path):
     """Kill while publishing at 200 Hz: at most one chunk (0.5 s) plus one timer period is lost."""
     bag = tmp_path / "midstream"
-    ns = unique_name("mid_kill")  # fresh per attempt: a rerun must not match the killed recorder's ghost
-    proc = start_recorder(bag, ns, "--chunk-duration", "0.5")
+    ns = unique_name("mid_kill")  # fresh per test: the killed recorder's ghost stays in discovery for a while
+    proc = start_recorder(bag, ns, "--chunk-duration", "0.5", *(name.lstrip("/") for name in TOPICS))
     killed_at: list[float] = []
 
     def kill() -> None:
