@@ -8,6 +8,7 @@ Consistency is checked against a second formulation (batched vs scalar IK, IK vs
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from sst_kinematics.rrr_design import RRRDesign
@@ -94,6 +95,20 @@ def test_fk_of_arbitrary_angles_is_an_error_or_a_converged_pose_ik_agrees_with(g
         assert np.max(np.abs(wrap(back - gamma))) < 1e-7
 
 
+KCI_ROUNDING = 64 * np.finfo(float).eps
+
+
+@pytest.mark.xfail(strict=True, reason="the closed-form KCI (conditioning._kernel / eigen3) is wrong near this "
+                   "singularity: 1.22x sigma_min/sigma_max of J at KCI 6e-5, 1.41x at 1e-6; finite differences of "
+                   "the IK agree with jacobian() to 1e-7 (hypothesis seed 1); for the core rebuild (issue 13)")
+def test_kci_near_the_half_turn_singularity_matches_the_jacobian():
+    q = np.array([0.0, 0.7071067811865476, 0.7071067811865476, 4.31583728e-05])
+    R = quaternion_to_matrix(q / np.linalg.norm(q))
+    s = np.linalg.svd(jacobian(DESIGN, R), compute_uv=False)
+    cond = s[0] / s[-1]
+    assert abs(s[-1] / s[0] - float(kci(DESIGN, R))) <= KCI_ROUNDING * cond**2 * (s[-1] / s[0])
+
+
 @FUZZ
 @given(unit_quaternion)
 def test_jacobian_and_kci_of_any_orientation(q):
@@ -103,7 +118,12 @@ def test_jacobian_and_kci_of_any_orientation(q):
     assert J.shape == (3, 3) and 0.0 <= k <= 1.0 + 1e-12
     if k > 1e-6 and np.all(np.isfinite(J)):
         s = np.linalg.svd(J, compute_uv=False)
-        assert abs(s[-1] / s[0] - k) < 1e-6  # independent: SVD of the returned Jacobian
+        # independent: SVD of the returned Jacobian. Rounding bound of the two routes: the library takes
+        # sqrt(lambda_min / lambda_max) of a Gram matrix (eigenvalue errors ~eps lambda_max, so a relative
+        # error ~eps cond^2 in lambda_min, half that in the KCI), the SVD errs by ~eps cond; 64 eps cond^2
+        # covers both with room, and grows as the pose nears a singularity (cond = 1/KCI)
+        cond = s[0] / s[-1]
+        assert abs(s[-1] / s[0] - k) <= KCI_ROUNDING * cond**2 * k + 1e-15
 
 
 @FUZZ

@@ -56,6 +56,10 @@ def _constants(design: SSTDesign, material: Material, terms: Sequence[str]) -> K
     return dataclasses.replace(k, **changes) if changes else k
 
 
+EIG_ROUNDING = 16.0 * np.finfo(float).eps
+"""Bound on |computed - true| / lambda_max of a 3x3 symmetric eigenvalue (LAPACK syevd), used by :func:`ksi`."""
+
+
 def ksi(design: SSTDesign, R: ArrayLike, material: Material) -> np.ndarray:
     """Kinematic stiffness index eta_K = sigma_min(K) / sigma_max(K) in [0, 1] (Eq. 87), shape (...).
 
@@ -63,7 +67,13 @@ def ksi(design: SSTDesign, R: ArrayLike, material: Material) -> np.ndarray:
         ValueError: bad R or material; SingularConfigurationError at singular poses.
     """
     lam = np.linalg.eigvalsh(compliance(design, R, material))
-    return lam[..., 0] / lam[..., -1]
+    lo, hi = lam[..., 0], lam[..., -1]
+    # C is positive semi-definite (M^T C M / 2 is the strain energy, a sum of squares, Eqs. 24-37), so
+    # lambda_min >= 0; eigvalsh's eigenvalues carry an absolute error of a few eps * lambda_max (backward
+    # stable, Weyl), which near a singularity (lambda_max -> inf) exceeds lambda_min itself: a negative
+    # lambda_min within that bound is rounding of 0 and is taken as 0; a larger one is left to show a bug
+    lo = np.where((lo < 0.0) & (lo >= -EIG_ROUNDING * hi), 0.0, lo)
+    return lo / hi
 
 
 @dataclass(frozen=True)

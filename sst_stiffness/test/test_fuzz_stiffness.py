@@ -8,7 +8,7 @@ deflection = C @ torque, and a converged compensation solves Exp(C(R_cmd) M) R_c
 from __future__ import annotations
 
 import numpy as np
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
@@ -29,6 +29,8 @@ moderate_torque = st.lists(st.floats(-50.0, 50.0), min_size=3, max_size=3).map(n
 
 @FUZZ
 @given(unit_quaternion)
+@example(np.array([0.0, 1.74e-9, 1.0, 0.0]))  # lambda_min of C came out -0.03 beside lambda_max 3e14: KSI -1e-16
+@example(np.array([1e-8, 1.0, 1.0, 1e-8]) / np.linalg.norm([1e-8, 1.0, 1.0, 1e-8]))  # seed 1: KSI -3.6e-17
 def test_compliance_of_any_orientation_is_an_error_or_symmetric_and_finite(q):
     R = quaternion_to_matrix(q)
     try:
