@@ -36,15 +36,27 @@ def test_ik_node_process_commands_and_stops_on_signal(sig):
             pub = h.publisher(Quaternion, f"/{ns}/target_orientation")
             assert h.wait_for_subscribers(pub, timeout=15.0), proc.stderr.read() if proc.poll() is not None else ""
             assert h.wait_for_publishers(f"/{ns}/actuator_commands", timeout=5.0)
-            h.spin_for(0.3)
+            # handshake: we see ik_node's writer, but ik_node may not yet have handled its own match of our
+            # reader; handled after a target, that match re-sends the set-point (republish_on_match) and a
+            # second command arrives. A first target answered proves the match was made before that
+            # command went out, so its event is queued ahead of the next target (one FIFO executor queue)
+            R0 = rotation_zyz(0.7, 0.8, 0.0)
+            q0 = matrix_to_quaternion(R0)
+            pub.publish(Quaternion(x=q0[0], y=q0[1], z=q0[2], w=q0[3]))
+            assert h.spin_until(lambda: len(cmds) >= 1, 10.0), "ik_node never answered the first target"
+            design = SSTDesign.isotropic()
+            first = inverse_kinematics(design, R0).gamma
             R = rotation_zyz(0.8, 0.9, 0.05)
             q = matrix_to_quaternion(R)
             pub.publish(Quaternion(x=q[0], y=q[1], z=q[2], w=q[3]))
-            assert h.spin_until(lambda: len(cmds) == 1, 5.0)
+            expected = inverse_kinematics(design, R).gamma
+            assert h.spin_until(lambda: any(np.max(np.abs(np.array(c.position) - expected)) < 1e-12 for c in cmds),
+                                5.0)
             h.spin_for(0.2)
-            assert len(cmds) == 1
-            expected = inverse_kinematics(SSTDesign.isotropic(), R).gamma
-            assert np.max(np.abs(np.array(cmds[0].position) - expected)) < 1e-12
+            is_new = [np.max(np.abs(np.array(c.position) - expected)) < 1e-12 for c in cmds]
+            k = is_new.index(True)
+            assert is_new[k:] == [True], "the target gave more than one command, or a stale one came after it"
+            assert all(np.max(np.abs(np.array(c.position) - first)) < 1e-12 for c in cmds[:k])
     finally:
         elapsed, err = stop_process(proc, sig)
     assert proc.returncode == 0, err
