@@ -44,6 +44,7 @@ def test_compliance_of_any_orientation_is_an_error_or_symmetric_and_finite(q):
 
 @FUZZ
 @given(unit_quaternion, torque)
+@example(np.array([0.0, 1e-6, 0.0, 1.0]) / np.linalg.norm([0.0, 1e-6, 0.0, 1.0]), np.array([3.0, 0.0, 3.0]))
 def test_deflection_of_any_torque_is_an_error_or_C_times_it(q, M):
     R = quaternion_to_matrix(q)
     try:
@@ -54,7 +55,11 @@ def test_deflection_of_any_torque_is_an_error_or_C_times_it(q, M):
     C = compliance(DESIGN, R, STEEL)
     expected = C @ M
     if np.all(np.isfinite(expected)):
-        assert np.allclose(d, expected, rtol=1e-12, atol=1e-300)
+        # a 3-term dot product errs by <= 3 eps (|C| |M|)_i (Higham, Thm 3.5), both sides once: a component
+        # that cancels (|C M|_i << (|C| |M|)_i) may differ relatively by far more than eps (seed 2:
+        # q = (0, 1e-6, 0, 1), M = (3, 0, 3): 4e-7 beside terms of 2e-2)
+        bound = 8 * np.finfo(float).eps * (np.abs(C) @ np.abs(M))
+        assert np.all(np.abs(d - expected) <= bound + 1e-300), (d, expected, bound)
 
 
 @FUZZ
