@@ -406,7 +406,12 @@ _KCI_SRC = """
     sn = sqrt(max(1.0 - cc * cc, 0.0))
     lmax = q + 2.0 * p * cc
     lmin = q - p * (cc + _SQRT3 * sn)
-    pair = minors - lmin * (tr - lmin)
+    if lmax > 0.0 and 2.0 * (tr - lmax - lmin) < lmax:
+        p_low = det / lmax
+        s_low = (minors - p_low) / lmax
+        pair = 0.5 * (s_low + sqrt(max(s_low * s_low - 4.0 * p_low, 0.0))) * lmax
+    else:
+        pair = minors - lmin * (tr - lmin)
     if pair > _PAIR_MIN * (tr * tr):
         lmin = det / pair
     if lmax > 0.0 and lmin > 0.0:

@@ -98,15 +98,20 @@ def test_fk_of_arbitrary_angles_is_an_error_or_a_converged_pose_ik_agrees_with(g
 KCI_ROUNDING = 64 * np.finfo(float).eps
 
 
-@pytest.mark.xfail(strict=True, reason="the closed-form KCI (conditioning._kernel / eigen3) is wrong near this "
-                   "singularity: 1.22x sigma_min/sigma_max of J at KCI 6e-5, 1.41x at 1e-6; finite differences of "
-                   "the IK agree with jacobian() to 1e-7 (hypothesis seed 1); for the core rebuild (issue 13)")
-def test_kci_near_the_half_turn_singularity_matches_the_jacobian():
-    q = np.array([0.0, 0.7071067811865476, 0.7071067811865476, 4.31583728e-05])
+@pytest.mark.parametrize("w", [1e-7, 1e-6, 1e-5, 4.31583728e-05, 1e-4, 1e-3, 2.76213e-3, 1e-2])
+def test_kci_near_the_half_turn_singularity_matches_the_jacobian(w):
+    """Toward the half turn about (0, 1, 1)/sqrt 2 two eigenvalues of the Gram matrix are tiny beside the third.
+
+    The trigonometric roots split their sum wrongly there (the KCI came out 1.22x sigma_min / sigma_max of
+    J at KCI 6e-5, hypothesis seed 1, and 1.41x at 1.4e-6); eigen3 now takes them from the invariants. The
+    Jacobian itself agrees with central differences of the IK to 1e-7 there.
+    """
+    q = np.array([0.0, 0.7071067811865476, 0.7071067811865476, w])
     R = quaternion_to_matrix(q / np.linalg.norm(q))
     s = np.linalg.svd(jacobian(DESIGN, R), compute_uv=False)
     cond = s[0] / s[-1]
-    assert abs(s[-1] / s[0] - float(kci(DESIGN, R))) <= KCI_ROUNDING * cond**2 * (s[-1] / s[0])
+    for k in (float(kci(DESIGN, R)), ik_scalar(DESIGN, R).kci):  # the batch kernel and the scalar path
+        assert abs(s[-1] / s[0] - k) <= KCI_ROUNDING * cond**2 * (s[-1] / s[0])
 
 
 @FUZZ
