@@ -5,11 +5,13 @@
     sst_command wrench --torque 0 0 10 --frame sst_base
     sst_command wrench --torque 0 0 10 --repeat 50 --rate 10
 
-``target`` publishes one target on ``target_orientation`` and waits for its
-``target_status`` (accepted, or the rejection reason), printing it; exit status 0 when
+``target`` waits until its publisher has matched every subscriber of ``target_orientation``
+the graph knows (with the launch file: ik_node or compensator_node, fk_node, sst_record) and the
+``target_status`` publisher, publishes one target and waits for its ``target_status``
+(accepted, or the rejection reason), printing it; exit status 0 when
 accepted, 1 when rejected, 3 when no ik_node answered in time. ``wrench`` publishes a
 tool wrench (WrenchStamped) once or repeatedly. ``--namespace`` addresses a namespaced
-device. Under a full ROS install ``ros2 topic pub`` does the same (see README).
+device. Under a full ROS install ``ros2 topic pub --once -w N`` does the same (see README).
 """
 
 from __future__ import annotations
