@@ -105,7 +105,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("bag", help="bag directory or .mcap file")
     p.add_argument("--no-backup", action="store_true", help="do not keep the damaged file as <file>.damaged")
     p.set_defaults(func=_cmd_reindex)
-    p = sub.add_parser("plot", help="PNG of gamma commanded vs measured, tracking error and deflection")
+    p = sub.add_parser("plot", help="PNG of gamma commanded (held) vs measured, rejected targets, orientation error, deflection")
     p.add_argument("bag", help="bag directory or .mcap file")
     p.add_argument("-o", "--output", required=True, help="PNG file to write")
     p.set_defaults(func=_cmd_plot)
