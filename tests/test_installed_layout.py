@@ -20,6 +20,7 @@ from pathlib import Path
 
 import pytest
 from sst_msgs_py.ament_layout import console_scripts
+from sst_msgs_py.ros_testing import unique_name
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("sst_msgs_py", "sst_kinematics", "sst_stiffness", "sst_bringup")
@@ -45,6 +46,19 @@ def install(tmp_path_factory) -> Path:
              "--build-base", str(base / "build"), "--install-base", str(install)],
             cwd=ROOT / "ros2_ws", check=True, capture_output=True, timeout=600)
     return install
+
+
+@pytest.fixture(scope="module")
+def graph_probe():
+    """A node of this test process that sees the ROS graph (same domain as the nodes under test)."""
+    import rclpy
+
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node("installed_layout_probe", context=context)
+    yield node
+    node.destroy_node()
+    rclpy.shutdown(context=context)
 
 
 def _stale(stamp: Path) -> bool:
@@ -80,15 +94,27 @@ def test_ament_index_lists_packages_and_files(install):
 @pytest.mark.ros
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 @pytest.mark.parametrize(("pkg", "exe"), [(p, e) for p, exes in NODES.items() for e in exes])
-def test_installed_node_starts_and_stops(install, pkg, exe, sig, tmp_path):
+def test_installed_node_starts_and_stops(install, graph_probe, pkg, exe, sig, tmp_path):
+    """The signal comes once the node is in the ROS graph (started): a signal while Python is still
+    importing gets the interpreter's default (a KeyboardInterrupt traceback, or death by SIGTERM), which
+    a fixed 2 s wait did not rule out on a loaded machine."""
     env = _sourced_env(install)
     path = install / pkg / "lib" / pkg / exe
-    args = [str(path), "--ros-args", "-p", f"bag_dir:={tmp_path / 'bag'}"] if exe == "sst_record" else [str(path)]
+    ns = unique_name("installed")
     if exe == "sst_bringup":
-        args += ["--no-record"]
+        args, expected = [str(path), "--no-record", "--namespace", ns], ("ik_node", "motor_driver_node", "fk_node",
+                                                                         "viz_node", "stiffness_node")
+    else:
+        args, expected = [str(path), "--ros-args", "-r", f"__ns:=/{ns}"], (exe,)
+        if exe == "sst_record":
+            args += ["-p", f"bag_dir:={tmp_path / 'bag'}"]
     proc = subprocess.Popen(args, env=env, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
     try:
-        time.sleep(2.0)
+        deadline = time.monotonic() + 60.0
+        while not set(expected) <= {n for n, space in graph_probe.get_node_names_and_namespaces() if space == f"/{ns}"}:
+            assert proc.poll() is None, f"{exe} exited early:\n{proc.stdout.read().decode()}"
+            assert time.monotonic() < deadline, f"{exe} never appeared in the ROS graph"
+            time.sleep(0.05)
         assert proc.poll() is None, f"{exe} exited early:\n{proc.stdout.read().decode()}"
         t0 = time.monotonic()
         proc.send_signal(sig)
