@@ -15,6 +15,10 @@ _SQRT3 = float(np.sqrt(3.0))
 _PAIR_MIN = 16.0 * float(np.finfo(float).eps)
 """Refine lambda_min only when lambda_mid lambda_max exceeds this fraction of tr^2: the invariants carry an
 absolute error of a few eps tr^2, so below it the matrix is rank <= 1 to rounding."""
+_SMALL_PAIR = 1e-2
+"""lambda_mid + lambda_min below this fraction of lambda_max: the two small roots come from the invariants."""
+_SPLIT_MIN = 1e-4
+"""... unless they are this close to a double root ((lambda_mid - lambda_min)^2 < this times their sum^2)."""
 
 
 def symmetric_eigvals_3x3(a11: ArrayLike, a22: ArrayLike, a33: ArrayLike,
@@ -59,17 +63,17 @@ def symmetric_eigvals_3x3(a11: ArrayLike, a22: ArrayLike, a33: ArrayLike,
     sn = np.sqrt(np.maximum(1.0 - c * c, 0.0))
     lmax = q + 2.0 * p * c
     lmin_t = q - p * (c + _SQRT3 * sn)  # q + 2p cos(angle + 2 pi / 3)
-    # refine lambda_min = det / (lambda_mid lambda_max). If lambda_max stands apart (lambda_mid < lambda_max / 2)
-    # it is accurate and lambda_mid follows from the invariants alone: lambda_mid + lambda_min =
-    # (M2 - det / lambda_max) / lambda_max, lambda_mid lambda_min = det / lambda_max (the larger root of that
-    # quadratic); else lambda_mid lambda_max = M2 - lambda_min (tr - lambda_min). lambda_min_t must not enter
-    # the first case: with two small roots (J near a singularity) the acos splits their sum wrongly.
+    # refine lambda_min = det / (lambda_mid lambda_max), lambda_mid lambda_max = M2 - lambda_min (tr - lambda_min).
+    # With two roots tiny beside lambda_max (J near a singularity) the acos splits their sum wrongly, so there
+    # lambda_mid comes from the invariants alone: the larger root of x^2 - s x + p, s = (M2 - det/lambda_max) /
+    # lambda_max, p = det / lambda_max; not for a (near) double pair, where that quadratic is ill-conditioned
     with np.errstate(divide="ignore", invalid="ignore"):
         p_low = det / lmax
         s_low = (minors - p_low) / lmax
-        mid_low = 0.5 * (s_low + np.sqrt(np.maximum(s_low * s_low - 4.0 * p_low, 0.0)))
-        apart = 2.0 * (tr - lmax - lmin_t) < lmax
-        pair = np.where(apart, mid_low * lmax, minors - lmin_t * (tr - lmin_t))
+        disc = s_low * s_low - 4.0 * p_low
+        low = (s_low < _SMALL_PAIR * lmax) & (disc > _SPLIT_MIN * (s_low * s_low))
+        mid_low = 0.5 * (s_low + np.sqrt(np.maximum(disc, 0.0)))
+        pair = np.where(low, mid_low * lmax, minors - lmin_t * (tr - lmin_t))
         lmin = np.where(pair > _PAIR_MIN * (tr * tr), det / pair, lmin_t)
     lmid = tr - lmax - lmin
     return lmin, lmid, lmax

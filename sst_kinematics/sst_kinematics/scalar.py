@@ -22,7 +22,7 @@ from typing import NamedTuple
 from .codegen import linear_source
 from .conditioning import ASSEMBLY_TOL
 from .design import SSTDesign
-from .eigen3 import _PAIR_MIN
+from .eigen3 import _PAIR_MIN, _SMALL_PAIR, _SPLIT_MIN
 from .inverse_kinematics import STROKE_TOL
 from .rotations import ROTATION_TOL
 
@@ -406,12 +406,13 @@ _KCI_SRC = """
     sn = sqrt(max(1.0 - cc * cc, 0.0))
     lmax = q + 2.0 * p * cc
     lmin = q - p * (cc + _SQRT3 * sn)
-    if lmax > 0.0 and 2.0 * (tr - lmax - lmin) < lmax:
+    pair = minors - lmin * (tr - lmin)
+    if lmax > 0.0:
         p_low = det / lmax
         s_low = (minors - p_low) / lmax
-        pair = 0.5 * (s_low + sqrt(max(s_low * s_low - 4.0 * p_low, 0.0))) * lmax
-    else:
-        pair = minors - lmin * (tr - lmin)
+        disc = s_low * s_low - 4.0 * p_low
+        if s_low < _SMALL_PAIR * lmax and disc > _SPLIT_MIN * (s_low * s_low):
+            pair = 0.5 * (s_low + sqrt(disc)) * lmax
     if pair > _PAIR_MIN * (tr * tr):
         lmin = det / pair
     if lmax > 0.0 and lmin > 0.0:
@@ -424,7 +425,7 @@ _KCI_SRC = """
 the scalar twin of :func:`sst_kinematics.eigen3.symmetric_eigvals_3x3` (same operations)."""
 
 _KCI_NS: dict = {"sqrt": math.sqrt, "cos": math.cos, "acos": math.acos, "_SQRT3": math.sqrt(3.0),
-                 "_PAIR_MIN": _PAIR_MIN}
+                 "_PAIR_MIN": _PAIR_MIN, "_SMALL_PAIR": _SMALL_PAIR, "_SPLIT_MIN": _SPLIT_MIN}
 exec(compile("def _kci_from_normals(n0, n1, n2, c0, c1, c2, h0, h1, h2):\n"
              "    n00, n01, n02 = n0\n    n10, n11, n12 = n1\n    n20, n21, n22 = n2\n" + _KCI_SRC
              + "    return kci\n", "<sst_kinematics.scalar kci>", "exec"), _KCI_NS)
