@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 from sst_bringup.bringup import Bringup
-from sst_msgs_py.ros_testing import unique_name
+from sst_msgs_py.testing.ros import unique_name
 
 pytestmark = pytest.mark.ros
 

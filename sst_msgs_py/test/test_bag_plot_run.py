@@ -13,10 +13,10 @@ import numpy as np
 import pytest
 from rosbags.rosbag2 import Reader
 from scipy.spatial.transform import Rotation
-from sst_msgs_py.bag_metadata import qos_dict
-from sst_msgs_py.bag_plot import run_figure
-from sst_msgs_py.bag_reader import BagReader
-from sst_msgs_py.bag_writer import BagWriter
+from sst_msgs_py.bag.metadata import qos_dict
+from sst_msgs_py.bag.plot import run_figure
+from sst_msgs_py.bag.reader import BagReader
+from sst_msgs_py.bag.writer import BagWriter
 
 sys.path.insert(0, str(Path(__file__).parent))
 from test_bag_fixtures import TYPESTORE, cdr

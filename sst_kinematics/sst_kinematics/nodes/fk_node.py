@@ -28,14 +28,13 @@ from sst_msgs_py.conversions import (
     joint_state_floats,
     validated_quaternion_tuple,
 )
-from sst_msgs_py.node_support import OK, STALE, WARN, Diagnostics, ParameterSet, ParamSpec, run_node
+from sst_msgs_py.node import OK, STALE, WARN, Diagnostics, ParameterSet, ParamSpec, run_node
 
 from sst_msgs_py import qos, topics
 
 from ..mechanism import Mechanism
 from ..ros_params import NORM_TOLERANCE_MIN, ModelParameters
-from ..rotations import matrix_to_quaternion, quaternion_to_matrix
-from .quat_math import rotvec_between
+from ..rotations import matrix_to_quaternion, quaternion_to_matrix, rotvec_between
 
 FK_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("base_frame", topics.BASE_FRAME, "frame id of the fixed base (of the outputs; stamped targets must"

@@ -28,15 +28,14 @@ from sst_msgs_py.conversions import (
     validated_quaternion_tuple,
     vector_to_multiarray,
 )
-from sst_msgs_py.node_support import OK, WARN, Diagnostics, ParameterSet, ParamSpec, level_byte, run_node
+from sst_msgs_py.node import OK, WARN, Diagnostics, ParameterSet, ParamSpec, level_byte, run_node
 from std_msgs.msg import Float64MultiArray
 
 from sst_msgs_py import qos, topics
 
 from ..mechanism import Mechanism
 from ..ros_params import NORM_TOLERANCE_MIN, ModelParameters
-from ..rotations import matrix_to_quaternion, quaternion_to_matrix
-from .geodesic import geodesic, geodesic_samples, relative_rotvec
+from ..rotations import geodesic, geodesic_samples, matrix_to_quaternion, quaternion_to_matrix, relative_rotvec
 
 PATH_CHECK_STEP = np.deg2rad(0.5)
 """Spacing in rad of the reachability/KCI check along an interpolated path."""

@@ -23,8 +23,7 @@ from collections.abc import Iterable
 
 import numpy as np
 
-from .bag_reader import BagReader
-from .topics import (
+from ..topics import (
     ACTUATOR_COMMANDS,
     COMPENSATED_TARGET,
     DEFLECTION,
@@ -35,6 +34,7 @@ from .topics import (
     TRACKING_ERROR,
     TopicSpec,
 )
+from .reader import BagReader
 
 IMU_TYPE = "sensor_msgs/msg/Imu"
 WARN = 1
