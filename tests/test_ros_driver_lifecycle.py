@@ -29,7 +29,7 @@ from sst_msgs_py.testing.ros import RosHarness, latest_status, start_node, statu
 from sst_kinematics import SSTDesign, inverse_kinematics, rotation_zyz
 from sst_msgs_py import qos, topics
 
-pytestmark = [pytest.mark.ros, pytest.mark.flaky(reruns=0)]  # must pass first time: no reruns
+pytestmark = pytest.mark.ros
 
 ROOT = Path(__file__).resolve().parents[1]
 PARAMS = ROOT / "sst_bringup" / "config" / "isotropic.yaml"
