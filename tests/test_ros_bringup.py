@@ -64,7 +64,7 @@ def sim_run(targets):
             b.call_at(t0 + dt, lambda R=R: publish_target(pub, R))
         b.resume()
         b.wait_until(t0 + 0.5)
-        assert b.clock.ticks >= 250 and b.clock.barrier_timeouts == 0
+        assert b.clock.ticks >= 250 and b.clock.settle_timeouts == 0
     # (the last few may still be in flight to the probe when the run stops)
     return {t: p for t, p in js.items() if t <= (t0 + 0.45) * 1e9}
 

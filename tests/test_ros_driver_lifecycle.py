@@ -326,7 +326,7 @@ def test_an_exception_in_a_transition_goes_through_error_processing_to_unconfigu
 
 def test_lifecycle_services_on_the_bringups_events_executor_in_simulated_lock_step(h):
     """The in-process bringup (EventsExecutor, /clock in lock-step) with the drive left unconfigured: brought up
-    over DDS, it steps on simulated time, stamps with it, and the clock's barrier picks its joint_states up."""
+    over DDS, it steps on simulated time, stamps with it, and the clock settles on its joint_states."""
     from sst_bringup.bringup import Bringup
 
     ns = f"lc_sim_{os.getpid()}"
@@ -347,7 +347,7 @@ def test_lifecycle_services_on_the_bringups_events_executor_in_simulated_lock_st
         assert d.set("deactivate")
         n = len(d.js)
         t1 = b.now_s
-        b.wait_sim(0.3)  # the clock keeps running: its barrier drops the silent topic instead of stalling
+        b.wait_sim(0.3)  # the clock keeps running: a silent drive publishes nothing to wait for
         assert b.now_s >= t1 + 0.3
         h.spin_for(0.1)
         assert len(d.js) <= n + 1  # (one may have been in flight)

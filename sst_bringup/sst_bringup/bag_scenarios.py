@@ -9,11 +9,12 @@ returns what they publish (the regression tests compare it with the bag).
 
 Regeneration is byte-identical run to run:
 
-* every input is put on the simulated time line (``Bringup.call_at``), and before
-  and after each input the loop waits until every message published in the
-  process has been handled by every subscription on its topic (:class:`Delivery`),
-  so the nodes see the same messages at the same simulated times whatever the
-  DDS latencies;
+* every input is put on the simulated time line (``Bringup.call_at``), and the
+  simulated clock settles after the inputs due at a tick and after each tick: it
+  spins until every message published in the process has been handled by every
+  subscription on its topic (:class:`~sst_bringup.delivery.Delivery`), so the
+  nodes see the same messages at the same simulated times whatever the DDS
+  latencies and the machine's load;
 * the recorder logs stamped messages at their header stamp (``use_header_stamp``)
   and unstamped ones (targets, ``target_status``) at their receive time, which
   for an input and what it triggers is the tick before it is due (the loop
@@ -185,94 +186,18 @@ class _Script:
         self.wrench.publish(msg)
 
 
-class Delivery:
-    """Counts what the process's publishers sent and what each of its subscriptions handled, per topic.
-
-    Wraps ``publish`` of every publisher and the callback of every subscription of
-    ``nodes`` (the recorder, which takes queued messages itself, is counted by its
-    ``received``). :meth:`settle` spins until every message published on a topic has
-    been handled by every subscription on it: a point in the run that does not
-    depend on DDS latencies. Scheduled before and after every input, it makes a
-    scripted run on simulated time reproducible message for message.
-    """
-
-    IGNORED = ("/rosout", "/parameter_events")
-
-    def __init__(self, nodes: Sequence[Any]) -> None:
-        self.published: dict[str, int] = {}
-        self.handled: list[tuple[str, str, list[int]]] = []  # (topic, node name, [count])
-        self.recorders: list[Any] = []
-        for node in nodes:
-            recorder = getattr(node, "recorder", None)
-            if recorder is not None:
-                self.recorders.append(recorder)
-                continue
-            for pub in node.publishers:
-                if pub.topic_name not in self.IGNORED:
-                    self._wrap_publisher(pub)
-            for sub in node.subscriptions:
-                if sub.topic_name not in self.IGNORED:
-                    self._wrap_subscription(node.get_name(), sub)
-
-    def _wrap_publisher(self, pub: Any) -> None:
-        publish, topic, counts = pub.publish, pub.topic_name, self.published
-        counts.setdefault(topic, 0)
-
-        def counted(msg: Any) -> None:
-            counts[topic] += 1
-            publish(msg)
-        pub.publish = counted
-
-    def _wrap_subscription(self, node_name: str, sub: Any) -> None:
-        callback, count = sub.callback, [0]
-        self.handled.append((sub.topic_name, node_name, count))
-
-        def counted(msg: Any) -> None:
-            count[0] += 1
-            callback(msg)
-        sub.callback = counted
-
-    def pending(self) -> list[str]:
-        """``node: topic`` for every subscription that has not yet handled every published message."""
-        out = [f"{node}: {topic} ({count[0]} of {self.published[topic]})" for topic, node, count in self.handled
-               if count[0] < self.published.get(topic, 0)]
-        for rec in self.recorders:
-            received = rec.received
-            out += [f"recorder: {topic} ({received[topic]} of {self.published[topic]})" for topic in received
-                    if received[topic] < self.published.get(topic, 0)]
-        return out
-
-    def settle(self, executor: Any, timeout: float = 5.0) -> None:
-        """Spin ``executor`` (from the loop thread) until nothing is pending; RuntimeError after ``timeout`` s."""
-        deadline = time.monotonic() + timeout
-        while pending := self.pending():
-            if time.monotonic() > deadline:
-                raise RuntimeError("messages not delivered within "
-                                   f"{timeout} s (a best-effort sample lost?): {'; '.join(pending)}")
-            executor.spin_once(timeout_sec=0.001)
-
-
-def _run(bringup: Any, nodes: Sequence[Any], schedule: Sequence[tuple[int, Any]], end_ns: int, progress: bool,
-         label: str) -> None:
+def _run(bringup: Any, schedule: Sequence[tuple[int, Any]], end_ns: int, progress: bool, label: str) -> None:
     """Put ``schedule`` [(t_ns, fn)] on the simulated time line, run to ``end_ns`` (tqdm on stderr), stop the clock.
 
-    Each distinct input time gets a :meth:`Delivery.settle` before and after its inputs.
+    The clock settles the inputs due at each tick and each tick itself on the delivery
+    counts of every node of the process (:class:`~sst_bringup.delivery.Delivery`).
     """
     from tqdm import tqdm
 
     bringup.wait_matched(20.0)
-    delivery = Delivery([*bringup.nodes.values(), bringup.clock.node, *nodes])
-    executor, clock = bringup.executor, bringup.clock
-
-    def settle() -> None:
-        delivery.settle(executor)
-    times = sorted({t for t, _ in schedule} | {end_ns})
-    by_time: dict[int, list[Any]] = {t: [] for t in times}
+    clock = bringup.clock
     for t_ns, fn in schedule:
-        by_time[t_ns].append(fn)
-    for t_ns in times:
-        for fn in (settle, *by_time[t_ns], settle):
-            bringup.call_at(t_ns * 1e-9, fn)
+        bringup.call_at(t_ns * 1e-9, fn)
     bringup.call_at(end_ns * 1e-9, lambda: setattr(clock, "paused", True))
     start_ns = clock.now_ns
     bringup.resume()
@@ -280,7 +205,7 @@ def _run(bringup: Any, nodes: Sequence[Any], schedule: Sequence[tuple[int, Any]]
     with tqdm(total=round(total, 3), desc=label, unit="sim s", file=sys.stderr, disable=not progress,
               leave=False) as bar:
         wall_end = time.monotonic() + 60.0 + 20.0 * total
-        while not clock.paused:
+        while not clock.held:
             bringup.check()
             if time.monotonic() > wall_end:
                 raise RuntimeError(f"{label}: simulated time did not reach its end in time")
@@ -288,7 +213,7 @@ def _run(bringup: Any, nodes: Sequence[Any], schedule: Sequence[tuple[int, Any]]
             bar.refresh()
             time.sleep(0.05)
         bar.n = bar.total
-    time.sleep(0.2)  # the clock stands still; the last settle has delivered everything
+    # held: the last tick has settled, every message of the run has been handled
 
 
 def generate(scenario: Scenario, out_dir: str | Path, *, progress: bool = True, domain_id: int | None = None) -> Path:
@@ -320,7 +245,7 @@ def generate(scenario: Scenario, out_dir: str | Path, *, progress: bool = True, 
             for item in scenario.inputs:
                 t_ns = t0 + int(round(item.t * 1e9))
                 schedule.append((t_ns, lambda item=item, t_ns=t_ns: script.send(item, t_ns)))
-            _run(bringup, [script.node], schedule, t0 + int(round(scenario.duration * 1e9)), progress, scenario.name)
+            _run(bringup, schedule, t0 + int(round(scenario.duration * 1e9)), progress, scenario.name)
         finally:
             bringup.stop()
         custom = {"scenario": scenario.name, "description": scenario.description, "sim_step": repr(SIM_STEP),
@@ -439,7 +364,7 @@ def replay(bag: str | Path, scenario: Scenario | None = None, *, progress: bool 
         # inputs are published as the recorded bytes
         items = [(t, lambda topic=topic, data=data: pubs[topic].publish(data)) for t, topic, data in schedule]
         # the recorded run's last tick (its end time) stamped the bag's last outputs
-        _run(bringup, [probe], items, end_ns + int(round(extra_time * 1e9)), progress, f"replay {scenario.name}")
+        _run(bringup, items, end_ns + int(round(extra_time * 1e9)), progress, f"replay {scenario.name}")
     finally:
         bringup.stop()
     return out

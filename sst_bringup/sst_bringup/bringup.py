@@ -24,7 +24,8 @@ unconfigured). Each node gets the params file
 (default: ``share/sst_bringup/config/isotropic.yaml``, else the source tree's),
 the namespace and, with ``sim_time``, ``use_sim_time: true``; the loop then runs on
 :class:`~sst_bringup.sim_clock.SimClock` (``/clock`` in fixed steps, the driver in
-lock-step, so runs are deterministic). On wall time the executor is spun in
+lock-step, each tick settled on the delivery counts of every node of the process
+(:class:`~sst_bringup.delivery.Delivery`), so runs are deterministic). On wall time the executor is spun in
 ``spin_until_future_complete(wake, timeout_sec=...)`` slices (``EventsExecutor.spin()``
 without a timeout never dispatches and ignores SIGTERM); SIGINT/SIGTERM stop it within a
 second.
@@ -58,6 +59,7 @@ from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
+from .delivery import Delivery
 from .sim_clock import SimClock
 from .suite import (
     BY_NAME,
@@ -118,7 +120,9 @@ class Bringup:
             contradicts the file's is a BringupError); passed to every node that declares it;
             stiffness_node and compensator_node (SST-only) are left out for ``rrr`` and ``compensate``
             is ignored (:mod:`sst_bringup.suite`).
-        sim_step, real_time_factor, barrier_timeout: see :class:`SimClock`.
+        sim_step, real_time_factor, settle_timeout: see :class:`SimClock`; with ``sim_time`` every node
+            of the process (the suite's, the clock's, and those of :meth:`create_node` / :meth:`add_node`)
+            is tracked in :attr:`delivery`, which each tick settles on.
         start_paused: with ``sim_time``, hold the clock until :meth:`resume` (wait for
             discovery first, e.g. with :meth:`wait_matched`, for a reproducible run).
         spin_period: ``spin_once`` timeout in s on wall time (bounds the stop latency).
@@ -135,7 +139,7 @@ class Bringup:
                  record: bool = False, bag_dir: str | Path | None = None, nodes: Iterable[str] | None = None,
                  without: Iterable[str] = (), overrides: Mapping[str, Mapping[str, Any]] | None = None,
                  namespace: str = "", mechanism: str | None = None, sim_step: float = 0.002,
-                 real_time_factor: float = 1.0, barrier_timeout: float = 0.5, spin_period: float = 0.05,
+                 real_time_factor: float = 1.0, settle_timeout: float = 1.0, spin_period: float = 0.05,
                  domain_id: int | None = None, start_paused: bool = False, activate: bool = True,
                  foxglove: bool = False, foxglove_port: int = 8765, foxglove_host: str = "127.0.0.1") -> None:
         self.params_file = Path(params_file) if params_file is not None else default_params_file()
@@ -157,7 +161,7 @@ class Bringup:
             self.overrides.setdefault("foxglove_bridge_node", {}).update(
                 {"port": int(foxglove_port), "host": str(foxglove_host)})
         self._sim_args = {"step": sim_step, "real_time_factor": real_time_factor,
-                          "barrier_timeout": barrier_timeout}
+                          "settle_timeout": settle_timeout}
         self.spin_period = float(spin_period)
         self.domain_id = domain_id
         self.start_paused = bool(start_paused)
@@ -167,6 +171,7 @@ class Bringup:
         self.executor = None
         self.nodes: dict[str, Node] = {}
         self.clock: SimClock | None = None
+        self.delivery: Delivery | None = None  # with sim_time: counts of every node's messages
         self._own_nodes: list[Node] = []
         self._pending: queue.Queue[tuple[Node, threading.Event]] = queue.Queue()
         self._pending_calls: queue.Queue[Callable[[], None]] = queue.Queue()
@@ -228,6 +233,11 @@ class Bringup:
                 except Exception as exc:  # invalid parameter (type/range/validation), unparsable params file
                     raise BringupError(f"{name}: {type(exc).__name__}: {exc}") from exc
                 self.nodes[name] = node
+            if self.sim_time:
+                self.delivery = Delivery(self._sim_args["settle_timeout"])
+            for node in self.nodes.values():
+                if self.delivery is not None:
+                    self.delivery.track(node)
                 self.executor.add_node(node)
             if self.activate:
                 self._activate_lifecycle_nodes()
@@ -235,9 +245,8 @@ class Bringup:
                 clock_node = Node("sst_sim_clock", context=self.context, namespace=self.namespace or None,
                                   use_global_arguments=False)
                 self._own_nodes.append(clock_node)
-                barrier = [t for t, n in (("joint_states", "motor_driver_node"), ("measured_orientation", "fk_node"))
-                           if n in self.nodes]
-                self.clock = SimClock(clock_node, barrier=barrier, **self._sim_args)
+                self.delivery.logger = clock_node.get_logger()
+                self.clock = SimClock(clock_node, delivery=self.delivery, **self._sim_args)
                 self.clock.paused = self.start_paused
                 self.executor.add_node(clock_node)
         except BaseException as exc:
@@ -274,17 +283,26 @@ class Bringup:
         return node
 
     def add_node(self, node: Node, own: bool = False, timeout: float = 5.0) -> None:
-        """Add ``node`` to the executor (thread-safe: done by the loop when it is spinning)."""
+        """Add ``node`` to the executor (thread-safe: done by the loop when it is spinning).
+
+        On simulated time the node is tracked in :attr:`delivery` before it is first spun
+        (in the loop thread if the loop is running), so the clock settles on its messages too.
+        """
         if own:
             self._own_nodes.append(node)
         if self._thread is None or not self._thread.is_alive():
-            self.executor.add_node(node)
+            self._take(node)
             return
         done = threading.Event()
         self._pending.put((node, done))
         self._wake_loop()
         if not done.wait(timeout):
             raise BringupError(f"the loop did not take node {node.get_name()} within {timeout} s")
+
+    def _take(self, node: Node) -> None:
+        if self.delivery is not None:
+            self.delivery.track(node)
+        self.executor.add_node(node)
 
     # ------------------------------------------------------------------ spinning
     def _wake_loop(self) -> None:
@@ -311,7 +329,7 @@ class Bringup:
                 node, done = self._pending.get_nowait()
             except queue.Empty:
                 break
-            self.executor.add_node(node)
+            self._take(node)
             done.set()
         while True:
             try:

@@ -134,11 +134,10 @@ class InProcessRunner:
         return node.design_params.design, node.material_params.material
 
     def finish(self, t: float) -> None:
-        """Stop simulated time at t and let the last messages reach the recorder (a reproducible end)."""
+        """Stop simulated time at t; once held, the last tick has settled (everything reached the recorder)."""
         clock = self.bringup.clock
         self.bringup.call_at(t, lambda: setattr(clock, "paused", True))
-        self.bringup.wait_for(lambda: clock.paused, 60.0, "the end of the run")
-        time.sleep(0.3)
+        self.bringup.wait_for(lambda: clock.held, 60.0, "the end of the run")
 
     def set_compensation(self, on: bool) -> bool:
         node = self.bringup.nodes.get("compensator_node")
