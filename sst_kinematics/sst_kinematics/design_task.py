@@ -1,0 +1,129 @@
+"""Tasks for design: the orientation sets a wrist must reach, as batches of rotation matrices.
+
+* **Cone task** (:func:`cone_task`): every tool axis s = R e_z within ``half_angle`` of a unit
+  ``axis``, at torsions within +-``torsion`` about s. In the cone's frame P(a) = Rz(theta_a)
+  Ry(phi_a) (:func:`.design_space.axis_frame`, the ZYZ frame of a with psi = 0, as
+  :attr:`.SSTDesign.home_orientation_zyz`), R = P(a) Rz(sigma) Ry(tau) Rz(-sigma) Rz(t): tilt tau
+  in [0, half_angle] towards azimuth sigma, torsion t. Sampled on rings tau_k = half_angle k / n
+  (k = 0..n, the boundary included: the worst pose of a task is often there), each ring with
+  ceil(2 pi sin(tau_k) / dtau) azimuths (about uniform in area) and ``n_torsion`` torsions.
+* **Pose-list task** (:func:`bag_task`): the orientations of a bag's ``target_orientation``
+  (geometry_msgs/Quaternion) or ``measured_orientation`` (QuaternionStamped) messages, thinned to
+  at most ``max_poses`` evenly in log order.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .design_space import axis_frame
+from .rotations import as_rotation_matrix, quaternion_to_matrix
+
+DEFAULT_RINGS = 6
+DEFAULT_TORSIONS = 3
+
+
+@dataclass(frozen=True)
+class Task:
+    """A required orientation set: ``poses`` (n, 3, 3) and where it came from (``source``, for reports)."""
+
+    poses: np.ndarray = field(repr=False)
+    source: str
+    axis: tuple[float, float, float] | None = None
+    half_angle: float | None = None
+    torsion: float = 0.0
+
+    def __post_init__(self) -> None:
+        R = as_rotation_matrix(self.poses)
+        if R.ndim != 3 or R.shape[0] == 0:
+            raise ValueError("a task needs at least one orientation, as an (n, 3, 3) array")
+        R.setflags(write=False)
+        object.__setattr__(self, "poses", R)
+
+    def to_json(self) -> dict:
+        return {"source": self.source, "poses": int(self.poses.shape[0]), "axis": self.axis,
+                "half_angle_deg": None if self.half_angle is None else math.degrees(self.half_angle),
+                "torsion_deg": math.degrees(self.torsion)}
+
+
+def _rz(t: np.ndarray) -> np.ndarray:
+    c, s = np.cos(t), np.sin(t)
+    z, o = np.zeros_like(t), np.ones_like(t)
+    return np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1), np.stack([z, z, o], -1)], -2)
+
+
+def _ry(t: np.ndarray) -> np.ndarray:
+    c, s = np.cos(t), np.sin(t)
+    z, o = np.zeros_like(t), np.ones_like(t)
+    return np.stack([np.stack([c, z, s], -1), np.stack([z, o, z], -1), np.stack([-s, z, c], -1)], -2)
+
+
+def cone_task(axis: Sequence[float], half_angle: float, torsion: float = 0.0, *, rings: int = DEFAULT_RINGS,
+              n_torsion: int = DEFAULT_TORSIONS) -> Task:
+    """The cone task (module docstring); angles in rad.
+
+    Raises:
+        ValueError: zero axis, half_angle outside [0, pi), torsion outside [0, pi] or rings < 1.
+    """
+    if not (math.isfinite(half_angle) and 0.0 <= half_angle < math.pi):
+        raise ValueError(f"cone half angle must lie in [0, 180) deg, got {math.degrees(half_angle)!r} deg")
+    if not (math.isfinite(torsion) and 0.0 <= torsion <= math.pi):
+        raise ValueError(f"torsion range must lie in [0, 180] deg, got {math.degrees(torsion)!r} deg")
+    if rings < 1 or n_torsion < 1:
+        raise ValueError(f"rings and n_torsion must be >= 1, got {rings}, {n_torsion}")
+    P = axis_frame(axis)
+    a = P[:, 2]
+    taus, sigmas = [0.0], [0.0]
+    if half_angle > 0.0:
+        dtau = half_angle / rings
+        for k in range(1, rings + 1):
+            tau = k * dtau
+            m = max(3, math.ceil(2.0 * math.pi * math.sin(tau) / dtau))
+            for j in range(m):
+                taus.append(tau)
+                sigmas.append(2.0 * math.pi * j / m)
+    tors = np.linspace(-torsion, torsion, n_torsion) if torsion > 0.0 else np.zeros(1)
+    tau = np.repeat(np.array(taus), tors.size)
+    sig = np.repeat(np.array(sigmas), tors.size)
+    tor = np.tile(tors, len(taus))
+    R = P @ _rz(sig) @ _ry(tau) @ _rz(-sig) @ _rz(tor)
+    return Task(poses=R, source=f"cone axis {np.round(a, 4).tolist()} half angle {math.degrees(half_angle):g} deg"
+                f" torsion +-{math.degrees(torsion):g} deg", axis=tuple(float(x) for x in a),
+                half_angle=float(half_angle), torsion=float(torsion))
+
+
+ORIENTATION_TOPICS = ("target_orientation", "measured_orientation")
+
+
+def bag_task(path: str | os.PathLike[str], topic: str | None = None, max_poses: int = 400) -> Task:
+    """Orientations from a bag (module docstring); ``topic`` None = the first of ORIENTATION_TOPICS present.
+
+    Raises:
+        ValueError: not a bag, no orientation topic, or no valid quaternion in it (BagError is a ValueError).
+    """
+    from sst_msgs_py.bag_reader import BagReader
+
+    bag = BagReader(path)
+    names = [t for t in bag.topics]
+    candidates = [topic] if topic else list(ORIENTATION_TOPICS)
+    chosen = next((t for c in candidates for t in names if t == c or t.endswith("/" + c)), None)
+    if chosen is None:
+        raise ValueError(f"bag {path} has no {' or '.join(candidates)} topic (topics: {sorted(names)})")
+    qs = []
+    for _t, _ns, msg in bag.decoded_messages([chosen]):
+        q = getattr(msg, "quaternion", msg)
+        qs.append((q.x, q.y, q.z, q.w))
+    q = np.asarray(qs, dtype=float).reshape(-1, 4)
+    ok = np.all(np.isfinite(q), axis=1) & (np.linalg.norm(q, axis=1) > 1e-6)
+    q = q[ok]
+    if q.shape[0] == 0:
+        raise ValueError(f"bag {path}: no valid quaternion on {chosen}")
+    if q.shape[0] > max_poses:
+        q = q[np.linspace(0, q.shape[0] - 1, max_poses).round().astype(int)]
+    return Task(poses=quaternion_to_matrix(q), source=f"bag {os.fspath(path)} topic {chosen} "
+                f"({int(ok.sum())} valid of {len(qs)} messages, {q.shape[0]} used)")

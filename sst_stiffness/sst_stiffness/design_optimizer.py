@@ -1,0 +1,212 @@
+"""Optimal SST dimensions for a task: a stated objective, maximised by seeded differential evolution.
+
+**Objective** f(design) for a task T (a set of orientations, :mod:`sst_kinematics.design_task`),
+larger is better:
+
+* every pose of T feasible, and task GSI (mean KSI over T, Eq. 87) >= ``gsi_floor``:
+  f = min_{R in T} KCI(R) + ``gsi_weight`` * task GSI (worst-case dexterity, Eq. 22, in [0, 1]
+  with the default weight 0);
+* every pose feasible but the GSI floor missed: f = -(gsi_floor - task GSI), in (-1, 0);
+* some poses unreachable: f = -1 - (share of T unreachable), in [-2, -1);
+* not an assemblable design (:func:`sst_kinematics.design_space.check`): f = -3.
+
+So any design that reaches the whole task beats any that does not, and the penalties still
+rank the infeasible ones (fewer unreachable poses first), which guides the search.
+
+**Search**: scipy's ``differential_evolution`` over the free coordinates (default the base arcs,
+two star angles and the mounting spin, :data:`DEFAULT_FREE`; the others fixed at ``base``,
+by default the isotropic design), ``rng = seed``, ``updating="deferred"`` (so the result does not
+depend on ``jobs``: the same seed gives the same design on 1 or n workers), no gradient polish
+(the objective is piecewise smooth). The design is mounted with its centroid on the task axis
+(:func:`sst_kinematics.design_space.to_design`; a pose list's axis is the mean of its tool axes).
+With ``include_base=True`` the start population contains ``base`` (``x0``), so the optimum is
+never worse than it. Strokes stay at [0, arc] unless ``stroke`` is free: narrower strokes only
+remove poses; ``strokes_needed`` reports the range of each gamma_i over the task, the stroke a
+builder must provide.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from sst_kinematics.design_space import (
+    COORDINATES,
+    ISOTROPIC,
+    DesignPoint,
+    DesignSpaceError,
+    check,
+    check_coordinates,
+    to_design,
+)
+from sst_kinematics.design_task import Task
+
+from sst_kinematics import SSTDesign, ik_kci
+
+from .design_indices import task_scores
+from .material import Material
+
+DEFAULT_FREE = ("a12", "a23", "a31", "alpha1", "alpha2", "spin")
+INVALID = -3.0
+"""Objective of a design that cannot be assembled."""
+
+
+@dataclass(frozen=True)
+class Objective:
+    """The stated objective (module docstring): ``gsi_floor`` in [0, 1), ``gsi_weight`` >= 0."""
+
+    gsi_floor: float = 0.0
+    gsi_weight: float = 0.0
+    material: Material = field(default_factory=Material.steel_paper, repr=False)
+
+    def __post_init__(self) -> None:
+        if not (0.0 <= self.gsi_floor < 1.0):
+            raise ValueError(f"gsi_floor must lie in [0, 1), got {self.gsi_floor!r}")
+        if not (math.isfinite(self.gsi_weight) and self.gsi_weight >= 0.0):
+            raise ValueError(f"gsi_weight must be >= 0, got {self.gsi_weight!r}")
+
+    @property
+    def needs_stiffness(self) -> bool:
+        return self.gsi_floor > 0.0 or self.gsi_weight > 0.0
+
+    def describe(self) -> str:
+        s = "maximise min KCI over the task"
+        if self.gsi_weight:
+            s += f" + {self.gsi_weight:g} x task GSI"
+        if self.gsi_floor:
+            s += f", subject to task GSI >= {self.gsi_floor:g}"
+        return s + "; unreachable poses: -1 - unreachable share; GSI floor missed: -(floor - GSI); invalid: -3"
+
+    def of_design(self, design: SSTDesign, task: Task) -> float:
+        """f(design) on ``task`` (module docstring)."""
+        ts = task_scores(design, task, self.material if self.needs_stiffness else None)
+        if not ts.feasible.all():
+            return -1.0 - float(1.0 - ts.feasible.mean())
+        gsi = float(ts.ksi.mean()) if ts.ksi is not None else 0.0
+        if gsi < self.gsi_floor:
+            return -(self.gsi_floor - gsi)
+        return float(ts.kci.min()) + self.gsi_weight * gsi
+
+    def of_point(self, p: DesignPoint, task: Task, axis: Sequence[float] | None = None) -> float:
+        try:
+            design = to_design(p, axis if axis is not None else task_axis(task))
+        except DesignSpaceError:
+            return INVALID
+        return self.of_design(design, task)
+
+
+def task_axis(task: Task) -> np.ndarray:
+    """The task's axis: the cone axis, or the normalised mean tool axis R e_z of a pose list."""
+    if task.axis is not None:
+        return np.asarray(task.axis, dtype=float)
+    m = task.poses[:, :, 2].mean(axis=0)
+    n = float(np.linalg.norm(m))
+    return m / n if n > 1e-9 else np.array([0.0, 0.0, 1.0])
+
+
+def strokes_needed(design: SSTDesign, task: Task) -> np.ndarray:
+    """(3, 2): min and max of each gamma_i (rad) over the task's poses (NaN rows if none is feasible)."""
+    ik = ik_kci(design, task.poses, validate=False)
+    g = ik.gamma[ik.reachable & ik.assembled]
+    if g.shape[0] == 0:
+        return np.full((3, 2), np.nan)
+    return np.stack([g.min(axis=0), g.max(axis=0)], axis=1)
+
+
+@dataclass(frozen=True)
+class OptimumResult:
+    """What :func:`optimize` found. ``design`` is mounted for the task; objectives as in the module docstring."""
+
+    point: DesignPoint
+    design: SSTDesign
+    objective: float
+    isotropic_objective: float
+    base_objective: float
+    evaluations: int
+    generations: int
+    free: tuple[str, ...]
+    seed: int
+    message: str
+
+
+class _Counted:
+    """Picklable objective wrapper for scipy: x (free coordinates) -> -f, counting the calls."""
+
+    def __init__(self, objective: Objective, task: Task, base: DesignPoint, free: Sequence[str], axis: np.ndarray):
+        self.objective, self.task, self.base, self.free, self.axis = objective, task, base, tuple(free), axis
+        self.calls = 0
+
+    def point(self, x: Sequence[float]) -> DesignPoint:
+        return self.base.with_values(dict(zip(self.free, (float(v) for v in x))))
+
+    def __call__(self, x: np.ndarray) -> float:
+        self.calls += 1
+        return -self.objective.of_point(self.point(x), self.task, self.axis)
+
+
+def default_bounds(free: Sequence[str]) -> list[tuple[float, float]]:
+    """Search box of each free coordinate (:data:`sst_kinematics.design_space.COORDINATES`)."""
+    return [(COORDINATES[n].lo, COORDINATES[n].hi) for n in free]
+
+
+def optimize(task: Task, objective: Objective | None = None, *, free: Sequence[str] = DEFAULT_FREE,
+             bounds: Sequence[tuple[float, float]] | None = None, base: DesignPoint = ISOTROPIC, seed: int = 0,
+             maxiter: int = 40, popsize: int = 10, include_base: bool = True, jobs: int = 1,
+             progress: Callable[[int, float], None] | None = None) -> OptimumResult:
+    """Maximise ``objective`` over the free coordinates (module docstring); angles in rad.
+
+    Args:
+        progress: optional callback(generation, best objective so far) after each generation.
+
+    Raises:
+        ValueError: unknown/overlapping coordinates, bad bounds, or an invalid ``base``.
+        KeyboardInterrupt: Ctrl-C (DE stops; nothing is left running).
+    """
+    from scipy.optimize import differential_evolution
+
+    objective = objective or Objective()
+    free = tuple(free)
+    check_coordinates(free)
+    if not free:
+        raise ValueError("at least one design coordinate must be free")
+    check(base)
+    bounds = list(bounds) if bounds is not None else default_bounds(free)
+    if len(bounds) != len(free) or any(not (math.isfinite(lo) and math.isfinite(hi) and lo < hi) for lo, hi in bounds):
+        raise ValueError(f"bounds must give one finite (lo < hi) pair per free coordinate {free}, got {bounds}")
+    axis = task_axis(task)
+    fun = _Counted(objective, task, base, free, axis)
+    x0 = np.array([COORDINATES[n].value(base) for n in free])
+    if include_base:
+        x0 = np.clip(x0, [b[0] for b in bounds], [b[1] for b in bounds])
+    gens = [0]
+
+    def callback(intermediate_result) -> None:
+        gens[0] += 1
+        if progress is not None:
+            progress(gens[0], -float(intermediate_result.fun))
+
+    pool = None
+    workers: int | Callable = 1
+    if jobs != 1:
+        import multiprocessing
+
+        pool = multiprocessing.get_context("spawn").Pool(jobs)
+        workers = pool.map
+    try:
+        res = differential_evolution(fun, bounds, rng=seed, maxiter=maxiter, popsize=popsize, polish=False,
+                                     init="sobol" if not include_base else "latinhypercube",
+                                     x0=x0 if include_base else None, updating="deferred", workers=workers,
+                                     callback=callback, tol=1e-8)
+    finally:
+        if pool is not None:
+            pool.terminate()
+            pool.join()
+    p = fun.point(res.x)
+    design = to_design(p, axis)
+    iso = Objective.of_design(objective, SSTDesign.isotropic(), task)
+    return OptimumResult(point=p, design=design, objective=-float(res.fun), isotropic_objective=iso,
+                         base_objective=objective.of_point(base, task, axis),
+                         evaluations=int(res.nfev), generations=int(res.nit), free=free, seed=int(seed),
+                         message=str(res.message))
