@@ -18,7 +18,8 @@ unreachable as 0).
 
 KSI needs the compliance model (:func:`.compliance.compliance`, Eq. 37) and a :class:`.Material`
 (default: the paper's steel, section 7.1); poses with KCI below ``SINGULAR_KCI`` are singular for the
-force analysis and get KSI = 0.
+force analysis and get KSI = 0, and so do poses the compliance model finds singular
+(det[r1 r2 r3] = 0: E on a base vertex, where the reaction forces are unbounded).
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ from sst_kinematics.design_task import Task
 from sst_kinematics import SSTDesign, ik_kci, rotation_zyz, workspace_volume
 
 from .compliance import compliance
+from .errors import SingularConfigurationError
 from .material import Material
 
 SO3_VOLUME = 8.0 * math.pi ** 2
@@ -50,12 +52,27 @@ def ksi_values(design: SSTDesign, R: np.ndarray, material: Material, kci: np.nda
         return out
     if kci is None:
         kci = ik_kci(design, R, validate=False).kci
-    ok = np.asarray(kci) > SINGULAR_KCI
-    if ok.any():
-        lam = np.linalg.eigvalsh(compliance(design, R[ok], material))
-        with np.errstate(divide="ignore", invalid="ignore"):
-            out[ok] = np.where(lam[:, -1] > 0, np.clip(lam[:, 0] / lam[:, -1], 0.0, 1.0), 0.0)
+    ok = np.flatnonzero(np.asarray(kci) > SINGULAR_KCI)
+    _ksi_into(design, R, material, ok, out)
     return out
+
+
+def _ksi_into(design: SSTDesign, R: np.ndarray, material: Material, idx: np.ndarray, out: np.ndarray) -> None:
+    """out[idx] = KSI; a batch with a singular pose (e.g. E on a base vertex) is bisected, that pose gets 0."""
+    if idx.size == 0:
+        return
+    try:
+        lam = np.linalg.eigvalsh(compliance(design, R[idx], material))
+    except SingularConfigurationError:
+        if idx.size == 1:
+            out[idx] = 0.0
+            return
+        half = idx.size // 2
+        _ksi_into(design, R, material, idx[:half], out)
+        _ksi_into(design, R, material, idx[half:], out)
+        return
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out[idx] = np.where(lam[:, -1] > 0, np.clip(lam[:, 0] / lam[:, -1], 0.0, 1.0), 0.0)
 
 
 @dataclass(frozen=True)

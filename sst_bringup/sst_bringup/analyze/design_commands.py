@@ -1,0 +1,169 @@
+"""``sst-analyze`` subcommands for designing an SST: ``sst-optimize``, ``sst-atlas``, ``sst-design-compare``.
+
+Angles on the command line are in degrees; JSON and params files carry rad (like the nodes).
+Progress goes to stderr, ``--json`` writes one JSON object to stdout. See docs/design.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from typing import Any
+
+
+def _task(args: argparse.Namespace):
+    from sst_kinematics.design_task import bag_task, cone_task
+
+    if (args.task_cone is None) == (args.task_bag is None):
+        raise ValueError("give exactly one task: --task-cone X Y Z HALF_ANGLE_DEG or --task-bag BAG")
+    if args.task_cone is not None:
+        x, y, z, half = args.task_cone
+        return cone_task((x, y, z), math.radians(half), math.radians(args.torsion), rings=args.rings,
+                         n_torsion=args.torsions)
+    task = bag_task(args.task_bag, args.topic, max_poses=args.max_poses)
+    if args.axis is not None:
+        import dataclasses
+
+        import numpy as np
+
+        a = np.asarray(args.axis, dtype=float)
+        if not (np.all(np.isfinite(a)) and np.linalg.norm(a) > 1e-9):
+            raise ValueError(f"--axis needs a non-zero direction, got {args.axis}")
+        task = dataclasses.replace(task, axis=tuple(float(x) for x in a / np.linalg.norm(a)))
+    return task
+
+
+def design_json(design) -> dict[str, Any]:
+    """``base`` (9 numbers, v1 v2 v3 as in the params file), ``alpha``, ``strokes`` (6), ``radius``; rad."""
+    from sst_kinematics.ros_params import design_to_values
+
+    v = design_to_values(design)
+    return {"base": v["design.base"], "alpha": v["design.alpha"], "strokes": v["design.strokes"],
+            "radius": v["design.radius"]}
+
+
+def _cmd_optimize(args: argparse.Namespace) -> int:
+    from sst_kinematics.design_space import COORDINATES
+    from sst_stiffness.design_indices import design_indices
+    from sst_stiffness.design_optimizer import Objective, optimize, strokes_needed
+
+    from sst_kinematics import SSTDesign
+
+    from .cli import emit_json
+
+    task = _task(args)
+    objective = Objective(gsi_floor=args.gsi_floor, gsi_weight=args.gsi_weight)
+    bar = None
+    if not args.no_progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=args.maxiter, desc="sst-optimize generations", unit="gen", leave=False)
+
+    def progress(gen: int, best: float) -> None:
+        if bar is not None:
+            bar.update(1)
+            bar.set_postfix(best=f"{best:.4f}")
+
+    bounds = None
+    if args.bounds:
+        bounds = [(math.radians(lo) if COORDINATES[n].unit == "rad" else lo,
+                   math.radians(hi) if COORDINATES[n].unit == "rad" else hi) for n, (lo, hi) in zip(args.free, args.bounds)]
+        if len(bounds) != len(args.free):
+            raise ValueError(f"--bounds needs one LO HI pair per --free coordinate ({len(args.free)})")
+    try:
+        res = optimize(task, objective, free=args.free, bounds=bounds, seed=args.seed, maxiter=args.maxiter,
+                       popsize=args.popsize, include_base=not args.no_isotropic_start, jobs=args.jobs,
+                       progress=progress)
+    finally:
+        if bar is not None:
+            bar.close()
+    res_idx = design_indices(res.design, task, resolution=math.radians(args.resolution))
+    iso_idx = design_indices(SSTDesign.isotropic(), task, resolution=math.radians(args.resolution))
+    out: dict[str, Any] = {
+        "design": design_json(res.design),
+        "objective": res.objective,
+        "isotropic_objective": res.isotropic_objective,
+        "isotropic_mounted_objective": res.base_objective if not args.no_isotropic_start else None,
+        "evaluations": res.evaluations,
+        "generations": res.generations,
+        "seed": res.seed,
+        "objective_definition": objective.describe(),
+        "free": list(res.free),
+        "coordinates": res.point.to_json(),
+        "indices": res_idx.to_json(),
+        "isotropic_indices": iso_idx.to_json(),
+        "strokes_needed": strokes_needed(res.design, task).reshape(-1).tolist(),
+        "task": task.to_json(),
+        "message": res.message,
+        "params_file": args.params_out,
+    }
+    if args.params_out:
+        from .design_params_file import write_params_file
+
+        write_params_file(res.design, args.params_out, header=(
+            f"SST design from sst-analyze sst-optimize (seed {res.seed}) for the task: {task.source}\n"
+            f"objective ({objective.describe()}) = {res.objective:.6f}; isotropic design: {res.isotropic_objective:.6f}"))
+    if args.json:
+        emit_json(out)
+    else:
+        p = res.point
+        print(f"sst-optimize: {task.source}, {task.poses.shape[0]} poses; {objective.describe()}")
+        print(f"  objective {res.objective:.4f} (isotropic design as shipped: {res.isotropic_objective:.4f}) "
+              f"after {res.evaluations} evaluations, {res.generations} generations")
+        print(f"  arcs {math.degrees(p.a12):.2f} {math.degrees(p.a23):.2f} {math.degrees(p.a31):.2f} deg, "
+              f"alpha {math.degrees(p.alpha1):.2f} {math.degrees(p.alpha2):.2f} {math.degrees(p.alpha3):.2f} deg, "
+              f"spin {math.degrees(p.spin):.2f} deg")
+        print(f"  task coverage {res_idx.task_coverage:.3f}, min KCI {res_idx.task_kci_min:.3f}, task GSI "
+              f"{res_idx.task_gsi:.3f}; workspace {res_idx.fraction:.4f} of SO(3), GCI {res_idx.gci:.3f}, "
+              f"GSI {res_idx.gsi:.3f}")
+        if args.params_out:
+            print(f"  wrote {args.params_out}")
+    return 0
+
+
+def _add_task_args(p: argparse.ArgumentParser, required: bool = True) -> None:
+    p.add_argument("--task-cone", type=float, nargs=4, metavar=("X", "Y", "Z", "HALF_ANGLE_DEG"),
+                   help="task: tool axes within HALF_ANGLE_DEG of the axis (X, Y, Z), base frame")
+    p.add_argument("--torsion", type=float, default=0.0, help="task cone: torsion range +- deg about the tool axis (default 0)")
+    p.add_argument("--rings", type=int, default=6, help="task cone: tilt rings sampled (default 6)")
+    p.add_argument("--torsions", type=int, default=3, help="task cone: torsions sampled when --torsion > 0 (default 3)")
+    if required:
+        p.add_argument("--task-bag", default=None, metavar="BAG",
+                       help="task: the orientations in a bag (target_orientation, else measured_orientation)")
+        p.add_argument("--topic", default=None, help="task bag: the orientation topic to read")
+        p.add_argument("--max-poses", type=int, default=400, help="task bag: at most this many poses (default 400)")
+        p.add_argument("--axis", type=float, nargs=3, default=None, metavar=("X", "Y", "Z"),
+                       help="task bag: mount the design's centroid on this axis (default: the mean tool axis)")
+
+
+def register(subparsers: Any) -> None:
+    """Add ``sst-optimize`` (and ``sst-atlas``, ``sst-design-compare``) to the ``sst-analyze`` parser."""
+    from sst_kinematics.design_space import COORDINATES
+    from sst_stiffness.design_optimizer import DEFAULT_FREE
+
+    p = subparsers.add_parser("sst-optimize", help="optimal SST dimensions for a task (differential evolution)")
+    _add_task_args(p)
+    p.add_argument("--seed", type=int, default=0, help="random seed: the same seed gives the same design (default 0)")
+    p.add_argument("--free", nargs="+", default=list(DEFAULT_FREE), choices=sorted(COORDINATES),
+                   help=f"design coordinates to optimise (default {' '.join(DEFAULT_FREE)})")
+    p.add_argument("--bounds", type=float, nargs=2, action="append", metavar=("LO", "HI"),
+                   help="search range per --free coordinate, deg (fractions for 'stroke'); repeat in order")
+    p.add_argument("--gsi-floor", type=float, default=0.0, help="require task GSI >= this (default 0: none)")
+    p.add_argument("--gsi-weight", type=float, default=0.0, help="objective += weight x task GSI (default 0)")
+    p.add_argument("--maxiter", type=int, default=40, help="DE generations at most (default 40)")
+    p.add_argument("--popsize", type=int, default=10, help="DE population per free coordinate (default 10)")
+    p.add_argument("--jobs", type=int, default=1, help="worker processes for the population (same result; default 1)")
+    p.add_argument("--no-isotropic-start", action="store_true",
+                   help="do not put the isotropic design into the start population")
+    p.add_argument("--resolution", type=float, default=6.0, help="workspace grid step for the reported indices, deg")
+    p.add_argument("--params-out", default=None, metavar="FILE", help="write a params file the nodes load")
+    p.add_argument("--json", action="store_true", help="write one JSON object to stdout")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.set_defaults(func=_cmd_optimize)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    from .cli import main
+
+    sys.exit(main())

@@ -1,0 +1,92 @@
+"""`sst-analyze sst-optimize` (and the params file it writes), run in-process on small cases."""
+
+import io
+import json
+import math
+from contextlib import redirect_stdout
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from sst_bringup.analyze import cli
+from sst_kinematics.ros_params import design_from_values
+
+from sst_kinematics import SSTDesign
+
+BAGS = Path(__file__).resolve().parents[2] / "bags"
+SMALL = ["--maxiter", "3", "--popsize", "4", "--no-progress", "--resolution", "15"]
+
+
+def run_json(argv):
+    buf = io.StringIO()
+    with redirect_stdout(buf):
+        rc = cli.main(argv)
+    return rc, (json.loads(buf.getvalue()) if rc == 0 else None)
+
+
+def _yaml_design(path):
+    section = yaml.safe_load(Path(path).read_text())["/**"]["ros__parameters"]["design"]
+    return design_from_values({f"design.{k}": v for k, v in section.items()})
+
+
+def test_optimize_json_and_params_file(tmp_path):
+    out = tmp_path / "opt.yaml"
+    argv = ["sst-optimize", "--task-cone", "0", "0", "1", "20", "--seed", "4", "--json", "--params-out", str(out), *SMALL]
+    rc, data = run_json(argv)
+    assert rc == 0
+    for key in ("design", "objective", "isotropic_objective", "evaluations"):
+        assert key in data
+    assert len(data["design"]["base"]) == 9 and len(data["design"]["alpha"]) == 3 and len(data["design"]["strokes"]) == 6
+    # the isotropic design as shipped cannot tilt its tool 20 deg about z (z is its vertex v3): penalised
+    assert -2.0 <= data["isotropic_objective"] < -1.0
+    assert 0.0 < data["objective"] <= 1.0 and data["indices"]["task_coverage"] == 1.0
+    assert data["evaluations"] == 4 * 6 * 4  # popsize x free coordinates x (maxiter + 1)
+    # the params file holds the same design, and SSTDesign (the nodes' parameter layer) accepts it
+    d = _yaml_design(out)
+    np.testing.assert_allclose(d.base.T.reshape(-1), data["design"]["base"], atol=0)
+    np.testing.assert_allclose(d.alpha, data["design"]["alpha"], atol=0)
+    c = d.base.sum(axis=1)
+    np.testing.assert_allclose(c / np.linalg.norm(c), [0, 0, 1], atol=1e-12)  # mounted on the task axis
+    text = out.read_text()
+    assert text.startswith("# SST design from sst-analyze sst-optimize (seed 4)") and "ik_node:" in text
+    rc, again = run_json(argv[:-len(SMALL) - 2] + SMALL)  # same seed, no params file: same design
+    assert again["design"] == data["design"] and again["objective"] == data["objective"]
+
+
+def test_optimize_from_a_bag(tmp_path):
+    rc, data = run_json(["sst-optimize", "--task-bag", str(BAGS / "step_targets"), "--json", *SMALL])
+    assert rc == 0 and data["task"]["poses"] > 0 and "target_orientation" in data["task"]["source"]
+    # the bag was recorded on the isotropic design: every target it accepted is reachable there
+    assert data["isotropic_indices"]["task_coverage"] > 0
+    assert data["objective"] >= data["isotropic_mounted_objective"]
+
+
+def test_bad_task_arguments_are_clean_errors(capsys, tmp_path):
+    assert cli.main(["sst-optimize", "--no-progress"]) == 2
+    assert "exactly one task" in capsys.readouterr().err
+    assert cli.main(["sst-optimize", "--task-cone", "0", "0", "0", "20", "--no-progress"]) == 2
+    assert "axis" in capsys.readouterr().err
+    assert cli.main(["sst-optimize", "--task-bag", str(tmp_path), "--no-progress"]) == 2
+    assert cli.main(["sst-optimize", "--task-cone", "1", "1", "1", "10", "--free", "arc", "a12", "--no-progress"]) == 2
+    assert "cannot vary" in capsys.readouterr().err
+
+
+@pytest.mark.ros
+def test_ik_node_loads_the_params_file(tmp_path, monkeypatch):
+    from sst_bringup.analyze.design_params_file import write_params_file
+    from sst_kinematics.design_space import DesignPoint, to_design
+    from sst_kinematics.nodes.ik_node import IKNode
+    from sst_msgs_py.ros_testing import RosHarness
+
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    design = to_design(DesignPoint(a12=math.radians(80), a23=math.radians(95), a31=math.radians(100),
+                                   alpha1=math.radians(110), alpha2=math.radians(125), spin=0.2), axis=[0.2, 0.3, 1.0])
+    path = write_params_file(design, tmp_path / "p.yaml", header="test design")
+    with RosHarness(["--ros-args", "--params-file", str(path)]) as h:
+        node = h.add(IKNode(context=h.context))
+        got: SSTDesign = node.design_params.design
+        np.testing.assert_allclose(got.base, design.base, atol=1e-15)
+        np.testing.assert_allclose(got.alpha, design.alpha, atol=1e-15)
+        np.testing.assert_allclose(got.strokes, design.strokes, atol=1e-15)
+        assert got != SSTDesign.isotropic()

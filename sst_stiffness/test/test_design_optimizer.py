@@ -1,0 +1,148 @@
+"""The design optimizer against brute force, known designs and an independent objective evaluation."""
+
+import math
+
+import numpy as np
+import pytest
+from sst_kinematics.design_space import ISOTROPIC, DesignPoint, to_design
+from sst_kinematics.design_task import Task, cone_task
+from sst_stiffness.design_indices import design_indices, ksi_values
+from sst_stiffness.design_optimizer import INVALID, Objective, optimize, strokes_needed
+
+from sst_kinematics import SSTDesign, inverse_kinematics, jacobian, rotation_zyz, workspace_volume
+from sst_stiffness import Material, compliance
+
+D = math.radians
+
+
+def _independent_objective(design: SSTDesign, task: Task) -> float:
+    """min KCI over the task by SVD of J (Eq. 21), feasibility from the IK's strokes and the Eq. 1 branch sign."""
+    sol = inverse_kinematics(design, task.poses)
+    side = np.einsum("nij,nij->ni", np.cross(sol.s[:, None, :], sol.r), sol.t)  # (s x r_i) . t_i >= 0
+    feas = sol.reachable & np.all(side >= -1e-9, axis=1)
+    if not feas.all():
+        return -1.0 - (1.0 - feas.mean())
+    sv = np.linalg.svd(jacobian(design, task.poses), compute_uv=False)
+    return float((sv[:, -1] / sv[:, 0]).min())
+
+
+@pytest.fixture(scope="module")
+def cone():
+    return cone_task([1, 1, 1], D(30), D(15), rings=4, n_torsion=3)
+
+
+def test_objective_matches_an_independent_evaluation(cone):
+    o = Objective()
+    for p in (ISOTROPIC, ISOTROPIC.with_values({"arc": D(100)}), ISOTROPIC.with_values({"arc": D(70)}),
+              DesignPoint(a12=D(95), a23=D(85), a31=D(100), alpha1=D(115), alpha2=D(125), spin=D(5))):
+        d = to_design(p, cone.axis)
+        assert o.of_design(d, cone) == pytest.approx(_independent_objective(d, cone), abs=1e-9)
+    assert o.of_point(ISOTROPIC.with_values({"a12": D(20), "a23": D(20)}), cone) == INVALID
+    # too small a triangle: some poses unreachable, penalty -1 - share
+    small = o.of_point(ISOTROPIC.with_values({"arc": D(70)}), cone)
+    assert -2.0 <= small < -1.0
+
+
+def test_gsi_floor_and_weight(cone):
+    d = SSTDesign.isotropic()
+    m = Material.steel_paper()
+    lam = np.linalg.eigvalsh(compliance(d, cone.poses, m))
+    task_gsi = float((lam[:, 0] / lam[:, -1]).mean())  # independent: every cone pose is regular here
+    base = Objective().of_design(d, cone)
+    assert Objective(gsi_weight=0.5).of_design(d, cone) == pytest.approx(base + 0.5 * task_gsi, abs=1e-9)
+    assert Objective(gsi_floor=task_gsi + 0.1).of_design(d, cone) == pytest.approx(-0.1, abs=1e-9)
+    assert Objective(gsi_floor=task_gsi - 0.1).of_design(d, cone) == pytest.approx(base, abs=1e-12)
+    with pytest.raises(ValueError, match="gsi_floor"):
+        Objective(gsi_floor=1.5)
+
+
+def test_same_seed_same_design(cone):
+    kw = dict(free=("arc", "alpha_sym", "spin"), maxiter=4, popsize=5)
+    a = optimize(cone, seed=7, **kw)
+    b = optimize(cone, seed=7, **kw)
+    assert a.point == b.point and a.objective == b.objective and a.evaluations == b.evaluations
+    c = optimize(cone, seed=8, include_base=False, **kw)
+    d = optimize(cone, seed=7, include_base=False, **kw)
+    assert c.point != d.point  # the seed matters
+
+
+def test_worker_pool_gives_the_same_design(cone):
+    kw = dict(free=("arc", "spin"), maxiter=3, popsize=4, seed=5)
+    assert optimize(cone, jobs=2, **kw).point == optimize(cone, jobs=1, **kw).point
+
+
+def test_one_coordinate_against_brute_force(cone):
+    o = Objective()
+    xs = np.radians(np.linspace(60, 120, 241))
+    f = np.array([o.of_point(ISOTROPIC.with_values({"arc": x}), cone) for x in xs])
+    res = optimize(cone, free=("arc",), bounds=[(D(60), D(120))], seed=1, maxiter=30, popsize=10, include_base=False)
+    assert res.objective >= f.max() - 1e-3
+    assert abs(res.point.a12 - xs[f.argmax()]) < D(1.0)
+    assert res.objective == pytest.approx(o.of_point(res.point, cone), abs=1e-12)
+
+
+def test_two_coordinates_against_brute_force(cone):
+    o = Objective()
+    arcs = np.radians(np.linspace(70, 115, 19))
+    alphas = np.radians(np.linspace(95, 145, 21))
+    f = np.array([[o.of_point(ISOTROPIC.with_values({"arc": a, "alpha_sym": b}), cone) for b in alphas] for a in arcs])
+    res = optimize(cone, free=("arc", "alpha_sym"), bounds=[(D(70), D(115)), (D(95), D(145))], seed=3,
+                   maxiter=30, popsize=8, include_base=False)
+    assert res.objective >= f.max() - 2e-3
+    i, j = np.unravel_index(f.argmax(), f.shape)
+    assert abs(res.point.a12 - arcs[i]) < D(5) and abs(res.point.alpha1 - alphas[j]) < D(5)
+
+
+def test_isotropic_task_finds_the_isotropic_design_or_better():
+    task = cone_task(SSTDesign.isotropic().v.sum(axis=0), D(25))  # inside the isotropic workspace
+    iso = Objective().of_design(SSTDesign.isotropic(), task)
+    free = ("arc", "alpha_sym", "spin")
+    res = optimize(task, free=free, seed=2, maxiter=20, popsize=8, include_base=True)
+    assert res.objective >= iso - 1e-12
+    assert res.isotropic_objective == pytest.approx(iso)
+    blind = optimize(task, free=free, seed=2, maxiter=20, popsize=8, include_base=False)
+    assert blind.objective >= iso - 0.01
+    p = blind.point
+    assert abs(p.a12 - D(90)) < D(3) and abs(p.alpha1 - D(120)) < D(3) and abs(p.spin) < D(3)
+
+
+def test_task_of_the_isotropic_workspace():
+    d = SSTDesign.isotropic()
+    wv = workspace_volume(d, D(15), maps=True)
+    k, i, j = np.nonzero(wv.feasible)
+    # mounted like the isotropic design: centroid axis (1, 1, 1) / sqrt(3)
+    task = Task(poses=rotation_zyz(wv.theta[i], wv.phi[j], wv.psi[k]), source="isotropic workspace",
+                axis=tuple(d.v.sum(axis=0) / math.sqrt(3.0)))
+    iso = Objective().of_design(d, task)
+    assert iso >= 0.0  # its own workspace: every pose feasible
+    res = optimize(task, free=("arc", "alpha_sym"), seed=0, maxiter=5, popsize=6)
+    assert res.base_objective == pytest.approx(iso, abs=1e-12)
+    assert res.objective >= iso - 1e-12
+    need = strokes_needed(res.design, task)
+    assert np.all(need[:, 0] >= res.design.strokes[:, 0] - 1e-9) and np.all(need[:, 1] <= res.design.strokes[:, 1] + 1e-9)
+
+
+def test_design_indices_against_direct_sums():
+    d = SSTDesign.isotropic()
+    res = design_indices(d, resolution=D(10))
+    wv = workspace_volume(d, D(10), maps=True)
+    k, i, j = np.nonzero(wv.feasible)
+    R = rotation_zyz(wv.theta[i], wv.phi[j], wv.psi[k])
+    w = np.sin(wv.phi[j])
+    sv = np.linalg.svd(jacobian(d, R), compute_uv=False)
+    kc = sv[:, -1] / sv[:, 0]
+    cell = np.diff(wv.theta[:2])[0] * np.diff(wv.phi[:2])[0] * np.diff(wv.psi[:2])[0]
+    assert res.fraction == pytest.approx((w.sum() * cell) / (8 * math.pi ** 2), rel=1e-9)
+    assert res.gci == pytest.approx((kc * w).sum() / w.sum(), rel=1e-9)
+    assert res.gci_all == pytest.approx(res.gci * res.fraction, rel=1e-12)
+    lam = np.linalg.eigvalsh(compliance(d, R, Material.steel_paper()))
+    assert res.gsi == pytest.approx(((lam[:, 0] / lam[:, -1]) * w).sum() / w.sum(), rel=1e-9)
+    assert 0 < res.gsi_all < res.gsi < 1
+
+
+def test_ksi_values_survive_singular_poses():
+    d = SSTDesign.isotropic()
+    th, ph, ps = d.home_orientation_zyz
+    R = rotation_zyz(np.array([th, 0.0, th]), np.array([ph, math.pi / 2, ph]), np.array([ps, 0.0, 0.3]))
+    out = ksi_values(d, R, Material.steel_paper(), kci=np.array([1.0, 1.0, 1.0]))
+    assert out[0] > 0 and out[2] > 0 and out[1] == 0.0  # s = v1: E on a base vertex
