@@ -90,3 +90,14 @@ def test_ik_node_loads_the_params_file(tmp_path, monkeypatch):
         np.testing.assert_allclose(got.alpha, design.alpha, atol=1e-15)
         np.testing.assert_allclose(got.strokes, design.strokes, atol=1e-15)
         assert got != SSTDesign.isotropic()
+
+
+def test_atlas_json(tmp_path):
+    png = tmp_path / "a.png"
+    rc, data = run_json(["sst-atlas", "--x", "arc", "--y", "alpha_sym", "--n", "3", "--resolution", "15", "--jobs", "1",
+                         "--task-cone", "1", "1", "1", "20", "--json", "--no-progress", "--out", str(png)])
+    assert rc == 0 and png.stat().st_size > 10_000
+    a = data["sst_atlas"]
+    assert len(a["gci"]) == 3 and len(a["gci"][0]) == 3 and a["task"]["poses"] > 0
+    assert a["x_values"][0] == pytest.approx(math.radians(45)) and data["best"]["gci"]["value"] <= 1
+    assert cli.main(["sst-atlas", "--x", "arc", "--y", "a12", "--no-progress", "--out", ""]) == 2

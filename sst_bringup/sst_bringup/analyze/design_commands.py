@@ -15,7 +15,7 @@ from typing import Any
 def _task(args: argparse.Namespace):
     from sst_kinematics.design_task import bag_task, cone_task
 
-    if (args.task_cone is None) == (args.task_bag is None):
+    if (args.task_cone is None) == (getattr(args, "task_bag", None) is None):
         raise ValueError("give exactly one task: --task-cone X Y Z HALF_ANGLE_DEG or --task-bag BAG")
     if args.task_cone is not None:
         x, y, z, half = args.task_cone
@@ -122,6 +122,41 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_atlas(args: argparse.Namespace) -> int:
+    from sst_kinematics.design_space import COORDINATES
+    from sst_stiffness.design_atlas import axis_values, compute_design_atlas, plot_design_atlas
+
+    from .cli import emit_json
+
+    task = _task(args) if args.task_cone is not None else None
+
+    def conv(name: str, v: float | None) -> float | None:
+        return None if v is None else (math.radians(v) if COORDINATES[name].unit == "rad" else v)
+
+    xr = args.x_range or (None, None)
+    yr = args.y_range or (None, None)
+    xs = axis_values(args.x, args.n, conv(args.x, xr[0]), conv(args.x, xr[1]))
+    ys = axis_values(args.y, args.n, conv(args.y, yr[0]), conv(args.y, yr[1]))
+    atlas = compute_design_atlas(args.x, args.y, xs, ys, task=task, resolution=math.radians(args.resolution),
+                                 stiffness=not args.no_stiffness, jobs=args.jobs, scheduler=args.scheduler,
+                                 progress=not args.no_progress)
+    if args.out:
+        plot_design_atlas(atlas, args.out)
+    best = {k: atlas.best(k) for k in ("gci", "gci_all", "gsi", "gsi_all", "fraction")}
+    if args.json:
+        emit_json({"sst_atlas": atlas.to_json(), "best": best, "png": args.out or None})
+    else:
+        print(f"SST atlas over ({args.x}, {args.y}), {args.n}x{args.n} designs, workspace grid {args.resolution:g} deg")
+        for key, b in best.items():
+            if b is not None:
+                where = ", ".join(f"{k}={math.degrees(v) if COORDINATES[k].unit == 'rad' else v:.1f}"
+                                  for k, v in b.items() if k != "value")
+                print(f"  best {key}: {b['value']:.4f} at {where}")
+        if args.out:
+            print(f"  wrote {args.out}")
+    return 0
+
+
 def _add_task_args(p: argparse.ArgumentParser, required: bool = True) -> None:
     p.add_argument("--task-cone", type=float, nargs=4, metavar=("X", "Y", "Z", "HALF_ANGLE_DEG"),
                    help="task: tool axes within HALF_ANGLE_DEG of the axis (X, Y, Z), base frame")
@@ -161,6 +196,23 @@ def register(subparsers: Any) -> None:
     p.add_argument("--json", action="store_true", help="write one JSON object to stdout")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.set_defaults(func=_cmd_optimize)
+
+    p = subparsers.add_parser("sst-atlas", help="SST design atlas: GCI, GSI, workspace over two design coordinates")
+    p.add_argument("--x", default="arc", choices=sorted(COORDINATES), help="first coordinate (default arc)")
+    p.add_argument("--y", default="alpha_sym", choices=sorted(COORDINATES), help="second coordinate (default alpha_sym)")
+    p.add_argument("--n", type=int, default=12, help="designs per axis (default 12)")
+    p.add_argument("--x-range", type=float, nargs=2, metavar=("LO", "HI"), help="deg (fractions for 'stroke')")
+    p.add_argument("--y-range", type=float, nargs=2, metavar=("LO", "HI"), help="deg (fractions for 'stroke')")
+    _add_task_args(p, required=False)
+    p.add_argument("--resolution", type=float, default=8.0, help="workspace grid step per design, deg (default 8)")
+    p.add_argument("--no-stiffness", action="store_true", help="skip GSI (faster)")
+    p.add_argument("--jobs", type=int, default=None, help="local worker processes (default: all cores)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="run on a Dask cluster at this scheduler address (tcp://host:8786) instead of locally")
+    p.add_argument("--out", default="sst_atlas.png", help="PNG path ('' for none)")
+    p.add_argument("--json", action="store_true", help="write one JSON object to stdout")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.set_defaults(func=_cmd_atlas)
 
 
 if __name__ == "__main__":  # pragma: no cover
