@@ -157,6 +157,31 @@ def _cmd_atlas(args: argparse.Namespace) -> int:
     return 0
 
 
+EXAMPLE_TASKS = [((1.0, 1.0, 1.0), 25.0, 0.0), ((0.0, 0.0, 1.0), 30.0, 20.0), ((0.0, 0.0, 1.0), 45.0, 0.0)]
+"""The comparison's default tasks: (axis, half angle deg, torsion deg)."""
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from sst_kinematics.design_task import cone_task
+    from sst_stiffness.design_compare import compare_designs, plot_comparison, render_table
+
+    from .cli import emit_json
+
+    specs = [((x, y, z), h, t) for x, y, z, h, t in args.task] if args.task else EXAMPLE_TASKS
+    tasks = [cone_task(a, math.radians(h), math.radians(t), rings=args.rings) for a, h, t in specs]
+    rows = compare_designs(tasks, seed=args.seed, maxiter=args.maxiter, popsize=args.popsize,
+                           resolution=math.radians(args.resolution), progress=not args.no_progress)
+    if args.out:
+        plot_comparison(rows, args.out)
+    if args.json:
+        emit_json({"design_compare": [r.to_json() for r in rows], "seed": args.seed, "png": args.out or None})
+    else:
+        print(render_table(rows))
+        if args.out:
+            print(f"wrote {args.out}")
+    return 0
+
+
 def _add_task_args(p: argparse.ArgumentParser, required: bool = True) -> None:
     p.add_argument("--task-cone", type=float, nargs=4, metavar=("X", "Y", "Z", "HALF_ANGLE_DEG"),
                    help="task: tool axes within HALF_ANGLE_DEG of the axis (X, Y, Z), base frame")
@@ -213,6 +238,20 @@ def register(subparsers: Any) -> None:
     p.add_argument("--json", action="store_true", help="write one JSON object to stdout")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.set_defaults(func=_cmd_atlas)
+
+    p = subparsers.add_parser("sst-design-compare",
+                              help="isotropic SST, optimal SST and optimal 3-RRR for example tasks, same indices")
+    p.add_argument("--task", type=float, nargs=5, action="append", metavar=("X", "Y", "Z", "HALF_DEG", "TORSION_DEG"),
+                   help="a cone task (repeatable; default three example tasks, see docs/design.md)")
+    p.add_argument("--rings", type=int, default=5, help="tilt rings per task cone (default 5)")
+    p.add_argument("--seed", type=int, default=0, help="DE seed (default 0)")
+    p.add_argument("--maxiter", type=int, default=30, help="DE generations (default 30)")
+    p.add_argument("--popsize", type=int, default=8, help="DE population per coordinate (default 8)")
+    p.add_argument("--resolution", type=float, default=6.0, help="SST workspace grid step, deg (default 6)")
+    p.add_argument("--out", default="design_compare.png", help="PNG path ('' for none)")
+    p.add_argument("--json", action="store_true", help="write one JSON object to stdout")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.set_defaults(func=_cmd_compare)
 
 
 if __name__ == "__main__":  # pragma: no cover
