@@ -143,6 +143,11 @@ def plot_design_atlas(atlas: DesignAtlas, path: str, mark: DesignPoint = ISOTROP
     mx = _scale(atlas.xname, np.array([COORDINATES[atlas.xname].value(mark)]))[0]
     my = _scale(atlas.yname, np.array([COORDINATES[atlas.yname].value(mark)]))[0]
     for ax, (key, title) in zip(axes.ravel(), panels):
+        if key == "task_kci_min":
+            ax.axis("off")
+            ax.text(0.5, 0.5, "no task given\n(--task-cone X Y Z HALF_ANGLE_DEG\nadds its reachable share here)",
+                    ha="center", va="center", fontsize=10, transform=ax.transAxes)
+            continue
         Z = np.ma.masked_invalid(atlas.values[key])
         if Z.count() >= 4 and np.ptp(Z.compressed()) > 0:
             cs = ax.contourf(X, Y, Z, levels=12, cmap="viridis")

@@ -146,3 +146,13 @@ def test_ksi_values_survive_singular_poses():
     R = rotation_zyz(np.array([th, 0.0, th]), np.array([ph, math.pi / 2, ph]), np.array([ps, 0.0, 0.3]))
     out = ksi_values(d, R, Material.steel_paper(), kci=np.array([1.0, 1.0, 1.0]))
     assert out[0] > 0 and out[2] > 0 and out[1] == 0.0  # s = v1: E on a base vertex
+
+
+def test_gsi_agrees_with_the_stiffness_library_quadrature():
+    """design_indices' GSI (midpoint in psi, Haar measure, feasible cells) vs indices.gsi (trapezoid in psi over
+    the isotropic workspace's +-60 deg, its own kernel): two quadratures of Eq. 88 over the same volume."""
+    from sst_stiffness.indices import gsi
+
+    d = SSTDesign.isotropic()
+    ref = gsi(d, Material.steel_paper(), D(5)).gsi_volume
+    assert design_indices(d, resolution=D(5)).gsi == pytest.approx(ref, rel=2e-3)
