@@ -101,3 +101,12 @@ def test_atlas_json(tmp_path):
     assert len(a["gci"]) == 3 and len(a["gci"][0]) == 3 and a["task"]["poses"] > 0
     assert a["x_values"][0] == pytest.approx(math.radians(45)) and data["best"]["gci"]["value"] <= 1
     assert cli.main(["sst-atlas", "--x", "arc", "--y", "a12", "--no-progress", "--out", ""]) == 2
+
+
+def test_design_compare_json():
+    rc, data = run_json(["sst-design-compare", "--task", "1", "1", "1", "15", "0", "--maxiter", "2", "--popsize", "3",
+                         "--rings", "2", "--resolution", "15", "--json", "--no-progress", "--out", ""])
+    assert rc == 0
+    rows = data["design_compare"]
+    assert [r["mechanism"] for r in rows][2:] == ["SST optimum", "3-RRR Agile Eye, mounted", "3-RRR optimum"]
+    assert all(0 <= r["objective"] <= 1 for r in rows)  # a 15 deg cone about (1, 1, 1): everyone covers it

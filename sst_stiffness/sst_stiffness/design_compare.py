@@ -175,7 +175,7 @@ def plot_comparison(rows: list[Candidate], path: str) -> None:
 
     tasks = list(dict.fromkeys(r.task for r in rows))
     names = list(dict.fromkeys(r.mechanism for r in rows))
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.8), constrained_layout=True)
+    fig, axes = plt.subplots(1, 3, figsize=(15, 5.6), constrained_layout=True)
     width = 0.8 / len(names)
     x = np.arange(len(tasks))
     for k, (key, title) in enumerate((("objective", "worst KCI over the task (0 = task not covered)"),
@@ -191,8 +191,9 @@ def plot_comparison(rows: list[Candidate], path: str) -> None:
         ax.grid(axis="y", alpha=0.3)
         if key != "fraction":
             ax.set_ylim(0, 1.05)
-    axes[0].legend(fontsize=7, loc="lower left")
-    fig.suptitle("SST vs 3-RRR, same index definitions (2-norm KCI); " +
-                 "; ".join(f"task {i + 1}: {t}" for i, t in enumerate(tasks)), fontsize=8)
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncol=len(names), fontsize=8)
+    fig.suptitle("SST vs 3-RRR per task, same index definitions (2-norm KCI, Haar measure)\n" +
+                 "\n".join(f"task {i + 1}: {t}" for i, t in enumerate(tasks)), fontsize=9)
     fig.savefig(path, dpi=80)
     plt.close(fig)
