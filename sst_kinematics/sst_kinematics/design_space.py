@@ -36,6 +36,7 @@ from dataclasses import asdict, dataclass, replace
 import numpy as np
 
 from .design import SSTDesign
+from .rotations import rotation_zyz
 
 MIN_DET = 1e-3
 """Smallest det[v1 v2 v3] of an accepted base triangle (a flatter one is degenerate)."""
@@ -156,13 +157,11 @@ def axis_frame(axis: Sequence[float]) -> np.ndarray:
     a = a / n
     theta = math.atan2(a[1], a[0]) if math.hypot(a[0], a[1]) > 1e-12 else 0.0
     phi = math.acos(max(-1.0, min(1.0, a[2])))
-    ct, st, cf, sf = math.cos(theta), math.sin(theta), math.cos(phi), math.sin(phi)
-    return np.array([[ct * cf, -st, ct * sf], [st * cf, ct, st * sf], [-sf, 0.0, cf]])
+    return rotation_zyz(theta, phi, 0.0)
 
 
 def _rz(t: float) -> np.ndarray:
-    c, s = math.cos(t), math.sin(t)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    return rotation_zyz(t, 0.0, 0.0)
 
 
 def mounting(p: DesignPoint, axis: Sequence[float] | None = None) -> np.ndarray:

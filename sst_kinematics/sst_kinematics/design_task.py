@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .design_space import axis_frame
-from .rotations import as_rotation_matrix, quaternion_to_matrix
+from .rotations import as_rotation_matrix, quaternion_to_matrix, rotation_zyz
 
 DEFAULT_RINGS = 6
 DEFAULT_TORSIONS = 3
@@ -49,18 +49,6 @@ class Task:
         return {"source": self.source, "poses": int(self.poses.shape[0]), "axis": self.axis,
                 "half_angle_deg": None if self.half_angle is None else math.degrees(self.half_angle),
                 "torsion_deg": math.degrees(self.torsion)}
-
-
-def _rz(t: np.ndarray) -> np.ndarray:
-    c, s = np.cos(t), np.sin(t)
-    z, o = np.zeros_like(t), np.ones_like(t)
-    return np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1), np.stack([z, z, o], -1)], -2)
-
-
-def _ry(t: np.ndarray) -> np.ndarray:
-    c, s = np.cos(t), np.sin(t)
-    z, o = np.zeros_like(t), np.ones_like(t)
-    return np.stack([np.stack([c, z, s], -1), np.stack([z, o, z], -1), np.stack([-s, z, c], -1)], -2)
 
 
 def cone_task(axis: Sequence[float], half_angle: float, torsion: float = 0.0, *, rings: int = DEFAULT_RINGS,
@@ -91,7 +79,7 @@ def cone_task(axis: Sequence[float], half_angle: float, torsion: float = 0.0, *,
     tau = np.repeat(np.array(taus), tors.size)
     sig = np.repeat(np.array(sigmas), tors.size)
     tor = np.tile(tors, len(taus))
-    R = P @ _rz(sig) @ _ry(tau) @ _rz(-sig) @ _rz(tor)
+    R = P @ rotation_zyz(sig, tau, tor - sig)  # Rz(sigma) Ry(tau) Rz(-sigma) Rz(t)
     return Task(poses=R, source=f"cone axis {np.round(a, 4).tolist()} half angle {math.degrees(half_angle):g} deg"
                 f" torsion +-{math.degrees(torsion):g} deg", axis=tuple(float(x) for x in a),
                 half_angle=float(half_angle), torsion=float(torsion))

@@ -12,8 +12,9 @@ Two normalisations are kept side by side:
 
 The cells run in parallel: a local process pool (``jobs``, default all cores) or a Dask
 cluster (``scheduler`` = address of a ``dask.distributed`` scheduler), both through the
-``concurrent.futures`` interface; progress on stderr (tqdm), Ctrl-C cancels the
-pending cells and re-raises ``KeyboardInterrupt``.
+``concurrent.futures`` interface (:func:`.parallel.run_tasks`, shared with the SST design
+atlases); progress on stderr (tqdm), Ctrl-C cancels the pending cells and re-raises
+``KeyboardInterrupt``.
 """
 
 from __future__ import annotations

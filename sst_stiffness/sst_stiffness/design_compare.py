@@ -26,7 +26,7 @@ from sst_kinematics.design_task import Task
 from sst_kinematics.rrr_design import RRRDesign
 from sst_kinematics.rrr_indices import EulerGrid, global_indices, local_indices
 
-from sst_kinematics import SSTDesign
+from sst_kinematics import SSTDesign, rotation_zyz
 
 from .design_indices import design_indices, task_scores
 from .design_optimizer import INVALID, Objective, optimize, task_axis
@@ -37,14 +37,9 @@ RRR_BOUNDS = [(math.radians(10), math.radians(170)), (math.radians(10), math.rad
 """DE box of the 3-RRR: alpha1, alpha2 in [10, 170] deg, beta1 in [0, 90], beta2 in [5, 90], spin (rad)."""
 
 
-def _rz(t: float) -> np.ndarray:
-    c, s = math.cos(t), math.sin(t)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
 def rrr_task_poses(task: Task, spin: float) -> np.ndarray:
     """The task's poses in the mounted 3-RRR's frame, (n, 3, 3) (module docstring)."""
-    M = axis_frame(task_axis(task)) @ _rz(spin)
+    M = axis_frame(task_axis(task)) @ rotation_zyz(spin, 0.0, 0.0)
     return M.T @ task.poses
 
 
