@@ -58,3 +58,15 @@ def test_bad_axes():
         compute_design_atlas("arc", "a12", [1.0], [1.0], progress=False)
     with pytest.raises(ValueError, match="n >= 2"):
         axis_values("arc", 1)
+
+
+def test_dask_scheduler_gives_the_same_atlas():
+    from distributed import LocalCluster
+
+    xs, ys = axis_values("arc", 2), axis_values("alpha_sym", 2)
+    serial = compute_design_atlas("arc", "alpha_sym", xs, ys, resolution=RES, jobs=1, progress=False)
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as cluster:
+        dasked = compute_design_atlas("arc", "alpha_sym", xs, ys, resolution=RES, scheduler=cluster.scheduler_address,
+                                      progress=False)
+    for f in FIELDS:
+        np.testing.assert_array_equal(serial.values[f], dasked.values[f])
