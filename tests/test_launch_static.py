@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 import yaml
 from sst_bringup.suite import SuiteError, launch_plan
-from sst_msgs_py.ament_layout import console_scripts
+from sst_msgs_py.testing.ament_layout import console_scripts
 
 ROOT = Path(__file__).resolve().parents[1]
 LAUNCH = ROOT / "sst_bringup" / "launch" / "sst.launch.py"

@@ -10,7 +10,7 @@ from sst_bringup.bringup import Bringup, BringupError, params_file_mechanism
 from sst_bringup.bringup import main as bringup_main
 from sst_kinematics.rrr_design import RRRDesign
 from sst_kinematics.rrr_kinematics import inverse_kinematics
-from sst_msgs_py.ros_testing import quat_angle
+from sst_msgs_py.testing.ros import quat_angle
 
 from sst_kinematics import matrix_to_quaternion, rotvec_to_matrix
 from sst_msgs_py import qos

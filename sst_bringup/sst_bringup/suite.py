@@ -50,7 +50,7 @@ NODE_TABLE: tuple[NodeEntry, ...] = (
     NodeEntry("stiffness_node", "sst_stiffness", "sst_stiffness.nodes.stiffness_node", "StiffnessNode", sst_only=True),
     NodeEntry("compensator_node", "sst_stiffness", "sst_stiffness.nodes.compensator_node", "CompensatorNode",
               sst_only=True),
-    NodeEntry("sst_record", "sst_msgs_py", "sst_msgs_py.recorder_node", "RecorderNode", takes_mechanism=False),
+    NodeEntry("sst_record", "sst_msgs_py", "sst_msgs_py.bag.recorder", "RecorderNode", takes_mechanism=False),
 )
 NODE_NAMES = tuple(e.name for e in NODE_TABLE)
 BY_NAME = {e.name: e for e in NODE_TABLE}

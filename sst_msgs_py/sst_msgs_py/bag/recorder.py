@@ -2,7 +2,7 @@
 
 :class:`Recorder` attaches to any node (in-process use by the bringup or a test):
 it subscribes with ``raw=True`` (the serialized CDR bytes go straight to the
-:class:`~sst_msgs_py.bag_writer.BagWriter`; nothing is decoded on the hot path),
+:class:`~sst_msgs_py.bag.writer.BagWriter`; nothing is decoded on the hot path),
 stamps each message with the receive time of the node's clock (sim time under
 ``use_sim_time``) or, by option, with its header stamp, and records the QoS the
 publishers offer. Reliable topics are subscribed with KEEP_ALL history so a
@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import argparse
 import re
-import signal
 import struct
 import sys
 import time
@@ -38,20 +37,17 @@ from collections.abc import Callable, Iterable
 from datetime import UTC, datetime
 from pathlib import Path
 
-import rclpy
 from rclpy.clock import ClockType
-from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
-from rclpy.executors import Executor, ExternalShutdownException
+from rclpy.executors import Executor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.signals import SignalHandlerOptions
 
-from . import qos as contract_qos
-from .bag_metadata import BagMetadata, qos_dict, qos_dict_from_profile
-from .bag_writer import BagWriter
-from .msg_definitions import UnknownMessageTypeError, has_header_first, message_definition
-from .node_support import ParameterSet, ParamSpec, executor_for, install_stop_signals, spin_until_stopped
-from .topics import ALL_TOPICS, BY_NAME, TopicSpec
+from .. import qos as contract_qos
+from ..msg_definitions import UnknownMessageTypeError, has_header_first, message_class, message_definition, split_type
+from ..node import ParameterSet, ParamSpec, run_node
+from ..topics import ALL_TOPICS, BY_NAME, TopicSpec
+from .metadata import BagMetadata, qos_dict, qos_dict_from_profile
+from .writer import BagWriter
 
 DEFAULT_RUNS_DIR = "runs"
 
@@ -72,20 +68,6 @@ def header_stamp_ns(data: bytes) -> int | None:
     little = data[1] & 1
     sec, nsec = struct.unpack_from("<iI" if little else ">iI", data, 4)
     return sec * 1_000_000_000 + nsec
-
-
-def _type_name(t: str) -> str:
-    return t if t.count("/") == 2 else t.replace("/", "/msg/", 1)
-
-
-def _msg_class(msgtype: str):
-    import importlib
-
-    pkg, _, name = msgtype.split("/")
-    try:
-        return getattr(importlib.import_module(f"{pkg}.msg"), name)
-    except (ImportError, AttributeError) as exc:
-        raise UnknownMessageTypeError(f"message type {msgtype} is not importable ({pkg}.msg.{name})") from exc
 
 
 class Recorder:
@@ -161,7 +143,7 @@ class Recorder:
     def _subscribe(self, name: str, msgtype: str, offered: QoSProfile | None) -> None:
         try:
             message_definition(msgtype)
-            cls = _msg_class(msgtype)
+            cls = message_class(msgtype)
         except UnknownMessageTypeError as exc:
             self._node.get_logger().error(f"not recording {name}: {exc}")
             return
@@ -178,18 +160,16 @@ class Recorder:
 
         sim = self._sim_time
 
-        def record(data: bytes) -> None:
+        def on_message(data: bytes) -> None:
+            if self.closed:
+                return
             received[name] += 1
-            # the node clock; system time read directly while simulated time is off (3x cheaper)
+            # the node clock; system time read directly while simulated time is off
             now = clock.now().nanoseconds if sim[0] else time.time_ns()
             log_time = (header_stamp_ns(data) or now) if header else now
             if not channel:
                 channel.append(writer.add_topic(name, msgtype, offered_qos_profiles=self._offered(name, contract)))
             writer.write(channel[0], data, log_time, now)
-
-        def on_message(data: bytes) -> None:
-            if not self.closed:
-                record(data)
         return on_message
 
     def _offered(self, name: str, contract: QoSProfile | None) -> list[dict]:
@@ -213,7 +193,8 @@ class Recorder:
             if self._exclude and self._exclude.search(name):
                 continue
             if name in self._wanted or (self._regex and self._regex.search(name)):
-                msgtype = _type_name(types[0])
+                pkg, type_name = split_type(types[0])
+                msgtype = f"{pkg}/msg/{type_name}"
                 infos = self._node.get_publishers_info_by_topic(name)
                 if not infos and name not in self._wanted:
                     continue
@@ -352,49 +333,33 @@ def drain(executor: Executor, recorder: Recorder, timeout: float) -> int:
     return last - start
 
 
-def main(args: list[str] | None = None) -> int:
-    """Console script ``sst_record``."""
+def ros_arguments(argv: list[str]) -> list[str]:
+    """rclpy's arguments for ``sst_record`` called with ``argv`` (``argv[0]`` = program): the ``--ros-args``
+    given, then the convenience options as ``-p`` overrides (which therefore win)."""
     from rclpy.utilities import remove_ros_args
 
-    argv = sys.argv if args is None else ["sst_record", *args]
-    own = remove_ros_args(argv)[1:]
-    overrides = _cli_overrides(own)
+    overrides = _cli_overrides(remove_ros_args(argv)[1:])
     ros_part = argv[argv.index("--ros-args"):] if "--ros-args" in argv else []
-    rclpy.init(args=["sst_record", *ros_part, *(["--ros-args", *overrides] if overrides else [])],
-               signal_handler_options=SignalHandlerOptions.NO)
-    previous = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
-    stop = install_stop_signals()
-    node = None
-    executor: Executor | None = None
-    status = 0
-    try:
-        node = RecorderNode()
-        executor = executor_for([node])
-        executor.add_node(node)
-        print(f"sst_record: recording into {node.recorder.bag_dir}", flush=True)
-        spin_until_stopped(executor, stop, spin_period_s=0.05)
-        if stop.is_set():
-            drain(executor, node.recorder, DRAIN_TIMEOUT_S)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (ValueError, FileExistsError, InvalidParameterValueException, InvalidParameterTypeException) as exc:
-        print(f"sst_record: error: {exc}", file=sys.stderr)
-        status = 2
-    finally:
-        if node is not None:
-            metadata = node.recorder.close()
-            print(f"sst_record: wrote {node.recorder.bag_dir}: {metadata.message_count} messages, "
-                  + ", ".join(f"{t.name}={t.message_count}" for t in metadata.topics), flush=True)
-            try:
-                node.destroy_node()
-            except Exception:  # context already shut down
-                pass
-        if executor is not None:
-            executor.shutdown(timeout_sec=0.2)
-        rclpy.try_shutdown()
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
-    return status
+    return ["sst_record", *ros_part, *(["--ros-args", *overrides] if overrides else [])]
+
+
+def _announce(node: RecorderNode) -> None:
+    print(f"sst_record: recording into {node.recorder.bag_dir}", flush=True)
+
+
+def _finish(node: RecorderNode, executor: Executor, signalled: bool) -> None:
+    """Take what was already delivered (after a signal), finalise the bag, print its summary."""
+    if signalled:
+        drain(executor, node.recorder, DRAIN_TIMEOUT_S)
+    metadata = node.recorder.close()
+    print(f"sst_record: wrote {node.recorder.bag_dir}: {metadata.message_count} messages, "
+          + ", ".join(f"{t.name}={t.message_count}" for t in metadata.topics), flush=True)
+
+
+def main(args: list[str] | None = None) -> int:
+    """Console script ``sst_record``: :class:`RecorderNode` on the shared runner (:func:`~sst_msgs_py.node.run_node`)."""
+    argv = sys.argv if args is None else ["sst_record", *args]
+    return run_node(RecorderNode, ros_arguments(argv), spin_period_s=0.05, on_started=_announce, on_stopped=_finish)
 
 
 if __name__ == "__main__":

@@ -1,6 +1,6 @@
 """``sst_play``: publish a bag's messages with their recorded timing (:class:`Player`).
 
-The bag is validated completely (:class:`~sst_msgs_py.bag_reader.BagReader`) and
+The bag is validated completely (:class:`~sst_msgs_py.bag.reader.BagReader`) and
 every selected topic's message type resolved *before* the first message is
 published, so a bad bag or an unknown type is refused, never half played.
 Messages go out as the recorded serialized bytes (no decoding), on publishers
@@ -21,7 +21,6 @@ Command line::
 from __future__ import annotations
 
 import argparse
-import importlib
 import re
 import sys
 import time
@@ -35,26 +34,15 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from . import qos as contract_qos
-from .bag_metadata import INFINITE_NS
-from .bag_reader import BagError, BagReader
-from .msg_definitions import UnknownMessageTypeError, split_type
-from .topics import CLOCK
+from .. import qos as contract_qos
+from ..msg_definitions import UnknownMessageTypeError, message_class
+from ..topics import CLOCK
+from .metadata import INFINITE_NS
+from .reader import BagError, BagReader
 
 
 class PlayError(BagError):
     """A bag that cannot be played as asked (unknown type, empty selection, bad remap)."""
-
-
-def message_class(msgtype: str) -> type:
-    """The rclpy message class of ``pkg/msg/Name``; UnknownMessageTypeError if not importable."""
-    pkg, name = split_type(msgtype)
-    try:
-        return getattr(importlib.import_module(f"{pkg}.msg"), name)
-    except (ImportError, AttributeError):
-        raise UnknownMessageTypeError(
-            f"cannot resolve message type {msgtype}: Python module {pkg}.msg (class {name}) is not installed"
-        ) from None
 
 
 def _ns(t: dict[str, Any]) -> int:

@@ -1,0 +1,183 @@
+"""Declared, validated node parameters: :class:`ParamSpec` and :class:`ParameterSet`.
+
+A :class:`ParamSpec` becomes a ``ParameterDescriptor`` (description, range,
+constraints text); a :class:`ParameterSet` declares its specs on a node and
+validates every later set in an on-set callback: an invalid value is refused
+with the reason and the old value kept; arrays are validated whole;
+cross-parameter checks run on the proposed values merged with the current
+ones. Several sets may live on one node (each validates only its own names).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.exceptions import InvalidParameterValueException
+from rclpy.node import Node
+
+_BIG = sys.float_info.max
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """One declared parameter.
+
+    Attributes:
+        name: parameter name (dots allowed: ``design.base``).
+        default: default value; its type is the parameter's (static) type, so a
+            double parameter needs a float default (and ``500.0``, not ``500``, in YAML).
+        description: what it is, with its unit.
+        lo, hi: inclusive range for a scalar (or every element of an array).
+        lo_open, hi_open: make that bound exclusive (e.g. a rate > 0).
+        length: required length of an array parameter.
+        choices: allowed values of a string parameter.
+        read_only: refuse changes after declaration.
+        constraints: extra human-readable constraint text for the descriptor.
+    """
+
+    name: str
+    default: Any
+    description: str
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+    hi_open: bool = False
+    length: int | None = None
+    choices: tuple[str, ...] | None = None
+    read_only: bool = False
+    constraints: str = ""
+
+    def descriptor(self) -> ParameterDescriptor:
+        """The rclpy ParameterDescriptor: description, constraints text and (for scalars) the range."""
+        text = [self.constraints] if self.constraints else []
+        if self.lo is not None or self.hi is not None:
+            lo = "-inf" if self.lo is None else f"{self.lo:g}"
+            hi = "inf" if self.hi is None else f"{self.hi:g}"
+            text.append(f"{'(' if self.lo_open else '['}{lo}, {hi}{')' if self.hi_open else ']'}")
+        if self.length is not None:
+            text.append(f"exactly {self.length} values")
+        if self.choices:
+            text.append("one of " + ", ".join(self.choices))
+        d = ParameterDescriptor(description=self.description, additional_constraints="; ".join(text),
+                                read_only=self.read_only)
+        if isinstance(self.default, bool):
+            return d
+        if isinstance(self.default, int) and (self.lo is not None or self.hi is not None):
+            d.integer_range = [IntegerRange(from_value=int(self.lo if self.lo is not None else -(2**63)),
+                                            to_value=int(self.hi if self.hi is not None else 2**63 - 1), step=0)]
+        elif isinstance(self.default, float) and (self.lo is not None or self.hi is not None):
+            d.floating_point_range = [FloatingPointRange(from_value=float(self.lo if self.lo is not None else -_BIG),
+                                                         to_value=float(self.hi if self.hi is not None else _BIG),
+                                                         step=0.0)]
+        return d
+
+    def check(self, value: Any) -> str | None:
+        """None if ``value`` is acceptable, else the reason (type is checked by rclpy)."""
+        values = list(value) if isinstance(value, list | tuple) or hasattr(value, "__array__") else None
+        if values is not None and self.length is not None and len(values) != self.length:
+            return f"{self.name} needs exactly {self.length} values, got {len(values)}"
+        if self.choices is not None and value not in self.choices:
+            return f"{self.name} must be one of {', '.join(self.choices)}, got {value!r}"
+        numeric = values if values is not None else [value]
+        if isinstance(self.default, bool) or isinstance(value, str):
+            return None
+        for x in numeric:
+            if isinstance(x, bool | str):
+                continue
+            if isinstance(x, float) and not math.isfinite(x):
+                return f"{self.name} must be finite, got {x!r}"
+            if self.lo is not None and (x < self.lo or (self.lo_open and x == self.lo)):
+                return f"{self.name} must be {'>' if self.lo_open else '>='} {self.lo:g}, got {x!r}"
+            if self.hi is not None and (x > self.hi or (self.hi_open and x == self.hi)):
+                return f"{self.name} must be {'<' if self.hi_open else '<='} {self.hi:g}, got {x!r}"
+        return None
+
+
+CrossCheck = Callable[[Mapping[str, Any]], "str | None"]
+"""A check over several parameters: gets name -> proposed-or-current value, returns a reason or None."""
+
+
+class ParameterSet:
+    """Declare ``specs`` on ``node`` and validate every later set of them.
+
+    ``checks`` are cross-parameter checks (e.g. a whole design) run on the
+    proposed values merged with the current ones; ``on_change(names)`` runs after
+    a successful set (not during declaration). Current values are in
+    ``self.values`` (and ``self[name]``).
+
+    Raises (at construction):
+        InvalidParameterValueException / InvalidParameterTypeException: an override
+            (e.g. from a params file) fails validation; the message has the reason.
+    """
+
+    def __init__(self, node: Node, specs: Sequence[ParamSpec], checks: Iterable[CrossCheck] = (),
+                 on_change: Callable[[set[str]], None] | None = None) -> None:
+        self._node = node
+        self._specs = {s.name: s for s in specs}
+        self._checks = list(checks)
+        self._on_change = on_change
+        self._declaring = True
+        self.values: dict[str, Any] = {}
+        node.add_on_set_parameters_callback(self._on_set)
+        node.add_post_set_parameters_callback(self._post_set)
+        node.declare_parameters("", [(s.name, s.default, s.descriptor()) for s in specs])
+        self._declaring = False
+        reason = self._cross_check({})
+        if reason is not None:
+            raise InvalidParameterValueException("parameters", "(combined)", reason)
+
+    def __getitem__(self, name: str) -> Any:
+        return self.values[name]
+
+    def _merged(self, proposed: Mapping[str, Any]) -> dict[str, Any]:
+        merged = {name: spec.default for name, spec in self._specs.items()}
+        merged.update(self.values)
+        merged.update(proposed)
+        return merged
+
+    def _cross_check(self, proposed: Mapping[str, Any]) -> str | None:
+        merged = self._merged(proposed)
+        for check in self._checks:
+            reason = check(merged)
+            if reason is not None:
+                return reason
+        return None
+
+    def _on_set(self, params: list) -> SetParametersResult:
+        proposed = {}
+        for p in params:
+            spec = self._specs.get(p.name)
+            if spec is None:
+                continue
+            value = _plain(p.value)
+            reason = spec.check(value)
+            if reason is not None:
+                return SetParametersResult(successful=False, reason=reason)
+            proposed[p.name] = value
+        if proposed:
+            # (during declaration, names not declared yet take their defaults)
+            reason = self._cross_check(proposed)
+            if reason is not None:
+                return SetParametersResult(successful=False, reason=reason)
+        return SetParametersResult(successful=True)
+
+    def _post_set(self, params: list) -> None:
+        changed = set()
+        for p in params:
+            if p.name in self._specs:
+                self.values[p.name] = _plain(p.value)
+                changed.add(p.name)
+        if changed and not self._declaring and self._on_change is not None:
+            self._on_change(changed)
+
+
+def _plain(value: Any) -> Any:
+    """Parameter value as plain Python (arrays as lists of float/int/bool/str)."""
+    if isinstance(value, str | bool | int | float) or value is None:
+        return value
+    return list(value)
