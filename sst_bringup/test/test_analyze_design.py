@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 import yaml
 from sst_bringup.analyze import cli
+from sst_bringup.analyze.bag_task import bag_task
 from sst_kinematics.ros_params import design_from_values
 
 from sst_kinematics import SSTDesign
@@ -77,7 +78,7 @@ def test_ik_node_loads_the_params_file(tmp_path, monkeypatch):
     from sst_bringup.analyze.design_params_file import write_params_file
     from sst_kinematics.design_space import DesignPoint, to_design
     from sst_kinematics.nodes.ik_node import IKNode
-    from sst_msgs_py.ros_testing import RosHarness
+    from sst_msgs_py.testing.ros import RosHarness
 
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     design = to_design(DesignPoint(a12=math.radians(80), a23=math.radians(95), a31=math.radians(100),
@@ -110,3 +111,31 @@ def test_design_compare_json():
     rows = data["design_compare"]
     assert [r["mechanism"] for r in rows][2:] == ["SST optimum", "3-RRR Agile Eye, mounted", "3-RRR optimum"]
     assert all(0 <= r["objective"] <= 1 for r in rows)  # a 15 deg cone about (1, 1, 1): everyone covers it
+
+
+def test_bag_task_reads_the_target_orientations():
+    rosbags = pytest.importorskip("rosbags.highlevel")
+    t = bag_task(BAGS / "step_targets")
+    # independent reader: rosbags
+    from rosbags.typesys import Stores, get_typestore
+
+    qs = []
+    with rosbags.AnyReader([BAGS / "step_targets"], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as r:
+        for con, _ts, raw in r.messages(connections=[c for c in r.connections if c.topic == "/target_orientation"]):
+            m = r.deserialize(raw, con.msgtype)
+            qs.append((m.x, m.y, m.z, m.w))
+    assert t.poses.shape[0] == len(qs) > 0
+    x, y, z, w = qs[-1]
+    # hand-written quaternion -> matrix (z column)
+    ez = np.array([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)]) / (x * x + y * y + z * z + w * w)
+    np.testing.assert_allclose(t.poses[-1][:, 2], ez, atol=1e-12)
+    assert "target_orientation" in t.source
+    m = bag_task(BAGS / "step_targets", "measured_orientation", max_poses=10)
+    assert m.poses.shape[0] == 10
+
+
+def test_bad_tasks_are_clear_errors(tmp_path):
+    with pytest.raises(ValueError):
+        bag_task(tmp_path / "nope")
+    with pytest.raises(ValueError, match="no wrench_x"):
+        bag_task(BAGS / "step_targets", "wrench_x")

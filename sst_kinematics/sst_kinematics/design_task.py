@@ -7,15 +7,13 @@
   in [0, half_angle] towards azimuth sigma, torsion t. Sampled on rings tau_k = half_angle k / n
   (k = 0..n, the boundary included: the worst pose of a task is often there), each ring with
   ceil(2 pi sin(tau_k) / dtau) azimuths (about uniform in area) and ``n_torsion`` torsions.
-* **Pose-list task** (:func:`bag_task`): the orientations of a bag's ``target_orientation``
-  (geometry_msgs/Quaternion) or ``measured_orientation`` (QuaternionStamped) messages, thinned to
-  at most ``max_poses`` evenly in log order.
+* **Pose-list task** (:func:`quaternion_task`): given orientations, thinned to at most ``max_poses``
+  evenly (``sst_bringup.analyze.bag_task`` reads them from a bag).
 """
 
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -85,33 +83,19 @@ def cone_task(axis: Sequence[float], half_angle: float, torsion: float = 0.0, *,
                 half_angle=float(half_angle), torsion=float(torsion))
 
 
-ORIENTATION_TOPICS = ("target_orientation", "measured_orientation")
-
-
-def bag_task(path: str | os.PathLike[str], topic: str | None = None, max_poses: int = 400) -> Task:
-    """Orientations from a bag (module docstring); ``topic`` None = the first of ORIENTATION_TOPICS present.
+def quaternion_task(q: np.ndarray, source: str, max_poses: int = 400) -> Task:
+    """A pose-list task from quaternions (n, 4) in ROS order (x, y, z, w); non-finite or zero rows are dropped,
+    the rest thinned evenly to at most ``max_poses``.
 
     Raises:
-        ValueError: not a bag, no orientation topic, or no valid quaternion in it (BagError is a ValueError).
+        ValueError: no valid quaternion.
     """
-    from sst_msgs_py.bag_reader import BagReader
-
-    bag = BagReader(path)
-    names = [t for t in bag.topics]
-    candidates = [topic] if topic else list(ORIENTATION_TOPICS)
-    chosen = next((t for c in candidates for t in names if t == c or t.endswith("/" + c)), None)
-    if chosen is None:
-        raise ValueError(f"bag {path} has no {' or '.join(candidates)} topic (topics: {sorted(names)})")
-    qs = []
-    for _t, _ns, msg in bag.decoded_messages([chosen]):
-        q = getattr(msg, "quaternion", msg)
-        qs.append((q.x, q.y, q.z, q.w))
-    q = np.asarray(qs, dtype=float).reshape(-1, 4)
+    q = np.asarray(q, dtype=float).reshape(-1, 4)
     ok = np.all(np.isfinite(q), axis=1) & (np.linalg.norm(q, axis=1) > 1e-6)
+    n_all = q.shape[0]
     q = q[ok]
     if q.shape[0] == 0:
-        raise ValueError(f"bag {path}: no valid quaternion on {chosen}")
+        raise ValueError(f"{source}: no valid quaternion")
     if q.shape[0] > max_poses:
         q = q[np.linspace(0, q.shape[0] - 1, max_poses).round().astype(int)]
-    return Task(poses=quaternion_to_matrix(q), source=f"bag {os.fspath(path)} topic {chosen} "
-                f"({int(ok.sum())} valid of {len(qs)} messages, {q.shape[0]} used)")
+    return Task(poses=quaternion_to_matrix(q), source=f"{source} ({int(ok.sum())} valid of {n_all}, {q.shape[0]} used)")

@@ -1,7 +1,6 @@
 """Design-space parametrisation, assemblability checks, mounting and tasks, against independent geometry."""
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,11 +16,10 @@ from sst_kinematics.design_space import (
     from_design,
     to_design,
 )
-from sst_kinematics.design_task import Task, bag_task, cone_task
+from sst_kinematics.design_task import Task, cone_task, quaternion_task
 
 from sst_kinematics import SSTDesign, zyz_from_matrix
 
-BAGS = Path(__file__).resolve().parents[2] / "bags"
 D = math.radians
 
 
@@ -164,31 +162,12 @@ def test_cone_task_covers_the_cone():
         cone_task(axis, D(190))
 
 
-def test_bag_task_reads_the_target_orientations():
-    rosbags = pytest.importorskip("rosbags.highlevel")
-    t = bag_task(BAGS / "step_targets")
-    # independent reader: rosbags
-    from rosbags.typesys import Stores, get_typestore
-
-    qs = []
-    with rosbags.AnyReader([BAGS / "step_targets"], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as r:
-        for con, _ts, raw in r.messages(connections=[c for c in r.connections if c.topic == "/target_orientation"]):
-            m = r.deserialize(raw, con.msgtype)
-            qs.append((m.x, m.y, m.z, m.w))
-    assert t.poses.shape[0] == len(qs) > 0
-    x, y, z, w = qs[-1]
-    # hand-written quaternion -> matrix (z column)
-    ez = np.array([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)]) / (x * x + y * y + z * z + w * w)
-    np.testing.assert_allclose(t.poses[-1][:, 2], ez, atol=1e-12)
-    assert "target_orientation" in t.source
-    m = bag_task(BAGS / "step_targets", "measured_orientation", max_poses=10)
-    assert m.poses.shape[0] == 10
-
-
-def test_bad_tasks_are_clear_errors(tmp_path):
-    with pytest.raises(ValueError):
-        bag_task(tmp_path / "nope")
-    with pytest.raises(ValueError, match="no wrench_x"):
-        bag_task(BAGS / "step_targets", "wrench_x")
+def test_quaternion_task_drops_bad_rows_and_thins():
+    q = np.array([[0, 0, 0, 1], [np.nan, 0, 0, 1], [0, 0, 0, 0], [0, 0, math.sin(0.5), math.cos(0.5)]] * 5, float)
+    t = quaternion_task(q, "list", max_poses=4)
+    assert t.poses.shape == (4, 3, 3) and "10 valid of 20" in t.source
+    np.testing.assert_allclose(t.poses[-1][:2, 0], [math.cos(1.0), math.sin(1.0)], atol=1e-12)  # Rz(1 rad)
+    with pytest.raises(ValueError, match="no valid quaternion"):
+        quaternion_task(np.full((3, 4), np.nan), "nans")
     with pytest.raises(ValueError, match="at least one"):
         Task(poses=np.zeros((0, 3, 3)), source="empty")

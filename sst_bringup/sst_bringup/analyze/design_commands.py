@@ -13,7 +13,9 @@ from typing import Any
 
 
 def _task(args: argparse.Namespace):
-    from sst_kinematics.design_task import bag_task, cone_task
+    from sst_kinematics.design_task import cone_task
+
+    from .bag_task import bag_task
 
     if (args.task_cone is None) == (getattr(args, "task_bag", None) is None):
         raise ValueError("give exactly one task: --task-cone X Y Z HALF_ANGLE_DEG or --task-bag BAG")
