@@ -42,13 +42,15 @@ def test_optimize_json_and_params_file(tmp_path):
     # the isotropic design as shipped cannot tilt its tool 20 deg about z (z is its vertex v3): penalised
     assert -2.0 <= data["isotropic_objective"] < -1.0
     assert 0.0 < data["objective"] <= 1.0 and data["indices"]["task_coverage"] == 1.0
-    assert data["evaluations"] == 4 * 6 * 4  # popsize x free coordinates x (maxiter + 1)
+    assert data["evaluations"] == 4 * 8 * 4  # popsize x free coordinates x (maxiter + 1)
+    assert data["objective"] >= data["isotropic_objective"]
     # the params file holds the same design, and SSTDesign (the nodes' parameter layer) accepts it
     d = _yaml_design(out)
     np.testing.assert_allclose(d.base.T.reshape(-1), data["design"]["base"], atol=0)
     np.testing.assert_allclose(d.alpha, data["design"]["alpha"], atol=0)
     c = d.base.sum(axis=1)
-    np.testing.assert_allclose(c / np.linalg.norm(c), [0, 0, 1], atol=1e-12)  # mounted on the task axis
+    # mounted with its centroid at the reported tilt from the task axis z
+    assert math.acos(c[2] / np.linalg.norm(c)) == pytest.approx(data["coordinates"]["tilt"], abs=1e-9)
     text = out.read_text()
     assert text.startswith("# SST design from sst-analyze sst-optimize (seed 4)") and "ik_node:" in text
     rc, again = run_json(argv[:-len(SMALL) - 2] + SMALL)  # same seed, no params file: same design
@@ -60,7 +62,8 @@ def test_optimize_from_a_bag(tmp_path):
     assert rc == 0 and data["task"]["poses"] > 0 and "target_orientation" in data["task"]["source"]
     # the bag was recorded on the isotropic design: every target it accepted is reachable there
     assert data["isotropic_indices"]["task_coverage"] > 0
-    assert data["objective"] >= data["isotropic_mounted_objective"]
+    # the optimum is never worse than the isotropic design as shipped (it starts from it, mounting included)
+    assert data["objective"] >= data["isotropic_objective"] >= 0
 
 
 def test_bad_task_arguments_are_clean_errors(capsys, tmp_path):

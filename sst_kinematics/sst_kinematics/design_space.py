@@ -12,10 +12,14 @@ space keeps one representative per device shape and states its mounting separate
 * **star angles** ``alpha1, alpha2`` (rad); alpha3 = 2 pi - alpha1 - alpha2 (Eqs. 7-10).
 * **strokes** as fractions of the arcs: ``f_lo_i <= f_hi_i`` in [0, 1], stroke i =
   [f_lo_i, f_hi_i] * arc_i (default [0, 1]: the whole edge, ``SSTDesign``'s default).
-* **mounting** ``spin`` (rad): the canonical triangle is turned so that its centroid direction
-  c0 points along a task axis ``a`` and then by ``spin`` about it:
-  Q = P(a) Rz(spin) P(c0)^T with P(x) = Rz(theta_x) Ry(phi_x) (the ZYZ frame of x with psi = 0,
-  :func:`axis_frame`). For a = c0 and spin = 0, Q = I. The workspace volume and the GCI/GSI over
+* **mounting** ``spin``, ``tilt``, ``tilt_azimuth`` (rad): the canonical triangle is turned so
+  that its centroid direction c0 points along a task axis ``a`` tilted by ``tilt`` towards
+  ``tilt_azimuth`` (in the frame P(a)), and by ``spin`` about it:
+  Q = P(a) Rz(sigma) Ry(tau) Rz(spin - sigma) P(c0)^T (sigma = tilt_azimuth, tau = tilt) with
+  P(x) = Rz(theta_x) Ry(phi_x) (the ZYZ frame of x with psi = 0, :func:`axis_frame`); tilt = 0
+  (the default) puts the centroid on the axis, Q = P(a) Rz(spin) P(c0)^T. For a = c0 and
+  spin = tilt = 0, Q = I. Every mounting is some (spin, tilt, tilt_azimuth): :func:`from_design`
+  finds them for any base. The workspace volume and the GCI/GSI over
   it do not depend on Q (the sin(phi) dtheta dphi dpsi measure is the Haar measure); task
   measures do.
 
@@ -64,6 +68,8 @@ class DesignPoint:
     alpha2: float = 2.0 * math.pi / 3.0
     spin: float = 0.0
     strokes: tuple[float, float, float, float, float, float] = (0.0, 1.0, 0.0, 1.0, 0.0, 1.0)
+    tilt: float = 0.0
+    tilt_azimuth: float = 0.0
 
     @property
     def alpha3(self) -> float:
@@ -93,7 +99,8 @@ ISOTROPIC = DesignPoint()
 
 def check(p: DesignPoint) -> None:
     """Raise :class:`DesignSpaceError` with the reason unless ``p`` is an assemblable design."""
-    vals = {"a12": p.a12, "a23": p.a23, "a31": p.a31, "alpha1": p.alpha1, "alpha2": p.alpha2, "spin": p.spin}
+    vals = {"a12": p.a12, "a23": p.a23, "a31": p.a31, "alpha1": p.alpha1, "alpha2": p.alpha2, "spin": p.spin,
+            "tilt": p.tilt, "tilt_azimuth": p.tilt_azimuth}
     for name, x in list(vals.items()) + [(f"strokes[{k}]", x) for k, x in enumerate(p.strokes)]:
         if not math.isfinite(x):
             raise DesignSpaceError(f"design coordinate {name} is not finite ({x!r})")
@@ -104,6 +111,8 @@ def check(p: DesignPoint) -> None:
         if not MIN_ANGLE <= a <= math.pi - MIN_ANGLE:
             raise DesignSpaceError(f"base arc {name} = {math.degrees(a):.3f} deg must lie in "
                                    f"[{math.degrees(MIN_ANGLE):g}, {180 - math.degrees(MIN_ANGLE):g}] deg")
+    if not 0.0 <= p.tilt <= math.pi:
+        raise DesignSpaceError(f"mounting tilt = {math.degrees(p.tilt):.3f} deg must lie in [0, 180] deg")
     names = ("a12", "a23", "a31")
     for i in range(3):
         j, k = (i + 1) % 3, (i + 2) % 3
@@ -160,16 +169,13 @@ def axis_frame(axis: Sequence[float]) -> np.ndarray:
     return rotation_zyz(theta, phi, 0.0)
 
 
-def _rz(t: float) -> np.ndarray:
-    return rotation_zyz(t, 0.0, 0.0)
-
-
 def mounting(p: DesignPoint, axis: Sequence[float] | None = None) -> np.ndarray:
-    """Q (3, 3): canonical centroid -> ``axis`` (default: the isotropic centroid), then ``spin`` about it."""
+    """Q (3, 3): canonical centroid -> ``axis`` (default: the isotropic centroid) tilted, then ``spin`` (module docstring)."""
     base = canonical_base(p)
     c0 = base.sum(axis=1)
     a = ISO_CENTROID if axis is None else axis
-    return axis_frame(a) @ _rz(p.spin) @ axis_frame(c0).T
+    sigma = p.tilt_azimuth
+    return axis_frame(a) @ rotation_zyz(sigma, p.tilt, p.spin - sigma) @ axis_frame(c0).T
 
 
 def to_design(p: DesignPoint, axis: Sequence[float] | None = None, radius: float = 1.0) -> SSTDesign:
@@ -192,9 +198,10 @@ def to_design(p: DesignPoint, axis: Sequence[float] | None = None, radius: float
 def from_design(design: SSTDesign, axis: Sequence[float] | None = None) -> DesignPoint:
     """Coordinates of a design mounted for ``axis`` (inverse of :func:`to_design`).
 
+    The mounting (spin, tilt, tilt_azimuth) is recovered for any base; with tilt 0 the azimuth is 0.
+
     Raises:
-        DesignSpaceError: the base is not in canonical placement up to a rotation about ``axis``
-            (mounting a triangle elsewhere is not in this design space) or is clockwise.
+        DesignSpaceError: the base is clockwise (det[v1 v2 v3] < 0).
     """
     a12, a23, a31 = (float(x) for x in design.arcs)
     strokes = design.strokes / design.arcs[:, None]
@@ -203,13 +210,17 @@ def from_design(design: SSTDesign, axis: Sequence[float] | None = None) -> Desig
                     spin=0.0, strokes=tuple(float(x) for x in strokes.reshape(-1)))
     if np.linalg.det(design.base) <= 0:
         raise DesignSpaceError("base triangle P1P2P3 is clockwise (det[v1 v2 v3] < 0): relabel its vertices")
-    # Q maps the canonical base onto the design's; Q = P(a) Rz(spin) P(c0)^T
+    # Q maps the canonical base onto the design's; M = P(a)^T Q P(c0) = Rz(sigma) Ry(tau) Rz(spin - sigma)
     Q = design.base @ np.linalg.inv(canonical_base(p))
     M = axis_frame(ISO_CENTROID if axis is None else axis).T @ Q @ axis_frame(canonical_base(p).sum(axis=1))
-    spin = math.atan2(M[1, 0], M[0, 0])
-    if not np.allclose(M, _rz(spin), atol=1e-8):
-        raise DesignSpaceError("the base is not mounted with its centroid on the task axis")
-    return replace(p, spin=spin)
+    tau = math.acos(max(-1.0, min(1.0, float(M[2, 2]))))
+    if math.hypot(M[0, 2], M[1, 2]) < 1e-12:  # centroid on the axis: M = Rz(spin) (or a half-turn tilt)
+        sigma = 0.0
+        spin = math.atan2(M[1, 0], M[0, 0]) if M[2, 2] > 0 else math.atan2(-M[1, 0], -M[0, 0])
+    else:
+        sigma = math.atan2(M[1, 2], M[0, 2])
+        spin = math.remainder(math.atan2(M[2, 1], -M[2, 0]) + sigma, 2.0 * math.pi)
+    return replace(p, spin=spin, tilt=tau, tilt_azimuth=sigma)
 
 
 @dataclass(frozen=True)
@@ -224,7 +235,7 @@ class Coordinate:
 
     def apply(self, p: DesignPoint, x: float) -> DesignPoint:
         n = self.name
-        if n in ("a12", "a23", "a31", "alpha1", "alpha2", "spin"):
+        if n in ("a12", "a23", "a31", "alpha1", "alpha2", "spin", "tilt", "tilt_azimuth"):
             return replace(p, **{n: x})
         if n == "arc":
             return replace(p, a12=x, a23=x, a31=x)
@@ -236,7 +247,7 @@ class Coordinate:
 
     def value(self, p: DesignPoint) -> float:
         n = self.name
-        if n in ("a12", "a23", "a31", "alpha1", "alpha2", "spin"):
+        if n in ("a12", "a23", "a31", "alpha1", "alpha2", "spin", "tilt", "tilt_azimuth"):
             return float(getattr(p, n))
         if n == "arc":
             return p.a12
@@ -255,6 +266,8 @@ COORDINATES: dict[str, Coordinate] = {c.name: c for c in (
     Coordinate("alpha2", "rad", 10 * _DEG, 170 * _DEG, "star angle alpha2 (alpha3 = 2 pi - alpha1 - alpha2)"),
     Coordinate("alpha_sym", "rad", 10 * _DEG, 170 * _DEG, "star angle alpha1, alpha2 = alpha3 = pi - alpha1 / 2"),
     Coordinate("spin", "rad", -math.pi, math.pi, "mounting: turn about the task axis"),
+    Coordinate("tilt", "rad", 0.0, math.pi / 2, "mounting: angle from the task axis to the base centroid"),
+    Coordinate("tilt_azimuth", "rad", -math.pi, math.pi, "mounting: direction of the tilt (task frame)"),
     Coordinate("stroke", "1", 0.05, 1.0, "every stroke [0, f] x its arc"),
 )}
 """The named coordinates atlases and the optimizer use; ``arc``, ``alpha_sym`` and ``stroke`` tie several."""
@@ -263,7 +276,8 @@ COORDINATES: dict[str, Coordinate] = {c.name: c for c in (
 def check_coordinates(names: Sequence[str]) -> None:
     """Raise ValueError for unknown or overlapping coordinate names (e.g. ``arc`` with ``a12``)."""
     groups = {"a12": "arcs", "a23": "arcs", "a31": "arcs", "arc": "arcs", "alpha1": "alpha", "alpha2": "alpha2",
-              "alpha_sym": "alpha", "spin": "spin", "stroke": "stroke"}
+              "alpha_sym": "alpha", "spin": "spin", "stroke": "stroke",
+              "tilt": "tilt", "tilt_azimuth": "tilt_azimuth"}
     for n in names:
         if n not in COORDINATES:
             raise ValueError(f"unknown design coordinate {n!r}; choose from {sorted(COORDINATES)}")

@@ -171,3 +171,22 @@ def test_quaternion_task_drops_bad_rows_and_thins():
         quaternion_task(np.full((3, 4), np.nan), "nans")
     with pytest.raises(ValueError, match="at least one"):
         Task(poses=np.zeros((0, 3, 3)), source="empty")
+
+
+def test_any_mounting_round_trips_through_spin_and_tilt():
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        p = DesignPoint(a12=D(75), a23=D(95), a31=D(88), alpha1=D(110), alpha2=D(125), spin=rng.uniform(-3, 3),
+                        tilt=rng.uniform(0, math.pi), tilt_azimuth=rng.uniform(-3, 3))
+        axis = rng.normal(size=3)
+        d = to_design(p, axis)
+        # independent: the tilt is the angle between the task axis and the base centroid
+        c = d.base.sum(axis=1)
+        assert math.acos(np.clip(c @ axis / np.linalg.norm(c) / np.linalg.norm(axis), -1, 1)) == pytest.approx(p.tilt, abs=1e-9)
+        np.testing.assert_allclose(to_design(from_design(d, axis), axis).base, d.base, atol=1e-9)
+    # the shipped isotropic design, expressed for a task about z: tilt 54.7356 deg, and back to base = I exactly
+    q = from_design(SSTDesign.isotropic(), [0, 0, 1])
+    assert math.degrees(q.tilt) == pytest.approx(math.degrees(math.acos(1 / math.sqrt(3))))
+    np.testing.assert_allclose(to_design(q, [0, 0, 1]).base, np.eye(3), atol=1e-12)
+    with pytest.raises(DesignSpaceError, match="tilt"):
+        check(DesignPoint(tilt=-0.1))

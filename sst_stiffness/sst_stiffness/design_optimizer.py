@@ -14,13 +14,15 @@ So any design that reaches the whole task beats any that does not, and the penal
 rank the infeasible ones (fewer unreachable poses first), which guides the search.
 
 **Search**: scipy's ``differential_evolution`` over the free coordinates (default the base arcs,
-two star angles and the mounting spin, :data:`DEFAULT_FREE`; the others fixed at ``base``,
-by default the isotropic design), ``rng = seed``, ``updating="deferred"`` (so the result does not
+two star angles and the mounting spin, tilt and tilt azimuth, :data:`DEFAULT_FREE`; the others
+fixed at ``base``, by default the isotropic design as shipped, base = I, in this task's
+coordinates), ``rng = seed``, ``updating="deferred"`` (so the result does not
 depend on ``jobs``: the same seed gives the same design on 1 or n workers), no gradient polish
 (the objective is piecewise smooth). The design is mounted with its centroid on the task axis
-(:func:`sst_kinematics.design_space.to_design`; a pose list's axis is the mean of its tool axes).
-With ``include_base=True`` the start population contains ``base`` (``x0``), so the optimum is
-never worse than it. Strokes stay at [0, arc] unless ``stroke`` is free: narrower strokes only
+(:func:`sst_kinematics.design_space.to_design`; a pose list's axis is the mean of its tool axes),
+tilted by the free tilt coordinates. With ``include_base=True`` the start population contains
+``base`` (``x0``), so the optimum is never worse than it (as long as ``base`` lies inside the bounds:
+the shipped isotropic design does unless the task axis is more than 90 deg from (1, 1, 1)). Strokes stay at [0, arc] unless ``stroke`` is free: narrower strokes only
 remove poses; ``strokes_needed`` reports the range of each gamma_i over the task, the stroke a
 builder must provide.
 """
@@ -39,6 +41,7 @@ from sst_kinematics.design_space import (
     DesignSpaceError,
     check,
     check_coordinates,
+    from_design,
     to_design,
 )
 from sst_kinematics.design_task import Task
@@ -48,7 +51,7 @@ from sst_kinematics import SSTDesign, ik_kci
 from .design_indices import task_scores
 from .material import Material
 
-DEFAULT_FREE = ("a12", "a23", "a31", "alpha1", "alpha2", "spin")
+DEFAULT_FREE = ("a12", "a23", "a31", "alpha1", "alpha2", "spin", "tilt", "tilt_azimuth")
 INVALID = -3.0
 """Objective of a design that cannot be assembled."""
 
@@ -123,6 +126,7 @@ class OptimumResult:
     design: SSTDesign
     objective: float
     isotropic_objective: float
+    mounted_objective: float
     base_objective: float
     evaluations: int
     generations: int
@@ -152,12 +156,14 @@ def default_bounds(free: Sequence[str]) -> list[tuple[float, float]]:
 
 
 def optimize(task: Task, objective: Objective | None = None, *, free: Sequence[str] = DEFAULT_FREE,
-             bounds: Sequence[tuple[float, float]] | None = None, base: DesignPoint = ISOTROPIC, seed: int = 0,
+             bounds: Sequence[tuple[float, float]] | None = None, base: DesignPoint | None = None, seed: int = 0,
              maxiter: int = 40, popsize: int = 10, include_base: bool = True, jobs: int = 1,
              progress: Callable[[int, float], None] | None = None) -> OptimumResult:
     """Maximise ``objective`` over the free coordinates (module docstring); angles in rad.
 
     Args:
+        base: the fixed coordinates and the start point; None = the isotropic design as shipped
+            (``SSTDesign.isotropic()``, mounted as it is) in this task's coordinates.
         progress: optional callback(generation, best objective so far) after each generation.
 
     Raises:
@@ -171,11 +177,12 @@ def optimize(task: Task, objective: Objective | None = None, *, free: Sequence[s
     check_coordinates(free)
     if not free:
         raise ValueError("at least one design coordinate must be free")
+    axis = task_axis(task)
+    base = from_design(SSTDesign.isotropic(), axis) if base is None else base
     check(base)
     bounds = list(bounds) if bounds is not None else default_bounds(free)
     if len(bounds) != len(free) or any(not (math.isfinite(lo) and math.isfinite(hi) and lo < hi) for lo, hi in bounds):
         raise ValueError(f"bounds must give one finite (lo < hi) pair per free coordinate {free}, got {bounds}")
-    axis = task_axis(task)
     fun = _Counted(objective, task, base, free, axis)
     x0 = np.array([COORDINATES[n].value(base) for n in free])
     if include_base:
@@ -207,6 +214,7 @@ def optimize(task: Task, objective: Objective | None = None, *, free: Sequence[s
     design = to_design(p, axis)
     iso = Objective.of_design(objective, SSTDesign.isotropic(), task)
     return OptimumResult(point=p, design=design, objective=-float(res.fun), isotropic_objective=iso,
+                         mounted_objective=objective.of_point(ISOTROPIC, task, axis),
                          base_objective=objective.of_point(base, task, axis),
                          evaluations=int(res.nfev), generations=int(res.nit), free=free, seed=int(seed),
                          message=str(res.message))

@@ -7,7 +7,7 @@ import pytest
 from sst_kinematics.design_space import ISOTROPIC, DesignPoint, to_design
 from sst_kinematics.design_task import Task, cone_task
 from sst_stiffness.design_indices import design_indices, ksi_values
-from sst_stiffness.design_optimizer import INVALID, Objective, optimize, strokes_needed
+from sst_stiffness.design_optimizer import INVALID, Objective, optimize, strokes_needed, task_axis
 
 from sst_kinematics import SSTDesign, inverse_kinematics, jacobian, rotation_zyz, workspace_volume
 from sst_stiffness import Material, compliance
@@ -156,3 +156,18 @@ def test_gsi_agrees_with_the_stiffness_library_quadrature():
     d = SSTDesign.isotropic()
     ref = gsi(d, Material.steel_paper(), D(5)).gsi_volume
     assert design_indices(d, resolution=D(5)).gsi == pytest.approx(ref, rel=2e-3)
+
+
+def test_pose_list_mounted_elsewhere_still_starts_from_the_shipped_isotropic_design():
+    """A pose list's mean tool axis is not the isotropic centroid; the tilt coordinates reach the shipped mounting."""
+    d = SSTDesign.isotropic()
+    th, ph, ps = d.home_orientation_zyz
+    R = rotation_zyz(th + np.radians([-20.0, 0.0, 25.0, 10.0]), ph + np.radians([0.0, 15.0, -5.0, -20.0]),
+                     np.radians([0.0, 10.0, -10.0, 5.0]))
+    task = Task(poses=R, source="four poses")
+    assert np.degrees(np.arccos(task_axis(task) @ d.v.sum(axis=0) / math.sqrt(3))) > 2  # off the centroid
+    iso = Objective().of_design(d, task)
+    res = optimize(task, seed=0, maxiter=3, popsize=4)
+    assert res.isotropic_objective == pytest.approx(iso) and res.base_objective == pytest.approx(iso, abs=1e-12)
+    assert res.objective >= iso - 1e-12
+    assert res.point.tilt > 0

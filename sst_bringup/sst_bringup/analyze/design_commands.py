@@ -86,7 +86,7 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
         "design": design_json(res.design),
         "objective": res.objective,
         "isotropic_objective": res.isotropic_objective,
-        "isotropic_mounted_objective": res.base_objective if not args.no_isotropic_start else None,
+        "isotropic_mounted_objective": res.mounted_objective,
         "evaluations": res.evaluations,
         "generations": res.generations,
         "seed": res.seed,
@@ -115,7 +115,8 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
               f"after {res.evaluations} evaluations, {res.generations} generations")
         print(f"  arcs {math.degrees(p.a12):.2f} {math.degrees(p.a23):.2f} {math.degrees(p.a31):.2f} deg, "
               f"alpha {math.degrees(p.alpha1):.2f} {math.degrees(p.alpha2):.2f} {math.degrees(p.alpha3):.2f} deg, "
-              f"spin {math.degrees(p.spin):.2f} deg")
+              f"mounting spin {math.degrees(p.spin):.2f}, tilt {math.degrees(p.tilt):.2f} towards "
+              f"{math.degrees(p.tilt_azimuth):.2f} deg")
         print(f"  task coverage {res_idx.task_coverage:.3f}, min KCI {res_idx.task_kci_min:.3f}, task GSI "
               f"{res_idx.task_gsi:.3f}; workspace {res_idx.fraction:.4f} of SO(3), GCI {res_idx.gci:.3f}, "
               f"GSI {res_idx.gsi:.3f}")
