@@ -69,7 +69,7 @@ def main(argv: list[str] | None = None) -> int:
           f"1 core {t1:.2f} s ({1e3 * t1 / (n * n):.0f} ms/design), 2-process pool {t2:.2f} s, "
           f"speed-up {t1 / t2:.2f}x" + (f", local Dask cluster (2 workers) {t_dask:.2f} s, speed-up {t1 / t_dask:.2f}x"
                                          if t_dask is not None else ""))
-    print(f"  optimisation, 6 free coordinates, {gens} generations, {r1.evaluations} evaluations x "
+    print(f"  optimisation, {len(r1.free)} free coordinates, {gens} generations, {r1.evaluations} evaluations x "
           f"{task.poses.shape[0]} task poses: serial {o1:.2f} s ({1e3 * o1 / r1.evaluations:.2f} ms/evaluation), "
           f"2-process pool {o2:.2f} s, speed-up {o1 / o2:.2f}x (same design)   [objective {r1.objective:.4f}]")
     return 0

@@ -21,7 +21,7 @@ import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from sst_kinematics.design_space import ISOTROPIC, axis_frame, to_design
+from sst_kinematics.design_space import ISOTROPIC, DesignPoint, axis_frame, to_design
 from sst_kinematics.design_task import Task
 from sst_kinematics.rrr_design import RRRDesign
 from sst_kinematics.rrr_indices import EulerGrid, global_indices, local_indices
@@ -113,11 +113,14 @@ def _rrr_row(task: Task, name: str, d: RRRDesign, spin: float, grid: EulerGrid, 
                      obj, float(reach.mean()), float(kci.mean()), g.fraction_haar, g.gci2_haar, evals)
 
 
-def _sst_text(design: SSTDesign, spin: float | None = None) -> str:
+def _sst_text(design: SSTDesign, point: DesignPoint | None = None) -> str:
     a = np.degrees(design.arcs)
     al = np.degrees(design.alpha)
     s = f"arcs {a[0]:.1f}/{a[1]:.1f}/{a[2]:.1f}, alpha {al[0]:.1f}/{al[1]:.1f}/{al[2]:.1f}"
-    return s + (f", spin {math.degrees(spin):.1f} deg" if spin is not None else "")
+    if point is None:
+        return s
+    return s + (f", spin {math.degrees(point.spin):.1f}, tilt {math.degrees(point.tilt):.1f} towards "
+                f"{math.degrees(point.tilt_azimuth):.1f}")
 
 
 def compare_designs(tasks: list[Task], *, seed: int = 0, maxiter: int = 30, popsize: int = 8,
@@ -136,9 +139,9 @@ def compare_designs(tasks: list[Task], *, seed: int = 0, maxiter: int = 30, pops
             iso = SSTDesign.isotropic()
             rows.append(_sst_row(task, "SST isotropic (as shipped)", iso, _sst_text(iso), resolution))
             mounted = to_design(ISOTROPIC, task_axis(task))
-            rows.append(_sst_row(task, "SST isotropic, mounted on the task", mounted, _sst_text(mounted, 0.0), resolution))
+            rows.append(_sst_row(task, "SST isotropic, mounted on the task", mounted, _sst_text(mounted, ISOTROPIC), resolution))
             opt = optimize(task, seed=seed, maxiter=maxiter, popsize=popsize)
-            rows.append(_sst_row(task, "SST optimum", opt.design, _sst_text(opt.design, opt.point.spin), resolution,
+            rows.append(_sst_row(task, "SST optimum", opt.design, _sst_text(opt.design, opt.point), resolution,
                                  opt.evaluations))
             rows.append(_rrr_row(task, "3-RRR Agile Eye, mounted", RRRDesign.agile_eye(), 0.0, grid))
             d, spin, _, ev = optimize_rrr(task, seed=seed, maxiter=maxiter, popsize=popsize)
