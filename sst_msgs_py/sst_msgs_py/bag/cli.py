@@ -4,7 +4,7 @@ Subcommands::
 
     sst_bag info BAG [--json]            topics, types, counts, duration (like `ros2 bag info`)
     sst_bag reindex BAG [--no-backup]    recover a killed/damaged recording, report the loss
-    sst_bag plot BAG -o FILE.png         gamma commanded vs measured, tracking error, deflection
+    sst_bag plot BAG -o FILE.png         gamma commanded (held) vs measured, rejections, orientation error, deflection
 
 A bad bag gives a one-line error naming the problem (and ``sst_bag reindex`` when
 it helps) and exit status 1; bad usage exits 2. No tracebacks for bad input.
@@ -105,7 +105,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("bag", help="bag directory or .mcap file")
     p.add_argument("--no-backup", action="store_true", help="do not keep the damaged file as <file>.damaged")
     p.set_defaults(func=_cmd_reindex)
-    p = sub.add_parser("plot", help="PNG of gamma commanded vs measured, tracking error and deflection")
+    p = sub.add_parser("plot", help="PNG of gamma commanded (held) vs measured, rejected targets, orientation error, deflection")
     p.add_argument("bag", help="bag directory or .mcap file")
     p.add_argument("-o", "--output", required=True, help="PNG file to write")
     p.set_defaults(func=_cmd_plot)
