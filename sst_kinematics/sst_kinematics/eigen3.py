@@ -55,8 +55,9 @@ def eigvals_3x3(xp: SimpleNamespace, a11, a22, a33, a12, a13, a23, det=None) -> 
     nearly singular positive semi-definite matrix. When both smaller roots are below 1e-2 of
     lambda_max (a matrix near rank one, e.g. the KCI Gram matrix near an actuator singularity) they
     are taken from the quadratic l^2 - (tr - lambda_max) l + det / lambda_max instead, since the
-    acos puts an error of ~1e-8 lambda_max on them. Two larger roots closer than ~1e-8 of the
-    spread still carry an error of order 1e-8 of the spread.
+    acos puts an error of ~1e-8 lambda_max on them. Two other roots a gap g apart carry an error of
+    ~eps p^2 / g (the acos argument's rounding over sqrt(1 - rr^2) ~ g / p), at most ~1e-8 of the
+    spread for an exactly repeated pair.
 
     Args:
         xp: :data:`~sst_kinematics.array_ns.SCALAR` (floats) or :data:`~sst_kinematics.array_ns.NUMPY` (arrays).

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from sst_kinematics.rrr_design import RRRDesign
 from sst_kinematics.rrr_kinematics import inverse_kinematics as rrr_inverse_kinematics
@@ -116,6 +116,7 @@ def test_kci_near_the_half_turn_singularity_matches_the_jacobian(w):
 
 @FUZZ
 @given(unit_quaternion)
+@example(np.array([0.67642349, 0.20603704, 0.67642349, 0.20603704]) / np.linalg.norm([0.67642349, 0.20603704] * 2))
 def test_jacobian_and_kci_of_any_orientation(q):
     R = quaternion_to_matrix(q)
     J = jacobian(DESIGN, R)
@@ -126,9 +127,16 @@ def test_jacobian_and_kci_of_any_orientation(q):
         # independent: SVD of the returned Jacobian. Rounding bound of the two routes: the library takes
         # sqrt(lambda_min / lambda_max) of a Gram matrix (eigenvalue errors ~eps lambda_max, so a relative
         # error ~eps cond^2 in lambda_min, half that in the KCI), the SVD errs by ~eps cond; 64 eps cond^2
-        # covers both with room, and grows as the pose nears a singularity (cond = 1/KCI)
+        # covers both with room, and grows as the pose nears a singularity (cond = 1/KCI). The closed-form
+        # (trigonometric) roots add an error ~eps p^2 / gap to two roots a gap apart (the acos argument's
+        # rounding divided by sqrt(1 - rr^2) ~ gap / p, p <= lambda_max), i.e. a factor lambda_max / gap on
+        # the relative error, saturating at ~sqrt(eps) for an exactly repeated root (q = (0.676, 0.206,
+        # 0.676, 0.206): sigma = (1, 0.99956, 0.422), Gram roots 1 and 1.00089 of 5.61, error 2.7e-13).
         cond = s[0] / s[-1]
-        assert abs(s[-1] / s[0] - k) <= KCI_ROUNDING * cond**2 * k + 1e-15
+        lam = np.sort(1.0 / s**2)  # the Gram matrix's eigenvalues: 1 / sigma_i^2
+        gap = max(min(lam[1] - lam[0], lam[2] - lam[1]), 1e-300)
+        repeated = 1.0 + min(lam[2] / gap, 1.0 / np.sqrt(np.finfo(float).eps))
+        assert abs(s[-1] / s[0] - k) <= KCI_ROUNDING * cond**2 * repeated * k + 1e-15
 
 
 @FUZZ
