@@ -32,6 +32,12 @@ class SSTDesign:
             gamma_i in rad. Default: [0, arc P_iP_{i+1}] (i.e. [0, pi/2] for the
             isotropic design).
         radius: sphere radius r in m (> 0).
+        joint_offset: array, shape (3,); actuator zero offsets in rad (default zeros):
+            the model's angle is gamma_model = gamma_joint + joint_offset, where gamma_joint
+            is what the drive commands and its encoders report (``joint_states``,
+            ``actuator_commands``) and gamma_model the angle of Eq. 12 that IK and FK use.
+            Convert with :meth:`model_from_joint` / :meth:`joint_from_model` (the one place
+            the offset is applied). The strokes are model angles.
 
     Derived (read-only) attributes, leg i in row i: ``v`` (3, 3) vertices,
     ``w`` (3, 3) actuator axes (Eq. 2), ``u`` (3, 3) = w_i x v_i (Eq. 12),
@@ -47,6 +53,7 @@ class SSTDesign:
     alpha: np.ndarray
     strokes: np.ndarray | None = None
     radius: float = 1.0
+    joint_offset: np.ndarray | None = None
     v: np.ndarray = field(init=False, repr=False)
     w: np.ndarray = field(init=False, repr=False)
     u: np.ndarray = field(init=False, repr=False)
@@ -75,6 +82,12 @@ class SSTDesign:
         if not np.isfinite(radius) or radius <= 0.0:
             raise ValueError(f"design radius must be a positive length in m, got {self.radius!r}")
 
+        offset = np.zeros(3) if self.joint_offset is None else np.array(self.joint_offset, dtype=float).reshape(-1)
+        if offset.shape != (3,) or not np.all(np.isfinite(offset)):
+            raise ValueError("design joint_offset must be 3 finite angles in rad")
+        if np.any(np.abs(offset) > np.pi):
+            raise ValueError(f"each joint offset must lie in [-pi, pi] rad, got {offset.tolist()}")
+
         v = base.T.copy()
         v_next = np.roll(v, -1, axis=0)
         cross = np.cross(v, v_next)
@@ -97,7 +110,7 @@ class SSTDesign:
                 raise ValueError("stroke limits must lie in [-pi, pi] rad")
 
         for name, value in (("base", base), ("alpha", alpha), ("strokes", strokes),
-                            ("v", v), ("w", w), ("u", u), ("arcs", arcs)):
+                            ("joint_offset", offset), ("v", v), ("w", w), ("u", u), ("arcs", arcs)):
             value.setflags(write=False)
             object.__setattr__(self, name, value)
         object.__setattr__(self, "radius", radius)
@@ -117,11 +130,21 @@ class SSTDesign:
         c = c / np.linalg.norm(c)
         return float(np.arctan2(c[1], c[0])), float(np.arccos(np.clip(c[2], -1.0, 1.0))), 0.0
 
+    def model_from_joint(self, gamma_joint: np.ndarray) -> np.ndarray:
+        """Model angles (..., 3) in rad (Eq. 12's gamma) from joint (encoder) angles: + joint_offset."""
+        return np.asarray(gamma_joint, dtype=float) + self.joint_offset
+
+    def joint_from_model(self, gamma_model: np.ndarray) -> np.ndarray:
+        """Joint (encoder/command) angles (..., 3) in rad from model angles: - joint_offset."""
+        return np.asarray(gamma_model, dtype=float) - self.joint_offset
+
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, SSTDesign):
             return NotImplemented
         return (np.array_equal(self.base, other.base) and np.array_equal(self.alpha, other.alpha)
-                and np.array_equal(self.strokes, other.strokes) and self.radius == other.radius)
+                and np.array_equal(self.strokes, other.strokes) and self.radius == other.radius
+                and np.array_equal(self.joint_offset, other.joint_offset))
 
     def __hash__(self) -> int:
-        return hash((self.base.tobytes(), self.alpha.tobytes(), self.strokes.tobytes(), self.radius))
+        return hash((self.base.tobytes(), self.alpha.tobytes(), self.strokes.tobytes(), self.radius,
+                     self.joint_offset.tobytes()))

@@ -3,7 +3,8 @@
 ``design.base`` (9 doubles: v1, v2, v3 column-major, i.e. the three unit vertices
 one after the other), ``design.alpha`` (3 star angles in rad, sum 2 pi),
 ``design.strokes`` (6 doubles: lo_1, hi_1, lo_2, hi_2, lo_3, hi_3 in rad) and
-``design.radius`` (m). A set that would not make a valid design is refused with
+``design.radius`` (m) and ``design.joint_offset`` (3 actuator zero offsets in rad: model angle =
+joint angle + offset, see :class:`SSTDesign`; written by ``sst-analyze calibrate``). A set that would not make a valid design is refused with
 the design's own ValueError message and the old values are kept.
 """
 
@@ -31,6 +32,9 @@ DESIGN_SPECS: tuple[ParamSpec, ...] = (
               "actuator strokes lo_1, hi_1, lo_2, hi_2, lo_3, hi_3 in rad (lo <= hi)", length=6,
               lo=-float(np.pi), hi=float(np.pi)),
     ParamSpec("design.radius", float(_ISO.radius), "sphere radius in m", lo=0.0, hi=100.0, lo_open=True),
+    ParamSpec("design.joint_offset", [0.0, 0.0, 0.0],
+              "actuator zero offsets in rad: model gamma = joint (encoder) gamma + offset", length=3,
+              lo=-float(np.pi), hi=float(np.pi)),
 )
 """Parameter specs of the design; defaults are the paper's isotropic design (radius 1 m)."""
 
@@ -42,7 +46,8 @@ def design_from_values(values: Mapping[str, Any]) -> SSTDesign:
         raise ValueError(f"design.base needs 9 values, got {base.size}")
     return SSTDesign(base=base.reshape(3, 3).T, alpha=np.asarray(values["design.alpha"], dtype=float),
                      strokes=np.asarray(values["design.strokes"], dtype=float).reshape(3, 2),
-                     radius=float(values["design.radius"]))
+                     radius=float(values["design.radius"]),
+                     joint_offset=np.asarray(values.get("design.joint_offset", (0.0, 0.0, 0.0)), dtype=float))
 
 
 def design_to_values(design: SSTDesign) -> dict[str, Any]:
@@ -50,7 +55,8 @@ def design_to_values(design: SSTDesign) -> dict[str, Any]:
     return {"design.base": [float(x) for x in design.base.T.reshape(-1)],
             "design.alpha": [float(x) for x in design.alpha],
             "design.strokes": [float(x) for x in design.strokes.reshape(-1)],
-            "design.radius": float(design.radius)}
+            "design.radius": float(design.radius),
+            "design.joint_offset": [float(x) for x in design.joint_offset]}
 
 
 def _check(values: Mapping[str, Any]) -> str | None:

@@ -155,6 +155,8 @@ class FKNode(Node):
                 return
             self._publish_measurement(msg, gamma, q, converged)
             return
+        if self._design.joint_offset.any():  # joint (encoder) -> model angles (SSTDesign.model_from_joint)
+            gamma = tuple(self._design.model_from_joint(np.array(gamma)).tolist())
         try:
             sol = scalar_kinematics(self._design).fk(gamma, self._q, tol=tol, max_iter=max_iter)
             q, converged = sol.quaternion, sol.converged

@@ -293,6 +293,9 @@ class IKNode(Node):
                  q: Any = None) -> None:
         """Publish one command; the set-point's orientation is given as R (3, 3) or q (x, y, z, w)."""
         msg = self._cmd_msg  # fields set here; publish() serialises synchronously
+        offset = self._design.joint_offset if self._rrr is None else None
+        if offset is not None and offset.any():  # model -> joint angles (SSTDesign.joint_from_model)
+            gamma = self._design.joint_from_model(np.asarray(gamma, dtype=float)).tolist()
         msg.position = [float(g) for g in gamma]
         msg.header.stamp = stamp if stamp is not None else self.get_clock().now().to_msg()
         self._cmd_pub.publish(msg)

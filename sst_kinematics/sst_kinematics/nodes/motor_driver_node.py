@@ -116,8 +116,8 @@ class MotorDriverNode(Node):
             home = None
         self._wrap = bool(self._continuous.any())
         if self.params["start_at_home"]:
-            initial = home if home is not None else inverse_kinematics(
-                design, home_pose(design)).gamma
+            initial = home if home is not None else design.joint_from_model(inverse_kinematics(
+                design, home_pose(design)).gamma)
         else:
             initial = np.asarray(self.params["initial_position"], dtype=float)
         self.model = ServoModel(servo_params_from(self.params.values), lower, upper,

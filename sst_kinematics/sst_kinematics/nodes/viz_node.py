@@ -79,6 +79,8 @@ class VizNode(Node):
     def _on_joint_states(self, msg: JointState) -> None:
         try:
             self._gamma, _, _ = joint_state_arrays(msg, topics.JOINT_NAMES)
+            if not self.mechanism.is_rrr:  # joint (encoder) -> model angles
+                self._gamma = self.design_params.design.model_from_joint(self._gamma)
         except MessageError as exc:
             self.diagnostics.reject(exc.reason, str(exc))
             return

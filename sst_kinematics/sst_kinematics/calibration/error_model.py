@@ -1,0 +1,162 @@
+"""Geometric error model of a built SST device, and the tool-orientation measurement it predicts.
+
+The real device is the nominal :class:`~sst_kinematics.design.SSTDesign` perturbed by 11
+geometric parameters, plus 6 nuisance parameters of the external orientation sensor
+(an IMU on the tool, a motion-capture body, ...). All in rad:
+
+* ``v{i}_arc``, ``v{i}_out`` (i = 1..3): base vertex i moved in its tangent plane,
+  v_i = (v0_i + a u0_i + b w0_i) / |.|, with u0_i (along the nominal arc P_iP_{i+1},
+  Eq. 12) and w0_i (normal to that arc's plane, Eq. 2) of the nominal design;
+* ``alpha_2``, ``alpha_3``: changes of the star angles alpha_2, alpha_3; alpha_1 =
+  2 pi - alpha_2 - alpha_3 follows, so the sum stays 2 pi (alpha_1 is the angle between
+  branches 2 and 3 and enters Eqs. 9-10 only through the other two);
+* ``offset_{i}``: actuator zero offsets, gamma_model = gamma_joint + offset
+  (:attr:`SSTDesign.joint_offset`, changes of the nominal's);
+* ``world_{x,y,z}``: the sensor's reference frame W relative to the base frame,
+  W = Exp(omega) W0;
+* ``mount_{x,y,z}``: the sensor's mounting on the platform, M = M0 Exp(m).
+
+A sensor reading is R_s = W R(gamma_model; geometry) M (sensor frame to sensor reference
+frame), R the platform orientation of Eq. 3 given by the forward kinematics (Eq. 13).
+
+Derivative of the pose: the closure equations f_i = r_i . t_i = 0 (Eq. 13) hold along a
+change of parameters; with R <- Exp(dw) R, df = -N dw + F_p dp = 0 with N rows
+n_i = r_i x t_i (Eq. 19), so dw = N^-1 F_p dp. F_p, the partials of f at fixed R, is taken
+by complex step (exact to rounding, no step-size error).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ..design import SSTDesign
+from ..forward_kinematics import forward_kinematics
+from ..rotations import rotvec_to_matrix, skew
+
+GEOMETRY_NAMES: tuple[str, ...] = (
+    "v1_arc", "v1_out", "v2_arc", "v2_out", "v3_arc", "v3_out", "alpha_2", "alpha_3",
+    "offset_1", "offset_2", "offset_3")
+"""The 11 geometric parameters (rad), in vector order."""
+NUISANCE_NAMES: tuple[str, ...] = ("world_x", "world_y", "world_z", "mount_x", "mount_y", "mount_z")
+"""The 6 sensor parameters (rad; rotation vectors), in vector order after the geometry."""
+PARAMETER_NAMES: tuple[str, ...] = GEOMETRY_NAMES + NUISANCE_NAMES
+N_GEOMETRY = len(GEOMETRY_NAMES)
+N_PARAMS = len(PARAMETER_NAMES)
+_CS_STEP = 1e-30
+
+
+def left_jacobian(phi: np.ndarray) -> np.ndarray:
+    """SO(3) left Jacobian J_l(phi) (..., 3, 3): Exp(phi + d) = Exp(J_l(phi) d) Exp(phi) to first order."""
+    phi = np.asarray(phi, dtype=float)
+    th = np.linalg.norm(phi, axis=-1)[..., None, None]
+    K = skew(phi)
+    small = th < 1e-6
+    t = np.where(small, 1.0, th)
+    a = np.where(small, 0.5 - th**2 / 24.0, (1.0 - np.cos(t)) / t**2)
+    b = np.where(small, 1.0 / 6.0 - th**2 / 120.0, (t - np.sin(t)) / t**3)
+    return np.eye(3) + a * K + b * (K @ K)
+
+
+def left_jacobian_inverse(phi: np.ndarray) -> np.ndarray:
+    """J_l(phi)^-1 (..., 3, 3): Log(Exp(d) Exp(phi)) = phi + J_l(phi)^-1 d to first order (|phi| < pi)."""
+    phi = np.asarray(phi, dtype=float)
+    th = np.linalg.norm(phi, axis=-1)[..., None, None]
+    K = skew(phi)
+    small = th < 1e-6
+    t = np.where(small, 1.0, th)
+    c = np.where(small, 1.0 / 12.0 + th**2 / 720.0, 1.0 / t**2 - (1.0 + np.cos(t)) / (2.0 * t * np.sin(t)))
+    return np.eye(3) - 0.5 * K + c * (K @ K)
+
+
+def _unit(x: np.ndarray) -> np.ndarray:
+    """x / |x| along the last axis, complex-step safe (no abs)."""
+    return x / np.sqrt(np.sum(x * x, axis=-1, keepdims=True))
+
+
+@dataclass(frozen=True)
+class ErrorModel:
+    """The error model around a nominal design and nominal sensor rotations.
+
+    Attributes:
+        nominal: the design the nodes were given (its joint_offset is the offsets' origin).
+        world0: (3, 3) nominal rotation W0 of the sensor reference frame (default identity).
+        mount0: (3, 3) nominal mounting rotation M0 of the sensor on the platform (default identity).
+    """
+
+    nominal: SSTDesign
+    world0: np.ndarray = field(default_factory=lambda: np.eye(3))
+    mount0: np.ndarray = field(default_factory=lambda: np.eye(3))
+
+    # ------------------------------------------------------------------ geometry
+    def _geometry_arrays(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(v (3, 3) rows, alpha (3,), offset (3,)) for geometric parameters p (11,), real or complex."""
+        d = self.nominal
+        ab = p[:6].reshape(3, 2)
+        v = _unit(d.v + ab[:, :1] * d.u + ab[:, 1:] * d.w)
+        a2 = d.alpha[1] + p[6]
+        a3 = d.alpha[2] + p[7]
+        alpha = np.stack([2.0 * np.pi - a2 - a3, a2, a3]) if np.iscomplexobj(p) else np.array(
+            [2.0 * np.pi - a2 - a3, a2, a3])
+        return v, alpha, d.joint_offset + p[8:11]
+
+    def design(self, p: ArrayLike) -> SSTDesign:
+        """The device's SSTDesign for parameters p (11 geometric, or all 17; extra entries ignored)."""
+        p = np.asarray(p, dtype=float)
+        v, alpha, offset = self._geometry_arrays(p)
+        d = self.nominal
+        return SSTDesign(base=v.T, alpha=alpha, strokes=d.strokes, radius=d.radius, joint_offset=offset)
+
+    def sensor_rotations(self, p: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+        """(W, M) = (Exp(omega) W0, M0 Exp(m)) for the full parameter vector p (17,)."""
+        p = np.asarray(p, dtype=float)
+        return rotvec_to_matrix(p[11:14]) @ self.world0, self.mount0 @ rotvec_to_matrix(p[14:17])
+
+    def closure(self, p: np.ndarray, R: np.ndarray, gamma_joint: np.ndarray) -> np.ndarray:
+        """Closure residuals f_i = r_i . t_i (n, 3) of Eq. 13 at poses R (n, 3, 3), joint angles (n, 3)."""
+        v, alpha, offset = self._geometry_arrays(p)
+        v_next = np.roll(v, -1, axis=0)
+        w = _unit(np.cross(v, v_next))
+        u = np.cross(w, v)
+        g = gamma_joint + offset
+        r = np.cos(g)[..., None] * v + np.sin(g)[..., None] * u
+        t1, sxt1 = R[..., :, 1], -R[..., :, 0]
+        t2 = np.cos(alpha[2]) * t1 + np.sin(alpha[2]) * sxt1
+        t3 = np.cos(alpha[1]) * t1 - np.sin(alpha[1]) * sxt1
+        t = np.stack([t1, t2, t3], axis=-2)
+        return np.sum(r * t, axis=-1)
+
+    def platform(self, p: ArrayLike, gamma_joint: ArrayLike, initial: ArrayLike | None = None
+                 ) -> tuple[np.ndarray, np.ndarray]:
+        """(R (n, 3, 3), converged (n,)) of the device with parameters p at joint angles (n, 3), by FK."""
+        design = self.design(p)
+        return forward_kinematics(design, design.model_from_joint(np.asarray(gamma_joint, dtype=float)),
+                                  initial, return_status=True)
+
+    def pose_jacobian(self, p: np.ndarray, R: np.ndarray, gamma_joint: np.ndarray) -> np.ndarray:
+        """dw/dp (n, 3, 11): the platform's rotation (base frame, R <- Exp(dw) R) per geometric parameter."""
+        pg = np.asarray(p[:N_GEOMETRY], dtype=complex)
+        F = np.empty(R.shape[:1] + (3, N_GEOMETRY))
+        for k in range(N_GEOMETRY):
+            q = pg.copy()
+            q[k] += 1j * _CS_STEP
+            F[:, :, k] = self.closure(q, R, gamma_joint).imag / _CS_STEP
+        design = self.design(p)
+        g = design.model_from_joint(gamma_joint)
+        r = np.cos(g)[..., None] * design.v + np.sin(g)[..., None] * design.u
+        t1, sxt1 = R[..., :, 1], -R[..., :, 0]
+        a = design.alpha
+        t = np.stack([t1, np.cos(a[2]) * t1 + np.sin(a[2]) * sxt1, np.cos(a[1]) * t1 - np.sin(a[1]) * sxt1], axis=-2)
+        N = np.cross(r, t)
+        return np.linalg.solve(N, F)
+
+    # ------------------------------------------------------------------ measurement
+    def predict(self, p: ArrayLike, gamma_joint: ArrayLike, initial: ArrayLike | None = None
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(R_s (n, 3, 3) the predicted sensor readings W R M, R (n, 3, 3) platform, converged (n,))."""
+        p = np.asarray(p, dtype=float)
+        R, ok = self.platform(p, gamma_joint, initial)
+        W, M = self.sensor_rotations(p)
+        return W @ R @ M, R, ok
