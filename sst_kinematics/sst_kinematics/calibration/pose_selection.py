@@ -1,0 +1,115 @@
+"""Choosing calibration poses: D-optimal design on the identification Jacobian.
+
+Candidates: orientations Exp(x) R_home with x ~ N(0, spread^2 I) (seeded), kept when reachable,
+assembled (Eq. 1) and KCI >= ``min_kci`` (Eq. 22). Each candidate k contributes a (3, 14) block
+J_k of the gauge-fixed identification Jacobian at the nominal design (:mod:`.identification`);
+the information matrix of a set S is A(S) = sum_{k in S} J_k^T J_k. Criterion: D-optimal,
+maximise log det A(S) (equivalently, minimise the volume of the parameters' confidence
+ellipsoid). Algorithm: greedy forward selection (each step adds the candidate with the largest
+log det (A + J_k^T J_k + eps I), eps = 1e-9 tr(A) / 14 regularising the first steps), then
+Fedorov-type exchange passes (swap a chosen pose for a candidate while log det A grows).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..conditioning import ik_kci
+from ..design import SSTDesign
+from ..forward_kinematics import home_pose
+from ..rotations import rotvec_to_matrix
+from .error_model import ErrorModel
+from .identification import gauge, identification_jacobian
+
+
+@dataclass(frozen=True)
+class PoseSet:
+    """Chosen calibration poses.
+
+    Attributes:
+        R: (N, 3, 3) platform orientations (nominal model); ``gamma``: (N, 3) their joint angles in rad.
+        kci: (N,) their KCI; ``log_det``: log det of the information matrix (gauge parameters, rad^-2);
+        rcond: sigma_min / sigma_max of the stacked gauge Jacobian; ``candidates``: feasible candidates seen.
+    """
+
+    R: np.ndarray
+    gamma: np.ndarray
+    kci: np.ndarray
+    log_det: float
+    rcond: float
+    candidates: int
+
+
+def _logdet(A: np.ndarray) -> float:
+    sign, val = np.linalg.slogdet(A)
+    return float(val) if sign > 0 else -np.inf
+
+
+def candidate_poses(design: SSTDesign, count: int, rng: np.random.Generator, spread: float = 0.4,
+                    min_kci: float = 0.2) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(R (m, 3, 3), gamma (m, 3), kci (m,)) of up to ``count`` feasible candidates with KCI >= min_kci."""
+    H = home_pose(design)
+    R_all, g_all, k_all = [], [], []
+    have = 0
+    for _ in range(50):
+        R = rotvec_to_matrix(rng.normal(0.0, spread, (4 * count, 3))) @ H
+        c = ik_kci(design, R)
+        ok = c.reachable & c.assembled & (c.kci >= min_kci)
+        R_all.append(R[ok])
+        g_all.append(c.gamma[ok])
+        k_all.append(c.kci[ok])
+        have += int(ok.sum())
+        if have >= count:
+            break
+    R, g, k = (np.concatenate(x)[:count] for x in (R_all, g_all, k_all))
+    return R, design.joint_from_model(g), k
+
+
+def select_poses(design: SSTDesign, n: int, *, seed: int = 0, candidates: int = 600, spread: float = 0.4,
+                 min_kci: float = 0.2, exchange_passes: int = 2) -> PoseSet:
+    """N D-optimal calibration poses among seeded feasible candidates (module docstring).
+
+    Raises:
+        ValueError: for n < 1, or fewer feasible candidates than n.
+    """
+    if n < 1:
+        raise ValueError(f"need at least one pose, got {n}")
+    rng = np.random.default_rng(seed)
+    R, gamma, kci = candidate_poses(design, candidates, rng, spread, min_kci)
+    m = len(R)
+    if m < n:
+        raise ValueError(f"only {m} feasible candidates with KCI >= {min_kci:g}; lower min_kci or raise spread")
+    model = ErrorModel(design)
+    g = gauge(model)
+    J, _, _ = identification_jacobian(model, np.zeros(17), gamma, R, R)
+    blocks = (J @ g.T).reshape(m, 3, -1)
+    info = np.einsum("kai,kaj->kij", blocks, blocks)
+    dim = info.shape[-1]
+    eps = 1e-9 * np.trace(info.sum(axis=0)) / dim
+    chosen: list[int] = []
+    A = eps * np.eye(dim)
+    for _ in range(n):
+        sign, val = np.linalg.slogdet(A + info)
+        val = np.where(sign > 0, val, -np.inf)
+        val[chosen] = -np.inf
+        best = int(np.argmax(val))
+        chosen.append(best)
+        A = A + info[best]
+    for _ in range(exchange_passes):
+        improved = False
+        for i in range(n):
+            base = A - info[chosen[i]]
+            sign, val = np.linalg.slogdet(base + info)
+            val = np.where(sign > 0, val, -np.inf)
+            val[chosen] = -np.inf
+            k = int(np.argmax(val))
+            if val[k] > _logdet(A) + 1e-9:
+                chosen[i], A, improved = k, base + info[k], True
+        if not improved:
+            break
+    idx = np.array(chosen)
+    s = np.linalg.svd(blocks[idx].reshape(-1, dim), compute_uv=False)
+    return PoseSet(R=R[idx], gamma=gamma[idx], kci=kci[idx], log_det=_logdet(A - eps * np.eye(dim)),
+                   rcond=float(s[-1] / s[0]) if len(s) == dim else 0.0, candidates=m)

@@ -1,0 +1,246 @@
+"""Kinematic calibration (sst_kinematics.calibration): error model, Jacobian, gauge, recovery, refusals.
+
+The simulated devices here are built by hand (vertices rotated by random small rotations, star
+angles and offsets set directly, readings from forward_kinematics of that SSTDesign and W R M), not
+through the error model's parametrisation, so a sign or a dropped parameter in the model shows up as
+a recovery failure.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from sst_kinematics import SSTDesign, forward_kinematics
+from sst_kinematics.calibration.error_model import N_PARAMS, PARAMETER_NAMES, ErrorModel
+from sst_kinematics.calibration.identification import (
+    CalibrationError,
+    calibrate,
+    canonical,
+    gauge,
+    identifiability,
+    identification_jacobian,
+)
+from sst_kinematics.calibration.pose_selection import candidate_poses, select_poses
+from sst_kinematics.rotations import matrix_to_rotvec
+from sst_kinematics.rotations import rotvec_to_matrix as Exp
+
+ISO = SSTDesign.isotropic()
+SIGMA = np.radians(0.02)
+
+
+def _rot_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Rotation taking unit a to unit b about a x b (Rodrigues), written here independently."""
+    axis = np.cross(a, b)
+    s = np.linalg.norm(axis)
+    ang = np.arctan2(s, a @ b)
+    return Exp(axis / s * ang) if s > 1e-15 else np.eye(3)
+
+
+def _true_device(rng: np.random.Generator, err: float = np.radians(0.5)) -> dict:
+    """A perturbed device by hand: each vertex rotated by a random small rotation, alpha_2/3 and offsets set."""
+    base = np.stack([Exp(rng.normal(0, err, 3)) @ ISO.v[i] for i in range(3)], axis=1)
+    a2, a3 = ISO.alpha[1] + rng.normal(0, err), ISO.alpha[2] + rng.normal(0, err)
+    offset = rng.normal(0, err, 3)
+    design = SSTDesign(base=base, alpha=[2 * np.pi - a2 - a3, a2, a3], strokes=ISO.strokes, joint_offset=offset)
+    W = Exp(rng.normal(0, 1.0, 3))   # sensor reference frame: anything
+    M = Exp(rng.normal(0, 1.0, 3))   # mounting: anything
+    return {"design": design, "W": W, "M": M}
+
+
+def _readings(dev: dict, gamma_joint: np.ndarray, sigma: float, rng: np.random.Generator) -> np.ndarray:
+    d = dev["design"]
+    R = forward_kinematics(d, gamma_joint + d.joint_offset)
+    return Exp(rng.normal(0, sigma, (len(R), 3))) @ dev["W"] @ R @ dev["M"]
+
+
+def _truth_in_gauge(dev: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(geometric parameters (11,), W', M) of the device in the gauge: Q v1 = v1_nom, Q v2 in plane (v1, v2)_nom."""
+    v = dev["design"].v
+    Q1 = _rot_between(v[0], ISO.v[0])
+    v2 = Q1 @ v[1]
+    n_nom = np.cross(ISO.v[0], ISO.v[1])
+    n_nom /= np.linalg.norm(n_nom)
+    # rotate about v1_nom until v2 has no component along the plane's normal
+    x = v2 - (v2 @ ISO.v[0]) * ISO.v[0]
+    target = x - (x @ n_nom) * n_nom
+    Q2 = _rot_between(x / np.linalg.norm(x), target / np.linalg.norm(target))
+    Q = Q2 @ Q1
+    vq = v @ Q.T
+    p = np.zeros(11)
+    for i in range(3):  # inverse of the chart v = unit(v0 + a u0 + b w0)
+        p[2 * i] = (vq[i] @ ISO.u[i]) / (vq[i] @ ISO.v[i])
+        p[2 * i + 1] = (vq[i] @ ISO.w[i]) / (vq[i] @ ISO.v[i])
+    p[6] = dev["design"].alpha[1] - ISO.alpha[1]
+    p[7] = dev["design"].alpha[2] - ISO.alpha[2]
+    p[8:11] = dev["design"].joint_offset
+    return p, dev["W"] @ Q.T, dev["M"]
+
+
+# ---------------------------------------------------------------------------- design and model
+def test_joint_offset_convention_and_validation():
+    d = SSTDesign(base=np.eye(3), alpha=ISO.alpha, joint_offset=[0.01, -0.02, 0.03])
+    g = np.array([0.3, 0.4, 0.5])
+    np.testing.assert_allclose(d.model_from_joint(g), g + [0.01, -0.02, 0.03])
+    np.testing.assert_allclose(d.joint_from_model(d.model_from_joint(g)), g)
+    np.testing.assert_array_equal(ISO.joint_offset, np.zeros(3))
+    assert d != ISO and hash(d) != hash(ISO)
+    for bad in ([0.0, 0.0], [np.nan, 0, 0], [4.0, 0, 0]):
+        with pytest.raises(ValueError, match="joint offset|joint_offset"):
+            SSTDesign(base=np.eye(3), alpha=ISO.alpha, joint_offset=bad)
+
+
+def test_parameters_move_the_geometry_as_named():
+    model = ErrorModel(ISO)
+    d = 0.01
+    for name, check in (
+        ("v1_arc", lambda D: np.isclose(D.v[0] @ ISO.v[1], np.sin(np.arctan(d)))),    # v1 towards v2
+        ("v2_out", lambda D: np.isclose(D.v[1] @ ISO.w[1], np.sin(np.arctan(d)))),    # out of arc 2's plane
+        ("alpha_2", lambda D: np.isclose(D.alpha[1], ISO.alpha[1] + d) and np.isclose(D.alpha.sum(), 2 * np.pi)),
+        ("offset_3", lambda D: np.allclose(D.joint_offset, [0, 0, d])),
+    ):
+        p = np.zeros(N_PARAMS)
+        p[PARAMETER_NAMES.index(name)] = d
+        assert check(model.design(p)), name
+    p = np.zeros(N_PARAMS)
+    p[11:14] = [0.1, 0.2, 0.3]
+    p[14:17] = [-0.3, 0.1, 0.05]
+    W, M = ErrorModel(ISO, world0=Exp([0, 0, 1.0]), mount0=Exp([1.0, 0, 0])).sensor_rotations(p)
+    np.testing.assert_allclose(W, Exp([0.1, 0.2, 0.3]) @ Exp([0, 0, 1.0]))
+    np.testing.assert_allclose(M, Exp([1.0, 0, 0]) @ Exp([-0.3, 0.1, 0.05]))
+
+
+def _poses(n: int, seed: int = 0):
+    R, g, _ = candidate_poses(ISO, n, np.random.default_rng(seed))
+    return R, g
+
+
+def test_identification_jacobian_matches_finite_differences():
+    rng = np.random.default_rng(7)
+    model = ErrorModel(ISO, world0=Exp([0.4, -0.3, 0.9]), mount0=Exp([1.2, 0.3, -0.5]))
+    p = np.concatenate([rng.normal(0, 0.01, 11), rng.normal(0, 0.05, 6)])
+    _, g = _poses(12)
+    R_meas = Exp(rng.normal(0, 0.02, (len(g), 3))) @ model.predict(p, g)[0]
+    J, e, R = identification_jacobian(model, p, g, R_meas)
+    h = 1e-6
+    Jfd = np.empty_like(J)
+    for k in range(N_PARAMS):
+        dp = np.zeros(N_PARAMS)
+        dp[k] = h
+        ep = identification_jacobian(model, p + dp, g, R_meas, R)[1]
+        em = identification_jacobian(model, p - dp, g, R_meas, R)[1]
+        Jfd[:, k] = ((ep - em) / (2 * h)).reshape(-1)
+    np.testing.assert_allclose(J, Jfd, atol=1e-7, rtol=0)
+    assert np.abs(J).max() > 0.1
+
+
+def test_null_space_is_the_common_base_rotation():
+    """Exactly 3 null directions; a common rotation Q of the base with W Q^T gives the same readings."""
+    rng = np.random.default_rng(3)
+    dev = _true_device(rng)
+    _, g = _poses(30)
+    R_s = _readings(dev, g, 0.0, rng)
+    Q = Exp(rng.normal(0, 0.3, 3))
+    d = dev["design"]
+    rotated = SSTDesign(base=Q @ d.base, alpha=d.alpha, strokes=d.strokes, joint_offset=d.joint_offset)
+    R_q = forward_kinematics(rotated, g + d.joint_offset, Q @ forward_kinematics(d, g + d.joint_offset))
+    np.testing.assert_allclose(dev["W"] @ Q.T @ R_q @ dev["M"], R_s, atol=1e-10)
+
+    model = ErrorModel(ISO)
+    J, _, _ = identification_jacobian(model, np.zeros(N_PARAMS), g, model.predict(np.zeros(N_PARAMS), g)[0])
+    ident = identifiability(J, gauge(model))
+    s = ident.singular_values
+    assert np.sum(s < 1e-8 * s[0]) == 3 and s[-4] > 1e-3 * s[0]
+    assert all(set(c) <= set(PARAMETER_NAMES[:6]) | {"world_x", "world_y", "world_z"}
+               for c in ident.null_combinations)
+    assert ident.identifiable and ident.gauge_singular_values[-1] > 1e-3 * ident.gauge_singular_values[0]
+
+
+def test_canonical_keeps_the_readings_and_fixes_the_gauge():
+    rng = np.random.default_rng(11)
+    model = ErrorModel(ISO, world0=Exp([0.2, 0.1, -0.4]))
+    p = np.concatenate([rng.normal(0, 0.02, 11), rng.normal(0, 0.1, 6)])
+    _, g = _poses(10)
+    c = canonical(model, p)
+    np.testing.assert_allclose(model.predict(c, g)[0], model.predict(p, g)[0], atol=1e-10)
+    D = model.design(c)
+    np.testing.assert_allclose(D.v[0], ISO.v[0], atol=1e-12)
+    assert abs(D.v[1] @ np.cross(ISO.v[0], ISO.v[1])) < 1e-12
+
+
+# ---------------------------------------------------------------------------- recovery
+def _check_recovery(res, dev: dict) -> None:
+    p_true, W_true, M_true = _truth_in_gauge(dev)
+    free = res.std[:11] > 0
+    z = (res.p[:11] - p_true)[free] / res.std[:11][free]
+    names = [n for n, f in zip(PARAMETER_NAMES[:11], free) if f]
+    assert np.all(np.abs(z) < 4.0), dict(zip(names, np.round(z, 2)))
+    assert np.all(np.abs(p_true[~free]) < 1e-12)  # the gauge: what is fixed is 0 in the truth as well
+    zw = matrix_to_rotvec(res.world @ W_true.T) / res.std[11:14]
+    zm = matrix_to_rotvec(M_true.T @ res.mount) / res.std[14:17]
+    assert np.all(np.abs(zw) < 4.0) and np.all(np.abs(zm) < 4.0), (zw, zm)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3, 4, 5])
+def test_calibration_recovers_random_devices_within_their_confidence(seed: int):
+    rng = np.random.default_rng(100 + seed)
+    dev = _true_device(rng)
+    poses = select_poses(ISO, 30, seed=seed)
+    R_s = _readings(dev, poses.gamma, SIGMA, rng)
+    res = calibrate(ErrorModel(ISO), poses.gamma, R_s, SIGMA)
+    _check_recovery(res, dev)
+    before, after = res.stats(res.residual_before), res.stats(res.residual_after)
+    assert after["rms_rad"] < 3 * SIGMA * np.sqrt(3) < before["rms_rad"]
+    assert 0.5 * SIGMA < res.s < 2 * SIGMA  # the fitted noise level is the simulated one
+    # the calibrated design predicts the device: its FK with W, M reproduces the noise-free readings
+    clean = _readings(dev, poses.gamma, 0.0, rng)
+    pred = res.world @ forward_kinematics(res.design, res.design.model_from_joint(poses.gamma)) @ res.mount
+    err = np.linalg.norm(matrix_to_rotvec(pred @ np.swapaxes(clean, 1, 2)), axis=1)
+    assert err.max() < 10 * SIGMA
+
+
+def test_calibration_is_robust_to_outliers():
+    rng = np.random.default_rng(42)
+    dev = _true_device(rng)
+    poses = select_poses(ISO, 40, seed=9)
+    R_s = _readings(dev, poses.gamma, SIGMA, rng)
+    bad = rng.choice(len(R_s), 4, replace=False)
+    R_s[bad] = Exp(rng.normal(0, np.radians(3.0), (4, 3))) @ R_s[bad]
+    _check_recovery(calibrate(ErrorModel(ISO), poses.gamma, R_s, SIGMA), dev)
+
+
+# ---------------------------------------------------------------------------- refusals
+def test_refuses_too_few_or_degenerate_poses_and_bad_sigma():
+    rng = np.random.default_rng(5)
+    dev = _true_device(rng)
+    _, g = _poses(30)
+    R_s = _readings(dev, g, SIGMA, rng)
+    with pytest.raises(CalibrationError, match="at least 8"):
+        calibrate(ErrorModel(ISO), g[:5], R_s[:5], SIGMA)
+    same = np.repeat(g[:1], 20, axis=0) + rng.normal(0, 1e-6, (20, 3))
+    with pytest.raises(CalibrationError, match="do not identify"):
+        calibrate(ErrorModel(ISO), same, _readings(dev, same, SIGMA, rng), SIGMA)
+    with pytest.raises(CalibrationError, match="sigma"):
+        calibrate(ErrorModel(ISO), g, R_s, 0.0)
+    with pytest.raises(CalibrationError, match="need joint angles"):
+        calibrate(ErrorModel(ISO), g, R_s[:-1], SIGMA)
+
+
+# ---------------------------------------------------------------------------- pose selection
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_d_optimal_poses_beat_random_ones(seed: int):
+    ps = select_poses(ISO, 15, seed=seed, min_kci=0.3)
+    assert ps.R.shape == (15, 3, 3) and np.all(ps.kci >= 0.3)
+    model = ErrorModel(ISO)
+    g = gauge(model)
+    R, gam, _ = candidate_poses(ISO, 600, np.random.default_rng(seed + 50), min_kci=0.3)
+    rng = np.random.default_rng(seed)
+    for _ in range(5):
+        idx = rng.choice(len(R), 15, replace=False)
+        J, _, _ = identification_jacobian(model, np.zeros(N_PARAMS), gam[idx], R[idx], R[idx])
+        assert np.linalg.slogdet((J @ g.T).T @ (J @ g.T))[1] < ps.log_det
+    # the chosen poses are feasible: their joint angles are the IK of their orientations, inside the strokes
+    back = forward_kinematics(ISO, ps.gamma, ps.R)
+    np.testing.assert_allclose(back, ps.R, atol=1e-9)
+    assert np.all((ps.gamma >= ISO.strokes[:, 0]) & (ps.gamma <= ISO.strokes[:, 1]))
+    with pytest.raises(ValueError, match="feasible candidates"):
+        select_poses(ISO, 5, min_kci=0.999)
