@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from sst_kinematics import SSTDesign, forward_kinematics
 from sst_kinematics.calibration.error_model import N_PARAMS, PARAMETER_NAMES, ErrorModel
 from sst_kinematics.calibration.identification import (
     CalibrationError,
@@ -22,7 +21,9 @@ from sst_kinematics.calibration.identification import (
 )
 from sst_kinematics.calibration.pose_selection import candidate_poses, select_poses
 from sst_kinematics.rotations import matrix_to_rotvec
-from sst_kinematics.rotations import rotvec_to_matrix as Exp
+from sst_kinematics.rotations import rotvec_to_matrix as exp_so3
+
+from sst_kinematics import SSTDesign, forward_kinematics
 
 ISO = SSTDesign.isotropic()
 SIGMA = np.radians(0.02)
@@ -33,24 +34,24 @@ def _rot_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     axis = np.cross(a, b)
     s = np.linalg.norm(axis)
     ang = np.arctan2(s, a @ b)
-    return Exp(axis / s * ang) if s > 1e-15 else np.eye(3)
+    return exp_so3(axis / s * ang) if s > 1e-15 else np.eye(3)
 
 
 def _true_device(rng: np.random.Generator, err: float = np.radians(0.5)) -> dict:
     """A perturbed device by hand: each vertex rotated by a random small rotation, alpha_2/3 and offsets set."""
-    base = np.stack([Exp(rng.normal(0, err, 3)) @ ISO.v[i] for i in range(3)], axis=1)
+    base = np.stack([exp_so3(rng.normal(0, err, 3)) @ ISO.v[i] for i in range(3)], axis=1)
     a2, a3 = ISO.alpha[1] + rng.normal(0, err), ISO.alpha[2] + rng.normal(0, err)
     offset = rng.normal(0, err, 3)
     design = SSTDesign(base=base, alpha=[2 * np.pi - a2 - a3, a2, a3], strokes=ISO.strokes, joint_offset=offset)
-    W = Exp(rng.normal(0, 1.0, 3))   # sensor reference frame: anything
-    M = Exp(rng.normal(0, 1.0, 3))   # mounting: anything
+    W = exp_so3(rng.normal(0, 1.0, 3))   # sensor reference frame: anything
+    M = exp_so3(rng.normal(0, 1.0, 3))   # mounting: anything
     return {"design": design, "W": W, "M": M}
 
 
 def _readings(dev: dict, gamma_joint: np.ndarray, sigma: float, rng: np.random.Generator) -> np.ndarray:
     d = dev["design"]
     R = forward_kinematics(d, gamma_joint + d.joint_offset)
-    return Exp(rng.normal(0, sigma, (len(R), 3))) @ dev["W"] @ R @ dev["M"]
+    return exp_so3(rng.normal(0, sigma, (len(R), 3))) @ dev["W"] @ R @ dev["M"]
 
 
 def _truth_in_gauge(dev: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -104,9 +105,9 @@ def test_parameters_move_the_geometry_as_named():
     p = np.zeros(N_PARAMS)
     p[11:14] = [0.1, 0.2, 0.3]
     p[14:17] = [-0.3, 0.1, 0.05]
-    W, M = ErrorModel(ISO, world0=Exp([0, 0, 1.0]), mount0=Exp([1.0, 0, 0])).sensor_rotations(p)
-    np.testing.assert_allclose(W, Exp([0.1, 0.2, 0.3]) @ Exp([0, 0, 1.0]))
-    np.testing.assert_allclose(M, Exp([1.0, 0, 0]) @ Exp([-0.3, 0.1, 0.05]))
+    W, M = ErrorModel(ISO, world0=exp_so3([0, 0, 1.0]), mount0=exp_so3([1.0, 0, 0])).sensor_rotations(p)
+    np.testing.assert_allclose(W, exp_so3([0.1, 0.2, 0.3]) @ exp_so3([0, 0, 1.0]))
+    np.testing.assert_allclose(M, exp_so3([1.0, 0, 0]) @ exp_so3([-0.3, 0.1, 0.05]))
 
 
 def _poses(n: int, seed: int = 0):
@@ -116,10 +117,10 @@ def _poses(n: int, seed: int = 0):
 
 def test_identification_jacobian_matches_finite_differences():
     rng = np.random.default_rng(7)
-    model = ErrorModel(ISO, world0=Exp([0.4, -0.3, 0.9]), mount0=Exp([1.2, 0.3, -0.5]))
+    model = ErrorModel(ISO, world0=exp_so3([0.4, -0.3, 0.9]), mount0=exp_so3([1.2, 0.3, -0.5]))
     p = np.concatenate([rng.normal(0, 0.01, 11), rng.normal(0, 0.05, 6)])
     _, g = _poses(12)
-    R_meas = Exp(rng.normal(0, 0.02, (len(g), 3))) @ model.predict(p, g)[0]
+    R_meas = exp_so3(rng.normal(0, 0.02, (len(g), 3))) @ model.predict(p, g)[0]
     J, e, R = identification_jacobian(model, p, g, R_meas)
     h = 1e-6
     Jfd = np.empty_like(J)
@@ -139,7 +140,7 @@ def test_null_space_is_the_common_base_rotation():
     dev = _true_device(rng)
     _, g = _poses(30)
     R_s = _readings(dev, g, 0.0, rng)
-    Q = Exp(rng.normal(0, 0.3, 3))
+    Q = exp_so3(rng.normal(0, 0.3, 3))
     d = dev["design"]
     rotated = SSTDesign(base=Q @ d.base, alpha=d.alpha, strokes=d.strokes, joint_offset=d.joint_offset)
     R_q = forward_kinematics(rotated, g + d.joint_offset, Q @ forward_kinematics(d, g + d.joint_offset))
@@ -157,7 +158,7 @@ def test_null_space_is_the_common_base_rotation():
 
 def test_canonical_keeps_the_readings_and_fixes_the_gauge():
     rng = np.random.default_rng(11)
-    model = ErrorModel(ISO, world0=Exp([0.2, 0.1, -0.4]))
+    model = ErrorModel(ISO, world0=exp_so3([0.2, 0.1, -0.4]))
     p = np.concatenate([rng.normal(0, 0.02, 11), rng.normal(0, 0.1, 6)])
     _, g = _poses(10)
     c = canonical(model, p)
@@ -204,7 +205,7 @@ def test_calibration_is_robust_to_outliers():
     poses = select_poses(ISO, 40, seed=9)
     R_s = _readings(dev, poses.gamma, SIGMA, rng)
     bad = rng.choice(len(R_s), 4, replace=False)
-    R_s[bad] = Exp(rng.normal(0, np.radians(3.0), (4, 3))) @ R_s[bad]
+    R_s[bad] = exp_so3(rng.normal(0, np.radians(3.0), (4, 3))) @ R_s[bad]
     _check_recovery(calibrate(ErrorModel(ISO), poses.gamma, R_s, SIGMA), dev)
 
 
