@@ -26,6 +26,7 @@ setup(
             "fk_node = sst_kinematics.nodes.fk_node:main",
             "motor_driver_node = sst_kinematics.nodes.motor_driver_node:main",
             "viz_node = sst_kinematics.nodes.viz_node:main",
+            "tool_sensor_node = sst_kinematics.nodes.tool_sensor_node:main",
         ],
     },
 )

@@ -103,7 +103,8 @@ def test_bags_are_small_and_described():
     for name in NAMES:
         assert f"`{name}/`" in readme
         size = sum(f.stat().st_size for f in (BAGS / name).iterdir())
-        assert size < 256 * 1024, (name, size)
+        limit = 1024 * 1024 if name == "calibration" else 256 * 1024  # (30 settled poses: < 1 MiB, issue 14)
+        assert size < limit, (name, size)
 
 
 def _quat_angle(q1, q2) -> float:

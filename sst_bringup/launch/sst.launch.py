@@ -12,6 +12,8 @@ Arguments:
     compensate    true: run compensator_node and feed ik_node the compensated target
     record        true (default): record every topic of the suite with sst_record
     bag_dir       where sst_record writes (default: runs/<UTC timestamp>)
+    tool_sensor   true: run tool_sensor_node, the simulated tool IMU on tool_imu (SST only; its true
+                  geometry from the params file's tool_sensor_node real.* parameters, docs/calibration.md)
 
 Plain launch_ros usage only; the pip environment has no launch, so this file is
 checked statically by tests/test_launch_static.py.
@@ -32,7 +34,9 @@ def generate_launch_description() -> LaunchDescription:
     compensate = LaunchConfiguration("compensate")
     record = LaunchConfiguration("record")
     bag_dir = LaunchConfiguration("bag_dir")
+    tool_sensor = LaunchConfiguration("tool_sensor")
     is_sst = PythonExpression(["'", mechanism, "' == 'sst'"])
+    sensing = PythonExpression(["'", tool_sensor, "'.lower() == 'true' and '", mechanism, "' == 'sst'"])
     compensating = PythonExpression(["'", compensate, "'.lower() == 'true' and '", mechanism, "' == 'sst'"])
 
     common = {"namespace": namespace, "output": "screen", "emulate_tty": True}
@@ -50,6 +54,8 @@ def generate_launch_description() -> LaunchDescription:
                               description="pre-correct targets for the predicted deflection"),
         DeclareLaunchArgument("record", default_value="true", description="record the run as an MCAP bag"),
         DeclareLaunchArgument("bag_dir", default_value="", description="bag directory (default runs/<UTC time>)"),
+        DeclareLaunchArgument("tool_sensor", default_value="false",
+                              description="run the simulated tool orientation sensor (tool_imu)"),
 
         # ik_node reads the raw target, or the compensated one when compensating.
         Node(package="sst_kinematics", executable="ik_node", name="ik_node",
@@ -69,6 +75,8 @@ def generate_launch_description() -> LaunchDescription:
              parameters=[params_file, mech], condition=IfCondition(is_sst), **common),
         Node(package="sst_stiffness", executable="compensator_node", name="compensator_node",
              parameters=[params_file, mech], condition=IfCondition(compensating), **common),
+        Node(package="sst_kinematics", executable="tool_sensor_node", name="tool_sensor_node",
+             parameters=[params_file], condition=IfCondition(sensing), **common),
         Node(package="sst_msgs_py", executable="sst_record", name="sst_record",
              parameters=[params_file, {"bag_dir": bag_dir}], condition=IfCondition(record), **common),
     ])

@@ -94,6 +94,8 @@ class Scenario:
     noise_std: float = 2e-6
     seed: int = 1
     overrides: dict[str, dict[str, Any]] = field(default_factory=dict)
+    tool_sensor: bool = False  # also run tool_sensor_node and record tool_imu
+    recorded: tuple[topics.TopicSpec, ...] | None = None  # what the bag holds (None = RECORDED_TOPICS)
 
     @property
     def targets(self) -> list[TargetInput]:
@@ -142,7 +144,13 @@ def _loaded() -> Scenario:
                     duration=3.0, compensate=True, seed=33)
 
 
-SCENARIOS: dict[str, Scenario] = {s.name: s for s in (_step_targets(), _psi_sweep(), _loaded())}
+def _calibration() -> Scenario:
+    from .calibration_run import calibration_scenario
+
+    return calibration_scenario(Scenario, TargetInput)  # (this module's classes, also when run as __main__)
+
+
+SCENARIOS: dict[str, Scenario] = {s.name: s for s in (_step_targets(), _psi_sweep(), _loaded(), _calibration())}
 """The committed runs by name (bag directory under ``bags/``)."""
 
 
@@ -153,7 +161,8 @@ def bringup_kwargs(scenario: Scenario) -> dict[str, Any]:
     for node, params in scenario.overrides.items():
         overrides.setdefault(node, {}).update(params)
     return {"sim_time": True, "sim_step": SIM_STEP, "real_time_factor": 0.0, "start_paused": True,
-            "compensate": scenario.compensate, "without": ("viz_node",), "overrides": overrides}
+            "compensate": scenario.compensate, "without": ("viz_node",), "overrides": overrides,
+            "tool_sensor": scenario.tool_sensor}
 
 
 class _Script:
@@ -305,7 +314,8 @@ def generate(scenario: Scenario, out_dir: str | Path, *, progress: bool = True, 
     out.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix=f".{scenario.name}.", dir=out.parent) as tmp:
         raw = Path(tmp) / scenario.name
-        overrides = {"sst_record": {"topics": ",".join(t.name for t in RECORDED_TOPICS), "use_header_stamp": True,
+        recorded = scenario.recorded or RECORDED_TOPICS
+        overrides = {"sst_record": {"topics": ",".join(t.name for t in recorded), "use_header_stamp": True,
                                     "chunk_duration": 60.0}}
         kwargs = bringup_kwargs(scenario)
         for node, params in overrides.items():

@@ -4,7 +4,7 @@ Command line::
 
     sst_bringup [--params-file FILE] [--sim-time [--real-time-factor F] [--sim-step S]]
                 [--compensate | --no-compensate] [--record | --no-record] [--bag-dir DIR] [--namespace NS]
-                [--mechanism sst|rrr] [--without NODE ...]
+                [--mechanism sst|rrr] [--without NODE ...] [--tool-sensor [--real-geometry FILE]]
 
 In-process API (tests, the demo, bag generation)::
 
@@ -16,7 +16,9 @@ In-process API (tests, the demo, bag generation)::
 Nodes: ik_node, motor_driver_node, fk_node, viz_node, stiffness_node (SST only),
 compensator_node (SST only; ``compensate``, or ``compensate_deflection: true`` in the params
 file's ``sst_bringup`` section: ik_node's ``target_orientation`` is remapped to
-``compensated_target``), sst_record (``record``). Each node gets the params file
+``compensated_target``), sst_record (``record``), tool_sensor_node (SST only; ``tool_sensor``:
+the simulated tool IMU, over the real geometry of ``real_geometry``, a params file whose
+``design.*`` describe the built device; default the nominal). Each node gets the params file
 (default: ``share/sst_bringup/config/isotropic.yaml``, else the source tree's),
 the namespace and, with ``sim_time``, ``use_sim_time: true``; the loop then runs on
 :class:`~sst_bringup.sim_clock.SimClock` (``/clock`` in fixed steps, the driver in
@@ -77,6 +79,7 @@ NODE_TABLE: tuple[NodeEntry, ...] = (
     NodeEntry("stiffness_node", "sst_stiffness.nodes.stiffness_node", "StiffnessNode", sst_only=True),
     NodeEntry("compensator_node", "sst_stiffness.nodes.compensator_node", "CompensatorNode", sst_only=True),
     NodeEntry("sst_record", "sst_msgs_py.recorder_node", "RecorderNode"),
+    NodeEntry("tool_sensor_node", "sst_kinematics.nodes.tool_sensor_node", "ToolSensorNode", sst_only=True),
 )
 NODE_NAMES = tuple(e.name for e in NODE_TABLE)
 MECHANISM_NODES = ("ik_node", "motor_driver_node", "fk_node", "viz_node")
@@ -137,6 +140,35 @@ def params_file_mechanism(params_file: str | Path) -> str | None:
     return None if value is None else str(value)
 
 
+def real_geometry_overrides(params_file: str | Path) -> dict[str, Any]:
+    """tool_sensor_node parameters (``real.*``) for the device whose ``design.*`` a params file holds.
+
+    Raises:
+        BringupError: the file cannot be read or holds no valid design.
+    """
+    import yaml
+
+    try:
+        data = yaml.safe_load(Path(params_file).read_text()) or {}
+    except (OSError, yaml.YAMLError) as exc:
+        raise BringupError(f"cannot read real-geometry file {params_file}: {exc}") from exc
+    section = data.get("/**", {}) if isinstance(data, dict) else {}
+    design = (section.get("ros__parameters") or {}).get("design") if isinstance(section, dict) else None
+    if not isinstance(design, dict) or "base" not in design or "alpha" not in design:
+        raise BringupError(f"real-geometry file {params_file} has no /**: ros__parameters: design: base/alpha")
+    import numpy as np
+    from sst_kinematics.design import SSTDesign
+
+    try:
+        SSTDesign(base=np.asarray(design["base"], dtype=float).reshape(3, 3).T, alpha=design["alpha"],
+                  joint_offset=design.get("joint_offset"))
+    except (ValueError, TypeError) as exc:
+        raise BringupError(f"real-geometry file {params_file}: invalid design: {exc}") from exc
+    return {"real.enabled": True, "real.base": [float(x) for x in design["base"]],
+            "real.alpha": [float(x) for x in design["alpha"]],
+            "real.joint_offset": [float(x) for x in design.get("joint_offset", [0.0, 0.0, 0.0])]}
+
+
 def keep_discovery_local(environ: dict[str, str] | Any = os.environ) -> str:
     """Set ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST unless already set; returns the value in effect."""
     return environ.setdefault(DISCOVERY_ENV, "LOCALHOST")
@@ -168,6 +200,9 @@ class Bringup:
             discovery first, e.g. with :meth:`wait_matched`, for a reproducible run).
         spin_period: ``spin_once`` timeout in s on wall time (bounds the stop latency).
         domain_id: ROS domain id (None = ROS_DOMAIN_ID or 0).
+        tool_sensor: also start tool_sensor_node (the simulated tool IMU, SST only).
+        real_geometry: params file with the built device's ``design.*`` for tool_sensor_node
+            (None = the nominal design of ``params_file``).
     """
 
     def __init__(self, params_file: str | Path | None = None, *, compensate: bool | None = None,
@@ -176,7 +211,8 @@ class Bringup:
                  without: Iterable[str] = (), overrides: Mapping[str, Mapping[str, Any]] | None = None,
                  namespace: str = "", mechanism: str | None = None, sim_step: float = 0.002,
                  real_time_factor: float = 1.0, barrier_timeout: float = 0.5, spin_period: float = 0.05,
-                 domain_id: int | None = None, start_paused: bool = False) -> None:
+                 domain_id: int | None = None, start_paused: bool = False, tool_sensor: bool = False,
+                 real_geometry: str | Path | None = None) -> None:
         self.params_file = Path(params_file) if params_file is not None else default_params_file()
         if not self.params_file.is_file():
             raise BringupError(f"params file {self.params_file} does not exist")
@@ -193,6 +229,10 @@ class Bringup:
         self.namespace = namespace
         self.mechanism = mechanism
         self.overrides = {k: dict(v) for k, v in (overrides or {}).items()}
+        self.tool_sensor = bool(tool_sensor)
+        if real_geometry is not None:
+            for key, value in real_geometry_overrides(real_geometry).items():
+                self.overrides.setdefault("tool_sensor_node", {}).setdefault(key, value)
         self._sim_args = {"step": sim_step, "real_time_factor": real_time_factor,
                           "barrier_timeout": barrier_timeout}
         self.spin_period = float(spin_period)
@@ -216,7 +256,8 @@ class Bringup:
     def _select(self, nodes: Iterable[str] | None, without: Iterable[str]) -> list[str]:
         wanted = list(nodes) if nodes is not None else [
             n for n in NODE_NAMES
-            if (n != "compensator_node" or self.compensate) and (n != "sst_record" or self.record)]
+            if (n != "compensator_node" or self.compensate) and (n != "sst_record" or self.record)
+            and (n != "tool_sensor_node" or self.tool_sensor)]
         for name in wanted:
             if name not in NODE_NAMES:
                 raise BringupError(f"unknown node {name!r}; the suite has {', '.join(NODE_NAMES)}")
@@ -233,7 +274,7 @@ class Bringup:
         params = dict(self.overrides.get(name, {}))
         if self.sim_time:
             params.setdefault("use_sim_time", True)
-        if name in MECHANISM_NODES or {e.name: e for e in NODE_TABLE}[name].sst_only:
+        if name in MECHANISM_NODES or name in ("stiffness_node", "compensator_node"):
             params.setdefault("mechanism", self.mechanism)
         if name == "sst_record" and self.bag_dir is not None:
             params.setdefault("bag_dir", str(self.bag_dir))
@@ -507,6 +548,10 @@ def build_parser() -> argparse.ArgumentParser:
                         "rrr leaves out the SST-only stiffness_node and compensator_node")
     p.add_argument("--without", nargs="+", default=[], choices=NODE_NAMES, metavar="NODE",
                    help="leave these nodes out (e.g. motor_driver_node to use a real drive)")
+    p.add_argument("--tool-sensor", action="store_true",
+                   help="start tool_sensor_node, the simulated tool IMU on tool_imu (SST only)")
+    p.add_argument("--real-geometry", type=Path, default=None, metavar="FILE",
+                   help="with --tool-sensor: a params file whose design.* is the built device's true geometry")
     return p
 
 
@@ -516,7 +561,8 @@ def main(args: Sequence[str] | None = None) -> int:
     try:
         bringup = Bringup(ns.params_file, compensate=ns.compensate, sim_time=ns.sim_time, record=ns.record,
                           bag_dir=ns.bag_dir, without=ns.without, namespace=ns.namespace, mechanism=ns.mechanism,
-                          sim_step=ns.sim_step, real_time_factor=ns.real_time_factor)
+                          sim_step=ns.sim_step, real_time_factor=ns.real_time_factor,
+                          tool_sensor=ns.tool_sensor or ns.real_geometry is not None, real_geometry=ns.real_geometry)
     except BringupError as exc:
         print(f"sst_bringup: error: {exc}", file=sys.stderr)
         return 2

@@ -4,7 +4,8 @@
   lost target or command would silently desynchronise the loop; VOLATILE because a
   late joiner must not act on a stale target.
 * ``sensor_data``: rclpy's sensor-data profile (BEST_EFFORT, KEEP_LAST 5) for the
-  tool wrench: a high-rate measurement where the newest sample is what matters.
+  tool wrench and the tool sensor's ``tool_imu`` (the profile IMU drivers offer): a
+  high-rate measurement where the newest sample is what matters.
 * ``clock``: RELIABLE, KEEP_LAST 1, as rclpy's own /clock subscription expects.
 
 Publishers offer these profiles. A node subscribing an input where every message is a

@@ -79,6 +79,10 @@ MARKERS = TopicSpec(
 DIAGNOSTICS = TopicSpec(
     "/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", "reliable",
     "every node: state, KCI/KSI, rejection counters by reason, driver faults")
+TOOL_IMU = TopicSpec(
+    "tool_imu", "sensor_msgs/msg/Imu", "sensor_data",
+    "tool_sensor_node out (or a real tool-mounted IMU / motion-capture body): the tool's orientation in the"
+    " sensor's reference frame with its covariance, frame_id the sensor's; read by sst-analyze calibrate")
 CLOCK = TopicSpec(
     "/clock", "rosgraph_msgs/msg/Clock", "clock",
     "simulated time (bringup --sim-time, sst_play --clock)")
@@ -86,7 +90,7 @@ CLOCK = TopicSpec(
 ALL_TOPICS: tuple[TopicSpec, ...] = (
     TARGET_ORIENTATION, TARGET_ORIENTATION_STAMPED, COMPENSATED_TARGET, ACTUATOR_COMMANDS,
     FORWARD_COMMANDS, TARGET_STATUS, JOINT_STATES, MEASURED_ORIENTATION, TRACKING_ERROR, WRENCH,
-    DEFLECTION, DEFLECTED_ORIENTATION, STIFFNESS_MATRIX, MARKERS, DIAGNOSTICS,
+    DEFLECTION, DEFLECTED_ORIENTATION, STIFFNESS_MATRIX, MARKERS, DIAGNOSTICS, TOOL_IMU,
 )
 """Every topic of the suite (``/clock`` excluded), the recorder's default selection."""
 

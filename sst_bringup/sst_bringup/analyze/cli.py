@@ -33,6 +33,7 @@ COMMAND_MODULES = [
     "sst_bringup.analyze.stiffness_commands",
     "sst_bringup.analyze.fem_commands",
     "sst_bringup.analyze.rrr_commands",
+    "sst_bringup.analyze.calibration_commands",
 ]
 
 

@@ -20,8 +20,9 @@ The fit (:func:`calibrate`): the sensor rotations are first estimated in closed 
 data with the nominal geometry (:func:`initial_sensor_rotations`); a fit of those 6 alone gives
 the residual *before* calibration; then all 14 by ``scipy.optimize.least_squares`` (trust region,
 residuals in units of the sensor noise sigma, robust ``soft_l1`` loss with scale 3 sigma).
-Standard errors: cov = s^2 (J^T J)^-1 of the gauge parameters at the solution, s^2 the
-residual variance sum(e^2) / (3 n - 14).
+Standard errors: cov = chi2_red (J_w^T J_w)^-1 of the gauge parameters at the solution, J_w the
+Jacobian with row k divided by sigma_k and chi2_red = sum(|e_k|^2 / sigma_k^2) / (3 n - 14) the
+residual variance in units of the stated noise (for one sigma: s^2 (J^T J)^-1, s^2 = sum(e^2) / (3 n - 14)).
 """
 
 from __future__ import annotations
@@ -213,8 +214,9 @@ class CalibrationResult:
         residual_before, residual_after: (n, 3) rotation-vector errors per pose in rad (before: nominal
             geometry with the sensor rotations fitted; after: every parameter fitted).
         identifiability: at the solution.
-        sigma: the sensor noise (rad) the residuals were scaled by; ``s``: the fitted residual
-            standard deviation per component (rad).
+        sigma: (n,) the noise (rad) of each pose's reading the residuals were scaled by.
+        chi2_red: the residual variance in units of sigma^2 (about 1 when the model and the noise are right).
+        s: the fitted residual standard deviation per component, rad (sqrt(chi2_red) x the RMS sigma).
         nfev: residual evaluations of the fit.
     """
 
@@ -228,7 +230,8 @@ class CalibrationResult:
     residual_before: np.ndarray
     residual_after: np.ndarray
     identifiability: Identifiability
-    sigma: float
+    sigma: np.ndarray
+    chi2_red: float
     s: float
     nfev: int
 
@@ -249,7 +252,7 @@ def _fit(fun, jac, x0: np.ndarray, loss: str, max_nfev: int):
                          max_nfev=max_nfev, xtol=1e-12, ftol=1e-12, gtol=1e-10)
 
 
-def calibrate(model: ErrorModel, gamma: ArrayLike, R_meas: ArrayLike, sigma: float, *,
+def calibrate(model: ErrorModel, gamma: ArrayLike, R_meas: ArrayLike, sigma: float | ArrayLike, *,
               max_nfev: int = 200, robust: bool = True) -> CalibrationResult:
     """Identify the device's geometry and the sensor rotations from n poses.
 
@@ -258,8 +261,8 @@ def calibrate(model: ErrorModel, gamma: ArrayLike, R_meas: ArrayLike, sigma: flo
             closed-form estimates from the data).
         gamma: (n, 3) joint (encoder) angles in rad, settled poses.
         R_meas: (n, 3, 3) the external sensor's orientation readings at those poses.
-        sigma: the sensor's orientation noise in rad (standard deviation per axis): scales the
-            residuals and the robust loss.
+        sigma: the readings' orientation noise in rad (standard deviation per axis), one for all or
+            (n,) per pose (e.g. sensor sigma / sqrt(samples averaged)): scales the residuals and the robust loss.
         max_nfev: most residual evaluations of each least-squares stage.
         robust: use the soft_l1 loss (else plain least squares).
 
@@ -274,8 +277,10 @@ def calibrate(model: ErrorModel, gamma: ArrayLike, R_meas: ArrayLike, sigma: flo
     n = len(gamma)
     if n < MIN_POSES:
         raise CalibrationError(f"{n} settled poses: a calibration needs at least {MIN_POSES} distinct poses")
-    if not (np.isfinite(sigma) and sigma > 0):
-        raise CalibrationError(f"sensor noise sigma must be a positive angle in rad, got {sigma!r}")
+    sig = np.broadcast_to(np.asarray(sigma, dtype=float), (n,)).copy() if np.ndim(sigma) <= 1 else None
+    if sig is None or not (np.all(np.isfinite(sig)) and np.all(sig > 0)):
+        raise CalibrationError(f"sensor noise sigma must be positive angles in rad (one, or one per pose), got {sigma!r}")
+    wrow = np.repeat(1.0 / sig, 3)
     p0 = np.zeros(N_PARAMS)
     R_nom, ok = model.platform(p0, gamma)
     if not np.all(ok):
@@ -294,11 +299,11 @@ def calibrate(model: ErrorModel, gamma: ArrayLike, R_meas: ArrayLike, sigma: flo
     def residual(x: np.ndarray, T: np.ndarray) -> np.ndarray:
         J, e, R = identification_jacobian(model, T @ x, gamma, R_meas, warm["R"])
         warm["R"], warm["J"] = R, J
-        return e.reshape(-1) / sigma
+        return e.reshape(-1) * wrow
 
     def jacobian(x: np.ndarray, T: np.ndarray) -> np.ndarray:
         J, _, _ = identification_jacobian(model, T @ x, gamma, R_meas, warm["R"])
-        return J @ T / sigma
+        return (J @ T) * wrow[:, None]
 
     loss = "soft_l1" if robust else "linear"
     # before: only the sensor rotations, nominal geometry
@@ -306,7 +311,7 @@ def calibrate(model: ErrorModel, gamma: ArrayLike, R_meas: ArrayLike, sigma: flo
     T_sensor[11:, :] = np.eye(6)
     try:
         before = _fit(lambda x: residual(x, T_sensor), lambda x: jacobian(x, T_sensor), np.zeros(6), loss, max_nfev)
-        e_before = (before.fun * sigma).reshape(n, 3)
+        e_before = (before.fun / wrow).reshape(n, 3)
         warm["R"] = R_nom
         fit = _fit(lambda x: residual(x, g.T), lambda x: jacobian(x, g.T), np.zeros(g.T.shape[1]), loss, max_nfev)
     except CalibrationError as exc:
@@ -319,14 +324,15 @@ def calibrate(model: ErrorModel, gamma: ArrayLike, R_meas: ArrayLike, sigma: flo
     if not ident.identifiable:
         raise CalibrationError(f"at the solution the parameters are not identifiable (rcond {ident.rcond:.3g})")
     dof = 3 * n - g.T.shape[1]
-    s2 = float(np.sum(e**2) / dof)
-    Jg = J @ g.T
-    cov_q = s2 * np.linalg.inv(Jg.T @ Jg)
+    chi2_red = float(np.sum((e.reshape(-1) * wrow) ** 2) / dof)
+    Jg = (J @ g.T) * wrow[:, None]
+    cov_q = chi2_red * np.linalg.inv(Jg.T @ Jg)
     cov = g.T @ cov_q @ g.T.T
     W, M = model.sensor_rotations(p)
     return CalibrationResult(model=model, p=p, std=np.sqrt(np.clip(np.diag(cov), 0.0, None)), cov=cov,
                              design=model.design(p), world=W, mount=M, residual_before=e_before, residual_after=e,
-                             identifiability=ident, sigma=float(sigma), s=float(np.sqrt(s2)), nfev=int(fit.nfev))
+                             identifiability=ident, sigma=sig, chi2_red=chi2_red,
+                             s=float(np.sqrt(chi2_red * np.mean(sig**2))), nfev=int(fit.nfev))
 
 
 def simulate_readings(model: ErrorModel, p_true: ArrayLike, gamma: ArrayLike, sigma: float,

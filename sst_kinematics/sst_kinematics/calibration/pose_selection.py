@@ -113,3 +113,18 @@ def select_poses(design: SSTDesign, n: int, *, seed: int = 0, candidates: int = 
     s = np.linalg.svd(blocks[idx].reshape(-1, dim), compute_uv=False)
     return PoseSet(R=R[idx], gamma=gamma[idx], kci=kci[idx], log_det=_logdet(A - eps * np.eye(dim)),
                    rcond=float(s[-1] / s[0]) if len(s) == dim else 0.0, candidates=m)
+
+
+def tour(gamma: np.ndarray, start: np.ndarray | None = None) -> np.ndarray:
+    """An order (N,) of the poses (N, 3) joint angles that keeps the moves short: nearest neighbour in
+    the max-norm of the joint change (the drive moves all axes at once), from ``start`` (default pose 0)."""
+    gamma = np.asarray(gamma, dtype=float)
+    left = list(range(len(gamma)))
+    here = gamma[0] if start is None else np.asarray(start, dtype=float)
+    order = []
+    while left:
+        d = np.max(np.abs(gamma[left] - here), axis=1)
+        k = left.pop(int(np.argmin(d)))
+        order.append(k)
+        here = gamma[k]
+    return np.array(order, dtype=int)

@@ -1,0 +1,294 @@
+"""``sst-analyze calibrate BAG`` and ``sst-analyze calibration-poses``: kinematic calibration of the SST.
+
+``calibrate`` reads the drive's joint states and the tool sensor's orientation from a bag
+(:mod:`.calibration_data`: aligned, settled, grouped into poses), identifies the built device's
+geometry with the sensor's mounting and reference-frame rotations
+(:func:`sst_kinematics.calibration.identification.calibrate`), prints the report (identifiability,
+parameters with standard errors, residuals before/after), draws the residuals (``--plot``) and
+writes a params file every node loads (``--params-out``: the nominal ``--params-file`` with its
+``design.*`` replaced). It refuses, with the reason and exit status 2, a bag without the topics,
+too few or badly spread poses, a fit that does not converge, or residuals the model does not
+explain (chi2_red > ``--max-chi2``); then no params file is written.
+
+``calibration-poses`` prints N D-optimal poses (:mod:`sst_kinematics.calibration.pose_selection`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .cli import emit_json
+
+CONVENTION = ("base frame = the device's own: v1 at its nominal direction, v2 in the nominal plane (v1, v2) "
+              "(fixes v1_arc, v1_out and v2's out-of-plane component; the common base rotation is "
+              "absorbed by the sensor's reference frame)")
+MAX_CHI2 = 9.0
+"""Default largest accepted chi2_red: residual RMS 3x the stated noise means the model or the noise is wrong."""
+
+
+def _nominal(params_file: Path | None) -> tuple[Any, Path, dict]:
+    """(SSTDesign, path, parsed YAML) of the nominal params file (default: the bringup's isotropic.yaml)."""
+    import yaml
+    from sst_kinematics.nodes.design_params import DESIGN_SPECS, design_from_values
+
+    from ..bringup import default_params_file
+
+    path = Path(params_file) if params_file is not None else default_params_file()
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except (OSError, yaml.YAMLError) as exc:
+        raise ValueError(f"cannot read params file {path}: {exc}") from exc
+    section = data.get("/**", {}).get("ros__parameters", {}) if isinstance(data, dict) else {}
+    design = section.get("design", {}) if isinstance(section, dict) else {}
+    values = {s.name: s.default for s in DESIGN_SPECS}
+    values.update({f"design.{k}": v for k, v in (design or {}).items()})
+    try:
+        return design_from_values(values), path, data
+    except (ValueError, TypeError) as exc:
+        raise ValueError(f"params file {path}: invalid design: {exc}") from exc
+
+
+def write_params_file(data: dict, design: Any, out: Path, header: str) -> None:
+    """Write ``data`` (a parsed params file) with ``/**: design.*`` set to ``design``, to ``out``."""
+    import yaml
+
+    data = dict(data)
+    section = dict(data.get("/**", {}))
+    params = dict(section.get("ros__parameters", {}))
+    d = dict(params.get("design", {}))
+    d.update({"base": [float(x) for x in design.base.T.reshape(-1)], "alpha": [float(x) for x in design.alpha],
+              "strokes": [float(x) for x in design.strokes.reshape(-1)], "radius": float(design.radius),
+              "joint_offset": [float(x) for x in design.joint_offset]})
+    params["design"] = d
+    section["ros__parameters"] = params
+    data["/**"] = section
+    text = yaml.safe_dump(data, sort_keys=False, default_flow_style=None, width=120)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(out.name + ".tmp")
+    tmp.write_text(header + text)
+    tmp.replace(out)
+
+
+def plot_residuals(res: Any, counts: np.ndarray, path: Path) -> None:
+    """Residual orientation error per pose before / after calibration (deg) and the after-components."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    before = np.degrees(np.linalg.norm(res.residual_before, axis=1))
+    after = np.degrees(np.linalg.norm(res.residual_after, axis=1))
+    sig = np.degrees(res.sigma)
+    k = np.arange(1, len(before) + 1)
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
+    ax1.semilogy(k, before, "o-", color="tab:red", label="nominal geometry (sensor frames fitted)")
+    ax1.semilogy(k, after, "s-", color="tab:green", label="calibrated")
+    ax1.semilogy(k, np.sqrt(3) * sig, ":", color="gray", label=r"noise $\sqrt{3}\,\sigma$ of the pose's reading")
+    ax1.set_xlabel("pose")
+    ax1.set_ylabel("orientation error |e| [deg]")
+    ax1.set_title("residual tool-orientation error per pose")
+    ax1.legend(fontsize=8)
+    ax1.grid(True, which="both", alpha=0.3)
+    z = (res.residual_after / res.sigma[:, None]).reshape(-1)
+    ax2.hist(z, bins=max(8, int(np.sqrt(z.size))), density=True, color="tab:green", alpha=0.6,
+             label="calibrated residual components / sigma")
+    x = np.linspace(-4, 4, 200)
+    ax2.plot(x, np.exp(-x**2 / 2) / np.sqrt(2 * np.pi), "k--", label="N(0, 1)")
+    ax2.set_xlabel("residual / sigma")
+    ax2.set_title(f"after: chi2_red = {res.chi2_red:.2f}")
+    ax2.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def report(res: Any, data: Any, nominal: Any) -> dict:
+    """The JSON-ready calibration report."""
+    from sst_kinematics.calibration.error_model import PARAMETER_NAMES
+    from sst_kinematics.rotations import matrix_to_rotvec
+
+    ident = res.identifiability
+    params = res.parameters()
+    world, mount = matrix_to_rotvec(res.world), matrix_to_rotvec(res.mount)
+    for i, axis in enumerate("xyz"):  # the sensor rotations as absolute rotation vectors
+        params[f"world_{axis}"]["value"] = float(world[i])
+        params[f"mount_{axis}"]["value"] = float(mount[i])
+    fixed = [n for n, s in zip(PARAMETER_NAMES, res.std) if s == 0.0]
+    before, after = res.stats(res.residual_before), res.stats(res.residual_after)
+    d = res.design
+    return {
+        "residual_before_rad": before["rms_rad"], "residual_after_rad": after["rms_rad"],
+        "residual_before": before, "residual_after": after,
+        "parameters": params, "identifiable": bool(ident.identifiable),
+        "identifiability": {"singular_values": ident.singular_values, "gauge_singular_values":
+                            ident.gauge_singular_values, "rcond": ident.rcond,
+                            "null_combinations": ident.null_combinations, "convention": CONVENTION,
+                            "fixed_parameters": fixed},
+        "design": {"base": d.base.T.reshape(-1), "alpha": d.alpha, "joint_offset": d.joint_offset,
+                   "strokes": d.strokes.reshape(-1), "radius": d.radius},
+        "nominal_design": {"base": nominal.base.T.reshape(-1), "alpha": nominal.alpha,
+                           "joint_offset": nominal.joint_offset},
+        "poses": int(len(data.counts)), "readings": {"total": data.readings_total, "aligned": data.readings_aligned,
+                                                     "settled": data.readings_settled},
+        "sensor_noise_rad": data.sensor_sigma, "sensor_noise_source": data.sigma_source,
+        "chi2_reduced": res.chi2_red, "evaluations": res.nfev,
+    }
+
+
+def _render(out: dict) -> str:
+    from sst_kinematics.calibration.error_model import PARAMETER_NAMES
+
+    ident = out["identifiability"]
+    lines = [f"sst-analyze calibrate: {out['poses']} settled poses from {out['readings']['settled']} of "
+             f"{out['readings']['total']} readings; sensor noise {math.degrees(out['sensor_noise_rad']):.4f} deg "
+             f"(from {out['sensor_noise_source']})", "",
+             "identifiability (SVD of the identification Jacobian, 17 parameters):",
+             "  singular values: " + " ".join(f"{s:.3g}" for s in ident["singular_values"])]
+    for c in ident["null_combinations"]:
+        lines.append("  cannot be told apart: " + " ".join(f"{v:+.2f} {k}" for k, v in c.items()))
+    lines += [f"  convention: {ident['convention']}",
+              f"  gauge-fixed: sigma_min / sigma_max = {ident['rcond']:.3g} -> "
+              + ("identifiable" if out["identifiable"] else "NOT identifiable"), "",
+              f"{'parameter':<12}{'value [deg]':>14}{'std [deg]':>12}"]
+    for name in PARAMETER_NAMES:
+        p = out["parameters"][name]
+        std = "fixed" if p["std"] == 0.0 else f"{math.degrees(p['std']):.4f}"
+        lines.append(f"{name:<12}{math.degrees(p['value']):>14.4f}{std:>12}")
+    b, a = out["residual_before"], out["residual_after"]
+    lines += ["", "tool-orientation residual over the poses:",
+              f"  before (nominal geometry):  rms {b['rms_rad']:.3e} rad = {b['rms_deg']:.4f} deg, "
+              f"max {b['max_rad']:.3e} rad = {b['max_deg']:.4f} deg",
+              f"  after (calibrated):         rms {a['rms_rad']:.3e} rad = {a['rms_deg']:.4f} deg, "
+              f"max {a['max_rad']:.3e} rad = {a['max_deg']:.4f} deg",
+              f"  chi2_red {out['chi2_reduced']:.3f} (1 = residuals at the stated noise)"]
+    if out.get("params_file"):
+        lines.append(f"params file: {out['params_file']}")
+    if out.get("plot"):
+        lines.append(f"plot: {out['plot']}")
+    return "\n".join(lines)
+
+
+def _cmd_calibrate(args: argparse.Namespace) -> int:
+    from sst_kinematics.calibration.error_model import ErrorModel
+    from sst_kinematics.calibration.identification import CalibrationError, calibrate
+
+    from .calibration_data import read_recording, settled_poses
+
+    for name in ("max_gap", "settle_window", "velocity_threshold", "pose_tolerance"):
+        value = getattr(args, name)
+        if not (math.isfinite(value) and value > 0):
+            raise ValueError(f"--{name.replace('_', '-')} must be a positive number, got {value}")
+    if args.sensor_noise is not None and not (math.isfinite(args.sensor_noise) and args.sensor_noise > 0):
+        raise ValueError(f"--sensor-noise must be a positive angle in rad, got {args.sensor_noise}")
+    if args.params_out is not None and args.params_out.exists() and args.params_out.is_dir():
+        raise ValueError(f"--params-out {args.params_out} is a directory")
+    nominal, nominal_path, nominal_data = _nominal(args.params_file)
+    rec = read_recording(args.bag, args.joint_topic, args.imu_topic)
+    data = settled_poses(rec, max_gap=args.max_gap, settle_window=args.settle_window,
+                         velocity_threshold=args.velocity_threshold, pose_tolerance=args.pose_tolerance,
+                         min_samples=args.min_samples, sensor_noise=args.sensor_noise)
+    try:
+        res = calibrate(ErrorModel(nominal), data.gamma, data.R, data.sigma, robust=not args.no_robust)
+    except CalibrationError as exc:
+        raise ValueError(f"calibration refused: {exc}") from exc
+    if not res.chi2_red <= args.max_chi2:
+        raise ValueError(
+            f"calibration refused: the residuals are {math.sqrt(res.chi2_red):.2g}x the stated sensor noise "
+            f"(chi2_red {res.chi2_red:.3g} > --max-chi2 {args.max_chi2:g}): the noise is understated or the device "
+            "has errors the model does not hold (backlash, compliance, a loose sensor); no params file written")
+    out = report(res, data, nominal)
+    out["params_file"] = None
+    out["plot"] = None
+    if args.plot is not None:
+        plot_residuals(res, data.counts, args.plot)
+        out["plot"] = str(args.plot)
+    if args.params_out is not None:
+        header = (f"# Calibrated by `sst-analyze calibrate {args.bag}` from {out['poses']} poses (nominal: "
+                  f"{nominal_path}).\n# Tool-orientation residual rms {out['residual_before_rad']:.3e} rad before, "
+                  f"{out['residual_after_rad']:.3e} rad after; convention: {CONVENTION}.\n")
+        write_params_file(nominal_data, res.design, args.params_out, header)
+        out["params_file"] = str(args.params_out)
+    if args.json:
+        emit_json(out)
+    else:
+        print(_render(out))
+    return 0
+
+
+def _cmd_poses(args: argparse.Namespace) -> int:
+    from sst_kinematics.calibration.pose_selection import select_poses, tour
+    from sst_kinematics.forward_kinematics import home_pose
+    from sst_kinematics.inverse_kinematics import inverse_kinematics
+    from sst_kinematics.rotations import matrix_to_quaternion, zyz_from_matrix
+
+    if args.n < 1:
+        raise ValueError(f"-n must be at least 1, got {args.n}")
+    if not (0.0 <= args.min_kci < 1.0):
+        raise ValueError(f"--min-kci must lie in [0, 1), got {args.min_kci}")
+    if not (math.isfinite(args.spread) and args.spread > 0):
+        raise ValueError(f"--spread must be a positive angle in rad, got {args.spread}")
+    nominal, _, _ = _nominal(args.params_file)
+    ps = select_poses(nominal, args.n, seed=args.seed, candidates=args.candidates, spread=args.spread,
+                      min_kci=args.min_kci)
+    order = tour(ps.gamma, nominal.joint_from_model(inverse_kinematics(nominal, home_pose(nominal)).gamma))
+    q = matrix_to_quaternion(ps.R[order])
+    zyz = np.degrees(np.stack(zyz_from_matrix(ps.R[order]), axis=1))
+    out = {"criterion": "D-optimal: max log det of the gauge-fixed information matrix J^T J",
+           "poses": [{"quaternion": q[i], "zyz_deg": zyz[i], "gamma": ps.gamma[order[i]], "kci": ps.kci[order[i]]}
+                     for i in range(len(order))],
+           "log_det": ps.log_det, "rcond": ps.rcond, "candidates": ps.candidates, "seed": args.seed,
+           "min_kci": args.min_kci}
+    if args.json:
+        emit_json(out)
+        return 0
+    print(f"{args.n} D-optimal calibration poses (seed {args.seed}, {ps.candidates} feasible candidates with KCI >= "
+          f"{args.min_kci:g}; log det {ps.log_det:.2f}, sigma_min/sigma_max {ps.rcond:.3g}), in a short-move order:")
+    print(f"{'#':>3} {'theta':>9} {'phi':>9} {'psi':>9}   {'KCI':>6}   quaternion (x, y, z, w)")
+    for i, p in enumerate(out["poses"]):
+        z = p["zyz_deg"]
+        print(f"{i + 1:>3} {z[0]:9.3f} {z[1]:9.3f} {z[2]:9.3f}   {p['kci']:6.3f}   "
+              + " ".join(f"{c:+.6f}" for c in p["quaternion"]))
+    return 0
+
+
+def register(sub: Any) -> None:
+    """Add ``calibrate`` and ``calibration-poses`` to the ``sst-analyze`` subcommands."""
+    p = sub.add_parser("calibrate", help="identify the built device's geometry from a bag (joint_states + tool_imu)",
+                       description=__doc__.split("\n\n")[1], formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("bag", type=Path, help="rosbag2 MCAP bag (directory or .mcap)")
+    p.add_argument("--params-file", type=Path, default=None,
+                   help="the nominal params file the nodes ran (default: sst_bringup's isotropic.yaml)")
+    p.add_argument("--params-out", type=Path, default=None, help="write the calibrated params file here")
+    p.add_argument("--plot", type=Path, default=None, help="residual plot (PNG)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--joint-topic", default=None, help="JointState topic (default: the bag's one, /joint_states)")
+    p.add_argument("--imu-topic", default=None, help="Imu topic (default: the bag's one, /tool_imu)")
+    p.add_argument("--sensor-noise", type=float, default=None,
+                   help="orientation noise sigma of one reading, rad (default: the Imu covariance, else estimated)")
+    p.add_argument("--max-gap", type=float, default=0.02,
+                   help="alignment tolerance: a joint state within this many s on each side of a reading (0.02)")
+    p.add_argument("--settle-window", type=float, default=0.2, help="s of joint speeds below the threshold (0.2)")
+    p.add_argument("--velocity-threshold", type=float, default=1e-3, help="settled joint speed, rad/s (1e-3)")
+    p.add_argument("--pose-tolerance", type=float, default=1e-4, help="joint change within one pose, rad (1e-4)")
+    p.add_argument("--min-samples", type=int, default=3, help="fewest readings of a settled pose (3)")
+    p.add_argument("--max-chi2", type=float, default=MAX_CHI2,
+                   help=f"refuse when chi2_red exceeds this ({MAX_CHI2:g}: residuals 3x the noise)")
+    p.add_argument("--no-robust", action="store_true", help="plain least squares instead of the soft_l1 loss")
+    p.set_defaults(func=_cmd_calibrate)
+
+    q = sub.add_parser("calibration-poses", help="N D-optimal, well-conditioned calibration poses")
+    q.add_argument("-n", type=int, default=30, help="number of poses (30)")
+    q.add_argument("--seed", type=int, default=0, help="seed of the candidates (0)")
+    q.add_argument("--min-kci", type=float, default=0.2, help="KCI floor of a candidate (0.2)")
+    q.add_argument("--spread", type=float, default=0.4, help="candidates' rotation spread about home, rad (0.4)")
+    q.add_argument("--candidates", type=int, default=600, help="feasible candidates searched (600)")
+    q.add_argument("--params-file", type=Path, default=None, help="nominal params file (default isotropic.yaml)")
+    q.add_argument("--json", action="store_true", help="print one JSON object")
+    q.set_defaults(func=_cmd_poses)
+
+

@@ -1,0 +1,62 @@
+"""A simulated external orientation sensor on the tool (IMU, motion-capture body): the device's truth.
+
+Reading k: R_s = Exp(n_k) W R_true M, R_true the platform orientation given by the forward
+kinematics (Eq. 13) of the *real* geometry at the joint angles, W the sensor reference frame
+(base frame -> sensor world), M its mounting on the platform (sensor frame -> platform frame),
+n_k ~ N(0, sigma^2 I) a rotation vector (rad) in the reference frame, from a seeded generator.
+With the nominal design, W = M = I and sigma = 0 it reads exactly what the encoders' FK says.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ..design import SSTDesign
+from ..forward_kinematics import forward_kinematics, home_pose
+from ..rotations import _matrix_to_quaternion, rotvec_to_matrix
+
+
+class ToolSensorModel:
+    """The sensor over a real device (warm-started FK from the previous reading).
+
+    Args:
+        real: the device's true geometry (its ``joint_offset`` maps encoder to model angles).
+        world: rotation vector (3,) in rad of W; mount: rotation vector (3,) in rad of M.
+        noise_std: orientation noise sigma in rad per axis (>= 0); seed: of the noise.
+    """
+
+    def __init__(self, real: SSTDesign, world: ArrayLike = (0.0, 0.0, 0.0), mount: ArrayLike = (0.0, 0.0, 0.0),
+                 noise_std: float = 0.0, seed: int = 0) -> None:
+        if not (np.isfinite(noise_std) and noise_std >= 0.0):
+            raise ValueError(f"noise_std must be a non-negative angle in rad, got {noise_std!r}")
+        self.real = real
+        self.W = rotvec_to_matrix(np.asarray(world, dtype=float))
+        self.M = rotvec_to_matrix(np.asarray(mount, dtype=float))
+        self.noise_std = float(noise_std)
+        self.rng = np.random.default_rng(seed)
+        self._R = home_pose(real)
+
+    def true_platform(self, gamma_joint: ArrayLike) -> np.ndarray | None:
+        """R_true (3, 3) at the joint (encoder) angles, or None if the FK does not converge."""
+        g = self.real.model_from_joint(np.asarray(gamma_joint, dtype=float))
+        R, ok = forward_kinematics(self.real, g, self._R, return_status=True)
+        if not bool(ok):
+            return None
+        self._R = R
+        return R
+
+    def read(self, gamma_joint: ArrayLike) -> np.ndarray | None:
+        """The reading as a quaternion (x, y, z, w), or None if the real device's FK does not converge."""
+        R = self.true_platform(gamma_joint)
+        if R is None:
+            return None
+        R_s = self.W @ R @ self.M
+        if self.noise_std > 0.0:
+            R_s = rotvec_to_matrix(self.rng.normal(0.0, self.noise_std, 3)) @ R_s
+        return _matrix_to_quaternion(R_s)
+
+    @property
+    def covariance(self) -> list[float]:
+        """The orientation covariance (9, row-major, rad^2) a sensor_msgs/Imu reports."""
+        return [float(x) for x in (np.eye(3) * self.noise_std**2).reshape(-1)]
