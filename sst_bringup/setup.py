@@ -29,6 +29,7 @@ setup(
             "sst_bringup = sst_bringup.bringup:main",
             "sst_demo = sst_bringup.demo:main",
             "sst_command = sst_bringup.command_cli:main",
+            "sst_calibration_demo = sst_bringup.calibration_demo:main",
         ],
     },
 )
