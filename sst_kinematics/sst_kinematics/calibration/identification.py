@@ -19,7 +19,9 @@ the equivalent one in the gauge.
 The fit (:func:`calibrate`): the sensor rotations are first estimated in closed form from the
 data with the nominal geometry (:func:`initial_sensor_rotations`); a fit of those 6 alone gives
 the residual *before* calibration; then all 14 by ``scipy.optimize.least_squares`` (trust region,
-residuals in units of the sensor noise sigma, robust ``soft_l1`` loss with scale 3 sigma).
+residuals in units of the sensor noise sigma): plain least squares, then from there the robust
+``soft_l1`` loss with scale 3 sigma (down-weights outliers; starting it at the least-squares solution
+keeps it from treating every residual of the uncalibrated device as an outlier).
 Standard errors: cov = chi2_red (J_w^T J_w)^-1 of the gauge parameters at the solution, J_w the
 Jacobian with row k divided by sigma_k and chi2_red = sum(|e_k|^2 / sigma_k^2) / (3 n - 14) the
 residual variance in units of the stated noise (for one sigma: s^2 (J^T J)^-1, s^2 = sum(e^2) / (3 n - 14)).
@@ -313,7 +315,11 @@ def calibrate(model: ErrorModel, gamma: ArrayLike, R_meas: ArrayLike, sigma: flo
         before = _fit(lambda x: residual(x, T_sensor), lambda x: jacobian(x, T_sensor), np.zeros(6), loss, max_nfev)
         e_before = (before.fun / wrow).reshape(n, 3)
         warm["R"] = R_nom
-        fit = _fit(lambda x: residual(x, g.T), lambda x: jacobian(x, g.T), np.zeros(g.T.shape[1]), loss, max_nfev)
+        fit = _fit(lambda x: residual(x, g.T), lambda x: jacobian(x, g.T), np.zeros(g.T.shape[1]), "linear", max_nfev)
+        if robust and fit.status > 0:  # robust refinement from the least-squares solution (converges in a few steps)
+            nfev = fit.nfev
+            fit = _fit(lambda x: residual(x, g.T), lambda x: jacobian(x, g.T), fit.x, loss, max_nfev)
+            fit.nfev += nfev
     except CalibrationError as exc:
         raise CalibrationError(f"the fit left the device's assembly mode: {exc}") from exc
     if fit.status <= 0:

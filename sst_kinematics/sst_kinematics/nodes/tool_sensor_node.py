@@ -53,12 +53,15 @@ SENSOR_SPECS: tuple[ParamSpec, ...] = (
 
 
 def real_design(values: dict[str, Any], nominal: SSTDesign) -> SSTDesign:
-    """The true geometry from the ``real.*`` values (or ``nominal`` unless ``real.enabled``). Raises ValueError."""
-    if not values["real.enabled"]:
-        return nominal
+    """The true geometry: the ``real.*`` values if ``real.enabled``, else ``nominal``.
+
+    Raises:
+        ValueError: ``real.*`` do not make a valid design (checked also while disabled, so enabling never fails).
+    """
     base = np.asarray(values["real.base"], dtype=float).reshape(3, 3).T
-    return SSTDesign(base=base, alpha=np.asarray(values["real.alpha"], dtype=float), strokes=nominal.strokes,
+    real = SSTDesign(base=base, alpha=np.asarray(values["real.alpha"], dtype=float), strokes=nominal.strokes,
                      radius=nominal.radius, joint_offset=np.asarray(values["real.joint_offset"], dtype=float))
+    return real if values["real.enabled"] else nominal
 
 
 class ToolSensorNode(Node):

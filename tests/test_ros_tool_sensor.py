@@ -1,0 +1,157 @@
+"""tool_sensor_node (the simulated tool IMU) in the bringup, and calibration closing the loop.
+
+The expected readings are computed here from the joint states the drive published, by the library's
+forward kinematics of an SSTDesign built in the test and W R M, independently of the node's model code.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import Imu, JointState
+from sst_bringup.bringup import Bringup, BringupError, real_geometry_overrides
+from sst_kinematics.rotations import matrix_to_rotvec, quaternion_to_matrix, rotvec_to_matrix
+
+from sst_kinematics import SSTDesign, forward_kinematics
+from sst_msgs_py import qos, topics
+
+pytestmark = pytest.mark.ros
+
+ROOT = Path(__file__).resolve().parents[1]
+AS_BUILT = ROOT / "sst_bringup" / "config" / "as_built_example.yaml"
+NODES = ["motor_driver_node", "tool_sensor_node"]
+
+
+def _stamp(m) -> int:
+    return m.header.stamp.sec * 10**9 + m.header.stamp.nanosec
+
+
+def _run(overrides: dict, seconds: float = 0.6, initial=(0.4, 0.9, 0.6)) -> tuple[dict, dict, Bringup]:
+    js, imu = {}, {}
+    drive = {"start_at_home": False, "initial_position": list(initial)}
+    b = Bringup(sim_time=True, real_time_factor=0.0, start_paused=True, nodes=NODES, tool_sensor=True,
+                overrides={"tool_sensor_node": overrides, "motor_driver_node": drive})
+    with b:
+        probe = b.create_node("probe")
+        probe.create_subscription(JointState, topics.JOINT_STATES.name, lambda m: js.__setitem__(_stamp(m), m),
+                                  qos.profile(topics.JOINT_STATES))
+        probe.create_subscription(Imu, topics.TOOL_IMU.name, lambda m: imu.__setitem__(_stamp(m), m),
+                                  qos.profile(topics.TOOL_IMU))
+        b.wait_matched(10.0)
+        b.resume()
+        b.wait_sim(seconds)
+        node = b.nodes["tool_sensor_node"]
+        bad = node.set_parameters([Parameter("real.alpha", value=[2.0, 2.0, 2.0])])  # sum != 2 pi
+        assert not bad[0].successful and "2*pi" in bad[0].reason
+        assert node.set_parameters([Parameter("rate_hz", value=0.0)])[0].successful is False
+    return js, imu, b
+
+
+def test_default_sensor_sees_what_the_encoders_fk_sees():
+    js, imu, _ = _run({"noise_std": 0.0})
+    assert len(imu) >= 50
+    stamps = sorted(imu)
+    assert set(np.diff(stamps)) == {10**7}  # rate_hz 100 on the joint states' stamps
+    iso = SSTDesign.isotropic()
+    for t in stamps:
+        m = imu[t]
+        assert m.header.frame_id == "sst_tool_imu"
+        assert m.angular_velocity_covariance[0] == -1.0 and m.linear_acceleration_covariance[0] == -1.0
+        R = forward_kinematics(iso, np.array(js[t].position))
+        q = np.array([m.orientation.x, m.orientation.y, m.orientation.z, m.orientation.w])
+        assert np.linalg.norm(matrix_to_rotvec(quaternion_to_matrix(q) @ R.T)) < 1e-9
+
+
+def test_real_geometry_mounting_and_noise():
+    sigma = math.radians(0.05)
+    real = real_geometry_overrides(AS_BUILT)
+    world, mount = [0.1, -0.2, 0.7], [0.3, -1.2, 0.5]
+    js, imu, _ = _run({**real, "noise_std": sigma, "seed": 3, "world_rotation": world, "mount_rotation": mount},
+                      seconds=2.0)
+    d = yaml.safe_load(AS_BUILT.read_text())["/**"]["ros__parameters"]["design"]
+    device = SSTDesign(base=np.array(d["base"]).reshape(3, 3).T, alpha=d["alpha"])  # offsets added by hand below
+    W, M = rotvec_to_matrix(world), rotvec_to_matrix(mount)
+    errs = []
+    for t, m in imu.items():
+        R = forward_kinematics(device, np.array(js[t].position) + np.array(d["joint_offset"]))
+        q = np.array([m.orientation.x, m.orientation.y, m.orientation.z, m.orientation.w])
+        errs.append(matrix_to_rotvec(quaternion_to_matrix(q) @ (W @ R @ M).T))
+        np.testing.assert_allclose(np.array(m.orientation_covariance).reshape(3, 3), np.eye(3) * sigma**2)
+    errs = np.array(errs)
+    assert len(errs) >= 150
+    assert abs(np.sqrt(np.mean(errs**2)) / sigma - 1.0) < 0.15  # the stated noise, per axis
+    assert np.all(np.abs(errs.mean(axis=0)) < 4 * sigma / np.sqrt(len(errs)))  # no bias: the geometry is right
+
+
+def test_a_bad_real_geometry_file_is_refused(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("/**:\n  ros__parameters:\n    design:\n      base: [1.0, 0.0, 0.0]\n      alpha: [2.0, 2.0, 2.0]\n")
+    with pytest.raises(BringupError, match="invalid design"):
+        Bringup(tool_sensor=True, real_geometry=bad)
+    with pytest.raises(BringupError, match="no /"):
+        (tmp_path / "empty.yaml").write_text("a: 1\n")
+        Bringup(tool_sensor=True, real_geometry=tmp_path / "empty.yaml")
+
+
+def test_calibrated_params_land_the_targets_on_target(tmp_path):
+    """Closing the loop: calibrate the committed bag, then the same targets with nominal vs calibrated params."""
+    import contextlib
+    import io
+    import json
+
+    from sst_bringup.analyze import cli
+    from sst_bringup.calibration_demo import run_targets
+
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        assert cli.main(["calibrate", str(ROOT / "bags" / "calibration"), "--json", "--params-out",
+                         str(tmp_path / "cal.yaml")]) == 0
+    cal = json.loads(buf.getvalue())
+    P = cal["parameters"]
+    W = rotvec_to_matrix([P[f"world_{a}"]["value"] for a in "xyz"])
+    M = rotvec_to_matrix([P[f"mount_{a}"]["value"] for a in "xyz"])
+    before = run_targets(ROOT / "sst_bringup" / "config" / "isotropic.yaml", AS_BUILT, W, M)
+    after = run_targets(tmp_path / "cal.yaml", AS_BUILT, W, M)
+    noise = math.sqrt(3) * cal["sensor_noise_rad"] / math.sqrt(min(r.readings for r in after))
+    assert min(r.tool_error for r in before) > math.radians(0.1)       # the gap the encoders do not see ...
+    assert max(r.tracking_error for r in before) < 1e-4                 # ... (they say: on target)
+    assert max(r.tool_error for r in after) < 4 * noise                 # calibrated: at the sensor-noise level
+    assert max(r.tracking_error for r in after) < 1e-4
+
+
+def test_nodes_honour_the_joint_offset():
+    """ik_node commands joint = model - offset; the drive starts at home in joint angles; fk_node adds it back."""
+    from geometry_msgs.msg import Quaternion, QuaternionStamped
+    from sst_kinematics.rotations import matrix_to_quaternion, rotation_zyz
+
+    from sst_kinematics import inverse_kinematics
+
+    offset = [0.02, -0.01, 0.015]
+    R = rotation_zyz(1.0, 0.9, 0.1)
+    over = {n: {"design.joint_offset": offset} for n in ("ik_node", "motor_driver_node", "fk_node")}
+    cmds, meas = [], []
+    with Bringup(sim_time=True, real_time_factor=0.0, start_paused=True, nodes=["ik_node", "motor_driver_node",
+                                                                                  "fk_node"], overrides=over) as b:
+        probe = b.create_node("probe")
+        probe.create_subscription(JointState, topics.ACTUATOR_COMMANDS.name, cmds.append, qos.RELIABLE)
+        probe.create_subscription(QuaternionStamped, topics.MEASURED_ORIENTATION.name, meas.append, qos.RELIABLE)
+        pub = probe.create_publisher(Quaternion, topics.TARGET_ORIENTATION.name, qos.RELIABLE)
+        b.wait_matched(10.0)
+        b.resume()
+        b.wait_sim(0.1)
+        home = meas[-1].quaternion  # the drive started at home: fk_node sees the home pose
+        from sst_kinematics import home_pose
+        assert np.linalg.norm(matrix_to_rotvec(quaternion_to_matrix([home.x, home.y, home.z, home.w])
+                                               @ home_pose(SSTDesign.isotropic()).T)) < 1e-5
+        x, y, z, w = (float(c) for c in matrix_to_quaternion(R))
+        pub.publish(Quaternion(x=x, y=y, z=z, w=w))
+        b.wait_sim(1.0)
+    gamma = inverse_kinematics(SSTDesign.isotropic(), R).gamma
+    np.testing.assert_allclose(cmds[-1].position, gamma - np.array(offset), atol=1e-12)
+    q = meas[-1].quaternion
+    assert np.linalg.norm(matrix_to_rotvec(quaternion_to_matrix([q.x, q.y, q.z, q.w]) @ R.T)) < 1e-4
