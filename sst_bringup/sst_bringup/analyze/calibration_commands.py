@@ -256,6 +256,67 @@ def _cmd_poses(args: argparse.Namespace) -> int:
     return 0
 
 
+def plot_study(rows: list[dict], path: Path) -> None:
+    """Parameter error and tool error left vs number of poses, one line per sensor noise (log-log)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
+    for k, sigma in enumerate(sorted({r["sigma"] for r in rows})):
+        rs = sorted((r for r in rows if r["sigma"] == sigma), key=lambda r: r["n_poses"])
+        n = np.array([r["n_poses"] for r in rs])
+        c = f"C{k}"
+        label = f"sigma = {math.degrees(sigma):.3g} deg"
+        ax1.loglog(n, np.degrees([r["param_rms"] for r in rs]), "o-", color=c, label=label + " (error)")
+        ax1.loglog(n, np.degrees([r["std_mean"] for r in rs]), "x:", color=c, label=label + " (reported std)")
+        ax2.loglog(n, np.degrees([r["tool_rms"] for r in rs]), "o-", color=c, label=label)
+    before = np.degrees(np.median([r["tool_rms_before"] for r in rows]))
+    ax2.axhline(before, color="tab:red", ls="--", label=f"nominal model: {before:.2f} deg")
+    for ax, title in ((ax1, "geometric parameter error (median RMS over devices)"),
+                      (ax2, "tool-orientation error left over the workspace")):
+        ax.set_xlabel("calibration poses N")
+        ax.set_ylabel("deg")
+        ax.set_title(title, fontsize=10)
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def study_table(rows: list[dict]) -> str:
+    """The Markdown table of the study (docs/calibration.md)."""
+    lines = ["| poses N | sensor sigma [deg] | devices | converged | parameter error RMS [deg] | reported std [deg] "
+             "| max abs(error)/std | tool error left [deg] |", "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['n_poses']} | {math.degrees(r['sigma']):.3g} | {r['devices']} | {r['converged']:.0%} | "
+                     f"{math.degrees(r['param_rms']):.4f} | {math.degrees(r['std_mean']):.4f} | {r['z_max']:.2f} | "
+                     f"{math.degrees(r['tool_rms']):.4f} |")
+    return "\n".join(lines)
+
+
+def _cmd_study(args: argparse.Namespace) -> int:
+    from sst_kinematics.calibration.monte_carlo import study, summarize
+
+    if args.devices < 1:
+        raise ValueError(f"--devices must be at least 1, got {args.devices}")
+    n_poses = (10, 20, 30) if args.quick else tuple(args.poses)
+    sigmas = tuple(math.radians(s) for s in ((0.02,) if args.quick else args.sigma_deg))
+    if any(n < 8 for n in n_poses) or any(not (s > 0) for s in sigmas):
+        raise ValueError("--poses must be >= 8 and --sigma-deg > 0")
+    trials = study(n_poses, sigmas, devices=args.devices, jobs=args.jobs, progress=not args.no_progress)
+    rows = summarize(trials)
+    if args.plot is not None:
+        plot_study(rows, args.plot)
+    if args.json:
+        emit_json({"rows": rows, "plot": str(args.plot) if args.plot else None})
+    else:
+        print(study_table(rows))
+    return 0
+
+
 def register(sub: Any) -> None:
     """Add ``calibrate`` and ``calibration-poses`` to the ``sst-analyze`` subcommands."""
     p = sub.add_parser("calibrate", help="identify the built device's geometry from a bag (joint_states + tool_imu)",
@@ -290,5 +351,16 @@ def register(sub: Any) -> None:
     q.add_argument("--params-file", type=Path, default=None, help="nominal params file (default isotropic.yaml)")
     q.add_argument("--json", action="store_true", help="print one JSON object")
     q.set_defaults(func=_cmd_poses)
+
+    m = sub.add_parser("calibration-study", help="Monte-Carlo: parameter error vs number of poses and sensor noise")
+    m.add_argument("--devices", type=int, default=12, help="simulated devices per cell (12)")
+    m.add_argument("--poses", type=int, nargs="+", default=[10, 15, 20, 30, 50], help="numbers of poses")
+    m.add_argument("--sigma-deg", type=float, nargs="+", default=[0.005, 0.02, 0.1], help="sensor noise, deg")
+    m.add_argument("--jobs", type=int, default=None, help="worker processes (default: all cores)")
+    m.add_argument("--plot", type=Path, default=None, help="PNG of the study")
+    m.add_argument("--quick", action="store_true", help="N = 10, 20, 30 at 0.02 deg only")
+    m.add_argument("--no-progress", action="store_true", help="no progress bar")
+    m.add_argument("--json", action="store_true", help="print one JSON object")
+    m.set_defaults(func=_cmd_study)
 
 
