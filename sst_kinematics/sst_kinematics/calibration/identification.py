@@ -172,8 +172,10 @@ class Identifiability:
 
     Attributes:
         singular_values: (17,) of the full Jacobian (all parameters), descending.
-        null_combinations: the right singular vectors with sigma < 1e-8 sigma_max, each as
-            {parameter: coefficient} (|coefficient| >= 0.05): combinations the data cannot tell apart.
+        null_combinations: the null space (right singular vectors with sigma < 1e-8 sigma_max), each
+            as {parameter: coefficient} (|coefficient| >= 0.05): combinations the data cannot tell apart.
+            When it is the common base rotation, in the basis whose world part is e_x, e_y, e_z (moving
+            along vector k = rotating the whole base about axis k and the sensor frame back).
         gauge_singular_values: (14,) of the gauge-fixed Jacobian J T.
         rcond: their sigma_min / sigma_max.
         identifiable: rcond >= :data:`RCOND_MIN`.
@@ -191,11 +193,10 @@ def identifiability(J: np.ndarray, g: Gauge) -> Identifiability:
     _, s, Vt = np.linalg.svd(J, full_matrices=True)
     s_full = np.zeros(N_PARAMS)
     s_full[:len(s)] = s
-    null = []
-    for k in range(N_PARAMS):
-        if s_full[k] < 1e-8 * s_full[0]:
-            vec = Vt[k] * np.sign(Vt[k][np.argmax(np.abs(Vt[k]))])
-            null.append({PARAMETER_NAMES[j]: float(c) for j, c in enumerate(vec) if abs(c) >= 0.05})
+    Z = Vt[s_full < 1e-8 * s_full[0]].T  # (17, k) null-space basis
+    if Z.shape[1] and np.linalg.matrix_rank(Z[11:14], tol=1e-6) == Z.shape[1] == 3:
+        Z = Z @ np.linalg.inv(Z[11:14])  # canonical basis: column k has world part e_k (a base rotation about axis k)
+    null = [{PARAMETER_NAMES[j]: float(c) for j, c in enumerate(Z[:, k]) if abs(c) >= 0.05} for k in range(Z.shape[1])]
     sg = np.linalg.svd(J @ g.T, compute_uv=False)
     sg_full = np.zeros(g.T.shape[1])
     sg_full[:len(sg)] = sg
