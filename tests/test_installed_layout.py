@@ -24,12 +24,13 @@ from sst_msgs_py.ament_layout import console_scripts
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("sst_msgs_py", "sst_kinematics", "sst_stiffness", "sst_bringup")
 NODES = {
-    "sst_kinematics": ("ik_node", "fk_node", "motor_driver_node", "viz_node"),
+    "sst_kinematics": ("ik_node", "fk_node", "motor_driver_node", "viz_node", "tool_sensor_node"),
     "sst_stiffness": ("stiffness_node", "compensator_node"),
     "sst_msgs_py": ("sst_record",),
     "sst_bringup": ("sst_bringup",),
 }
-TOOLS = {"sst_msgs_py": ("sst_bag", "sst_play"), "sst_bringup": ("sst-analyze", "sst_demo", "sst_command")}
+TOOLS = {"sst_msgs_py": ("sst_bag", "sst_play"),
+         "sst_bringup": ("sst-analyze", "sst_demo", "sst_command", "sst_calibration_demo")}
 
 pytestmark = pytest.mark.packaging
 
