@@ -18,6 +18,14 @@ _ALPHA_SUM_TOL = 1e-9
 _MIN_DET = 1e-6
 
 
+def actuator_axes(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(w, u), each (3, 3) rows, of unit vertices v (3, 3) rows: w_i = v_i x v_{i+1} / |.| (Eq. 2) and
+    u_i = w_i x v_i (Eq. 12). Plain arithmetic (no abs), so complex-step derivatives pass through."""
+    cross = np.cross(v, np.roll(v, -1, axis=0))
+    w = cross / np.sqrt(np.sum(cross * cross, axis=1, keepdims=True))
+    return w, np.cross(w, v)
+
+
 @dataclass(frozen=True, eq=False)
 class SSTDesign:
     """A spherical star triangle (3-RRP) design.
@@ -90,9 +98,7 @@ class SSTDesign:
 
         v = base.T.copy()
         v_next = np.roll(v, -1, axis=0)
-        cross = np.cross(v, v_next)
-        w = cross / np.linalg.norm(cross, axis=1, keepdims=True)
-        u = np.cross(w, v)
+        w, u = actuator_axes(v)
         arcs = np.arccos(np.clip(np.einsum("ij,ij->i", v, v_next), -1.0, 1.0))
 
         if self.strokes is None:

@@ -28,12 +28,14 @@ by complex step (exact to rounding, no step-size error).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from types import SimpleNamespace
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..design import SSTDesign
+from ..design import SSTDesign, actuator_axes
 from ..forward_kinematics import forward_kinematics
+from ..inverse_kinematics import branch_normals
 from ..rotations import rotvec_to_matrix, skew
 
 GEOMETRY_NAMES: tuple[str, ...] = (
@@ -71,6 +73,11 @@ def left_jacobian_inverse(phi: np.ndarray) -> np.ndarray:
     return np.eye(3) - 0.5 * K + c * (K @ K)
 
 
+def _sliders(v: np.ndarray, u: np.ndarray, gamma: np.ndarray) -> np.ndarray:
+    """r_i = cos(gamma_i) v_i + sin(gamma_i) u_i (Eq. 12), (n, 3, 3), for model angles gamma (n, 3)."""
+    return np.cos(gamma)[..., None] * v + np.sin(gamma)[..., None] * u
+
+
 def _unit(x: np.ndarray) -> np.ndarray:
     """x / |x| along the last axis, complex-step safe (no abs)."""
     return x / np.sqrt(np.sum(x * x, axis=-1, keepdims=True))
@@ -98,8 +105,7 @@ class ErrorModel:
         v = _unit(d.v + ab[:, :1] * d.u + ab[:, 1:] * d.w)
         a2 = d.alpha[1] + p[6]
         a3 = d.alpha[2] + p[7]
-        alpha = np.stack([2.0 * np.pi - a2 - a3, a2, a3]) if np.iscomplexobj(p) else np.array(
-            [2.0 * np.pi - a2 - a3, a2, a3])
+        alpha = np.stack([2.0 * np.pi - a2 - a3, a2, a3])
         return v, alpha, d.joint_offset + p[8:11]
 
     def design(self, p: ArrayLike) -> SSTDesign:
@@ -115,18 +121,15 @@ class ErrorModel:
         return rotvec_to_matrix(p[11:14]) @ self.world0, self.mount0 @ rotvec_to_matrix(p[14:17])
 
     def closure(self, p: np.ndarray, R: np.ndarray, gamma_joint: np.ndarray) -> np.ndarray:
-        """Closure residuals f_i = r_i . t_i (n, 3) of Eq. 13 at poses R (n, 3, 3), joint angles (n, 3)."""
+        """Closure residuals f_i = r_i . t_i (n, 3) of Eq. 13 at poses R (n, 3, 3), joint angles (n, 3).
+
+        The design's own formulas (:func:`actuator_axes`, :func:`branch_normals`) on the parametrised
+        geometry; real or complex p (complex step).
+        """
         v, alpha, offset = self._geometry_arrays(p)
-        v_next = np.roll(v, -1, axis=0)
-        w = _unit(np.cross(v, v_next))
-        u = np.cross(w, v)
-        g = gamma_joint + offset
-        r = np.cos(g)[..., None] * v + np.sin(g)[..., None] * u
-        t1, sxt1 = R[..., :, 1], -R[..., :, 0]
-        t2 = np.cos(alpha[2]) * t1 + np.sin(alpha[2]) * sxt1
-        t3 = np.cos(alpha[1]) * t1 - np.sin(alpha[1]) * sxt1
-        t = np.stack([t1, t2, t3], axis=-2)
-        return np.sum(r * t, axis=-1)
+        w, u = actuator_axes(v)
+        _, t = branch_normals(SimpleNamespace(alpha=alpha), R)
+        return np.sum(_sliders(v, u, gamma_joint + offset) * t, axis=-1)
 
     def platform(self, p: ArrayLike, gamma_joint: ArrayLike, initial: ArrayLike | None = None
                  ) -> tuple[np.ndarray, np.ndarray]:
@@ -144,12 +147,8 @@ class ErrorModel:
             q[k] += 1j * _CS_STEP
             F[:, :, k] = self.closure(q, R, gamma_joint).imag / _CS_STEP
         design = self.design(p)
-        g = design.model_from_joint(gamma_joint)
-        r = np.cos(g)[..., None] * design.v + np.sin(g)[..., None] * design.u
-        t1, sxt1 = R[..., :, 1], -R[..., :, 0]
-        a = design.alpha
-        t = np.stack([t1, np.cos(a[2]) * t1 + np.sin(a[2]) * sxt1, np.cos(a[1]) * t1 - np.sin(a[1]) * sxt1], axis=-2)
-        N = np.cross(r, t)
+        _, t = branch_normals(design, R)
+        N = np.cross(_sliders(design.v, design.u, design.model_from_joint(gamma_joint)), t)  # rows n_i (Eq. 19)
         return np.linalg.solve(N, F)
 
     # ------------------------------------------------------------------ measurement
