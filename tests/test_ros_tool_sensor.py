@@ -122,6 +122,20 @@ def test_calibrated_params_land_the_targets_on_target(tmp_path):
     assert max(r.tracking_error for r in before) < 1e-4                 # ... (they say: on target)
     assert max(r.tool_error for r in after) < 4 * noise                 # calibrated: at the sensor-noise level
     assert max(r.tracking_error for r in after) < 1e-4
+    # every node loads the calibrated file, the stiffness and compensator nodes included
+    from sst_kinematics.nodes.design_params import design_from_values
+
+    d = yaml.safe_load((tmp_path / "cal.yaml").read_text())["/**"]["ros__parameters"]["design"]
+    expected = design_from_values({f"design.{k}": v for k, v in d.items()})
+    b = Bringup(tmp_path / "cal.yaml", compensate=True, tool_sensor=True)
+    b.start()
+    try:
+        assert {"ik_node", "fk_node", "stiffness_node", "compensator_node", "tool_sensor_node"} <= set(b.nodes)
+        for name, node in b.nodes.items():
+            if name != "sst_record":  # (the recorder has no design)
+                assert node.design_params.design == expected, name
+    finally:
+        b.stop()
 
 
 def test_nodes_honour_the_joint_offset():

@@ -245,3 +245,19 @@ def test_d_optimal_poses_beat_random_ones(seed: int):
     assert np.all((ps.gamma >= ISO.strokes[:, 0]) & (ps.gamma <= ISO.strokes[:, 1]))
     with pytest.raises(ValueError, match="feasible candidates"):
         select_poses(ISO, 5, min_kci=0.999)
+
+
+# ---------------------------------------------------------------------------- Monte-Carlo study
+def test_monte_carlo_trials_scale_with_the_noise():
+    from sst_kinematics.calibration.monte_carlo import study, summarize, trial
+
+    poses = select_poses(ISO, 30, seed=30).gamma
+    _, check, _ = candidate_poses(ISO, 50, np.random.default_rng(1))
+    small = trial(poses, 30, SIGMA / 10, 3, np.radians(0.5), check)
+    large = trial(poses, 30, SIGMA, 3, np.radians(0.5), check)
+    assert small.ok and large.ok
+    assert 8.0 < large.param_rms / small.param_rms < 12.0  # the same noise draws, ten times larger: linear regime
+    assert large.param_rms < 2.5 * large.std_mean and large.z_max < 4.5
+    assert large.tool_rms < 0.1 * large.tool_rms_before
+    rows = summarize(study((10, 20), (SIGMA,), devices=2, jobs=2, progress=False))
+    assert [r["n_poses"] for r in rows] == [10, 20] and all(r["converged"] == 1.0 for r in rows)
