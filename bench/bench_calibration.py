@@ -27,10 +27,11 @@ def write_bag(path: Path, n: int, seed: int = 0) -> float:
     import yaml
     from rclpy.serialization import serialize_message
     from sensor_msgs.msg import Imu, JointState
-    from sst_kinematics import SSTDesign, forward_kinematics
     from sst_kinematics.calibration.pose_selection import select_poses, tour
     from sst_kinematics.rotations import matrix_to_quaternion, rotvec_to_matrix
     from sst_msgs_py.bag_writer import BagWriter
+
+    from sst_kinematics import SSTDesign, forward_kinematics
 
     d = yaml.safe_load((ROOT / "sst_bringup" / "config" / "as_built_example.yaml").read_text())
     d = d["/**"]["ros__parameters"]["design"]
@@ -90,9 +91,10 @@ def write_bag(path: Path, n: int, seed: int = 0) -> float:
 
 def time_bag(bag: Path) -> dict[str, float]:
     from sst_bringup.analyze.calibration_data import read_recording, settled_poses
-    from sst_kinematics import SSTDesign
     from sst_kinematics.calibration.error_model import ErrorModel
     from sst_kinematics.calibration.identification import calibrate
+
+    from sst_kinematics import SSTDesign
 
     t0 = time.perf_counter()
     rec = read_recording(bag)

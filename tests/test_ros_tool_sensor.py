@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 import yaml
 from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile
 from sensor_msgs.msg import Imu, JointState
 from sst_bringup.bringup import Bringup, BringupError, real_geometry_overrides
 from sst_kinematics.rotations import matrix_to_rotvec, quaternion_to_matrix, rotvec_to_matrix
@@ -40,8 +41,9 @@ def _run(overrides: dict, seconds: float = 0.6, initial=(0.4, 0.9, 0.6)) -> tupl
         probe = b.create_node("probe")
         probe.create_subscription(JointState, topics.JOINT_STATES.name, lambda m: js.__setitem__(_stamp(m), m),
                                   qos.profile(topics.JOINT_STATES))
-        probe.create_subscription(Imu, topics.TOOL_IMU.name, lambda m: imu.__setitem__(_stamp(m), m),
-                                  qos.profile(topics.TOOL_IMU))
+        deep = QoSProfile(**{**{k: getattr(qos.profile(topics.TOOL_IMU), k) for k in ("reliability", "durability",
+                                                                                     "history")}, "depth": 1000})
+        probe.create_subscription(Imu, topics.TOOL_IMU.name, lambda m: imu.__setitem__(_stamp(m), m), deep)
         b.wait_matched(10.0)
         b.resume()
         b.wait_sim(seconds)
