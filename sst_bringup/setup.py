@@ -30,6 +30,7 @@ setup(
             "sst_demo = sst_bringup.demo:main",
             "sst_command = sst_bringup.command_cli:main",
             "sst_calibration_demo = sst_bringup.calibration_demo:main",
+            "sst_calibration_drive = sst_bringup.calibration_drive:main",
         ],
     },
 )

@@ -30,7 +30,8 @@ NODES = {
     "sst_bringup": ("sst_bringup",),
 }
 TOOLS = {"sst_msgs_py": ("sst_bag", "sst_play"),
-         "sst_bringup": ("sst-analyze", "sst_demo", "sst_command", "sst_calibration_demo")}
+         "sst_bringup": ("sst-analyze", "sst_demo", "sst_command", "sst_calibration_demo",
+                         "sst_calibration_drive")}
 
 pytestmark = pytest.mark.packaging
 

@@ -171,3 +171,38 @@ def test_nodes_honour_the_joint_offset():
     np.testing.assert_allclose(cmds[-1].position, gamma - np.array(offset), atol=1e-12)
     q = meas[-1].quaternion
     assert np.linalg.norm(matrix_to_rotvec(quaternion_to_matrix([q.x, q.y, q.z, q.w]) @ R.T)) < 1e-4
+
+
+def test_drive_a_running_device_through_the_poses_and_calibrate_its_bag(tmp_path):
+    """The real-rig flow on wall time: calibration-poses -> sst_calibration_drive (its own process) beside a
+    running, recording suite on the built device -> sst-analyze calibrate of that bag."""
+    import contextlib
+    import io
+    import json
+    import subprocess
+    import sys
+
+    from sst_bringup.analyze import cli
+
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        assert cli.main(["calibration-poses", "-n", "10", "--json"]) == 0
+    (tmp_path / "poses.json").write_text(buf.getvalue())
+    exe = Path(sys.executable).parent / "sst_calibration_drive"
+    bag = tmp_path / "bag"
+    with Bringup(record=True, bag_dir=bag, tool_sensor=True, real_geometry=AS_BUILT, without=("viz_node",),
+                 overrides={"tool_sensor_node": {"rate_hz": 50.0, "mount_rotation": [0.3, -1.2, 0.5]}}):
+        proc = subprocess.run([str(exe), str(tmp_path / "poses.json"), "--hold", "0.3"], capture_output=True,
+                              text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "10 of 10 poses reached" in proc.stdout
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        assert cli.main(["calibrate", str(bag), "--json"]) == 0
+    res = json.loads(buf.getvalue())
+    assert res["poses"] >= 10 and res["identifiable"]  # (the resting start pose counts too)
+    assert res["residual_after_rad"] < 0.2 * res["residual_before_rad"]
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"poses": [{"quaternion": [0, 0, 0, 2]}]}')
+    proc = subprocess.run([str(exe), str(bad)], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2 and "not a unit quaternion" in proc.stderr
