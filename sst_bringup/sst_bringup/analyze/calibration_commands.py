@@ -34,7 +34,7 @@ MAX_CHI2 = 9.0
 def _nominal(params_file: Path | None) -> tuple[Any, Path, dict]:
     """(SSTDesign, path, parsed YAML) of the nominal params file (default: the bringup's isotropic.yaml)."""
     import yaml
-    from sst_kinematics.nodes.design_params import DESIGN_SPECS, design_from_values
+    from sst_kinematics.ros_params import DESIGN_SPECS, design_from_values
 
     from ..bringup import default_params_file
 

@@ -27,7 +27,7 @@ from sst_msgs_py import qos, topics
 
 from ..calibration.tool_sensor import ToolSensorModel
 from ..design import SSTDesign
-from .design_params import DesignParameters
+from ..ros_params import DesignParameters
 
 _ISO = SSTDesign.isotropic()
 DEFAULT_NOISE = float(np.radians(0.02))
