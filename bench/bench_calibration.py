@@ -29,7 +29,7 @@ def write_bag(path: Path, n: int, seed: int = 0) -> float:
     from sensor_msgs.msg import Imu, JointState
     from sst_kinematics.calibration.pose_selection import select_poses, tour
     from sst_kinematics.rotations import matrix_to_quaternion, rotvec_to_matrix
-    from sst_msgs_py.bag_writer import BagWriter
+    from sst_msgs_py.bag import BagWriter
 
     from sst_kinematics import SSTDesign, forward_kinematics
 

@@ -96,9 +96,7 @@ def test_text_report(capsys):
 
 def _copy_bag(src: Path, dst: Path, keep) -> Path:
     """A bag of the messages of ``src`` for which keep(topic, log_time_ns) is true (the public writer API)."""
-    from sst_msgs_py.bag_metadata import read_metadata
-    from sst_msgs_py.bag_reader import BagReader
-    from sst_msgs_py.bag_writer import BagWriter
+    from sst_msgs_py.bag import BagReader, BagWriter, read_metadata
 
     meta = read_metadata(src)
     with BagReader(src) as reader, BagWriter(dst) as writer:
@@ -149,9 +147,7 @@ def test_refuses_readings_without_orientation(tmp_path, capsys):
     from sensor_msgs.msg import Imu
 
     from_bag = _copy_bag(BAG, tmp_path / "src", lambda topic, t: True)
-    from sst_msgs_py.bag_metadata import read_metadata
-    from sst_msgs_py.bag_reader import BagReader
-    from sst_msgs_py.bag_writer import BagWriter
+    from sst_msgs_py.bag import BagReader, BagWriter, read_metadata
 
     dst = tmp_path / "no_orientation"
     meta = read_metadata(from_bag)

@@ -34,7 +34,7 @@ MAX_CHI2 = 9.0
 def _nominal(params_file: Path | None) -> tuple[Any, Path, dict]:
     """(SSTDesign, path, parsed YAML) of the nominal params file (default: the bringup's isotropic.yaml)."""
     import yaml
-    from sst_kinematics.ros_params import DESIGN_SPECS, design_from_values
+    from sst_kinematics.design import SSTDesign
 
     from ..bringup import default_params_file
 
@@ -45,10 +45,15 @@ def _nominal(params_file: Path | None) -> tuple[Any, Path, dict]:
         raise ValueError(f"cannot read params file {path}: {exc}") from exc
     section = data.get("/**", {}).get("ros__parameters", {}) if isinstance(data, dict) else {}
     design = section.get("design", {}) if isinstance(section, dict) else {}
-    values = {s.name: s.default for s in DESIGN_SPECS}
-    values.update({f"design.{k}": v for k, v in (design or {}).items()})
-    try:
-        return design_from_values(values), path, data
+    iso = SSTDesign.isotropic()
+    d = design or {}
+    try:  # the design.* layout of the nodes' parameters (docs/ros_interface.md); missing keys: the isotropic design
+        nominal = SSTDesign(base=np.asarray(d.get("base", iso.base.T.reshape(-1)), dtype=float).reshape(3, 3).T,
+                            alpha=np.asarray(d.get("alpha", iso.alpha), dtype=float),
+                            strokes=np.asarray(d.get("strokes", iso.strokes), dtype=float).reshape(3, 2),
+                            radius=float(d.get("radius", iso.radius)),
+                            joint_offset=np.asarray(d.get("joint_offset", iso.joint_offset), dtype=float))
+        return nominal, path, data
     except (ValueError, TypeError) as exc:
         raise ValueError(f"params file {path}: invalid design: {exc}") from exc
 

@@ -87,10 +87,10 @@ def read_recording(bag: str | Path, joint_topic: str | None = None, imu_topic: s
     """The joint states and orientation readings of a bag (rosbag2 MCAP directory or file).
 
     Raises:
-        sst_msgs_py.bag_reader.BagError: the bag cannot be read (with the reason).
+        sst_msgs_py.bag.BagError: the bag cannot be read (with the reason).
         CalibrationDataError: a needed topic is missing or holds no usable messages.
     """
-    from sst_msgs_py.bag_reader import BagReader
+    from sst_msgs_py.bag import BagReader
 
     with BagReader(bag) as reader:
         types = {name: t.type for name, t in reader.topics.items()}

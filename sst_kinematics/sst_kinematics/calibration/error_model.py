@@ -33,9 +33,11 @@ from types import SimpleNamespace
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .. import legs
 from ..design import SSTDesign, actuator_axes
 from ..forward_kinematics import forward_kinematics
-from ..inverse_kinematics import branch_normals
+from ..legs import leg_constants
+from ..load_singularity import slider_directions
 from ..rotations import rotvec_to_matrix, skew
 
 GEOMETRY_NAMES: tuple[str, ...] = (
@@ -73,9 +75,15 @@ def left_jacobian_inverse(phi: np.ndarray) -> np.ndarray:
     return np.eye(3) - 0.5 * K + c * (K @ K)
 
 
-def _sliders(v: np.ndarray, u: np.ndarray, gamma: np.ndarray) -> np.ndarray:
-    """r_i = cos(gamma_i) v_i + sin(gamma_i) u_i (Eq. 12), (n, 3, 3), for model angles gamma (n, 3)."""
-    return np.cos(gamma)[..., None] * v + np.sin(gamma)[..., None] * u
+def _legs(k: object, v: np.ndarray, u: np.ndarray, gamma: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(r (n, 3, 3), t (n, 3, 3)): slider directions r_i (Eq. 12) at model angles gamma (n, 3) and branch normals
+    t_i (Eqs. 9-10, constants ``k.t23``) at poses R (n, 3, 3), through the library's component-wise formulas."""
+    ex = tuple(R[..., i, 0] for i in range(3))
+    ey = tuple(R[..., i, 1] for i in range(3))
+    t = legs.branch_normals(k, ex, ey)
+    r = slider_directions(np, v, u, tuple(gamma[..., i] for i in range(3)))
+    return (np.stack([np.stack(ri, axis=-1) for ri in r], axis=-2),
+            np.stack([np.stack(np.broadcast_arrays(*ti), axis=-1) for ti in t], axis=-2))
 
 
 def _unit(x: np.ndarray) -> np.ndarray:
@@ -123,13 +131,15 @@ class ErrorModel:
     def closure(self, p: np.ndarray, R: np.ndarray, gamma_joint: np.ndarray) -> np.ndarray:
         """Closure residuals f_i = r_i . t_i (n, 3) of Eq. 13 at poses R (n, 3, 3), joint angles (n, 3).
 
-        The design's own formulas (:func:`actuator_axes`, :func:`branch_normals`) on the parametrised
-        geometry; real or complex p (complex step).
+        The library's own formulas (:func:`actuator_axes` Eqs. 2/12, :func:`legs.branch_normals` Eqs. 9-10,
+        :func:`slider_directions` Eq. 12) on the parametrised geometry; real or complex p (complex step).
         """
         v, alpha, offset = self._geometry_arrays(p)
         w, u = actuator_axes(v)
-        _, t = branch_normals(SimpleNamespace(alpha=alpha), R)
-        return np.sum(_sliders(v, u, gamma_joint + offset) * t, axis=-1)
+        _, a2, a3 = alpha
+        k = SimpleNamespace(t23=((np.cos(a3), np.sin(a3)), (np.cos(a2), -np.sin(a2))))  # as legs.leg_constants
+        r, t = _legs(k, v, u, gamma_joint + offset, R)
+        return np.sum(r * t, axis=-1)
 
     def platform(self, p: ArrayLike, gamma_joint: ArrayLike, initial: ArrayLike | None = None
                  ) -> tuple[np.ndarray, np.ndarray]:
@@ -147,9 +157,8 @@ class ErrorModel:
             q[k] += 1j * _CS_STEP
             F[:, :, k] = self.closure(q, R, gamma_joint).imag / _CS_STEP
         design = self.design(p)
-        _, t = branch_normals(design, R)
-        N = np.cross(_sliders(design.v, design.u, design.model_from_joint(gamma_joint)), t)  # rows n_i (Eq. 19)
-        return np.linalg.solve(N, F)
+        r, t = _legs(leg_constants(design), design.v, design.u, design.model_from_joint(gamma_joint), R)
+        return np.linalg.solve(np.cross(r, t), F)  # N rows n_i = r_i x t_i (Eq. 19)
 
     # ------------------------------------------------------------------ measurement
     def predict(self, p: ArrayLike, gamma_joint: ArrayLike, initial: ArrayLike | None = None

@@ -14,7 +14,7 @@ from numpy.typing import ArrayLike
 
 from ..design import SSTDesign
 from ..forward_kinematics import forward_kinematics, home_pose
-from ..rotations import _matrix_to_quaternion, rotvec_to_matrix
+from ..rotations import matrix_to_quaternion, rotvec_to_matrix
 
 
 class ToolSensorModel:
@@ -54,7 +54,7 @@ class ToolSensorModel:
         R_s = self.W @ R @ self.M
         if self.noise_std > 0.0:
             R_s = rotvec_to_matrix(self.rng.normal(0.0, self.noise_std, 3)) @ R_s
-        return _matrix_to_quaternion(R_s)
+        return matrix_to_quaternion(R_s)
 
     @property
     def covariance(self) -> list[float]:

@@ -21,7 +21,7 @@ import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
 from sst_msgs_py.conversions import MessageError, joint_state_floats
-from sst_msgs_py.node_support import OK, WARN, Diagnostics, ParameterSet, ParamSpec, run_node
+from sst_msgs_py.node import OK, WARN, Diagnostics, ParameterSet, ParamSpec, run_node
 
 from sst_msgs_py import qos, topics
 
