@@ -42,6 +42,7 @@ CONTRACT = {
     "compensated_target": ("geometry_msgs/msg/Quaternion", RELIABLE),
     "markers": ("visualization_msgs/msg/MarkerArray", RELIABLE),
     "/diagnostics": ("diagnostic_msgs/msg/DiagnosticArray", RELIABLE),
+    "tool_imu": ("sensor_msgs/msg/Imu", SENSOR),  # the tool orientation sensor (issue 14, docs/calibration.md)
     "/clock": ("rosgraph_msgs/msg/Clock", CLOCK),
 }
 """topic -> (message type, offered QoS), from docs/ros_interface.md."""
