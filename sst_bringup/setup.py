@@ -31,6 +31,7 @@ setup(
             "sst_command = sst_bringup.command_cli:main",
             "sst_calibration_demo = sst_bringup.calibration_demo:main",
             "sst_calibration_drive = sst_bringup.calibration_drive:main",
+            "foxglove_bridge_node = sst_bringup.foxglove_bridge_node:main",
         ],
     },
 )

@@ -19,6 +19,8 @@ Arguments:
                   up; false: leave it unconfigured for ``ros2 lifecycle set``
     tool_sensor   true: run tool_sensor_node, the simulated tool IMU on tool_imu (SST only; its true
                   geometry from the params file's tool_sensor_node real.* parameters, docs/calibration.md)
+    foxglove      true: serve the suite to the Foxglove app (foxglove_bridge_node, ws://127.0.0.1:8765;
+                  its host and port parameters change that, docs/foxglove.md)
 
 Which nodes start and what each receives is decided by :func:`sst_bringup.suite.launch_plan` (the same
 rules as the in-process ``sst_bringup``), read here at launch time because it depends on the params
@@ -50,7 +52,8 @@ def _nodes(context):
                        record=LaunchConfiguration("record").perform(context),
                        bag_dir=LaunchConfiguration("bag_dir").perform(context),
                        autostart=LaunchConfiguration("autostart").perform(context),
-                       tool_sensor=LaunchConfiguration("tool_sensor").perform(context))
+                       tool_sensor=LaunchConfiguration("tool_sensor").perform(context),
+                       foxglove=LaunchConfiguration("foxglove").perform(context))
     actions = []
     for entry in plan:
         args = {"package": entry.package, "executable": entry.executable, "name": entry.name,
@@ -90,5 +93,7 @@ def generate_launch_description() -> LaunchDescription:
                               description="configure and activate motor_driver_node (false: leave it unconfigured)"),
         DeclareLaunchArgument("tool_sensor", default_value="false",
                               description="run the simulated tool orientation sensor (tool_imu)"),
+        DeclareLaunchArgument("foxglove", default_value="false",
+                              description="serve a Foxglove WebSocket (ws://127.0.0.1:8765) with frames and a 3D scene"),
         OpaqueFunction(function=_nodes),
     ])

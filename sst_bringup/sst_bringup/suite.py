@@ -11,6 +11,7 @@ The rules (docs/bringup.md, "Choosing the mechanism"):
 * **nodes**: ik_node, motor_driver_node, fk_node, viz_node; stiffness_node and compensator_node
   only for ``sst``; compensator_node only when compensating; sst_record when recording;
   tool_sensor_node (the simulated tool IMU, SST only) when asked for (``tool_sensor``).
+  foxglove_bridge_node when asked for (``foxglove``, docs/foxglove.md).
 * **compensate**: the caller's choice, else the file's ``sst_bringup: compensate_deflection``;
   never for ``rrr`` (SST-only). ik_node then reads ``compensated_target``.
 * motor_driver_node is a lifecycle node: brought up (configure, activate) unless asked not to.
@@ -54,6 +55,7 @@ NODE_TABLE: tuple[NodeEntry, ...] = (
     NodeEntry("sst_record", "sst_msgs_py", "sst_msgs_py.bag.recorder", "RecorderNode", takes_mechanism=False),
     NodeEntry("tool_sensor_node", "sst_kinematics", "sst_kinematics.nodes.tool_sensor_node", "ToolSensorNode",
               sst_only=True, takes_mechanism=False),
+    NodeEntry("foxglove_bridge_node", "sst_bringup", "sst_bringup.foxglove_bridge_node", "FoxgloveBridgeNode"),
 )
 NODE_NAMES = tuple(e.name for e in NODE_TABLE)
 BY_NAME = {e.name: e for e in NODE_TABLE}
@@ -149,8 +151,8 @@ def resolve_compensate(params_file: str | Path, requested: bool | None, mechanis
     return bool(requested) and mechanism == "sst"
 
 
-def select_nodes(mechanism: str, compensate: bool, record: bool, nodes: Any = None, without: Any = (),
-                 tool_sensor: bool = False) -> list[str]:
+def select_nodes(mechanism: str, compensate: bool, record: bool, nodes: Any = None, without: Any = (), *,
+                 tool_sensor: bool = False, foxglove: bool = False) -> list[str]:
     """Names of the nodes to start, in :data:`NODE_TABLE` order (``nodes`` None = all that apply).
 
     Raises:
@@ -158,7 +160,8 @@ def select_nodes(mechanism: str, compensate: bool, record: bool, nodes: Any = No
     """
     wanted = list(nodes) if nodes is not None else [
         n for n in NODE_NAMES if (n != "compensator_node" or compensate) and (n != "sst_record" or record)
-        and (n != "tool_sensor_node" or tool_sensor)]
+        and (n != "tool_sensor_node" or tool_sensor)
+        and (n != "foxglove_bridge_node" or foxglove)]
     for name in [*wanted, *without]:
         if name not in NODE_NAMES:
             raise SuiteError(f"unknown node {name!r}; the suite has {', '.join(NODE_NAMES)}")
@@ -198,7 +201,8 @@ def launch_flag(text: str, name: str, default: bool | None = None) -> bool | Non
 
 
 def launch_plan(params_file: str | Path, *, mechanism: str = "", compensate: str = "", record: str = "true",
-                bag_dir: str = "", autostart: str = "true", tool_sensor: str = "false") -> list[NodeLaunch]:
+                bag_dir: str = "", autostart: str = "true", tool_sensor: str = "false",
+                foxglove: str = "false") -> list[NodeLaunch]:
     """The nodes ``sst.launch.py`` starts for its launch arguments (as the strings launch gives them).
 
     Raises:
@@ -209,9 +213,10 @@ def launch_plan(params_file: str | Path, *, mechanism: str = "", compensate: str
     rec = bool(launch_flag(record, "record", True))
     up = bool(launch_flag(autostart, "autostart", True))
     sensor = bool(launch_flag(tool_sensor, "tool_sensor", False))
+    fox = bool(launch_flag(foxglove, "foxglove", False))
     path = str(params_file)
     plan = []
-    for name in select_nodes(mech, comp, rec, tool_sensor=sensor):
+    for name in select_nodes(mech, comp, rec, tool_sensor=sensor, foxglove=fox):
         entry = BY_NAME[name]
         overrides = {"mechanism": mech} if entry.takes_mechanism else {"bag_dir": bag_dir} if name == "sst_record" else {}
         remaps = COMPENSATED_REMAPS if name == "ik_node" and comp else ()
