@@ -25,12 +25,14 @@ from sst_msgs_py.testing.ros import unique_name
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("sst_msgs_py", "sst_kinematics", "sst_stiffness", "sst_bringup")
 NODES = {
-    "sst_kinematics": ("ik_node", "fk_node", "motor_driver_node", "viz_node"),
+    "sst_kinematics": ("ik_node", "fk_node", "motor_driver_node", "viz_node", "tool_sensor_node"),
     "sst_stiffness": ("stiffness_node", "compensator_node"),
     "sst_msgs_py": ("sst_record",),
     "sst_bringup": ("sst_bringup", "foxglove_bridge_node"),
 }
-TOOLS = {"sst_msgs_py": ("sst_bag", "sst_play"), "sst_bringup": ("sst-analyze", "sst_demo", "sst_command")}
+TOOLS = {"sst_msgs_py": ("sst_bag", "sst_play"),
+         "sst_bringup": ("sst-analyze", "sst_demo", "sst_command", "sst_calibration_demo",
+                         "sst_calibration_drive")}
 
 pytestmark = pytest.mark.packaging
 

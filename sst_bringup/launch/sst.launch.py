@@ -17,6 +17,8 @@ Arguments:
     bag_dir       where sst_record writes (default: runs/<UTC timestamp>)
     autostart     true (default): configure and activate motor_driver_node (a lifecycle node) once it is
                   up; false: leave it unconfigured for ``ros2 lifecycle set``
+    tool_sensor   true: run tool_sensor_node, the simulated tool IMU on tool_imu (SST only; its true
+                  geometry from the params file's tool_sensor_node real.* parameters, docs/calibration.md)
     foxglove      true: serve the suite to the Foxglove app (foxglove_bridge_node, ws://127.0.0.1:8765;
                   its host and port parameters change that, docs/foxglove.md)
 
@@ -50,6 +52,7 @@ def _nodes(context):
                        record=LaunchConfiguration("record").perform(context),
                        bag_dir=LaunchConfiguration("bag_dir").perform(context),
                        autostart=LaunchConfiguration("autostart").perform(context),
+                       tool_sensor=LaunchConfiguration("tool_sensor").perform(context),
                        foxglove=LaunchConfiguration("foxglove").perform(context))
     actions = []
     for entry in plan:
@@ -88,6 +91,8 @@ def generate_launch_description() -> LaunchDescription:
         DeclareLaunchArgument("bag_dir", default_value="", description="bag directory (default runs/<UTC time>)"),
         DeclareLaunchArgument("autostart", default_value="true",
                               description="configure and activate motor_driver_node (false: leave it unconfigured)"),
+        DeclareLaunchArgument("tool_sensor", default_value="false",
+                              description="run the simulated tool orientation sensor (tool_imu)"),
         DeclareLaunchArgument("foxglove", default_value="false",
                               description="serve a Foxglove WebSocket (ws://127.0.0.1:8765) with frames and a 3D scene"),
         OpaqueFunction(function=_nodes),

@@ -5,6 +5,7 @@ Command line::
     sst_bringup [--params-file FILE] [--sim-time [--real-time-factor F] [--sim-step S]]
                 [--compensate | --no-compensate] [--record | --no-record] [--bag-dir DIR] [--namespace NS]
                 [--mechanism sst|rrr] [--without NODE ...] [--no-activate]
+                [--tool-sensor [--real-geometry FILE]]
                 [--foxglove [--foxglove-port N] [--foxglove-host H]]
 
 In-process API (tests, the demo, bag generation)::
@@ -17,7 +18,9 @@ In-process API (tests, the demo, bag generation)::
 Nodes: ik_node, motor_driver_node, fk_node, viz_node, stiffness_node (SST only),
 compensator_node (SST only; ``compensate``, or ``compensate_deflection: true`` in the params
 file's ``sst_bringup`` section: ik_node's ``target_orientation`` is remapped to
-``compensated_target``), sst_record (``record``), foxglove_bridge_node (``foxglove``: the
+``compensated_target``), sst_record (``record``), tool_sensor_node (SST only; ``tool_sensor``:
+the simulated tool IMU, over the real geometry of ``real_geometry``, a params file whose
+``design.*`` describe the built device; default the nominal), foxglove_bridge_node (``foxglove``: the
 live Foxglove WebSocket, docs/foxglove.md). motor_driver_node is a lifecycle node: the
 bringup configures and activates it at start (``activate=False`` / ``--no-activate`` leave it
 unconfigured). Each node gets the params file
@@ -91,6 +94,34 @@ def default_params_file() -> Path:
     return Path(__file__).resolve().parents[1] / "config" / "isotropic.yaml"
 
 
+def real_geometry_overrides(params_file: str | Path) -> dict[str, Any]:
+    """tool_sensor_node parameters (``real.*``) for the device whose ``design.*`` a params file holds.
+
+    Raises:
+        BringupError: the file cannot be read or holds no valid design.
+    """
+    import numpy as np
+    import yaml
+    from sst_kinematics.design import SSTDesign
+
+    try:
+        data = yaml.safe_load(Path(params_file).read_text()) or {}
+    except (OSError, yaml.YAMLError) as exc:
+        raise BringupError(f"cannot read real-geometry file {params_file}: {exc}") from exc
+    section = data.get("/**", {}) if isinstance(data, dict) else {}
+    design = (section.get("ros__parameters") or {}).get("design") if isinstance(section, dict) else None
+    if not isinstance(design, dict) or "base" not in design or "alpha" not in design:
+        raise BringupError(f"real-geometry file {params_file} has no /**: ros__parameters: design: base/alpha")
+    try:
+        SSTDesign(base=np.asarray(design["base"], dtype=float).reshape(3, 3).T, alpha=design["alpha"],
+                  joint_offset=design.get("joint_offset"))
+    except (ValueError, TypeError) as exc:
+        raise BringupError(f"real-geometry file {params_file}: invalid design: {exc}") from exc
+    return {"real.enabled": True, "real.base": [float(x) for x in design["base"]],
+            "real.alpha": [float(x) for x in design["alpha"]],
+            "real.joint_offset": [float(x) for x in design.get("joint_offset", [0.0, 0.0, 0.0])]}
+
+
 def keep_discovery_local(environ: dict[str, str] | Any = os.environ) -> str:
     """Set ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST unless already set; returns the value in effect."""
     return environ.setdefault(DISCOVERY_ENV, "LOCALHOST")
@@ -126,6 +157,9 @@ class Bringup:
         activate: configure and activate the managed (lifecycle) nodes, i.e. motor_driver_node, at
             :meth:`start` (a failure raises BringupError with the node's reason); False leaves them
             unconfigured for the caller (or ``ros2 lifecycle set``) to bring up.
+        tool_sensor: also start tool_sensor_node (the simulated tool IMU, SST only).
+        real_geometry: params file with the built device's ``design.*`` for tool_sensor_node
+            (None = the nominal design of ``params_file``).
         foxglove: also start foxglove_bridge_node (a Foxglove WebSocket on ``foxglove_host``:``foxglove_port``,
             docs/foxglove.md); port 0 = any free port.
     """
@@ -137,6 +171,7 @@ class Bringup:
                  namespace: str = "", mechanism: str | None = None, sim_step: float = 0.002,
                  real_time_factor: float = 1.0, barrier_timeout: float = 0.5, spin_period: float = 0.05,
                  domain_id: int | None = None, start_paused: bool = False, activate: bool = True,
+                 tool_sensor: bool = False, real_geometry: str | Path | None = None,
                  foxglove: bool = False, foxglove_port: int = 8765, foxglove_host: str = "127.0.0.1") -> None:
         self.params_file = Path(params_file) if params_file is not None else default_params_file()
         if not self.params_file.is_file():
@@ -153,6 +188,10 @@ class Bringup:
         self.namespace = namespace
         self.mechanism = mechanism
         self.overrides = {k: dict(v) for k, v in (overrides or {}).items()}
+        self.tool_sensor = bool(tool_sensor) or real_geometry is not None
+        if real_geometry is not None:
+            for key, value in real_geometry_overrides(real_geometry).items():
+                self.overrides.setdefault("tool_sensor_node", {}).setdefault(key, value)
         if self.foxglove:
             self.overrides.setdefault("foxglove_bridge_node", {}).update(
                 {"port": int(foxglove_port), "host": str(foxglove_host)})
@@ -179,7 +218,8 @@ class Bringup:
     # ------------------------------------------------------------------ set-up
     def _select(self, nodes: Iterable[str] | None, without: Iterable[str]) -> list[str]:
         try:
-            return select_nodes(self.mechanism, self.compensate, self.record, nodes, without, foxglove=self.foxglove)
+            return select_nodes(self.mechanism, self.compensate, self.record, nodes, without,
+                                tool_sensor=self.tool_sensor, foxglove=self.foxglove)
         except SuiteError as exc:
             raise BringupError(str(exc)) from exc
 
@@ -481,6 +521,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-activate", dest="activate", action="store_false",
                    help="leave motor_driver_node (a lifecycle node) unconfigured: bring it up with "
                         "ros2 lifecycle set <ns>/motor_driver_node configure, then activate")
+    p.add_argument("--tool-sensor", action="store_true",
+                   help="start tool_sensor_node, the simulated tool IMU on tool_imu (SST only)")
+    p.add_argument("--real-geometry", type=Path, default=None, metavar="FILE",
+                   help="(implies --tool-sensor) a params file whose design.* is the built device's true geometry")
     return p
 
 
@@ -491,6 +535,7 @@ def main(args: Sequence[str] | None = None) -> int:
         bringup = Bringup(ns.params_file, compensate=ns.compensate, sim_time=ns.sim_time, record=ns.record,
                           bag_dir=ns.bag_dir, without=ns.without, namespace=ns.namespace, mechanism=ns.mechanism,
                           sim_step=ns.sim_step, real_time_factor=ns.real_time_factor, activate=ns.activate,
+                          tool_sensor=ns.tool_sensor, real_geometry=ns.real_geometry,
                           foxglove=ns.foxglove, foxglove_port=ns.foxglove_port, foxglove_host=ns.foxglove_host)
     except BringupError as exc:
         print(f"sst_bringup: error: {exc}", file=sys.stderr)

@@ -197,7 +197,13 @@ def _quat(R: np.ndarray) -> Quat:
 
 
 class SSTMechanism:
-    """The SST (3-RRP); joints are the actuator angles gamma_i."""
+    """The SST (3-RRP); joints are the actuator angles gamma_i as the drive sees them.
+
+    Joint angles (commands, ``joint_states``, :meth:`limits`, ``ik``/``fk``/``fk_pose``/``drawing``
+    arguments and results) are the design's joint angles: gamma_model - ``design.joint_offset``
+    (:meth:`SSTDesign.joint_from_model`); this class is where the offset is applied for every node.
+    Stroke violations and the messages' gamma values are model angles (Eq. 15).
+    """
 
     name = "sst"
     joint_symbol = "gamma"
@@ -208,6 +214,8 @@ class SSTMechanism:
         self._kin = scalar_kinematics(self.design)
         self._v = tuple(tuple(float(x) for x in row) for row in self.design.v)
         self._u = tuple(tuple(float(x) for x in row) for row in self.design.u)
+        off = self.design.joint_offset
+        self._offset = tuple(float(x) for x in off) if np.any(off != 0.0) else None  # None: joint = model angles
 
     # ------------------------------------------------------------------ per pose
     def solve(self, q: Sequence[float], min_kci: float = 0.0) -> PoseSolution:
@@ -233,7 +241,8 @@ class SSTMechanism:
                            " the star's reaction forces under a torque grow as 1/det (Eq. 33)")
             elif sol.kci < min_kci:
                 reason, message = "low_kci", _low_kci(sol.kci, min_kci)
-        return PoseSolution(sol.gamma, sol.kci, sol.violation, reason, message, extra)
+        joints = sol.gamma if self._offset is None else tuple(g - o for g, o in zip(sol.gamma, self._offset))
+        return PoseSolution(joints, sol.kci, sol.violation, reason, message, extra)
 
     def check_path(self, path: np.ndarray, min_kci: float) -> tuple[str, str] | None:
         sol = ik_kci(self.design, path)
@@ -253,6 +262,8 @@ class SSTMechanism:
     def fk_pose(self, joints: Sequence[float], warm: Sequence[float], previous: Sequence[float] | None = None, *,
                 tol: float = 1e-12, max_iter: int = 50) -> PoseFK:
         """Scalar Newton from ``warm``; if it fails, the batched solver's continuation along the actuator path."""
+        if self._offset is not None:
+            joints = tuple(float(g) + o for g, o in zip(joints, self._offset))
         sol = self._kin.fk(joints, warm, tol=tol, max_iter=max_iter)
         if sol.converged:
             return PoseFK(sol.quaternion, True, False)
@@ -261,17 +272,19 @@ class SSTMechanism:
         return PoseFK(_quat(R) if ok else sol.quaternion, bool(ok), True)
 
     def drawing(self, R: np.ndarray, joints: np.ndarray, star_scale: float) -> list[Stroke]:
-        return device_geometry.sst_strokes(self.design, R, joints, star_scale)
+        return device_geometry.sst_strokes(self.design, R, self.design.model_from_joint(joints), star_scale)
 
     # ------------------------------------------------------------------ batched
     def ik(self, R: ArrayLike) -> MechanismIK:
         """Actuator angles; reachable = strokes respected and the Eq. 1 branch assembled."""
         sol = ik_kci(self.design, R)
-        return MechanismIK(q=sol.gamma, reachable=sol.reachable & sol.assembled, violation=sol.violation)
+        return MechanismIK(q=self.design.joint_from_model(sol.gamma), reachable=sol.reachable & sol.assembled,
+                           violation=sol.violation)
 
     def fk(self, q: ArrayLike, R0: ArrayLike | None = None, *, tol: float = 1e-12,
            max_iter: int = 50) -> MechanismFK:
-        R, ok = forward_kinematics(self.design, q, R0, return_status=True, tol=tol, max_iter=max_iter)
+        R, ok = forward_kinematics(self.design, self.design.model_from_joint(q), R0, return_status=True, tol=tol,
+                                   max_iter=max_iter)
         return MechanismFK(R=R, converged=ok)
 
     def jacobian(self, R: ArrayLike) -> np.ndarray:
@@ -280,7 +293,8 @@ class SSTMechanism:
         return jacobian(self.design, R)
 
     def limits(self) -> np.ndarray:
-        return np.array(self.design.strokes)
+        """(3, 2) joint limits in rad: the strokes (model angles) in joint angles, strokes - joint_offset."""
+        return np.array(self.design.strokes) - self.design.joint_offset[:, None]
 
     def kci(self, R: ArrayLike) -> np.ndarray:
         """Eq. 22 of the SST paper; 0 where not reachable or not assembled."""
