@@ -11,8 +11,7 @@ module -> module edges, lifted to package -> package and layer -> layer edges. T
   sst_msgs_py): pure math belongs in the library;
 * a layer -> layer edge the diagram does not show, and an edge of the diagram no import makes.
 
-``KNOWN_VIOLATIONS`` lists the violations present when the test was written, each with the branch of
-issue 13 that removes it; an entry that no longer occurs fails too, so the list only shrinks.
+There is no allow-list: every rule holds for every module.
 """
 
 from __future__ import annotations
@@ -35,15 +34,6 @@ ROS_GLUE = {"sst_kinematics.ros_params"}
 """Library modules that are ROS adapters without being nodes: parameter groups the nodes of both model
 packages declare (layer ``kin_ros``). A new module of this kind must be added here and to the diagram."""
 
-KNOWN_VIOLATIONS = {
-    # branch `core` (sst_stiffness library): the stiffness model and compensation math move out of nodes/
-    ("sst_stiffness.nodes.compensation", NOT_AN_ADAPTER): "core",
-    ("sst_stiffness.nodes.stiffness_model", NOT_AN_ADAPTER): "core",
-    ("sst_stiffness.nodes.fem_solver_process", NOT_AN_ADAPTER): "core",
-    # lead (at merge): log-throttling helper of the nodes, pure Python; its home is sst_msgs_py.node
-    ("sst_stiffness.nodes.repeated_rejections", NOT_AN_ADAPTER): "lead",
-}
-"""(module, imported module or reason) -> branch that removes it. The lead deletes this at merge."""
 
 
 def production_modules() -> dict[str, Path]:
@@ -136,11 +126,9 @@ def violations() -> dict[tuple[str, str], str]:
 
 
 def layer_edges() -> dict[tuple[str, str], list[str]]:
-    """Layer -> layer edges the imports make (known violations left out), with an example import each."""
+    """Layer -> layer edges the imports make, with an example import each."""
     out: dict[tuple[str, str], list[str]] = defaultdict(list)
     for a, b in sorted(internal_edges()):
-        if (a, b) in KNOWN_VIOLATIONS:
-            continue
         la, lb = layer_of(a), layer_of(b)
         if la != lb:
             out[(la, lb)].append(f"{a} -> {b}")
@@ -159,14 +147,7 @@ def diagram() -> tuple[set[str], set[tuple[str, str]]]:
 
 def test_no_import_breaks_a_layering_rule():
     found = violations()
-    new = {k: v for k, v in found.items() if k not in KNOWN_VIOLATIONS}
-    assert not new, "layering rules broken:\n" + "\n".join(sorted(new.values()))
-
-
-def test_known_violations_are_still_there():
-    """An allow-listed violation that is fixed must leave the list (it only shrinks)."""
-    gone = sorted(set(KNOWN_VIOLATIONS) - set(violations()))
-    assert not gone, f"fixed, delete from KNOWN_VIOLATIONS: {gone}"
+    assert not found, "layering rules broken:\n" + "\n".join(sorted(found.values()))
 
 
 def test_the_diagram_shows_exactly_the_layer_imports():

@@ -49,6 +49,29 @@ def test_keyed_throttle_logs_once_per_period_per_key():
     assert t2.warn("k", "y")
 
 
+def test_keyed_throttle_quiet_repeats_log_an_unchanged_message_once_per_repeat_period(monkeypatch):
+    """quiet_repeats: the same text under a key waits repeat_period_s, a changed text only period_s."""
+    import sst_msgs_py.node.diagnostics as diagnostics
+
+    now = [100.0]
+    monkeypatch.setattr(diagnostics.time, "monotonic", lambda: now[0])
+    log = _Logger()
+    t = KeyedThrottle(log, period_s=1.0, repeat_period_s=60.0)
+    assert t.warn("singular", "det 0", quiet_repeats=True)
+    now[0] += 2.0  # past period_s, not past repeat_period_s
+    assert not t.warn("singular", "det 0", quiet_repeats=True)
+    assert t.warn("singular", "det 0")  # without quiet_repeats only period_s applies
+    now[0] += 2.0
+    assert not t.warn("singular", "det 0", quiet_repeats=True)
+    assert t.warn("singular", "det 1e-12", quiet_repeats=True)  # changed text: logged
+    now[0] += 59.0
+    assert not t.warn("singular", "det 1e-12", quiet_repeats=True)
+    now[0] += 1.5
+    assert t.warn("singular", "det 1e-12", quiet_repeats=True)
+    assert log.lines == ["det 0", "det 0 (1 similar suppressed)", "det 1e-12 (1 similar suppressed)",
+                         "det 1e-12 (1 similar suppressed)"]
+
+
 @pytest.mark.parametrize("value", [[1.0, 2.0], (1.0, 2.0)])
 def test_length_check_accepts_sequences(value):
     assert ParamSpec("v", [0.0, 0.0], "v", length=2).check(value) is None

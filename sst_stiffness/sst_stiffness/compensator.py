@@ -1,4 +1,4 @@
-"""The compensator node's library calls, with every failure mode mapped to one exception.
+"""Per-target deflection compensation (the compensator node's library call), every failure mode one exception.
 
 :class:`Compensator` solves Exp(C(R_cmd) M_e) R_cmd = R_target with the library's
 scalar fixed-point path (:meth:`sst_stiffness.ComplianceModel.compensate`, fast for
@@ -14,9 +14,9 @@ import numpy as np
 
 from sst_kinematics import SSTDesign, inverse_kinematics
 
-from ..compensation import compensate
-from ..kernel import ComplianceModel
-from ..material import Material
+from .compensation import compensate
+from .kernel import ComplianceModel
+from .material import Material
 
 TOLERANCE = 1e-12
 """Residual tolerance in rad of the compensation (|Log(Exp(C M) R_cmd R_target^T)|)."""

@@ -1,4 +1,4 @@
-"""The per-message library calls of the stiffness node, on plain floats (the node's hot path).
+"""Stiffness of one pose on plain floats: deflection, loaded orientation, K (the stiffness node's hot path).
 
 A measured orientation arrives at the drive's rate (500 Hz and more), so nothing
 here builds small numpy arrays: the orientation stays a unit quaternion (x, y, z, w)
@@ -19,9 +19,9 @@ from sst_kinematics.rotations import quaternion_multiply as multiply
 
 from sst_kinematics import SSTDesign
 
-from ..indices import ksi
-from ..kernel import ComplianceModel
-from ..material import Material
+from .indices import ksi
+from .kernel import ComplianceModel
+from .material import Material
 
 Quat = tuple[float, float, float, float]
 Vec3 = tuple[float, float, float]
@@ -106,7 +106,7 @@ class StiffnessModel:
         mx, my, mz = torque
         d = (c11 * mx + c12 * my + c13 * mz, c12 * mx + c22 * my + c23 * mz, c13 * mx + c23 * my + c33 * mz)
         if not all(math.isfinite(x) for x in d):
-            from ..errors import SingularConfigurationError
+            from .errors import SingularConfigurationError
 
             raise SingularConfigurationError("compliance is not finite at this orientation")
         return StiffnessResult(deflection=d, loaded=multiply(rotvec_quaternion(d), q), stiffness=K)

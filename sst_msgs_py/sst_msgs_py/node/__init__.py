@@ -1,13 +1,14 @@
 """The framework every SST node is built on.
 
 * :mod:`.params`: :class:`ParamSpec` / :class:`ParameterSet`, declared and validated parameters.
-* :mod:`.diagnostics`: :class:`Diagnostics` (``/diagnostics`` with rejection counters), :class:`KeyedThrottle`,
+* :mod:`.diagnostics`: :class:`Diagnostics` (``/diagnostics`` with rejection counters), :class:`KeyedThrottle`
+  (per key, optionally quiet on unchanged repeats),
   the status levels :data:`OK`, :data:`WARN`, :data:`ERROR`, :data:`STALE`.
 * :mod:`.runner`: :func:`run_node` (a node process's ``main``), :func:`executor_for`,
   :func:`spin_until_stopped`, :func:`install_stop_signals`.
 """
 
-from .diagnostics import ERROR, OK, STALE, WARN, Diagnostics, KeyedThrottle, StatusFn, level_byte
+from .diagnostics import ERROR, OK, REPEAT_PERIOD_S, STALE, WARN, Diagnostics, KeyedThrottle, StatusFn, level_byte
 from .params import CrossCheck, ParameterSet, ParamSpec
 from .runner import (
     executor_for,
@@ -19,7 +20,7 @@ from .runner import (
 )
 
 __all__ = [
-    "ERROR", "OK", "STALE", "WARN", "CrossCheck", "Diagnostics", "KeyedThrottle", "ParamSpec", "ParameterSet",
+    "ERROR", "OK", "REPEAT_PERIOD_S", "STALE", "WARN", "CrossCheck", "Diagnostics", "KeyedThrottle", "ParamSpec", "ParameterSet",
     "StatusFn", "executor_for", "install_stop_signals", "is_events_executor", "level_byte", "run_node",
     "spin_until_stopped", "uses_sim_time",
 ]

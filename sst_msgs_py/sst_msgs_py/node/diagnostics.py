@@ -2,7 +2,8 @@
 
 :class:`Diagnostics` publishes a DiagnosticArray at ~1 Hz with the node's state,
 its counters and its rejected inputs by reason, and logs each rejection with a
-per-reason throttle (:class:`KeyedThrottle`).
+per-reason throttle (:class:`KeyedThrottle`; an unchanged rejection repeated message after message
+can be logged once per minute instead).
 """
 
 from __future__ import annotations
@@ -25,24 +26,36 @@ ERROR = DiagnosticStatus.ERROR
 STALE = DiagnosticStatus.STALE
 
 
-class KeyedThrottle:
-    """Log at most once per ``period_s`` (wall clock) per key; reports how many were suppressed."""
+REPEAT_PERIOD_S = 60.0
+"""An unchanged message (same key, same text) sent with ``quiet_repeats`` is logged again at most this often (s)."""
 
-    def __init__(self, logger: Any, period_s: float = 1.0) -> None:
+
+class KeyedThrottle:
+    """Log at most once per ``period_s`` (wall clock) per key; reports how many were suppressed.
+
+    With ``quiet_repeats`` a message identical to the key's last one is logged at most once per
+    ``repeat_period_s`` (e.g. a singular pose held for seconds gives the same rejection on every
+    message); a changed message is logged as soon as ``period_s`` allows.
+    """
+
+    def __init__(self, logger: Any, period_s: float = 1.0, repeat_period_s: float = REPEAT_PERIOD_S) -> None:
         self._logger = logger
         self._period = period_s
-        self._last: dict[str, float] = {}
+        self._repeat_period = repeat_period_s
+        self._last: dict[str, tuple[float, str]] = {}
         self._suppressed: Counter[str] = Counter()
 
-    def warn(self, key: str, message: str) -> bool:
+    def warn(self, key: str, message: str, *, quiet_repeats: bool = False) -> bool:
         """Log ``message`` as a warning unless ``key`` was logged within the period; True if logged."""
         now = time.monotonic()
         last = self._last.get(key)
-        if last is not None and now - last < self._period:
-            self._suppressed[key] += 1
-            return False
+        if last is not None:
+            age = now - last[0]
+            if age < self._period or (quiet_repeats and last[1] == message and age < self._repeat_period):
+                self._suppressed[key] += 1
+                return False
         n = self._suppressed.pop(key, 0)
-        self._last[key] = now
+        self._last[key] = (now, message)
         self._logger.warning(message + (f" ({n} similar suppressed)" if n else ""))
         return True
 
@@ -74,10 +87,11 @@ class Diagnostics:
         self._pub = node.create_publisher(DiagnosticArray, DIAGNOSTICS.name, qos.profile(DIAGNOSTICS))
         self._timer = node.create_timer(period_s, self.publish)
 
-    def reject(self, reason: str, message: str) -> None:
-        """Count a rejected input under ``reason`` and log it (throttled per reason)."""
+    def reject(self, reason: str, message: str, *, quiet_repeats: bool = False) -> None:
+        """Count a rejected input under ``reason`` and log it (throttled per reason; with ``quiet_repeats`` an
+        unchanged message at most once per :data:`REPEAT_PERIOD_S`, see :class:`KeyedThrottle`)."""
         self.rejections[reason] += 1
-        self.throttle.warn(reason, f"rejected ({reason}): {message}")
+        self.throttle.warn(reason, f"rejected ({reason}): {message}", quiet_repeats=quiet_repeats)
 
     def status_msg(self) -> DiagnosticStatus:
         """The current DiagnosticStatus: the node's state plus counters and rejections."""

@@ -4,7 +4,7 @@ Subscribes ``target_orientation`` (Quaternion) and ``target_orientation_stamped`
 (QuaternionStamped, frame must be ``base_frame``) and ``wrench`` (WrenchStamped,
 sensor-data QoS, see :mod:`.wrench_input`); publishes ``compensated_target``
 (Quaternion): the commanded orientation R_cmd with Exp(C(R_cmd) M_e) R_cmd = R_target,
-from the library's compensation (:mod:`.compensation`; the compliance model of Enferadi & Akbarzadeh,
+from the library's compensation (:mod:`sst_stiffness.compensator`; the compliance model of Enferadi & Akbarzadeh,
 "Accuracy and stiffness analysis of a 3-RRP spherical parallel manipulator"). A
 tool-frame wrench is resolved with R_target, the orientation the tool will have
 once loaded. The bringup (``compensate_deflection``/``--compensate``) remaps ik_node's
@@ -34,9 +34,8 @@ from sst_msgs_py.node import OK, WARN, Diagnostics, ParameterSet, ParamSpec, lev
 
 from sst_msgs_py import qos, topics
 
-from .compensation import CompensationError, Compensator
+from ..compensator import CompensationError, Compensator
 from .material_params import SST_ONLY, MaterialParameters
-from .repeated_rejections import RepeatedRejections
 from .wrench_input import WRENCH_SPECS, ZERO_WRENCH, ToolWrench, read_wrench, wrench_age, wrench_is_stale
 
 COMPENSATOR_SPECS: tuple[ParamSpec, ...] = (
@@ -58,7 +57,6 @@ class CompensatorNode(Node):
         super().__init__(node_name, **kwargs)
         require_sst(self, SST_ONLY)  # the SST's compliance model; refuse mechanism rrr
         self.diagnostics = Diagnostics(self, "deflection compensation", self._diagnostic_state)
-        self._repeats = RepeatedRejections(self.diagnostics)
         self.params = ParameterSet(self, COMPENSATOR_SPECS, on_change=self._params_changed)
         self.design_params = DesignParameters(self, on_change=lambda d: self._rebuild())
         self.material_params = MaterialParameters(self, on_change=lambda m: self._rebuild())
@@ -140,7 +138,7 @@ class CompensatorNode(Node):
         self.diagnostics.counters["compensated_targets_published"] += 1
 
     def _reject(self, reason: str, message: str, values: dict[str, object] | None = None) -> None:
-        self._repeats.reject(reason, message)
+        self.diagnostics.reject(reason, message, quiet_repeats=True)
         self._last_failure = f"{reason}: {message}"
         vals: dict[str, object] = {"reason": reason}
         vals.update(values or {})

@@ -40,10 +40,9 @@ from std_msgs.msg import Float64MultiArray
 from sst_msgs_py import qos, topics
 
 from ..errors import SingularConfigurationError
+from ..pose_stiffness import StiffnessModel, StiffnessResult, quaternion_rows, rotvec_quaternion
 from .fem_worker import FEM_SPECS, FEMJob, FEMWorker, model_check
 from .material_params import SST_ONLY, MaterialParameters
-from .repeated_rejections import RepeatedRejections
-from .stiffness_model import StiffnessModel, StiffnessResult, quaternion_rows, rotvec_quaternion
 from .wrench_input import WRENCH_SPECS, ToolWrench, read_wrench, wrench_age, wrench_is_stale
 
 STIFFNESS_SPECS: tuple[ParamSpec, ...] = (
@@ -71,7 +70,6 @@ class StiffnessNode(Node):
         self.needs_wait_set_executor = allow_fem  # model fem signals results with a guard condition
         require_sst(self, SST_ONLY)  # the SST's compliance model; refuse mechanism rrr
         self.diagnostics = Diagnostics(self, "stiffness", self._diagnostic_state)
-        self._singular = RepeatedRejections(self.diagnostics)
         self.params = ParameterSet(self, STIFFNESS_SPECS)
         self._fem: FEMWorker | None = None
         self._fem_guard: Any = None
@@ -161,7 +159,7 @@ class StiffnessNode(Node):
             result = self._model.evaluate(self._q, R, torque)  # fem: its K is published, singular poses refused
         except SingularConfigurationError as exc:
             self._last_error = str(exc)
-            self._singular.reject("singular", str(exc))
+            self.diagnostics.reject("singular", str(exc), quiet_repeats=True)
             return
         self._last_error = ""
         if fem:

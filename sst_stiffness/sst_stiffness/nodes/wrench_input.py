@@ -27,7 +27,7 @@ from sst_msgs_py.node import ParamSpec
 
 from sst_msgs_py import topics
 
-from .stiffness_model import rotate
+from ..pose_stiffness import rotate
 
 WRENCH_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("base_frame", topics.BASE_FRAME, "frame id of the fixed base; outputs use it"),
