@@ -1,8 +1,12 @@
 #!/usr/bin/env python3
-"""Benchmark of the 3-RRR workspace integrals: one GCI+GSI over ~5e5 poses, and a 20x20 atlas, on 1 and 2 cores.
+"""Benchmark of the 3-RRR: the per-pose IK and FK the nodes call, before/after; the workspace integrals.
 
-Prints the times side by side and the 2-core speed-up measured in the same run.
-``--quick`` (CI): ~5e4 poses and a 4x4 atlas, a few seconds.
+* per pose (ik_node's ``solve`` and fk_node's warm-started FK on one joint state), this tree against
+  the commit before the rebuild (``bench/baseline.py``: ``ScalarRRR`` of ``nodes/rrr_scalar.py``
+  there, ``RRRMechanism.solve`` / ``fk_pose`` here), alternately in fresh interpreters, side by side;
+* one GCI+GSI over ~5e5 poses and a 20x20 atlas, on 1 and 2 cores, with the 2-core speed-up.
+
+``--quick`` (CI): fewer calls, ~5e4 poses and a 4x4 atlas, a few seconds. ``--per-pose``: only the first part.
 """
 
 from __future__ import annotations
@@ -11,12 +15,69 @@ import argparse
 import math
 import sys
 import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from baseline import before_after
+
+PER_POSE = """
+import json, math, time
+import numpy as np
+from sst_kinematics.mechanism import RRRMechanism
+N, ROUNDS = {n}, {rounds}
+mech = RRRMechanism(mode="+++")
+rng = np.random.default_rng(0)
+# targets within 0.6 rad of home (inside the agile eye's workspace), and a 100 Hz joint path
+qs = []
+for v in rng.normal(size=(N, 3)):
+    v = 0.6 * rng.random() * v / np.linalg.norm(v)
+    a = np.linalg.norm(v)
+    qs.append(tuple(float(x) for x in (*(np.sin(a / 2) * v / a), np.cos(a / 2))))
+try:  # before the rebuild: the nodes' float engine under nodes/
+    from sst_kinematics.nodes.rrr_scalar import ScalarRRR
+    eng = ScalarRRR(mech)
+    solve = eng.solve_quaternion
+    def fk(theta, warm):
+        return eng.fk(theta, warm).quaternion
+except ImportError:  # after: the mechanism interface
+    solve = mech.solve
+    def fk(theta, warm):
+        return mech.fk_pose(theta, warm).quaternion
+path = [tuple(solve(q)[0]) for q in qs]  # joints of each target
+# a joint state stream: the joints of successive targets along a slow path (warm start = the last pose)
+q0 = (0.05, -0.03, 0.02, 1.0)
+n0 = math.sqrt(sum(c * c for c in q0)); q0 = tuple(c / n0 for c in q0)
+th0 = solve(q0)[0]
+stream = [tuple(t + 0.002 * k for t in th0) for k in range(N)]
+def best(fn, n):
+    b = math.inf
+    for _ in range(ROUNDS):
+        t = time.perf_counter(); fn(); b = min(b, time.perf_counter() - t)
+    return b / n * 1e6
+def fk_stream():
+    warm = q0
+    for th in stream:
+        warm = fk(th, warm)
+out = {{}}
+out["3-RRR IK+KCI per pose (solve)"] = best(lambda: [solve(q) for q in qs], len(qs))
+out["3-RRR FK per joint state (warm)"] = best(fk_stream, len(stream))
+print(json.dumps(out))
+"""
+
+
+def per_pose(quick: bool) -> None:
+    """The 3-RRR per-pose IK and FK before (BASELINE) and after (this tree), side by side, in us per call."""
+    before_after(PER_POSE.format(n=200 if quick else 2000, rounds=3 if quick else 7), 1 if quick else 3, ", us")
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help="tiny sizes for CI")
+    parser.add_argument("--per-pose", action="store_true", help="only the per-pose IK/FK before/after")
     args = parser.parse_args(argv)
+    per_pose(args.quick)
+    if args.per_pose:
+        return 0
 
     import numpy as np
     from sst_kinematics.rrr_atlas import compute_atlas, parallel_global_indices

@@ -41,11 +41,11 @@ def _s_minimum(a: float, b: float) -> float:
 
 
 SCALAR = SimpleNamespace(
-    name="scalar", sqrt=math.sqrt, cos=math.cos, sin=math.sin, acos=math.acos, atan2=math.atan2,
+    name="scalar", sqrt=math.sqrt, cos=math.cos, sin=math.sin, acos=math.acos, atan2=math.atan2, hypot=math.hypot,
     clip=_s_clip, maximum=_s_maximum, minimum=_s_minimum, where=_s_where, div_where=_s_div_where,
-    unit_clip=_s_unit_clip, fold=False)
+    unit_clip=_s_unit_clip, all=bool, any=bool, fold=False)
 """Python floats with :mod:`math` (one pose). ``div_where(c, n, d, o)`` is n / d where c else o;
-``unit_clip`` clamps to [0, 1] with NaN -> 0;"""
+``unit_clip`` clamps to [0, 1] with NaN -> 0; ``all`` / ``any`` reduce a condition to one bool."""
 
 
 def _n_div_where(c: np.ndarray, num: np.ndarray, den: np.ndarray, other: np.ndarray) -> np.ndarray:
@@ -73,9 +73,9 @@ def _n_atan2_half(y: np.ndarray, x: np.ndarray) -> np.ndarray:
 
 
 NUMPY = SimpleNamespace(
-    name="numpy", sqrt=np.sqrt, cos=np.cos, sin=np.sin, acos=np.arccos, atan2=np.arctan2,
+    name="numpy", sqrt=np.sqrt, cos=np.cos, sin=np.sin, acos=np.arccos, atan2=np.arctan2, hypot=np.hypot,
     clip=np.clip, maximum=np.maximum, minimum=np.minimum, where=np.where, div_where=_n_div_where,
-    unit_clip=_n_unit_clip, fold=False)
+    unit_clip=_n_unit_clip, all=lambda c: bool(np.all(c)), any=lambda c: bool(np.any(c)), fold=False)
 """numpy arrays (a batch); same operations as :data:`SCALAR`, elementwise."""
 
 NUMPY_FAST = SimpleNamespace(**{**vars(NUMPY), "name": "numpy_fast", "atan2": _n_atan2_half, "fold": True})

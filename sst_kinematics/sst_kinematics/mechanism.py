@@ -31,11 +31,18 @@ from numpy.typing import ArrayLike
 
 from . import device_geometry
 from . import rrr_kinematics as rk
+from .array_ns import NUMPY, SCALAR
 from .conditioning import ik_kci
 from .design import SSTDesign
 from .forward_kinematics import forward_kinematics, home_pose
 from .load_singularity import LOAD_DET_MIN, radial_determinant
-from .rotations import as_rotation_matrix, matrix_to_quaternion, quaternion_to_matrix
+from .rotations import (
+    as_rotation_matrix,
+    matrix_to_quaternion,
+    quaternion_columns,
+    quaternion_from_columns,
+    quaternion_to_matrix,
+)
 from .rrr_design import RRRDesign
 from .scalar import scalar_kinematics
 
@@ -47,6 +54,9 @@ mirror key on them (sst_msgs_py.topics.JOINT_NAMES); statuses and messages use `
 
 RRR_CONTINUATION_STEPS = 8
 """Sub-steps of the joint path when the 3-RRR's warm-started FK does not converge in one go."""
+
+RRR_FK_MAX_STEP = 0.5
+"""Newton step cap of the 3-RRR's per-pose FK (rad), as :func:`.rrr_kinematics.forward_kinematics`'s default."""
 
 
 class MechanismIK(NamedTuple):
@@ -308,21 +318,17 @@ class RRRMechanism:
     # ------------------------------------------------------------------ per pose
     def solve(self, q: Sequence[float], min_kci: float = 0.0) -> PoseSolution:
         """Closed-form IK per leg on floats (:func:`.rrr_kinematics.leg_ik`), closure violation, KCI."""
-        x, y, z, w = (float(c) for c in q)
-        n2 = x * x + y * y + z * z + w * w
-        if not (math.isfinite(n2) and n2 > 1e-24):
-            raise ValueError(f"quaternion must be finite and non-zero, got {tuple(q)!r}")
-        R = quaternion_to_matrix(np.array((x, y, z, w)) / math.sqrt(n2)).tolist()
         d = self.design
-        vs = [tuple(R[r][0] * v0[0] + R[r][1] * v0[1] + R[r][2] * v0[2] for r in range(3)) for v0 in d.v0_rows]
-        legs = [rk.leg_ik(rk.FLOATS, d, i, self._m[i], vs[i]) for i in range(3)]
+        vs = self._platform_axes(q)
+        legs = [rk.leg_ik(SCALAR, d, i, self._m[i], vs[i]) for i in range(3)]
         theta = tuple(leg.theta for leg in legs)
-        violation = tuple(rk.closure_violation(rk.FLOATS, d, i, vs[i]) for i in range(3))
+        violation = tuple(rk.closure_violation(SCALAR, d, i, vs[i]) for i in range(3))
         extra: dict[str, object] = {"mode": self.mode_string}
         if not all(leg.closable for leg in legs):
             return PoseSolution(theta, 0.0, violation, "unreachable",
                                 "target out of the workspace: " + _rrr_legs(theta, violation), extra)
-        kci = rk.kci_of_rows(rk.scaled_inverse_jacobian_rows([leg.row for leg in legs], [leg.b for leg in legs]))
+        kci = rk.kci_of_rows(rk.scaled_inverse_jacobian_rows([leg.row for leg in legs], [leg.b for leg in legs]),
+                             SCALAR)
         if kci < min_kci:
             return PoseSolution(theta, kci, violation, "low_kci", _low_kci(kci, min_kci), extra)
         return PoseSolution(theta, kci, violation, "", "", extra)
@@ -336,21 +342,45 @@ class RRRMechanism:
 
     def fk_pose(self, joints: Sequence[float], warm: Sequence[float], previous: Sequence[float] | None = None, *,
                 tol: float = 1e-12, max_iter: int = 50) -> PoseFK:
-        """Newton from ``warm``; if it fails, continuation along the joint path from ``previous`` (default: the
-        warm start's IK joints), each joint the short way round, in RRR_CONTINUATION_STEPS steps."""
-        theta = np.asarray(joints, dtype=float)
-        R = quaternion_to_matrix(np.asarray(warm, dtype=float))
-        sol = self.fk(theta, R, tol=tol, max_iter=max_iter)
-        if sol.converged:
-            return PoseFK(_quat(sol.R), True, False)
-        start = np.asarray(previous, dtype=float) if previous is not None else self.ik(R).q
-        if not np.all(np.isfinite(start)):
-            return PoseFK(_quat(R), False, True)
-        step = np.angle(np.exp(1j * (theta - start)))
-        for s in np.linspace(0.0, 1.0, RRR_CONTINUATION_STEPS + 1)[1:]:
-            sol = self.fk(start + s * step, R, tol=tol, max_iter=max_iter)
-            R = sol.R
-        return PoseFK(_quat(R), bool(sol.converged), True)
+        """Newton on floats from ``warm`` (:func:`.rrr_kinematics.fk_columns`); if it fails, continuation along the
+        joint path from ``previous`` (default: the warm start's IK joints), each joint the short way round, in
+        RRR_CONTINUATION_STEPS steps.
+
+        Raises:
+            ValueError: for non-finite joints or a bad warm quaternion.
+        """
+        theta = tuple(float(x) for x in joints)
+        if len(theta) != 3 or not all(math.isfinite(x) for x in theta):
+            raise ValueError(f"theta must be 3 finite angles in rad, got {tuple(joints)!r}")
+        cols = self._columns(warm)
+        d = self.design
+        sol = rk.fk_columns(SCALAR, d, theta, *cols, tol=tol, max_iter=max_iter, max_step=RRR_FK_MAX_STEP)
+        if sol.residual < max(tol, 1e-10):
+            return PoseFK(quaternion_from_columns(SCALAR, sol.ex, sol.ey, sol.ez), True, False)
+        start = tuple(float(x) for x in previous) if previous is not None else self.solve(warm).joints
+        if not all(math.isfinite(x) for x in start):
+            return PoseFK(quaternion_from_columns(SCALAR, *cols), False, True)
+        step = [math.remainder(t - s0, 2.0 * math.pi) for t, s0 in zip(theta, start)]
+        for k in range(1, RRR_CONTINUATION_STEPS + 1):
+            s = k / RRR_CONTINUATION_STEPS
+            sol = rk.fk_columns(SCALAR, d, [s0 + s * st for s0, st in zip(start, step)], *cols, tol=tol,
+                                max_iter=max_iter, max_step=RRR_FK_MAX_STEP)
+            cols = (sol.ex, sol.ey, sol.ez)
+        return PoseFK(quaternion_from_columns(SCALAR, *cols), bool(sol.residual < max(tol, 1e-10)), True)
+
+    @staticmethod
+    def _columns(q: Sequence[float]) -> tuple[tuple, tuple, tuple]:
+        """Columns of R for the quaternion q (x, y, z, w), any non-zero norm (normalised here)."""
+        x, y, z, w = (float(c) for c in q)
+        n2 = x * x + y * y + z * z + w * w
+        if not (math.isfinite(n2) and n2 > 1e-24):
+            raise ValueError(f"quaternion must be finite and non-zero, got {tuple(q)!r}")
+        return quaternion_columns(x, y, z, w, 2.0 / n2)
+
+    def _platform_axes(self, q: Sequence[float]) -> list[tuple]:
+        """v_i = R v0_i (floats) for the quaternion q."""
+        ex, ey, ez = self._columns(q)
+        return [tuple(ex[k] * v0[0] + ey[k] * v0[1] + ez[k] * v0[2] for k in range(3)) for v0 in self.design.v0_rows]
 
     def drawing(self, R: np.ndarray, joints: np.ndarray, star_scale: float) -> list[Stroke]:
         return device_geometry.rrr_strokes(self.design, R, joints, star_scale)
@@ -358,7 +388,7 @@ class RRRMechanism:
     # ------------------------------------------------------------------ batched
     def ik(self, R: ArrayLike) -> MechanismIK:
         sol = rk.inverse_kinematics(self.design, R, self.mode)
-        viol = np.stack([rk.closure_violation(rk.NUMPY, self.design, i, [sol.v[..., i, k] for k in range(3)])
+        viol = np.stack([rk.closure_violation(NUMPY, self.design, i, [sol.v[..., i, k] for k in range(3)])
                          for i in range(3)], axis=-1)
         return MechanismIK(q=sol.theta, reachable=sol.reachable, violation=viol)
 

@@ -28,9 +28,11 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .eigen3 import symmetric_eigvals_3x3
-from .rotations import as_rotation_matrix, rotvec_to_matrix
+from .array_ns import NUMPY
+from .eigen3 import eigvals_3x3
+from .rotations import as_rotation_matrix
 from .rrr_design import RRRDesign, closure_interval
+from .so3_newton import NewtonSO3, newton_so3
 
 DEFAULT_MODE = (1, 1, 1)
 """Default working mode: every w_i on the +(u_i x v_i) side of its leg plane."""
@@ -106,42 +108,6 @@ def inverse_kinematics(design: RRRDesign, R: ArrayLike, mode: ArrayLike | str | 
     return _inverse_kinematics(design, as_rotation_matrix(R), as_mode(mode))
 
 
-class _FloatNS:
-    """The few array functions the leg formulas need, on Python floats (one pose)."""
-
-    sin, cos, atan2, acos, hypot, sqrt = (staticmethod(f) for f in (math.sin, math.cos, math.atan2, math.acos,
-                                                                     math.hypot, math.sqrt))
-    isfinite = staticmethod(math.isfinite)
-    nan, inf = math.nan, math.inf
-
-    @staticmethod
-    def where(c: bool, a: float, b: float) -> float:
-        return a if c else b
-
-    @staticmethod
-    def clip(x: float, lo: float, hi: float) -> float:
-        return lo if x < lo else (hi if x > hi else x)
-
-    @staticmethod
-    def abs(x: float) -> float:
-        return -x if x < 0.0 else x
-
-
-class _NumpyNS:
-    """The same functions on numpy arrays (a batch of poses)."""
-
-    sin, cos, atan2, acos, hypot, sqrt = (staticmethod(f) for f in (np.sin, np.cos, np.arctan2, np.arccos,
-                                                                     np.hypot, np.sqrt))
-    isfinite, where, clip, abs = (staticmethod(f) for f in (np.isfinite, np.where, np.clip, np.abs))
-    nan, inf = np.nan, np.inf
-
-
-FLOATS = _FloatNS()
-"""Array namespace of one pose on Python floats (``math``)."""
-NUMPY = _NumpyNS()
-"""Array namespace of a batch of poses (numpy arrays of any common shape)."""
-
-
 class LegIK(NamedTuple):
     """IK of one leg (components: floats for one pose, arrays for a batch).
 
@@ -183,8 +149,8 @@ def leg_ik(xp: Any, design: RRRDesign, i: int, m: float, v: Sequence) -> LegIK:
 
     w_i . v_i = cos(alpha2) reads a cos(theta) + b sin(theta) = c with a = sin(alpha1) t_i . v_i,
     b = sin(alpha1) e_i . v_i, c = cos(alpha2) - cos(alpha1) u_i . v_i, so
-    theta_i = atan2(b, a) + m acos(c / hypot(a, b)). ``xp`` is :data:`FLOATS` (v of floats) or
-    :data:`NUMPY` (v of arrays): the one implementation of both paths.
+    theta_i = atan2(b, a) + m acos(c / hypot(a, b)). ``xp`` is :data:`~.array_ns.SCALAR` (v of floats) or
+    :data:`~.array_ns.NUMPY` (v of arrays): the one implementation of both paths.
     """
     u, t, e = design.u_rows[i], design.t_rows[i], design.e_rows[i]
     ca1, sa1, ca2 = design.trig
@@ -193,12 +159,12 @@ def leg_ik(xp: Any, design: RRRDesign, i: int, m: float, v: Sequence) -> LegIK:
     c = ca2 - ca1 * _dot3(u, v)
     rho = xp.hypot(a, bb)
     ok = rho > 1e-12
-    ratio = xp.where(ok, c / xp.where(ok, rho, 1.0), xp.inf)
-    margin = xp.where(ok, 1.0 - xp.abs(ratio), -xp.inf)
+    ratio = xp.div_where(ok, c, rho, math.inf)
+    margin = xp.where(ok, 1.0 - abs(ratio), -math.inf)
     closable = margin >= -REACH_TOL
     th = xp.atan2(bb, a) + m * xp.acos(xp.clip(ratio, -1.0, 1.0))
     th = xp.atan2(xp.sin(th), xp.cos(th))
-    theta = xp.where(closable, th, xp.nan)
+    theta = xp.where(closable, th, math.nan)
     w = intermediate_axis(xp, design, i, theta)
     return LegIK(theta=theta, w=w, row=_cross3(w, v), b=_dot3(_cross3(w, u), v), margin=margin,
                  closable=closable)
@@ -233,21 +199,18 @@ def scaled_inverse_jacobian_rows(rows: Sequence[Sequence], b: Sequence) -> tuple
     return tuple(tuple(-s * x for x in row) for s, row in zip((b1 * b2, b2 * b0, b0 * b1), rows))
 
 
-def kci_of_rows(rows: Sequence[Sequence]) -> Any:
+def kci_of_rows(rows: Sequence[Sequence], xp: Any = NUMPY) -> Any:
     """sigma_min / sigma_max of the 3x3 matrices with these rows (components) in [0, 1]; 0 if rank deficient.
 
-    From the eigenvalues of the Gram matrix (:func:`.eigen3.symmetric_eigvals_3x3`, with det(M)^2 for
-    relative accuracy near a singularity). Floats in, a float out; arrays in, an array out.
+    From the eigenvalues of the Gram matrix (:func:`.eigen3.eigvals_3x3` over ``xp``, with det(M)^2 for
+    relative accuracy near a singularity); NaN entries give 0. ``xp`` = :data:`~.array_ns.SCALAR` for
+    one matrix of floats (a float out), :data:`~.array_ns.NUMPY` for arrays.
     """
     r0, r1, r2 = rows
     det = _dot3(r0, _cross3(r1, r2))
-    gram = (_dot3(r0, r0), _dot3(r1, r1), _dot3(r2, r2), _dot3(r0, r1), _dot3(r0, r2), _dot3(r1, r2), det * det)
-    scalar = np.ndim(gram[0]) == 0
-    lmin, _, lmax = symmetric_eigvals_3x3(*(np.atleast_1d(g) for g in gram))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        k = np.sqrt(np.clip(np.where(lmax > 0.0, lmin / lmax, 0.0), 0.0, 1.0))
-    k = np.where(np.isfinite(k), k, 0.0)
-    return float(k[0]) if scalar else k
+    lmin, _, lmax = eigvals_3x3(xp, _dot3(r0, r0), _dot3(r1, r1), _dot3(r2, r2), _dot3(r0, r1), _dot3(r0, r2),
+                                _dot3(r1, r2), det * det)
+    return xp.sqrt(xp.unit_clip(xp.div_where(lmax > 0.0, lmin, lmax, 0.0)))
 
 
 def _inverse_kinematics(design: RRRDesign, R: np.ndarray, m: np.ndarray) -> RRRIKSolution:
@@ -324,9 +287,7 @@ def forward_kinematics(design: RRRDesign, theta: ArrayLike, R0: ArrayLike | None
                        tol: float = 1e-12, max_iter: int = 50, max_step: float = 0.5) -> RRRFKSolution:
     """Numeric FK: Newton on SO(3) for w_i(theta_i) . R v0_i = cos(alpha2), from R0 (default home I).
 
-    The step solves A delta = f (f = constraint residuals, A of Eq. 6), R <- Exp(delta) R,
-    with |delta| limited to ``max_step`` rad and a tiny damping near parallel singularities.
-    Which assembly mode is found depends on R0.
+    :func:`fk_columns` on numpy arrays (the batch). Which assembly mode is found depends on R0.
 
     Args:
         theta: (..., 3) joint angles in rad.
@@ -339,26 +300,31 @@ def forward_kinematics(design: RRRDesign, theta: ArrayLike, R0: ArrayLike | None
     if theta.shape[-1:] != (3,) or not np.all(np.isfinite(theta)):
         raise ValueError(f"theta must be finite joint angles in rad, shape (..., 3), got shape {theta.shape}")
     batch = theta.shape[:-1]
-    R = np.broadcast_to(np.eye(3) if R0 is None else as_rotation_matrix(R0), batch + (3, 3)).copy()
-    w = intermediate_axes(design, theta)
-    ca2 = np.cos(design.alpha2)
-    it = 0
-    for it in range(1, max_iter + 1):  # noqa: B007
-        v = platform_axes(design, R)
-        f = np.einsum("...ij,...ij->...i", w, v) - ca2
-        res = np.max(np.abs(f), axis=-1)
-        if np.all(res < tol):
-            break
-        A = np.cross(w, v)
-        At = np.swapaxes(A, -1, -2)
-        delta = (At @ np.linalg.solve(A @ At + 1e-14 * np.eye(3), f[..., None]))[..., 0]
-        n = np.linalg.norm(delta, axis=-1, keepdims=True)
-        delta = np.where(n > max_step, delta * (max_step / np.maximum(n, 1e-300)), delta)
-        delta = np.where((res < tol)[..., None], 0.0, delta)
-        R = rotvec_to_matrix(delta) @ R
-        # re-orthonormalise (polar factor) to stop drift
-        U, _, Vt = np.linalg.svd(R)
-        R = U @ Vt
-    v = platform_axes(design, R)
-    res = np.max(np.abs(np.einsum("...ij,...ij->...i", w, v) - ca2), axis=-1)
-    return RRRFKSolution(R=R, converged=res < max(tol, 1e-10), residual=res, iterations=it)
+    R = np.broadcast_to(np.eye(3) if R0 is None else as_rotation_matrix(R0), batch + (3, 3))
+    cols = [tuple(R[..., r, c] for r in range(3)) for c in range(3)]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        sol = fk_columns(NUMPY, design, [theta[..., i] for i in range(3)], *cols, tol=tol, max_iter=max_iter,
+                         max_step=max_step)
+    R = np.stack([np.stack(np.broadcast_arrays(*col), axis=-1) for col in (sol.ex, sol.ey, sol.ez)], axis=-1)
+    res = np.broadcast_to(sol.residual, batch)
+    return RRRFKSolution(R=R, converged=res < max(tol, 1e-10), residual=res, iterations=sol.iterations)
+
+
+def fk_columns(xp: Any, design: RRRDesign, theta: Sequence, ex: tuple, ey: tuple, ez: tuple, *, tol: float,
+               max_iter: int, max_step: float) -> NewtonSO3:
+    """The 3-RRR FK over ``xp`` from R = [ex ey ez]: :func:`.so3_newton.newton_so3` on the constraints
+    f_i = w_i(theta_i) . R v0_i - cos(alpha2), whose rows are n_i = w_i x v_i (row i of A, Eq. 6):
+    f(Exp(dw) R) = f - A dw to first order. ``theta``: three angles in rad (floats or arrays)."""
+    ws = [intermediate_axis(xp, design, i, theta[i]) for i in range(3)]
+    v0s = design.v0_rows
+    ca2 = design.trig[2]
+
+    def constraints(ex: tuple, ey: tuple, ez: tuple) -> tuple[tuple, tuple]:
+        f, rows = [], []
+        for w, v0 in zip(ws, v0s):
+            v = tuple(ex[k] * v0[0] + ey[k] * v0[1] + ez[k] * v0[2] for k in range(3))
+            f.append(_dot3(w, v) - ca2)
+            rows.append(_cross3(w, v))
+        return tuple(f), tuple(rows)
+
+    return newton_so3(xp, constraints, ex, ey, ez, tol=tol, max_iter=max_iter, max_step=max_step)

@@ -1,0 +1,83 @@
+"""Newton's method on SO(3) for three scalar constraints, component-wise over an array namespace.
+
+The FK of both mechanisms solves three constraints f_i(R) = 0 for the orientation R (columns ex, ey,
+ez). Each has the first-order form f(Exp(dw) R) = f(R) - N(R) dw + O(|dw|^2) (rows n_i of N), so the
+step solves N dw = f (Cramer's rule), is capped at ``max_step`` rad, and R <- Exp(dw) R
+(:func:`.rotations.rotvec_columns`, Eq. 4) with ex, ey re-orthonormalised (Gram-Schmidt). One source
+for one pose (:data:`~.array_ns.SCALAR`, floats) and a batch (:data:`~.array_ns.NUMPY`, arrays of a
+common shape: poses that have converged, or whose N is singular, stop moving).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from types import SimpleNamespace
+from typing import Any, NamedTuple
+
+from .rotations import rotvec_columns
+
+SINGULAR_DET = 1e-14
+"""|det N| below this: no step (a parallel singularity of the constraints)."""
+
+Constraints = Callable[[tuple, tuple, tuple], "tuple[tuple, tuple]"]
+"""(ex, ey, ez) -> (f, rows): the three residuals and the rows n_i of N, components (floats or arrays)."""
+
+
+class NewtonSO3(NamedTuple):
+    """ex, ey, ez: columns of R (components); residual: max_i |f_i| at that R; iterations used."""
+
+    ex: tuple
+    ey: tuple
+    ez: tuple
+    residual: Any
+    iterations: int
+
+
+def cross(a: tuple, b: tuple) -> tuple:
+    """a x b, component-wise."""
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def newton_so3(xp: SimpleNamespace, constraints: Constraints, ex: tuple, ey: tuple, ez: tuple, *, tol: float,
+               max_iter: int, max_step: float) -> NewtonSO3:
+    """Newton iterations from R = [ex ey ez] until max_i |f_i| <= tol (every pose of a batch) or ``max_iter``.
+
+    Stops early (one pose) or freezes a pose (batch) where |det N| < :data:`SINGULAR_DET`.
+    """
+    it = 0
+    while True:
+        f, rows = constraints(ex, ey, ez)
+        res = xp.maximum(xp.maximum(abs(f[0]), abs(f[1])), abs(f[2]))
+        done = res <= tol
+        if it == max_iter or xp.all(done):
+            break
+        n1, n2, n3 = rows
+        c23, c31, c12 = cross(n2, n3), cross(n3, n1), cross(n1, n2)  # columns of adj(N) = det(N) N^-1
+        det = n1[0] * c23[0] + n1[1] * c23[1] + n1[2] * c23[2]
+        moving = xp.where(done, False, abs(det) >= SINGULAR_DET)
+        if not xp.any(moving):
+            break
+        inv = xp.div_where(moving, 1.0, det, 0.0)
+        f1, f2, f3 = f
+        dx = (f1 * c23[0] + f2 * c31[0] + f3 * c12[0]) * inv
+        dy = (f1 * c23[1] + f2 * c31[1] + f3 * c12[1]) * inv
+        dz = (f1 * c23[2] + f2 * c31[2] + f3 * c12[2]) * inv
+        ang = xp.sqrt(dx * dx + dy * dy + dz * dz)
+        cap = xp.div_where(ang > max_step, max_step, ang, 1.0)
+        e0, e1, e2 = rotvec_columns(xp, dx * cap, dy * cap, dz * cap)
+        ex = tuple(e0[k] * ex[0] + e1[k] * ex[1] + e2[k] * ex[2] for k in range(3))
+        ey = tuple(e0[k] * ey[0] + e1[k] * ey[1] + e2[k] * ey[2] for k in range(3))
+        ex, ey = orthonormalise(xp, ex, ey)
+        ez = cross(ex, ey)
+        it += 1
+    return NewtonSO3(ex, ey, ez, res, it)
+
+
+def orthonormalise(xp: SimpleNamespace, ex: tuple, ey: tuple) -> tuple[tuple, tuple]:
+    """Gram-Schmidt: ex normalised, ey made orthogonal to it and normalised (component-wise)."""
+    nx = xp.sqrt(ex[0] * ex[0] + ex[1] * ex[1] + ex[2] * ex[2])
+    ex = (ex[0] / nx, ex[1] / nx, ex[2] / nx)
+    p = ex[0] * ey[0] + ex[1] * ey[1] + ex[2] * ey[2]
+    ey = (ey[0] - p * ex[0], ey[1] - p * ex[1], ey[2] - p * ex[2])
+    ny = xp.sqrt(ey[0] * ey[0] + ey[1] * ey[1] + ey[2] * ey[2])
+    return ex, (ey[0] / ny, ey[1] / ny, ey[2] / ny)
