@@ -380,7 +380,8 @@ class RRRMechanism:
     def _platform_axes(self, q: Sequence[float]) -> list[tuple]:
         """v_i = R v0_i (floats) for the quaternion q."""
         ex, ey, ez = self._columns(q)
-        return [tuple(ex[k] * v0[0] + ey[k] * v0[1] + ez[k] * v0[2] for k in range(3)) for v0 in self.design.v0_rows]
+        return [(ex[0] * a + ey[0] * b + ez[0] * c, ex[1] * a + ey[1] * b + ez[1] * c, ex[2] * a + ey[2] * b + ez[2] * c)
+                for a, b, c in self.design.v0_rows]
 
     def drawing(self, R: np.ndarray, joints: np.ndarray, star_scale: float) -> list[Stroke]:
         return device_geometry.rrr_strokes(self.design, R, joints, star_scale)

@@ -39,7 +39,7 @@ AGILE_EYE_BETA = math.atan(math.sqrt(2.0))
 
 def closure_interval(alpha1: float, alpha2: float) -> tuple[float, float]:
     """(lo, hi) in rad: the angles angle(u_i, v_i) a dyad with link angles alpha1, alpha2 can close."""
-    return abs(alpha1 - alpha2), min(alpha1 + alpha2, 2.0 * np.pi - alpha1 - alpha2)
+    return float(abs(alpha1 - alpha2)), float(min(alpha1 + alpha2, 2.0 * math.pi - alpha1 - alpha2))
 
 
 def coaxial_interval(beta1: float, beta2: float) -> tuple[float, float]:
@@ -96,7 +96,8 @@ class RRRDesign:
     ``e`` (3, 3) = u_i x t_i, ``v0`` (3, 3) platform axes in the platform frame,
     ``psi_home`` the platform azimuth offset in rad, ``d_home`` angle(u_i, v_i) at R = I;
     ``u_rows``, ``t_rows``, ``e_rows``, ``v0_rows`` the same as float tuples and ``trig`` =
-    (cos alpha1, sin alpha1, cos alpha2), for the per-pose (float) path.
+    (cos alpha1, sin alpha1, cos alpha2), ``closure`` = :func:`closure_interval` (rad), for the per-pose
+    (float) path.
 
     Raises:
         ValueError: for angles outside Eq. 1 or failing the assembly condition (Eq. 2).
@@ -117,6 +118,7 @@ class RRRDesign:
     e_rows: tuple = field(init=False, repr=False, compare=False)
     v0_rows: tuple = field(init=False, repr=False, compare=False)
     trig: tuple = field(init=False, repr=False, compare=False)
+    closure: tuple = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         check_ranges(self.alpha1, self.alpha2, self.beta1, self.beta2)
@@ -138,6 +140,7 @@ class RRRDesign:
             object.__setattr__(self, name, value)
             object.__setattr__(self, name + "_rows", tuple(tuple(float(x) for x in row) for row in value))
         object.__setattr__(self, "trig", (math.cos(a1), math.sin(a1), math.cos(a2)))
+        object.__setattr__(self, "closure", (a_lo, a_hi))
         for name, value in (("alpha1", a1), ("alpha2", a2), ("beta1", b1), ("beta2", b2),
                             ("psi_home", psi), ("d_home", d_home)):
             object.__setattr__(self, name, value)

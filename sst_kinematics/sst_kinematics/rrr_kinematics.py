@@ -31,7 +31,7 @@ from numpy.typing import ArrayLike
 from .array_ns import NUMPY
 from .eigen3 import eigvals_3x3
 from .rotations import as_rotation_matrix
-from .rrr_design import RRRDesign, closure_interval
+from .rrr_design import RRRDesign
 from .so3_newton import NewtonSO3, newton_so3
 
 DEFAULT_MODE = (1, 1, 1)
@@ -154,9 +154,10 @@ def leg_ik(xp: Any, design: RRRDesign, i: int, m: float, v: Sequence) -> LegIK:
     """
     u, t, e = design.u_rows[i], design.t_rows[i], design.e_rows[i]
     ca1, sa1, ca2 = design.trig
-    a = sa1 * _dot3(t, v)
-    bb = sa1 * _dot3(e, v)
-    c = ca2 - ca1 * _dot3(u, v)
+    v0, v1, v2 = v
+    a = sa1 * (t[0] * v0 + t[1] * v1 + t[2] * v2)
+    bb = sa1 * (e[0] * v0 + e[1] * v1 + e[2] * v2)
+    c = ca2 - ca1 * (u[0] * v0 + u[1] * v1 + u[2] * v2)
     rho = xp.hypot(a, bb)
     ok = rho > 1e-12
     ratio = xp.div_where(ok, c, rho, math.inf)
@@ -165,9 +166,10 @@ def leg_ik(xp: Any, design: RRRDesign, i: int, m: float, v: Sequence) -> LegIK:
     th = xp.atan2(bb, a) + m * xp.acos(xp.clip(ratio, -1.0, 1.0))
     th = xp.atan2(xp.sin(th), xp.cos(th))
     theta = xp.where(closable, th, math.nan)
-    w = intermediate_axis(xp, design, i, theta)
-    return LegIK(theta=theta, w=w, row=_cross3(w, v), b=_dot3(_cross3(w, u), v), margin=margin,
-                 closable=closable)
+    w0, w1, w2 = w = intermediate_axis(xp, design, i, theta)
+    wu = (w1 * u[2] - w2 * u[1], w2 * u[0] - w0 * u[2], w0 * u[1] - w1 * u[0])
+    return LegIK(theta, w, (w1 * v2 - w2 * v1, w2 * v0 - w0 * v2, w0 * v1 - w1 * v0),
+                 wu[0] * v0 + wu[1] * v1 + wu[2] * v2, margin, closable)
 
 
 def closure_violation(xp: Any, design: RRRDesign, i: int, v: Sequence) -> Any:
@@ -177,7 +179,7 @@ def closure_violation(xp: Any, design: RRRDesign, i: int, v: Sequence) -> Any:
     distance is in that interval: a second formulation of :func:`leg_ik`'s |c| <= hypot(a, b) (they
     differ only at v_i = +-u_i, a leg singularity).
     """
-    lo, hi = closure_interval(design.alpha1, design.alpha2)
+    lo, hi = design.closure
     d = xp.acos(xp.clip(_dot3(design.u_rows[i], v), -1.0, 1.0))
     return xp.where(d < lo, d - lo, xp.where(d > hi, d - hi, 0.0))
 
@@ -196,7 +198,9 @@ def scaled_inverse_jacobian_rows(rows: Sequence[Sequence], b: Sequence) -> tuple
     Same condition number as the paper's J^-1 (a common factor), finite at serial singularities.
     """
     b0, b1, b2 = b
-    return tuple(tuple(-s * x for x in row) for s, row in zip((b1 * b2, b2 * b0, b0 * b1), rows))
+    (x0, y0, z0), (x1, y1, z1), (x2, y2, z2) = rows
+    s0, s1, s2 = -(b1 * b2), -(b2 * b0), -(b0 * b1)
+    return ((s0 * x0, s0 * y0, s0 * z0), (s1 * x1, s1 * y1, s1 * z1), (s2 * x2, s2 * y2, s2 * z2))
 
 
 def kci_of_rows(rows: Sequence[Sequence], xp: Any = NUMPY) -> Any:
@@ -315,16 +319,17 @@ def fk_columns(xp: Any, design: RRRDesign, theta: Sequence, ex: tuple, ey: tuple
     """The 3-RRR FK over ``xp`` from R = [ex ey ez]: :func:`.so3_newton.newton_so3` on the constraints
     f_i = w_i(theta_i) . R v0_i - cos(alpha2), whose rows are n_i = w_i x v_i (row i of A, Eq. 6):
     f(Exp(dw) R) = f - A dw to first order. ``theta``: three angles in rad (floats or arrays)."""
-    ws = [intermediate_axis(xp, design, i, theta[i]) for i in range(3)]
-    v0s = design.v0_rows
+    legs = [(intermediate_axis(xp, design, i, theta[i]), design.v0_rows[i]) for i in range(3)]
     ca2 = design.trig[2]
 
     def constraints(ex: tuple, ey: tuple, ez: tuple) -> tuple[tuple, tuple]:
         f, rows = [], []
-        for w, v0 in zip(ws, v0s):
-            v = tuple(ex[k] * v0[0] + ey[k] * v0[1] + ez[k] * v0[2] for k in range(3))
-            f.append(_dot3(w, v) - ca2)
-            rows.append(_cross3(w, v))
-        return tuple(f), tuple(rows)
+        for (w0, w1, w2), (a, b, c) in legs:
+            v0 = ex[0] * a + ey[0] * b + ez[0] * c
+            v1 = ex[1] * a + ey[1] * b + ez[1] * c
+            v2 = ex[2] * a + ey[2] * b + ez[2] * c
+            f.append(w0 * v0 + w1 * v1 + w2 * v2 - ca2)
+            rows.append((w1 * v2 - w2 * v1, w2 * v0 - w0 * v2, w0 * v1 - w1 * v0))
+        return f, rows
 
     return newton_so3(xp, constraints, ex, ey, ez, tol=tol, max_iter=max_iter, max_step=max_step)

@@ -65,12 +65,19 @@ def newton_so3(xp: SimpleNamespace, constraints: Constraints, ex: tuple, ey: tup
         ang = xp.sqrt(dx * dx + dy * dy + dz * dz)
         cap = xp.div_where(ang > max_step, max_step, ang, 1.0)
         e0, e1, e2 = rotvec_columns(xp, dx * cap, dy * cap, dz * cap)
-        ex = tuple(e0[k] * ex[0] + e1[k] * ex[1] + e2[k] * ex[2] for k in range(3))
-        ey = tuple(e0[k] * ey[0] + e1[k] * ey[1] + e2[k] * ey[2] for k in range(3))
+        ex = _apply(e0, e1, e2, ex)
+        ey = _apply(e0, e1, e2, ey)
         ex, ey = orthonormalise(xp, ex, ey)
         ez = cross(ex, ey)
         it += 1
     return NewtonSO3(ex, ey, ez, res, it)
+
+
+def _apply(e0: tuple, e1: tuple, e2: tuple, x: tuple) -> tuple:
+    """[e0 e1 e2] x (the matrix of columns e0, e1, e2 times the vector x), component-wise."""
+    x0, x1, x2 = x
+    return (e0[0] * x0 + e1[0] * x1 + e2[0] * x2, e0[1] * x0 + e1[1] * x1 + e2[1] * x2,
+            e0[2] * x0 + e1[2] * x1 + e2[2] * x2)
 
 
 def orthonormalise(xp: SimpleNamespace, ex: tuple, ey: tuple) -> tuple[tuple, tuple]:
