@@ -8,7 +8,8 @@ still within ~1.3x of its value away from the singular set.
 
 import numpy as np
 import pytest
-from sst_kinematics.load_singularity import LOAD_DET_MIN, slider_directions
+from sst_kinematics.legs import leg_constants, slider_directions
+from sst_kinematics.load_singularity import LOAD_DET_MIN
 from sst_kinematics.mechanism import SSTMechanism
 from sst_kinematics.rotations import matrix_to_quaternion, rotvec_to_matrix
 from sst_stiffness.compliance import compliance
@@ -36,7 +37,7 @@ def test_compliance_grows_as_one_over_det_squared_while_the_kci_stays_regular():
     for eps in (1e-1, 1e-2, 1e-3, 1e-4, 1e-5):
         R = rotvec_to_matrix(eps * a)
         sol = SST.solve(matrix_to_quaternion(R))
-        det = abs(np.linalg.det(np.array(slider_directions(np, SST.design.v, SST.design.u, np.array(sol.joints)))))
+        det = abs(np.linalg.det(np.array(slider_directions(leg_constants(SST.design), np, np.array(sol.joints)))))
         c_max = np.linalg.eigvalsh(compliance(SST.design, R, MAT))[-1]
         b_max = np.abs(force_matrices(SST.design, R).B).max()
         rows.append((eps, det, c_max, b_max, sol.kci, sol.reason))

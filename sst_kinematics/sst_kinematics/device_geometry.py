@@ -10,9 +10,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .array_ns import NUMPY
 from .design import SSTDesign
 from .inverse_kinematics import branch_normals
-from .load_singularity import slider_directions
+from .legs import leg_constants, slider_directions
 from .rrr_design import RRRDesign
 
 if TYPE_CHECKING:
@@ -31,8 +32,8 @@ def great_arc(a: np.ndarray, b: np.ndarray, n: int = 24) -> np.ndarray:
 
 
 def leg_points(design: SSTDesign, gamma: np.ndarray) -> np.ndarray:
-    """(3, 3) unit vectors O R_i of the actuator sliders, r_i (Eq. 12, :func:`.load_singularity.slider_directions`)."""
-    return np.array(slider_directions(np, design.v, design.u, np.asarray(gamma, dtype=float)))
+    """(3, 3) unit vectors O R_i of the actuator sliders, r_i (Eq. 12, :func:`.legs.slider_directions`)."""
+    return np.array(slider_directions(leg_constants(design), NUMPY, tuple(float(g) for g in gamma)))
 
 
 def star_tips(design: SSTDesign, R: np.ndarray, gamma: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -18,12 +18,18 @@ branch of the atan2 (equivalently c_i = (r_i x t_i) . w_i < 0).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from types import SimpleNamespace
+
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .array_ns import NUMPY
 from .design import SSTDesign
-from .inverse_kinematics import _inverse_kinematics, branch_normals
-from .rotations import _matrix_to_quaternion, _quaternion_to_matrix, _rotvec_to_matrix, as_rotation_matrix, rotation_zyz
+from .inverse_kinematics import _inverse_kinematics
+from .legs import LegConstants, branch_normals, leg_constants, slider_directions
+from .rotations import as_rotation_matrix, rotation_zyz
+from .so3_newton import NewtonSO3, newton_so3
 
 FK_TOL = 1e-12
 """Convergence tolerance on the residuals |r_i . t_i| (Eq. 13), batch and scalar FK."""
@@ -52,35 +58,33 @@ def _wrap(a: np.ndarray) -> np.ndarray:
     return np.remainder(a + np.pi, 2.0 * np.pi) - np.pi
 
 
-def _residual(design: SSTDesign, R: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    _, t = branch_normals(design, R)
-    return np.einsum("...ij,...ij->...i", r, t), t
+def fk_columns(xp: SimpleNamespace, k: LegConstants, gamma: Sequence, ex: tuple, ey: tuple, ez: tuple, *,
+               tol: float, max_iter: int, max_step: float) -> NewtonSO3:
+    """Eq. 13 from R = [ex ey ez] over ``xp``: :func:`.so3_newton.newton_so3` on f_i = r_i(gamma_i) . t_i(R)
+    (r_i of :func:`.legs.slider_directions`, t_i of :func:`.legs.branch_normals`) with the rows
+    n_i = r_i x t_i (f(Exp(dw) R) = f - N dw to first order). The one Newton iteration of the batch FK
+    (each continuation step) and the scalar FK (:meth:`.scalar.ScalarKinematics.fk`)."""
+    (p0, p1, p2), (q0, q1, q2), (s0, s1, s2) = slider_directions(k, xp, gamma)
+
+    def constraints(ex: tuple, ey: tuple, ez: tuple) -> tuple[tuple, tuple]:
+        (a0, a1, a2), (b0, b1, b2), (c0, c1, c2) = branch_normals(k, ex, ey)
+        return ((p0 * a0 + p1 * a1 + p2 * a2, q0 * b0 + q1 * b1 + q2 * b2, s0 * c0 + s1 * c1 + s2 * c2),
+                ((p1 * a2 - p2 * a1, p2 * a0 - p0 * a2, p0 * a1 - p1 * a0),
+                 (q1 * b2 - q2 * b1, q2 * b0 - q0 * b2, q0 * b1 - q1 * b0),
+                 (s1 * c2 - s2 * c1, s2 * c0 - s0 * c2, s0 * c1 - s1 * c0)))
+
+    return newton_so3(xp, constraints, ex, ey, ez, tol=tol, max_iter=max_iter, max_step=max_step)
 
 
 def _newton(design: SSTDesign, R: np.ndarray, gamma: np.ndarray, tol: float, max_iter: int,
             max_step: float) -> tuple[np.ndarray, np.ndarray]:
-    """Newton iterations on (n, 3, 3) R for (n, 3) gamma; returns (R, residual-converged (n,))."""
-    c, s = np.cos(gamma), np.sin(gamma)
-    r = c[..., None] * design.v + s[..., None] * design.u
-    for _ in range(max_iter):
-        f, t = _residual(design, R, r)
-        todo = np.max(np.abs(f), axis=-1) > tol
-        if not np.any(todo):
-            break
-        idx = np.nonzero(todo)[0]
-        n = np.cross(r[idx], t[idx])
-        n1, n2, n3 = n[:, 0], n[:, 1], n[:, 2]
-        adj = np.stack([np.cross(n2, n3), np.cross(n3, n1), np.cross(n1, n2)], axis=-1)  # N^-1 det N
-        det = np.einsum("ij,ij->i", n1, adj[:, :, 0])
-        ok = np.abs(det) > 1e-14
-        dw = np.einsum("nij,nj->ni", adj, f[idx]) / np.where(ok, det, 1.0)[:, None]
-        dw[~ok] = 0.0
-        ang = np.linalg.norm(dw, axis=-1, keepdims=True)
-        dw = np.where(ang > max_step, dw * (max_step / np.maximum(ang, 1e-300)), dw)
-        R[idx] = _rotvec_to_matrix(dw) @ R[idx]
-    R = _quaternion_to_matrix(_matrix_to_quaternion(R))  # re-orthonormalise
-    f, _ = _residual(design, R, r)
-    return R, np.max(np.abs(f), axis=-1) <= tol
+    """:func:`fk_columns` on (n, 3, 3) R for (n, 3) gamma; returns (R, residual-converged (n,))."""
+    cols = [tuple(R[..., r, c] for r in range(3)) for c in range(3)]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        sol = fk_columns(NUMPY, leg_constants(design), [gamma[..., i] for i in range(3)], *cols, tol=tol,
+                         max_iter=max_iter, max_step=max_step)
+    R = np.stack([np.stack(np.broadcast_arrays(*col), axis=-1) for col in (sol.ex, sol.ey, sol.ez)], axis=-1)
+    return R, np.broadcast_to(sol.residual <= tol, R.shape[:-2])
 
 
 def home_pose(design: SSTDesign) -> np.ndarray:

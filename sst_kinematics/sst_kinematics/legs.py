@@ -122,6 +122,20 @@ def scaled_r(k: LegConstants, vts: tuple, uts: tuple) -> tuple:
     return tuple(out)
 
 
+def slider_directions(k: LegConstants, xp: SimpleNamespace, gamma: tuple) -> tuple:
+    """r_i = cos(gamma_i) v_i + sin(gamma_i) u_i (Eq. 12) from the actuator angles gamma (rad): the unit
+    vectors O R_i of the sliders, three 3-tuples of components (floats or arrays over ``xp``).
+
+    The same vectors as :func:`unit_r`, which takes cos and sin of gamma from the pose (Eq. 15)
+    instead: FK, drawing and the load singularity start from gamma, IK from the pose.
+    """
+    out = []
+    for (v0, v1, v2), (u0, u1, u2), g in zip(k.v, k.u, gamma):
+        c, s = xp.cos(g), xp.sin(g)
+        out.append((c * v0 + s * u0, c * v1 + s * u1, c * v2 + s * u2))
+    return tuple(out)
+
+
 def unit_r(k: LegConstants, xp: SimpleNamespace, vts: tuple, uts: tuple) -> tuple[tuple, tuple]:
     """(r, h): the unit vectors r_i (Eq. 12, :func:`scaled_r` / h_i) and h_i = hypot(u_i . t_i, v_i . t_i).
 

@@ -24,28 +24,16 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
+from .design import SSTDesign
+from .legs import leg_constants, slider_directions
+
 LOAD_DET_MIN = 0.01
 """Smallest |det[r1 r2 r3]| of a feasible SST pose (see the module docstring for why)."""
 
 
-def slider_directions(xp: Any, v: Sequence[Sequence[float]], u: Sequence[Sequence[float]],
-                      gamma: Sequence[Any]) -> tuple[tuple, tuple, tuple]:
-    """r_i = cos(gamma_i) v_i + sin(gamma_i) u_i (Eq. 12): the unit vectors O R_i of the sliders.
-
-    v, u: the design's rows v_i, u_i (3 x 3 floats); gamma: three angles in rad (floats, or arrays of
-    one shape with ``xp`` = numpy). Returns three 3-tuples of components.
-    """
-    (v0, v1, v2), (u0, u1, u2) = v, u
-    c0, s0, c1, s1, c2, s2 = (xp.cos(gamma[0]), xp.sin(gamma[0]), xp.cos(gamma[1]), xp.sin(gamma[1]),
-                              xp.cos(gamma[2]), xp.sin(gamma[2]))
-    return ((c0 * v0[0] + s0 * u0[0], c0 * v0[1] + s0 * u0[1], c0 * v0[2] + s0 * u0[2]),
-            (c1 * v1[0] + s1 * u1[0], c1 * v1[1] + s1 * u1[1], c1 * v1[2] + s1 * u1[2]),
-            (c2 * v2[0] + s2 * u2[0], c2 * v2[1] + s2 * u2[1], c2 * v2[2] + s2 * u2[2]))
-
-
-def radial_determinant(xp: Any, v: Sequence[Sequence[float]], u: Sequence[Sequence[float]],
-                       gamma: Sequence[Any]) -> Any:
-    """det[r1 r2 r3] of the slider directions (Eq. 12), the determinant Eq. 33 inverts; 0 at a load singularity."""
-    r1, r2, r3 = slider_directions(xp, v, u, gamma)
+def radial_determinant(design: SSTDesign, xp: Any, gamma: Sequence[Any]) -> Any:
+    """det[r1 r2 r3] of the slider directions (Eq. 12, :func:`.legs.slider_directions`), the determinant
+    Eq. 33 inverts; 0 at a load singularity. gamma: three angles in rad (floats, or arrays over ``xp``)."""
+    r1, r2, r3 = slider_directions(leg_constants(design), xp, gamma)
     return (r1[0] * (r2[1] * r3[2] - r2[2] * r3[1]) + r1[1] * (r2[2] * r3[0] - r2[0] * r3[2])
             + r1[2] * (r2[0] * r3[1] - r2[1] * r3[0]))

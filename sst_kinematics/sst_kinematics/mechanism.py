@@ -216,8 +216,6 @@ class SSTMechanism:
     def __init__(self, design: SSTDesign | None = None) -> None:
         self.design = SSTDesign.isotropic() if design is None else design
         self._kin = scalar_kinematics(self.design)
-        self._v = tuple(tuple(float(x) for x in row) for row in self.design.v)
-        self._u = tuple(tuple(float(x) for x in row) for row in self.design.u)
 
     # ------------------------------------------------------------------ per pose
     def solve(self, q: Sequence[float], min_kci: float = 0.0) -> PoseSolution:
@@ -235,7 +233,7 @@ class SSTMechanism:
             message = ("target is within the strokes but not physically assembled: a slider would sit on a star"
                        " branch's backward extension (tool axis outside the base triangle)")
         else:
-            det = radial_determinant(math, self._v, self._u, sol.gamma)
+            det = radial_determinant(self.design, SCALAR, sol.gamma)
             if abs(det) < LOAD_DET_MIN:
                 reason = "load_singular"
                 message = (f"target is a load singularity: det[r1 r2 r3] = {det:.3g} (|det| < {LOAD_DET_MIN:g}),"
@@ -253,7 +251,7 @@ class SSTMechanism:
             why = (f"stroke violation {np.round(sol.violation[k], 6).tolist()} rad" if not sol.reachable[k]
                    else "not assembled")
             return _path_left(k, len(path), why)
-        det = radial_determinant(np, self._v, self._u, [sol.gamma[..., i] for i in range(3)])
+        det = radial_determinant(self.design, NUMPY, [sol.gamma[..., i] for i in range(3)])
         if np.any(np.abs(det) < LOAD_DET_MIN):
             k = int(np.argmax(np.abs(det) < LOAD_DET_MIN))
             return "path_load_singular", (f"interpolated path crosses a load singularity {k}/{len(path) - 1} of the"

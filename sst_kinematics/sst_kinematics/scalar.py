@@ -21,8 +21,8 @@ from typing import NamedTuple
 
 from .array_ns import SCALAR
 from .design import SSTDesign
-from .forward_kinematics import BRANCH_TOL, FK_MAX_ITER, FK_MAX_STEP, FK_TOL
-from .legs import branch_normals, jacobian_rows, leg_angles, leg_constants, solve
+from .forward_kinematics import BRANCH_TOL, FK_MAX_ITER, FK_MAX_STEP, FK_TOL, fk_columns
+from .legs import jacobian_rows, leg_angles, leg_constants, solve
 from .rotations import ROTATION_TOL, quaternion_columns, quaternion_from_columns, zyz_columns
 
 Vec3 = tuple[float, float, float]
@@ -67,22 +67,6 @@ def quaternion_columns_checked(q: Sequence[float]) -> tuple[Vec3, Vec3, Vec3]:
     if not 1e-24 < n2 < math.inf:
         raise ValueError(f"quaternion must be finite and non-zero, got {tuple(q)!r}")
     return quaternion_columns(x, y, z, w, 2.0 / n2)
-
-
-def _start_columns(q: Sequence[float]) -> tuple[Vec3, Vec3]:
-    """R e_x, R e_y of the FK start quaternion q (normalised here), rounded as the FK always did.
-
-    The same rotation as :func:`.rotations.quaternion_columns` with a different operation order
-    (s (y^2 + z^2) instead of y (y s) + z (z s)); kept so the committed bags' measured orientation
-    stays byte-identical (see docs/formulas.md, "Remaining duplicate").
-    """
-    x, y, z, w = (float(c) for c in q)
-    n2 = x * x + y * y + z * z + w * w
-    if not (math.isfinite(n2) and n2 > 1e-24):
-        raise ValueError(f"quaternion must be finite and non-zero, got {tuple(q)!r}")
-    s = 2.0 / n2
-    return ((1.0 - s * (y * y + z * z), s * (x * y + z * w), s * (x * z - y * w)),
-            (s * (x * y - z * w), 1.0 - s * (x * x + z * z), s * (y * z + x * w)))
 
 
 def matrix_columns(R: Sequence[Sequence[float]], check: bool = True) -> tuple[Vec3, Vec3, Vec3]:
@@ -161,44 +145,17 @@ class ScalarKinematics:
         if len(g) != 3 or not all(math.isfinite(x) for x in g):
             raise ValueError(f"gamma must be 3 finite angles in rad, got {tuple(gamma)!r}")
         if initial is None:
-            ex, ey, _ = self.home_columns
+            ex, ey, ez = self.home_columns
         elif len(initial) == 4:
-            ex, ey = _start_columns(initial)
+            ex, ey, ez = quaternion_columns_checked(initial)
         else:
-            ex, ey, _ = matrix_columns(initial, True)
-        k = self._k
-        rs = []
-        for v, u, gi in zip(k.v, k.u, g):
-            c, s = math.cos(gi), math.sin(gi)
-            rs.append((c * v[0] + s * u[0], c * v[1] + s * u[1], c * v[2] + s * u[2]))
-        converged = False
-        it = 0
-        for it in range(max_iter + 1):
-            f = []
-            ns = []
-            for t, r in zip(branch_normals(k, ex, ey), rs):
-                f.append(r[0] * t[0] + r[1] * t[1] + r[2] * t[2])
-                ns.append((r[1] * t[2] - r[2] * t[1], r[2] * t[0] - r[0] * t[2], r[0] * t[1] - r[1] * t[0]))
-            if max(abs(f[0]), abs(f[1]), abs(f[2])) <= tol:
-                converged = True
-                break
-            if it == max_iter:
-                break
-            # f(Exp(dw) R) ~ f - N dw  =>  N dw = f (Cramer's rule)
-            d = solve3(ns, f)
-            if d is None:
-                break
-            ang = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
-            if ang > FK_MAX_STEP:
-                sc = FK_MAX_STEP / ang
-                d = (d[0] * sc, d[1] * sc, d[2] * sc)
-                ang = FK_MAX_STEP
-            ex, ey = rotate(d, ang, ex), rotate(d, ang, ey)
-            ex, ey = orthonormalise(ex, ey)
+            ex, ey, ez = matrix_columns(initial, True)
+        sol = fk_columns(SCALAR, self._k, g, ex, ey, ez, tol=tol, max_iter=max_iter, max_step=FK_MAX_STEP)
+        ex, ey, ez, it = sol.ex, sol.ey, sol.ez, sol.iterations
+        converged = sol.residual <= tol
         if converged:
-            back = leg_angles(k, SCALAR, ex, ey)[3]
+            back = leg_angles(self._k, SCALAR, ex, ey)[3]
             converged = all(abs(_wrap(x - y)) <= BRANCH_TOL for x, y in zip(back, g))
-        ez = cross(ex, ey)
         R = ((ex[0], ey[0], ez[0]), (ex[1], ey[1], ez[1]), (ex[2], ey[2], ez[2]))
         return ScalarFK(R, quaternion_from_columns(SCALAR, ex, ey, ez), converged, it)
 
@@ -236,37 +193,11 @@ def solve3(ns: Sequence[Sequence[float]], f: Sequence[float]) -> Vec3 | None:
             (f1 * c23[2] + f2 * c31[2] + f3 * c12[2]) / det)
 
 
-def rotate(d: Sequence[float], ang: float, x: Sequence[float]) -> Vec3:
-    """Rodrigues (Eq. 4): rotate x by the rotation vector d (|d| = ang, rad)."""
-    if ang < 1e-300:
-        return tuple(x)
-    k = (d[0] / ang, d[1] / ang, d[2] / ang)
-    c, s = math.cos(ang), math.sin(ang)
-    kx = k[0] * x[0] + k[1] * x[1] + k[2] * x[2]
-    cr = (k[1] * x[2] - k[2] * x[1], k[2] * x[0] - k[0] * x[2], k[0] * x[1] - k[1] * x[0])
-    m = kx * (1.0 - c)
-    return (x[0] * c + cr[0] * s + k[0] * m, x[1] * c + cr[1] * s + k[1] * m, x[2] * c + cr[2] * s + k[2] * m)
-
-
-def orthonormalise(ex: Sequence[float], ey: Sequence[float]) -> tuple[Vec3, Vec3]:
-    """Gram-Schmidt: ex normalised, ey made orthogonal to it and normalised."""
-    nx = math.sqrt(ex[0] * ex[0] + ex[1] * ex[1] + ex[2] * ex[2])
-    ex = (ex[0] / nx, ex[1] / nx, ex[2] / nx)
-    p = ex[0] * ey[0] + ex[1] * ey[1] + ex[2] * ey[2]
-    ey = (ey[0] - p * ex[0], ey[1] - p * ex[1], ey[2] - p * ex[2])
-    ny = math.sqrt(ey[0] * ey[0] + ey[1] * ey[1] + ey[2] * ey[2])
-    return ex, (ey[0] / ny, ey[1] / ny, ey[2] / ny)
-
-
 def _quaternion_from_columns(ex: Vec3, ey: Vec3) -> tuple[float, float, float, float]:
     """Quaternion of the columns ex, ey; kept for callers of the former private name."""
     return quaternion_from_columns(SCALAR, ex, ey, cross(ex, ey))
 
 
-_quat_columns = _start_columns
-_solve3 = solve3
-_rotate = rotate
-_orthonormalise = orthonormalise
 
 
 _CACHE_ATTR = "_scalar_kinematics"

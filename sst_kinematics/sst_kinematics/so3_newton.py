@@ -46,30 +46,32 @@ def newton_so3(xp: SimpleNamespace, constraints: Constraints, ex: tuple, ey: tup
     """
     it = 0
     while True:
-        f, rows = constraints(ex, ey, ez)
-        res = xp.maximum(xp.maximum(abs(f[0]), abs(f[1])), abs(f[2]))
-        done = res <= tol
-        if it == max_iter or xp.all(done):
+        (f1, f2, f3), (n1, n2, n3) = constraints(ex, ey, ez)
+        todo = (abs(f1) > tol) | (abs(f2) > tol) | (abs(f3) > tol)
+        if it == max_iter or not xp.any(todo):
             break
-        n1, n2, n3 = rows
-        c23, c31, c12 = cross(n2, n3), cross(n3, n1), cross(n1, n2)  # columns of adj(N) = det(N) N^-1
-        det = n1[0] * c23[0] + n1[1] * c23[1] + n1[2] * c23[2]
-        moving = xp.where(done, False, abs(det) >= SINGULAR_DET)
+        # columns of adj(N) = det(N) N^-1: n2 x n3, n3 x n1, n1 x n2
+        a0, a1, a2 = n1
+        b0, b1, b2 = n2
+        c0, c1, c2 = n3
+        x0, x1, x2 = b1 * c2 - b2 * c1, b2 * c0 - b0 * c2, b0 * c1 - b1 * c0
+        y0, y1, y2 = c1 * a2 - c2 * a1, c2 * a0 - c0 * a2, c0 * a1 - c1 * a0
+        z0, z1, z2 = a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+        det = a0 * x0 + a1 * x1 + a2 * x2
+        moving = todo & (abs(det) >= SINGULAR_DET)
         if not xp.any(moving):
             break
         inv = xp.div_where(moving, 1.0, det, 0.0)
-        f1, f2, f3 = f
-        dx = (f1 * c23[0] + f2 * c31[0] + f3 * c12[0]) * inv
-        dy = (f1 * c23[1] + f2 * c31[1] + f3 * c12[1]) * inv
-        dz = (f1 * c23[2] + f2 * c31[2] + f3 * c12[2]) * inv
+        dx = (f1 * x0 + f2 * y0 + f3 * z0) * inv
+        dy = (f1 * x1 + f2 * y1 + f3 * z1) * inv
+        dz = (f1 * x2 + f2 * y2 + f3 * z2) * inv
         ang = xp.sqrt(dx * dx + dy * dy + dz * dz)
         cap = xp.div_where(ang > max_step, max_step, ang, 1.0)
         e0, e1, e2 = rotvec_columns(xp, dx * cap, dy * cap, dz * cap)
-        ex = _apply(e0, e1, e2, ex)
-        ey = _apply(e0, e1, e2, ey)
-        ex, ey = orthonormalise(xp, ex, ey)
+        ex, ey = orthonormalise(xp, _apply(e0, e1, e2, ex), _apply(e0, e1, e2, ey))
         ez = cross(ex, ey)
         it += 1
+    res = xp.maximum(xp.maximum(abs(f1), abs(f2)), abs(f3))
     return NewtonSO3(ex, ey, ez, res, it)
 
 

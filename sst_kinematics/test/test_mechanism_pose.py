@@ -10,7 +10,8 @@ import math
 
 import numpy as np
 import pytest
-from sst_kinematics.load_singularity import LOAD_DET_MIN, radial_determinant, slider_directions
+from sst_kinematics.legs import leg_constants, slider_directions
+from sst_kinematics.load_singularity import LOAD_DET_MIN, radial_determinant
 from sst_kinematics.mechanism import Mechanism, PoseSolution, RRRMechanism, SSTMechanism
 from sst_kinematics.rotations import matrix_to_quaternion, rotation_zyz, rotvec_to_matrix
 from sst_kinematics.rrr_design import RRRDesign
@@ -147,11 +148,11 @@ def test_sst_solve_reasons_and_messages():
 def test_slider_directions_are_v_rotated_about_w():
     d = SST.design
     gamma = np.array([0.3, 1.1, 0.7])
-    r = np.array(slider_directions(np, d.v, d.u, gamma))
+    r = np.array(slider_directions(leg_constants(d), np, gamma))
     for i in range(3):
         expected = rotvec_to_matrix(gamma[i] * d.w[i]) @ d.v[i]  # the actuator turns v_i about w_i (Eq. 12)
         assert np.allclose(r[i], expected, atol=1e-14)
-    assert radial_determinant(math, d.v, d.u, gamma) == pytest.approx(np.linalg.det(r), abs=1e-14)
+    assert radial_determinant(d, math, gamma) == pytest.approx(np.linalg.det(r), abs=1e-14)
 
 
 def test_identity_is_a_load_singularity_that_the_statics_confirms():
@@ -161,7 +162,7 @@ def test_identity_is_a_load_singularity_that_the_statics_confirms():
     d = SST.design
     g = np.array(sol.joints)
     assert np.allclose(g, [0.0, np.pi / 2, 0.0], atol=1e-12)
-    r = np.array(slider_directions(np, d.v, d.u, g))
+    r = np.array(slider_directions(leg_constants(d), np, g))
     assert np.allclose(r[1], r[2], atol=1e-12)
     # statics by hand: normals n_i = r_i x t_i with t_i from the Eq. 13 condition r_i . t_i = 0 on the star;
     # for a torque about x - z the tangential forces' resultant has a y component (rank argument):
@@ -179,7 +180,7 @@ def test_load_threshold_rejects_only_a_thin_shell_around_the_singular_set():
     d = SST.design
     for s in sols:
         if s.reason in ("", "load_singular", "low_kci"):
-            det = abs(np.linalg.det(np.array(slider_directions(np, d.v, d.u, np.array(s.joints)))))
+            det = abs(np.linalg.det(np.array(slider_directions(leg_constants(d), np, np.array(s.joints)))))
             assert (s.reason == "load_singular") == (det < LOAD_DET_MIN)
 
 
@@ -206,7 +207,7 @@ def test_sst_path_toward_a_base_vertex_is_refused_at_the_first_load_singular_sam
     path = rotation_zyz(np.full(25, th), phis, np.full(25, ps))
     assert np.all(SST.ik(path).reachable)  # strokes and assembly hold on the whole path
     d = SST.design
-    dets = np.array([abs(np.linalg.det(np.array(slider_directions(np, d.v, d.u, q)))) for q in SST.ik(path).q])
+    dets = np.array([abs(np.linalg.det(np.array(slider_directions(leg_constants(d), np, q)))) for q in SST.ik(path).q])
     first = int(np.argmax(dets < LOAD_DET_MIN))
     assert 0 < first < 24 and dets[0] > 5 * LOAD_DET_MIN
     reason = SST.check_path(path, 0.05)
