@@ -304,17 +304,20 @@ def test_an_exception_in_a_transition_goes_through_error_processing_to_unconfigu
 
     drv = h.add(MotorDriverNode("motor_driver_node", namespace=f"lc_err_{os.getpid()}", context=h.context))
     events = h.collect(TransitionEvent, f"/lc_err_{os.getpid()}/motor_driver_node/transition_event", qos.RELIABLE)
-    build = drv._mechanism
+    models = drv.models
 
     def broken():
         raise RuntimeError("bus not answering")
 
-    drv._mechanism = broken
+    class BrokenModels:  # the node's parameter group, whose mechanism cannot be built
+        model = property(lambda self: broken())
+
+    drv.models = BrokenModels()
     assert drv.trigger_configure() == TransitionCallbackReturn.ERROR
     assert drv.lifecycle_state == "unconfigured" and drv.model is None
     level, message, values = drv._diagnostic_state()
     assert level == DiagnosticStatus.ERROR and "error in configure: RuntimeError: bus not answering" in message
-    drv._mechanism = build
+    drv.models = models
     assert drv.bring_up() and drv.failure is None and drv._diagnostic_state()[0] == DiagnosticStatus.OK
     # an error while active: the deactivation fails, on_error releases the topics and the model
     drv.model.hold = broken

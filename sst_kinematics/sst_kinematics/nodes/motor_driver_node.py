@@ -55,8 +55,7 @@ from sst_msgs_py import qos, topics
 
 from ..drive.axes import DriveAxes
 from ..drive.servo_model import ServoModel, ServoParams
-from ..mechanism import Mechanism, make_mechanism
-from ..ros_params import DesignParameters, MechanismParameters
+from ..ros_params import ModelParameters
 
 _DEFAULT_SERVO = ServoParams()
 
@@ -129,8 +128,10 @@ class MotorDriverNode(LifecycleNode):
         super().__init__(node_name, **kwargs)
         _refuse_unavailable_transitions(self)
         self.params = ParameterSet(self, DRIVER_SPECS, checks=[_check_servo], on_change=self._params_changed)
-        self.design_params = DesignParameters(self, on_change=lambda _: self._limits_changed())
-        self.mechanism_params = MechanismParameters(self, on_change=lambda _: self._limits_changed())
+        # design.*, mechanism, rrr.*: the parameter group every kinematics node shares; .models.model is the
+        # current Mechanism (rebuilt on a change of the active group, which moves the stops while configured)
+        self.models = ModelParameters(self, on_change=lambda _: self._limits_changed())
+        self.design_params, self.mechanism_params = self.models.design_params, self.models.mechanism
         self._sim_time = bool(self.get_parameter("use_sim_time").value)
         self.model: ServoModel | None = None
         self.axes: DriveAxes | None = None
@@ -190,7 +191,7 @@ class MotorDriverNode(LifecycleNode):
     def _configure(self) -> TransitionCallbackReturn:
         try:
             servo = servo_params_from(self.params.values)
-            mechanism = self._mechanism()
+            mechanism = self.models.model
             axes = DriveAxes.of(mechanism)
             start = axes.start_position(mechanism, bool(self.params["start_at_home"]),
                                         self.params["initial_position"])
@@ -294,11 +295,6 @@ class MotorDriverNode(LifecycleNode):
         super().destroy_node()
 
     # ------------------------------------------------------------------ parameters
-    def _mechanism(self) -> Mechanism:
-        rrr = self.mechanism_params.rrr
-        return make_mechanism(self.mechanism_params.name, sst_design=self.design_params.design,
-                              rrr_design=rrr.design, mode=rrr.mode)
-
     def _set_axes(self, axes: DriveAxes) -> None:
         self.axes = axes
         self._wrap = axes.wraps
@@ -319,7 +315,7 @@ class MotorDriverNode(LifecycleNode):
     def _limits_changed(self) -> None:
         """A design change while configured: the stops follow (the set-point and position stay)."""
         if self.model is not None:
-            self._set_axes(DriveAxes.of(self._mechanism()))
+            self._set_axes(DriveAxes.of(self.models.model))
 
     def _apply_faults(self) -> None:
         self.model.set_faults(stalled=self.params["fault.stall"], dropout=self.params["fault.encoder_dropout"])
