@@ -16,6 +16,7 @@ from sst_kinematics.rrr_design import RRRDesign
 from sst_kinematics.rrr_kinematics import inverse_kinematics, kci_of_rows, scaled_inverse_jacobian
 from sst_kinematics.so3_newton import newton_so3
 
+
 def _constraints(R_star: np.ndarray):
     P, Q = R_star, np.roll(np.eye(3), -1, axis=0)  # rows: p_i = R*^T e_i (row i of R*), q_i = e_(i+1)
     targets = [float((R_star @ p) @ q) for p, q in zip(P, Q)]
@@ -73,3 +74,54 @@ def test_rrr_kci_on_floats_is_the_svd_ratio(design):
         assert isinstance(kci, float) and kci == pytest.approx(sv[-1] / sv[0], rel=1e-9, abs=1e-12)
     assert kci_of_rows([(1.0, 0.0, 0.0), (2.0, 0.0, 0.0), (0.0, 0.0, 1.0)], SCALAR) == 0.0  # rank 2
     assert kci_of_rows([(math.nan, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)], SCALAR) == 0.0
+
+
+def test_orthonormalise_keeps_ex_direction_and_the_plane():
+    from sst_kinematics.so3_newton import orthonormalise
+
+    ex, ey = (1.0, 0.1, -0.2), (0.3, 1.0, 0.4)
+    ux, uy = (np.array(v) for v in orthonormalise(SCALAR, ex, ey))
+    assert np.allclose(ux, np.array(ex) / np.linalg.norm(ex), atol=1e-15)
+    assert abs(ux @ uy) < 1e-15 and np.linalg.norm(uy) == pytest.approx(1.0, abs=1e-15)
+    assert abs(np.cross(ex, ey) @ uy) < 1e-15 and uy @ np.array(ey) > 0  # in the plane of ex, ey, on ey's side
+
+
+@pytest.mark.parametrize("mechanism", ["sst", "sst-general", "rrr"])
+def test_fk_converges_quadratically_from_a_near_warm_start(mechanism):
+    """From 1e-3 rad off the pose, Newton with the exact Jacobian rows needs at most 3 steps (1e-3 -> 1e-6 ->
+    1e-12 -> converged); a wrong row still converges, only linearly, and fails this."""
+    from sst_kinematics.array_ns import SCALAR as S
+    from sst_kinematics.mechanism import make_mechanism
+    from sst_kinematics.rrr_kinematics import fk_columns
+
+    from sst_kinematics import ScalarKinematics, SSTDesign, rotation_zyz
+
+    rng = np.random.default_rng(11)
+    if mechanism.startswith("sst"):
+        design = SSTDesign.isotropic()
+        if mechanism == "sst-general":  # no zero components in v_i, u_i (the isotropic design hides some terms)
+            design = SSTDesign(base=rotation_zyz(0.3, 0.2, 0.1), alpha=design.alpha, strokes=design.strokes)
+        kin = ScalarKinematics(design)
+        home = Rotation.from_matrix(np.array(make_mechanism("sst", sst_design=design).home()))
+    else:
+        mech = make_mechanism("rrr")
+        home = Rotation.identity()
+    done = 0
+    for _ in range(40):
+        R = Rotation.from_rotvec(0.2 * rng.normal(size=3)) * home
+        start = (Rotation.from_rotvec(1e-3 * rng.normal(size=3) / math.sqrt(3)) * R).as_quat()
+        if mechanism.startswith("sst"):
+            sol = kin.solve_quaternion(tuple(R.as_quat()))
+            if not (sol.reachable and sol.assembled):
+                continue
+            fk = kin.fk(sol.gamma, tuple(start))
+            assert fk.converged and fk.iterations <= 3, fk.iterations
+        else:
+            sol = mech.solve(tuple(R.as_quat()))
+            if sol.reason:
+                continue
+            cols = [tuple(float(x) for x in Rotation.from_quat(start).as_matrix()[:, c]) for c in range(3)]
+            fk = fk_columns(S, mech.design, sol.joints, *cols, tol=1e-12, max_iter=50, max_step=0.5)
+            assert fk.residual <= 1e-12 and fk.iterations <= 3, fk.iterations
+        done += 1
+    assert done >= 20
