@@ -4,6 +4,8 @@
 * per pose (ik_node's ``solve`` and fk_node's warm-started FK on one joint state), this tree against
   the commit before the rebuild (``bench/baseline.py``: ``ScalarRRR`` of ``nodes/rrr_scalar.py``
   there, ``RRRMechanism.solve`` / ``fk_pose`` here), alternately in fresh interpreters, side by side;
+  and fk_node's ``_on_joint_states`` called directly (CPU time, FK + the two publications, no DDS peer),
+  3-RRR and SST;
 * one GCI+GSI over ~5e5 poses and a 20x20 atlas, on 1 and 2 cores, with the 2-core speed-up.
 
 ``--quick`` (CI): fewer calls, ~5e4 poses and a 4x4 atlas, a few seconds. ``--per-pose``: only the first part.
@@ -65,9 +67,46 @@ print(json.dumps(out))
 """
 
 
+FK_NODE = """
+import json, math, time
+import rclpy
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+from sst_kinematics.mechanism import RRRMechanism
+from sst_kinematics.nodes.fk_node import FKNode
+import numpy as np
+N, ROUNDS = {n}, {rounds}
+rclpy.init()
+out = {{}}
+for name in ("rrr", "sst"):
+    node = FKNode("fk_callback_bench_" + name, parameter_overrides=[Parameter("mechanism", value=name)])
+    th0 = (RRRMechanism(mode="+++").ik(np.eye(3)).q.tolist() if name == "rrr" else (0.8, 0.8, 0.8))
+    msgs = []
+    for k in range(N):
+        m = JointState(name=["gamma_1", "gamma_2", "gamma_3"], position=[t + 0.001 * k for t in th0])
+        msgs.append(m)
+    for m in msgs[:50]:
+        node._on_joint_states(m)
+    best = math.inf
+    for _ in range(ROUNDS):
+        t0 = time.process_time()
+        for m in msgs:
+            node._on_joint_states(m)
+        for m in reversed(msgs):
+            node._on_joint_states(m)
+        best = min(best, (time.process_time() - t0) / (2 * N) * 1e6)
+    out[f"fk_node callback per joint state ({{name}})"] = best
+    node.destroy_node()
+rclpy.try_shutdown()
+print(json.dumps(out))
+"""
+
+
 def per_pose(quick: bool) -> None:
-    """The 3-RRR per-pose IK and FK before (BASELINE) and after (this tree), side by side, in us per call."""
+    """The 3-RRR per-pose IK and FK, and fk_node's joint-state callback (CPU), before (BASELINE) and after
+    (this tree), side by side, in us per call."""
     before_after(PER_POSE.format(n=200 if quick else 2000, rounds=3 if quick else 7), 1 if quick else 3, ", us")
+    before_after(FK_NODE.format(n=100 if quick else 500, rounds=3 if quick else 5), 1 if quick else 3, ", CPU us")
 
 
 def main(argv: list[str] | None = None) -> int:

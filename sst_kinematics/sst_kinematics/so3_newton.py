@@ -67,19 +67,17 @@ def newton_so3(xp: SimpleNamespace, constraints: Constraints, ex: tuple, ey: tup
         dz = (f1 * x2 + f2 * y2 + f3 * z2) * inv
         ang = xp.sqrt(dx * dx + dy * dy + dz * dz)
         cap = xp.div_where(ang > max_step, max_step, ang, 1.0)
-        e0, e1, e2 = rotvec_columns(xp, dx * cap, dy * cap, dz * cap)
-        ex, ey = orthonormalise(xp, _apply(e0, e1, e2, ex), _apply(e0, e1, e2, ey))
-        ez = cross(ex, ey)
+        (e00, e01, e02), (e10, e11, e12), (e20, e21, e22) = rotvec_columns(xp, dx * cap, dy * cap, dz * cap)
+        (x0, x1, x2), (y0, y1, y2) = ex, ey  # R <- Exp(dw) R on the columns ex, ey
+        ex, ey = orthonormalise(xp, (e00 * x0 + e10 * x1 + e20 * x2, e01 * x0 + e11 * x1 + e21 * x2,
+                                     e02 * x0 + e12 * x1 + e22 * x2),
+                                (e00 * y0 + e10 * y1 + e20 * y2, e01 * y0 + e11 * y1 + e21 * y2,
+                                 e02 * y0 + e12 * y1 + e22 * y2))
+        (x0, x1, x2), (y0, y1, y2) = ex, ey
+        ez = (x1 * y2 - x2 * y1, x2 * y0 - x0 * y2, x0 * y1 - x1 * y0)
         it += 1
     res = xp.maximum(xp.maximum(abs(f1), abs(f2)), abs(f3))
     return NewtonSO3(ex, ey, ez, res, it)
-
-
-def _apply(e0: tuple, e1: tuple, e2: tuple, x: tuple) -> tuple:
-    """[e0 e1 e2] x (the matrix of columns e0, e1, e2 times the vector x), component-wise."""
-    x0, x1, x2 = x
-    return (e0[0] * x0 + e1[0] * x1 + e2[0] * x2, e0[1] * x0 + e1[1] * x1 + e2[1] * x2,
-            e0[2] * x0 + e1[2] * x1 + e2[2] * x2)
 
 
 def orthonormalise(xp: SimpleNamespace, ex: tuple, ey: tuple) -> tuple[tuple, tuple]:

@@ -59,7 +59,7 @@ class FKNode(Node):
         self.models = ModelParameters(self, on_change=self._reset_home)
         self.design_params, self.mechanism = self.models.design_params, self.models.mechanism
         self.model: Mechanism = self.models.model
-        self._joints: np.ndarray | None = None  # joint angles of the last measured pose
+        self._joints: tuple[float, ...] | None = None  # joint angles (rad) of the last measured pose
         self._q = tuple(float(x) for x in matrix_to_quaternion(self.model.home()))  # warm start: last pose (x, y, z, w)
         self._have_pose = False
         self._target_q: tuple[float, float, float, float] | None = None
@@ -128,7 +128,7 @@ class FKNode(Node):
         if sol.continued:
             self.diagnostics.counters["fk_continuation_fallbacks"] += 1
         if sol.converged:
-            self._joints = np.array(gamma)
+            self._joints = gamma
         self._publish_measurement(msg, gamma, sol.quaternion, sol.converged)
 
     def _publish_measurement(self, msg: JointState, gamma: np.ndarray, q: Any, converged: bool) -> None:
