@@ -33,11 +33,6 @@ class NewtonSO3(NamedTuple):
     iterations: int
 
 
-def cross(a: tuple, b: tuple) -> tuple:
-    """a x b, component-wise."""
-    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
-
-
 def newton_so3(xp: SimpleNamespace, constraints: Constraints, ex: tuple, ey: tuple, ez: tuple, *, tol: float,
                max_iter: int, max_step: float) -> NewtonSO3:
     """Newton iterations from R = [ex ey ez] until max_i |f_i| <= tol (every pose of a batch) or ``max_iter``.
