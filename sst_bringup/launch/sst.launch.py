@@ -17,6 +17,8 @@ Arguments:
     bag_dir       where sst_record writes (default: runs/<UTC timestamp>)
     autostart     true (default): configure and activate motor_driver_node (a lifecycle node) once it is
                   up; false: leave it unconfigured for ``ros2 lifecycle set``
+    foxglove      true: serve the suite to the Foxglove app (foxglove_bridge_node, ws://127.0.0.1:8765;
+                  its host and port parameters change that, docs/foxglove.md)
 
 Which nodes start and what each receives is decided by :func:`sst_bringup.suite.launch_plan` (the same
 rules as the in-process ``sst_bringup``), read here at launch time because it depends on the params
@@ -47,7 +49,8 @@ def _nodes(context):
                        compensate=LaunchConfiguration("compensate").perform(context),
                        record=LaunchConfiguration("record").perform(context),
                        bag_dir=LaunchConfiguration("bag_dir").perform(context),
-                       autostart=LaunchConfiguration("autostart").perform(context))
+                       autostart=LaunchConfiguration("autostart").perform(context),
+                       foxglove=LaunchConfiguration("foxglove").perform(context))
     actions = []
     for entry in plan:
         args = {"package": entry.package, "executable": entry.executable, "name": entry.name,
@@ -85,5 +88,7 @@ def generate_launch_description() -> LaunchDescription:
         DeclareLaunchArgument("bag_dir", default_value="", description="bag directory (default runs/<UTC time>)"),
         DeclareLaunchArgument("autostart", default_value="true",
                               description="configure and activate motor_driver_node (false: leave it unconfigured)"),
+        DeclareLaunchArgument("foxglove", default_value="false",
+                              description="serve a Foxglove WebSocket (ws://127.0.0.1:8765) with frames and a 3D scene"),
         OpaqueFunction(function=_nodes),
     ])

@@ -9,7 +9,8 @@ The rules (docs/bringup.md, "Choosing the mechanism"):
   unless the caller names one; naming one the file contradicts is an error, not a silent pick;
   neither: ``sst``. Every kinematics node, and the SST-only nodes (which refuse ``rrr``), get it.
 * **nodes**: ik_node, motor_driver_node, fk_node, viz_node; stiffness_node and compensator_node
-  only for ``sst``; compensator_node only when compensating; sst_record when recording.
+  only for ``sst``; compensator_node only when compensating; sst_record when recording;
+  foxglove_bridge_node when asked for (``foxglove``, docs/foxglove.md).
 * **compensate**: the caller's choice, else the file's ``sst_bringup: compensate_deflection``;
   never for ``rrr`` (SST-only). ik_node then reads ``compensated_target``.
 * motor_driver_node is a lifecycle node: brought up (configure, activate) unless asked not to.
@@ -51,6 +52,7 @@ NODE_TABLE: tuple[NodeEntry, ...] = (
     NodeEntry("compensator_node", "sst_stiffness", "sst_stiffness.nodes.compensator_node", "CompensatorNode",
               sst_only=True),
     NodeEntry("sst_record", "sst_msgs_py", "sst_msgs_py.bag.recorder", "RecorderNode", takes_mechanism=False),
+    NodeEntry("foxglove_bridge_node", "sst_bringup", "sst_bringup.foxglove_bridge_node", "FoxgloveBridgeNode"),
 )
 NODE_NAMES = tuple(e.name for e in NODE_TABLE)
 BY_NAME = {e.name: e for e in NODE_TABLE}
@@ -146,14 +148,16 @@ def resolve_compensate(params_file: str | Path, requested: bool | None, mechanis
     return bool(requested) and mechanism == "sst"
 
 
-def select_nodes(mechanism: str, compensate: bool, record: bool, nodes: Any = None, without: Any = ()) -> list[str]:
+def select_nodes(mechanism: str, compensate: bool, record: bool, nodes: Any = None, without: Any = (), *,
+                 foxglove: bool = False) -> list[str]:
     """Names of the nodes to start, in :data:`NODE_TABLE` order (``nodes`` None = all that apply).
 
     Raises:
         SuiteError: an unknown node name.
     """
     wanted = list(nodes) if nodes is not None else [
-        n for n in NODE_NAMES if (n != "compensator_node" or compensate) and (n != "sst_record" or record)]
+        n for n in NODE_NAMES if (n != "compensator_node" or compensate) and (n != "sst_record" or record)
+        and (n != "foxglove_bridge_node" or foxglove)]
     for name in [*wanted, *without]:
         if name not in NODE_NAMES:
             raise SuiteError(f"unknown node {name!r}; the suite has {', '.join(NODE_NAMES)}")
@@ -193,7 +197,7 @@ def launch_flag(text: str, name: str, default: bool | None = None) -> bool | Non
 
 
 def launch_plan(params_file: str | Path, *, mechanism: str = "", compensate: str = "", record: str = "true",
-                bag_dir: str = "", autostart: str = "true") -> list[NodeLaunch]:
+                bag_dir: str = "", autostart: str = "true", foxglove: str = "false") -> list[NodeLaunch]:
     """The nodes ``sst.launch.py`` starts for its launch arguments (as the strings launch gives them).
 
     Raises:
@@ -203,9 +207,10 @@ def launch_plan(params_file: str | Path, *, mechanism: str = "", compensate: str
     comp = resolve_compensate(params_file, launch_flag(compensate, "compensate"), mech)
     rec = bool(launch_flag(record, "record", True))
     up = bool(launch_flag(autostart, "autostart", True))
+    fox = bool(launch_flag(foxglove, "foxglove", False))
     path = str(params_file)
     plan = []
-    for name in select_nodes(mech, comp, rec):
+    for name in select_nodes(mech, comp, rec, foxglove=fox):
         entry = BY_NAME[name]
         overrides = {"mechanism": mech} if entry.takes_mechanism else {"bag_dir": bag_dir}
         remaps = COMPENSATED_REMAPS if name == "ik_node" and comp else ()

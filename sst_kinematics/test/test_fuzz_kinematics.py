@@ -8,6 +8,7 @@ Consistency is checked against a second formulation (batched vs scalar IK, IK vs
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from sst_kinematics.rrr_design import RRRDesign
@@ -94,6 +95,25 @@ def test_fk_of_arbitrary_angles_is_an_error_or_a_converged_pose_ik_agrees_with(g
         assert np.max(np.abs(wrap(back - gamma))) < 1e-7
 
 
+KCI_ROUNDING = 64 * np.finfo(float).eps
+
+
+@pytest.mark.parametrize("w", [1e-7, 1e-6, 1e-5, 4.31583728e-05, 1e-4, 1e-3, 2.76213e-3, 1e-2])
+def test_kci_near_the_half_turn_singularity_matches_the_jacobian(w):
+    """Toward the half turn about (0, 1, 1)/sqrt 2 two eigenvalues of the Gram matrix are tiny beside the third.
+
+    The trigonometric roots split their sum wrongly there (the KCI came out 1.22x sigma_min / sigma_max of
+    J at KCI 6e-5, hypothesis seed 1, and 1.41x at 1.4e-6); eigen3 now takes them from the invariants. The
+    Jacobian itself agrees with central differences of the IK to 1e-7 there.
+    """
+    q = np.array([0.0, 0.7071067811865476, 0.7071067811865476, w])
+    R = quaternion_to_matrix(q / np.linalg.norm(q))
+    s = np.linalg.svd(jacobian(DESIGN, R), compute_uv=False)
+    cond = s[0] / s[-1]
+    for k in (float(kci(DESIGN, R)), ik_scalar(DESIGN, R).kci):  # the batch kernel and the scalar path
+        assert abs(s[-1] / s[0] - k) <= KCI_ROUNDING * cond**2 * (s[-1] / s[0])
+
+
 @FUZZ
 @given(unit_quaternion)
 def test_jacobian_and_kci_of_any_orientation(q):
@@ -103,7 +123,12 @@ def test_jacobian_and_kci_of_any_orientation(q):
     assert J.shape == (3, 3) and 0.0 <= k <= 1.0 + 1e-12
     if k > 1e-6 and np.all(np.isfinite(J)):
         s = np.linalg.svd(J, compute_uv=False)
-        assert abs(s[-1] / s[0] - k) < 1e-6  # independent: SVD of the returned Jacobian
+        # independent: SVD of the returned Jacobian. Rounding bound of the two routes: the library takes
+        # sqrt(lambda_min / lambda_max) of a Gram matrix (eigenvalue errors ~eps lambda_max, so a relative
+        # error ~eps cond^2 in lambda_min, half that in the KCI), the SVD errs by ~eps cond; 64 eps cond^2
+        # covers both with room, and grows as the pose nears a singularity (cond = 1/KCI)
+        cond = s[0] / s[-1]
+        assert abs(s[-1] / s[0] - k) <= KCI_ROUNDING * cond**2 * k + 1e-15
 
 
 @FUZZ

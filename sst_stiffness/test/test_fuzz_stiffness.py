@@ -8,7 +8,7 @@ deflection = C @ torque, and a converged compensation solves Exp(C(R_cmd) M) R_c
 from __future__ import annotations
 
 import numpy as np
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
@@ -29,6 +29,8 @@ moderate_torque = st.lists(st.floats(-50.0, 50.0), min_size=3, max_size=3).map(n
 
 @FUZZ
 @given(unit_quaternion)
+@example(np.array([0.0, 1.74e-9, 1.0, 0.0]))  # lambda_min of C came out -0.03 beside lambda_max 3e14: KSI -1e-16
+@example(np.array([1e-8, 1.0, 1.0, 1e-8]) / np.linalg.norm([1e-8, 1.0, 1.0, 1e-8]))  # seed 1: KSI -3.6e-17
 def test_compliance_of_any_orientation_is_an_error_or_symmetric_and_finite(q):
     R = quaternion_to_matrix(q)
     try:
@@ -42,6 +44,7 @@ def test_compliance_of_any_orientation_is_an_error_or_symmetric_and_finite(q):
 
 @FUZZ
 @given(unit_quaternion, torque)
+@example(np.array([0.0, 1e-6, 0.0, 1.0]) / np.linalg.norm([0.0, 1e-6, 0.0, 1.0]), np.array([3.0, 0.0, 3.0]))
 def test_deflection_of_any_torque_is_an_error_or_C_times_it(q, M):
     R = quaternion_to_matrix(q)
     try:
@@ -52,9 +55,11 @@ def test_deflection_of_any_torque_is_an_error_or_C_times_it(q, M):
     C = compliance(DESIGN, R, STEEL)
     expected = C @ M
     if np.all(np.isfinite(expected)):
-        # the two sums run in different orders: a cancelling component is exact only to eps |C| |M|
-        scale = float(np.abs(C).max() * np.abs(M).max())
-        assert np.allclose(d, expected, rtol=1e-12, atol=1e-13 * scale + 1e-300)
+        # a 3-term dot product errs by <= 3 eps (|C| |M|)_i (Higham, Thm 3.5), both sides once: a component
+        # that cancels (|C M|_i << (|C| |M|)_i) may differ relatively by far more than eps (seed 2:
+        # q = (0, 1e-6, 0, 1), M = (3, 0, 3): 4e-7 beside terms of 2e-2)
+        bound = 8 * np.finfo(float).eps * (np.abs(C) @ np.abs(M))
+        assert np.all(np.abs(d - expected) <= bound + 1e-300), (d, expected, bound)
 
 
 @FUZZ
