@@ -37,7 +37,6 @@ from .. import legs
 from ..design import SSTDesign, actuator_axes
 from ..forward_kinematics import forward_kinematics
 from ..legs import leg_constants
-from ..load_singularity import slider_directions
 from ..rotations import rotvec_to_matrix, skew
 
 GEOMETRY_NAMES: tuple[str, ...] = (
@@ -81,7 +80,7 @@ def _legs(k: object, v: np.ndarray, u: np.ndarray, gamma: np.ndarray, R: np.ndar
     ex = tuple(R[..., i, 0] for i in range(3))
     ey = tuple(R[..., i, 1] for i in range(3))
     t = legs.branch_normals(k, ex, ey)
-    r = slider_directions(np, v, u, tuple(gamma[..., i] for i in range(3)))
+    r = legs.slider_directions(SimpleNamespace(v=v, u=u), np, tuple(gamma[..., i] for i in range(3)))  # the perturbed rows
     return (np.stack([np.stack(ri, axis=-1) for ri in r], axis=-2),
             np.stack([np.stack(np.broadcast_arrays(*ti), axis=-1) for ti in t], axis=-2))
 
@@ -132,7 +131,7 @@ class ErrorModel:
         """Closure residuals f_i = r_i . t_i (n, 3) of Eq. 13 at poses R (n, 3, 3), joint angles (n, 3).
 
         The library's own formulas (:func:`actuator_axes` Eqs. 2/12, :func:`legs.branch_normals` Eqs. 9-10,
-        :func:`slider_directions` Eq. 12) on the parametrised geometry; real or complex p (complex step).
+        :func:`~sst_kinematics.legs.slider_directions` Eq. 12) on the parametrised geometry; real or complex p (complex step).
         """
         v, alpha, offset = self._geometry_arrays(p)
         w, u = actuator_axes(v)
