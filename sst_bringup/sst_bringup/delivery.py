@@ -28,10 +28,18 @@ IGNORED_TOPICS = ("/rosout", "/parameter_events")
 class Delivery:
     """Counts publishes per topic and handled messages per subscription of the tracked nodes.
 
+    Publishers and subscriptions a tracked node creates later (a lifecycle transition, the
+    recorder discovering a topic, a time source) are wrapped at the next settle; destroyed
+    subscriptions are forgotten.
+
     Args:
         timeout: longest wall wait of one :meth:`settle` in s.
         logger: where the first timeout is reported (an rclpy logger; None = silent).
     """
+
+    ENTITY_METHODS = ("create_publisher", "create_subscription", "destroy_publisher", "destroy_subscription",
+                      "create_lifecycle_publisher", "destroy_lifecycle_publisher")
+    """Node methods after which the node's publishers and subscriptions are scanned again."""
 
     def __init__(self, timeout: float = 1.0, logger: Any = None) -> None:
         if not timeout > 0.0:
@@ -43,6 +51,7 @@ class Delivery:
         self._nodes: list[Any] = []
         self._pubs: set[int] = set()
         self._subs: dict[int, tuple[Any, str, str, list[int]]] = {}  # id -> (sub, topic, node name, [count])
+        self._dirty = False
         self._shapes: list[tuple[int, ...]] = []  # per node: ids of its publishers and subscriptions, last scan
 
     # ------------------------------------------------------------------ tracking
@@ -52,10 +61,26 @@ class Delivery:
             return
         self._nodes.append(node)
         self._shapes.append(())
+        for name in self.ENTITY_METHODS:  # a scan only after one of these ran, not every settle
+            method = getattr(node, name, None)
+            if method is not None:
+                setattr(node, name, self._marking(method))
+        self._dirty = True
         self.refresh()
+
+    def _marking(self, method: Any) -> Any:
+        def marked(*args: Any, **kwargs: Any) -> Any:
+            try:
+                return method(*args, **kwargs)
+            finally:
+                self._dirty = True
+        return marked
 
     def refresh(self) -> None:
         """Wrap publishers and subscriptions created since the last call; forget destroyed subscriptions."""
+        if not self._dirty:
+            return
+        self._dirty = False
         changed = False
         for k, node in enumerate(self._nodes):
             pubs, subs = list(node.publishers), list(node.subscriptions)
