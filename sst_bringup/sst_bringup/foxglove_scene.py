@@ -110,18 +110,21 @@ def _pose_at(p: np.ndarray) -> Pose:
 def arrow_orientation(tail: np.ndarray, head: np.ndarray) -> tuple[np.ndarray, float]:
     """(quaternion (4,) x, y, z, w turning +x onto head - tail, length in m): a Foxglove arrow points along +x.
 
-    The shortest rotation e_x -> d: q = (e_x x d, 1 + e_x . d) normalised; about z when antiparallel.
+    The shortest rotation e_x -> d: q = (e_x x d, 1 + e_x . d) normalised; about z when exactly antiparallel.
+    Near antiparallel, 1 + x_x cancels: it is taken as (x_y^2 + x_z^2) / (1 - x_x), the same number without
+    the cancellation, so a direction 1e-7 off -e_x is kept.
     """
     d = np.asarray(head, dtype=float) - np.asarray(tail, dtype=float)
     length = float(np.linalg.norm(d))
     if length < 1e-12:
         return np.array([0.0, 0.0, 0.0, 1.0]), 0.0
     x = d / length
-    w = 1.0 + x[0]
-    if w < 1e-12:
-        return np.array([0.0, 0.0, 1.0, 0.0]), length
+    w = 1.0 + x[0] if x[0] >= 0.0 else (x[1] * x[1] + x[2] * x[2]) / (1.0 - x[0])
     q = np.array([0.0, -x[2], x[1], w])  # e_x cross x = (0, -x_z, x_y)
-    return q / np.linalg.norm(q), length
+    n = float(np.linalg.norm(q))
+    if n == 0.0:  # exactly antiparallel: any half turn about an axis normal to e_x
+        return np.array([0.0, 0.0, 1.0, 0.0]), length
+    return q / n, length
 
 
 def _entity(part: ScenePart, frame: str, stamp: Timestamp) -> SceneEntity:

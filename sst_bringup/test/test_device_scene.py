@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 from foxglove.messages import FrameTransforms
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from sst_bringup.device_scene import device_parts
 from sst_bringup.foxglove_scene import FrameNames, arrow_orientation, device_frames, scene_update
@@ -43,6 +43,8 @@ def test_deflected_axis_is_the_scaled_deflection(k):
 
 @settings(deadline=None)
 @given(st.floats(-1.0, 1.0), st.floats(-1.0, 1.0), st.floats(-1.0, 1.0))
+@example(-1.0, 0.0, 1.192092896e-07)  # nearly antiparallel to e_x: 1 + x_x cancels (found by CI)
+@example(-1.0, 0.0, 0.0)
 def test_arrow_pose_points_its_x_axis_from_tail_to_head(x, y, z):
     d = np.array([x, y, z])
     if np.linalg.norm(d) < 1e-3:
