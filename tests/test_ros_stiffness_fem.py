@@ -234,8 +234,13 @@ def test_streaming_orientation_solves_back_to_back_and_sigint_mid_solve_exits_cl
             orient, wrench = fem_publishers(h, ns, proc)
             rig.orient = orient
             set_orientation(rig, rotation_zyz(0.7, 0.9, 0.1))
-            wrench.publish(wrench_msg([1.0, 2.0, 3.0]))
-            assert h.spin_until(lambda: len(rig.defl) >= 1, 10.0)
+            # the wrench is best-effort (sensor data): a sample sent before the node's reader has matched this
+            # writer (the writer's side of the match can come first) is dropped, so send it until it is answered
+            deadline = time.monotonic() + 20.0
+            while not rig.defl:
+                assert time.monotonic() < deadline, "no deflection for a wrench within 20 s"
+                wrench.publish(wrench_msg([1.0, 2.0, 3.0]))
+                h.spin_until(lambda: len(rig.defl) >= 1, 1.0)
             t_end = time.monotonic() + 1.5
             k = 0
             while time.monotonic() < t_end:
