@@ -59,6 +59,11 @@ def inverse_sym3(c11: float, c22: float, c33: float, c12: float, c13: float, c23
     return [[a11 / det, a12 / det, a13 / det], [a12 / det, a22 / det, a23 / det], [a13 / det, a23 / det, a33 / det]]
 
 
+def loaded_orientation(deflection: Sequence[float], q: Sequence[float]) -> Quat:
+    """The loaded orientation Exp(delta phi) R as the quaternion product q(delta phi) * q(R) (x, y, z, w)."""
+    return multiply(rotvec_quaternion(deflection), q)
+
+
 @dataclass(frozen=True)
 class StiffnessResult:
     """delta phi (rad, base frame), loaded orientation Exp(delta phi) R (x, y, z, w), K = C^-1 (N m/rad) rows."""
@@ -109,7 +114,7 @@ class StiffnessModel:
             from .errors import SingularConfigurationError
 
             raise SingularConfigurationError("compliance is not finite at this orientation")
-        return StiffnessResult(deflection=d, loaded=multiply(rotvec_quaternion(d), q), stiffness=K)
+        return StiffnessResult(deflection=d, loaded=loaded_orientation(d, q), stiffness=K)
 
     def ksi(self, R: Rows) -> float:
         """KSI = sigma_min / sigma_max of K at R (Eq. 87)."""

@@ -32,7 +32,6 @@ import numpy as np
 from geometry_msgs.msg import QuaternionStamped, Vector3Stamped, WrenchStamped
 from rclpy.node import Node
 from sst_kinematics.ros_params import NORM_TOLERANCE_MIN, DesignParameters, require_sst
-from sst_kinematics.rotations import quaternion_multiply as multiply
 from sst_msgs_py.conversions import MessageError, matrix_to_multiarray, validated_quaternion_tuple
 from sst_msgs_py.node import OK, WARN, Diagnostics, ParameterSet, ParamSpec, run_node
 from std_msgs.msg import Float64MultiArray
@@ -40,7 +39,7 @@ from std_msgs.msg import Float64MultiArray
 from sst_msgs_py import qos, topics
 
 from ..errors import SingularConfigurationError
-from ..pose_stiffness import StiffnessModel, StiffnessResult, quaternion_rows, rotvec_quaternion
+from ..pose_stiffness import StiffnessModel, StiffnessResult, loaded_orientation, quaternion_rows
 from .fem_worker import FEM_SPECS, FEMJob, FEMWorker, model_check
 from .material_params import SST_ONLY, MaterialParameters
 from .wrench_input import WRENCH_SPECS, ToolWrench, read_wrench, wrench_age, wrench_is_stale
@@ -196,7 +195,7 @@ class StiffnessNode(Node):
         cn = math.sqrt(sum(x * x for x in c))
         self._fem_last_diff = math.sqrt(sum((a - b) ** 2 for a, b in zip(d, c, strict=True))) / cn if cn > 0 else None
         self._publish(job.stamp, job.base_frame, StiffnessResult(
-            deflection=d, loaded=multiply(rotvec_quaternion(d), job.q), stiffness=job.stiffness))
+            deflection=d, loaded=loaded_orientation(d, job.q), stiffness=job.stiffness))
 
     def _publish(self, stamp: Any, base: str, result: StiffnessResult) -> None:
         d = result.deflection
