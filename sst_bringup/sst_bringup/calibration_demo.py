@@ -54,8 +54,13 @@ def run_targets(params_file: str | Path, real_geometry: str | Path, world: np.nd
     """
     from geometry_msgs.msg import Quaternion, Vector3Stamped
     from sensor_msgs.msg import Imu
-    from sst_kinematics.calibration.identification import rotation_mean
-    from sst_kinematics.rotations import matrix_to_quaternion, matrix_to_rotvec, quaternion_to_matrix, rotation_zyz
+    from sst_kinematics.rotations import (
+        matrix_to_quaternion,
+        matrix_to_rotvec,
+        quaternion_to_matrix,
+        rotation_mean,
+        rotation_zyz,
+    )
 
     from sst_msgs_py import qos, topics
 

@@ -134,6 +134,12 @@ def quaternion_columns(x, y, z, w, s) -> tuple[tuple, tuple, tuple]:
             (xz + wy, yz - wx, 1.0 - (xx + yy)))
 
 
+def quaternion_rows(q: Sequence[float]) -> list[list[float]]:
+    """Rotation matrix of one unit quaternion (x, y, z, w) on floats, as 3 nested rows (:func:`quaternion_columns`)."""
+    (r00, r10, r20), (r01, r11, r21), (r02, r12, r22) = quaternion_columns(q[0], q[1], q[2], q[3], 2.0)
+    return [[r00, r01, r02], [r10, r11, r12], [r20, r21, r22]]
+
+
 def quaternion_from_columns(xp: SimpleNamespace, ex: tuple, ey: tuple, ez: tuple) -> tuple:
     """Unit quaternion (x, y, z, w), w >= 0, of the rotation with columns ex, ey, ez, component-wise over ``xp``.
 
@@ -212,6 +218,54 @@ def rotvec_columns(xp: SimpleNamespace, x, y, z) -> tuple[tuple, tuple, tuple]:
     return ((1.0 - c * (y * y + z * z), c * x * y + s * z, c * x * z - s * y),
             (c * x * y - s * z, 1.0 - c * (x * x + z * z), c * y * z + s * x),
             (c * x * z + s * y, c * y * z - s * x, 1.0 - c * (x * x + y * y)))
+
+
+def rotvec_quaternion(xp: SimpleNamespace, x, y, z) -> tuple:
+    """Exp map to a quaternion, component-wise over ``xp``: the unit quaternion (x, y, z, w) =
+    (sin(a/2) phi / a, cos(a/2)) of the rotation vector phi = (x, y, z) in rad, a = |phi| (w >= 0 for
+    a <= pi); Taylor term sin(a/2)/a = 1/2 - a^2/48 below a = 1e-6."""
+    a = xp.sqrt(x * x + y * y + z * z)
+    h = 0.5 * a
+    s = xp.div_where(a >= 1e-6, xp.sin(h), a, 0.5 - a * a / 48.0)
+    return (s * x, s * y, s * z, xp.cos(h))
+
+
+def left_jacobian(phi: ArrayLike) -> np.ndarray:
+    """SO(3) left Jacobian J_l(phi) (..., 3, 3) of rotation vectors phi (..., 3) in rad:
+    Exp(phi + d) = Exp(J_l(phi) d) Exp(phi) to first order in d;
+    J_l = I + (1 - cos a)/a^2 [phi]x + (a - sin a)/a^3 [phi]x^2, a = |phi| (Taylor terms below 1e-6)."""
+    phi = np.asarray(phi, dtype=float)
+    th = np.linalg.norm(phi, axis=-1)[..., None, None]
+    K = skew(phi)
+    small = th < 1e-6
+    t = np.where(small, 1.0, th)
+    a = np.where(small, 0.5 - th**2 / 24.0, (1.0 - np.cos(t)) / t**2)
+    b = np.where(small, 1.0 / 6.0 - th**2 / 120.0, (t - np.sin(t)) / t**3)
+    return np.eye(3) + a * K + b * (K @ K)
+
+
+def left_jacobian_inverse(phi: ArrayLike) -> np.ndarray:
+    """J_l(phi)^-1 (..., 3, 3): Log(Exp(d) Exp(phi)) = phi + J_l(phi)^-1 d to first order (|phi| < pi);
+    J_l^-1 = I - [phi]x / 2 + (1/a^2 - (1 + cos a) / (2 a sin a)) [phi]x^2 (Taylor terms below 1e-6)."""
+    phi = np.asarray(phi, dtype=float)
+    th = np.linalg.norm(phi, axis=-1)[..., None, None]
+    K = skew(phi)
+    small = th < 1e-6
+    t = np.where(small, 1.0, th)
+    c = np.where(small, 1.0 / 12.0 + th**2 / 720.0, 1.0 / t**2 - (1.0 + np.cos(t)) / (2.0 * t * np.sin(t)))
+    return np.eye(3) - 0.5 * K + c * (K @ K)
+
+
+def nearest_rotation(M: ArrayLike) -> np.ndarray:
+    """The rotation (3, 3) closest to the 3x3 matrix M in the Frobenius norm: U diag(1, 1, det(U V^T)) V^T
+    from the SVD M = U S V^T (the Kabsch / Wahba solution for M = sum_k a_k b_k^T)."""
+    U, _, Vt = np.linalg.svd(np.asarray(M, dtype=float))
+    return U @ np.diag([1.0, 1.0, np.sign(np.linalg.det(U @ Vt))]) @ Vt
+
+
+def rotation_mean(R: ArrayLike) -> np.ndarray:
+    """Chordal L2 mean (3, 3) of rotations R (n, 3, 3): the rotation nearest their average (:func:`nearest_rotation`)."""
+    return nearest_rotation(np.mean(np.asarray(R, dtype=float), axis=0))
 
 
 def matrix_to_rotvec(R: ArrayLike) -> np.ndarray:

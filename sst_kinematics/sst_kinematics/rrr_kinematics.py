@@ -30,6 +30,7 @@ from numpy.typing import ArrayLike
 
 from .array_ns import NUMPY
 from .eigen3 import eigvals_3x3
+from .linalg3 import cross, dot
 from .rotations import as_rotation_matrix
 from .rrr_design import RRRDesign
 from .so3_newton import NewtonSO3, newton_so3
@@ -124,14 +125,6 @@ class LegIK(NamedTuple):
     closable: Any
 
 
-def _dot3(a: Sequence, b: Sequence) -> Any:
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-
-
-def _cross3(a: Sequence, b: Sequence) -> tuple:
-    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
-
-
 def intermediate_axis(xp: Any, design: RRRDesign, i: int, theta: Any) -> tuple:
     """w_i(theta_i) = cos(alpha1) u_i + sin(alpha1) (cos(theta_i) t_i + sin(theta_i) e_i), 3 components.
 
@@ -180,7 +173,7 @@ def closure_violation(xp: Any, design: RRRDesign, i: int, v: Sequence) -> Any:
     differ only at v_i = +-u_i, a leg singularity).
     """
     lo, hi = design.closure
-    d = xp.acos(xp.clip(_dot3(design.u_rows[i], v), -1.0, 1.0))
+    d = xp.acos(xp.clip(dot(design.u_rows[i], v), -1.0, 1.0))
     return xp.where(d < lo, d - lo, xp.where(d > hi, d - hi, 0.0))
 
 
@@ -211,9 +204,9 @@ def kci_of_rows(rows: Sequence[Sequence], xp: Any = NUMPY) -> Any:
     one matrix of floats (a float out), :data:`~.array_ns.NUMPY` for arrays.
     """
     r0, r1, r2 = rows
-    det = _dot3(r0, _cross3(r1, r2))
-    lmin, _, lmax = eigvals_3x3(xp, _dot3(r0, r0), _dot3(r1, r1), _dot3(r2, r2), _dot3(r0, r1), _dot3(r0, r2),
-                                _dot3(r1, r2), det * det)
+    det = dot(r0, cross(r1, r2))
+    lmin, _, lmax = eigvals_3x3(xp, dot(r0, r0), dot(r1, r1), dot(r2, r2), dot(r0, r1), dot(r0, r2),
+                                dot(r1, r2), det * det)
     return xp.sqrt(xp.unit_clip(xp.div_where(lmax > 0.0, lmin, lmax, 0.0)))
 
 

@@ -2,7 +2,7 @@
 
 The FK of both mechanisms solves three constraints f_i(R) = 0 for the orientation R (columns ex, ey,
 ez). Each has the first-order form f(Exp(dw) R) = f(R) - N(R) dw + O(|dw|^2) (rows n_i of N), so the
-step solves N dw = f (Cramer's rule), is capped at ``max_step`` rad, and R <- Exp(dw) R
+step solves N dw = f (Cramer's rule, :func:`.linalg3.cofactors`), is capped at ``max_step`` rad, and R <- Exp(dw) R
 (:func:`.rotations.rotvec_columns`, Eq. 4) with ex, ey re-orthonormalised (Gram-Schmidt). One source
 for one pose (:data:`~.array_ns.SCALAR`, floats) and a batch (:data:`~.array_ns.NUMPY`, arrays of a
 common shape: poses that have converged, or whose N is singular, stop moving).
@@ -14,6 +14,7 @@ from collections.abc import Callable
 from types import SimpleNamespace
 from typing import Any, NamedTuple
 
+from .linalg3 import cofactors
 from .rotations import rotvec_columns
 
 SINGULAR_DET = 1e-14
@@ -46,13 +47,7 @@ def newton_so3(xp: SimpleNamespace, constraints: Constraints, ex: tuple, ey: tup
         if it == max_iter or not xp.any(todo):
             break
         # columns of adj(N) = det(N) N^-1: n2 x n3, n3 x n1, n1 x n2
-        a0, a1, a2 = n1
-        b0, b1, b2 = n2
-        c0, c1, c2 = n3
-        x0, x1, x2 = b1 * c2 - b2 * c1, b2 * c0 - b0 * c2, b0 * c1 - b1 * c0
-        y0, y1, y2 = c1 * a2 - c2 * a1, c2 * a0 - c0 * a2, c0 * a1 - c1 * a0
-        z0, z1, z2 = a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
-        det = a0 * x0 + a1 * x1 + a2 * x2
+        ((x0, x1, x2), (y0, y1, y2), (z0, z1, z2)), det = cofactors(n1, n2, n3)
         moving = todo & (abs(det) >= SINGULAR_DET)
         if not xp.any(moving):
             break

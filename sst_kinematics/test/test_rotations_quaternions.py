@@ -9,15 +9,22 @@ import math
 
 import numpy as np
 import pytest
-from sst_kinematics.array_ns import SCALAR
+from scipy.spatial.transform import Rotation
+from sst_kinematics.array_ns import NUMPY, SCALAR
 from sst_kinematics.rotations import (
+    left_jacobian,
+    left_jacobian_inverse,
+    nearest_rotation,
     quaternion_columns,
     quaternion_from_columns,
     quaternion_multiply,
+    quaternion_rows,
     quaternion_to_rotvec,
     rotation_angle,
+    rotation_mean,
     rotvec_between,
     rotvec_matrix,
+    rotvec_quaternion,
 )
 
 from sst_kinematics import (
@@ -130,3 +137,107 @@ def test_small_and_half_turn_angles():
     np.testing.assert_allclose(to_rotvec((1e-13, -2e-13, 0.5e-13, 1.0)), [2e-13, -4e-13, 1e-13], rtol=1e-12)
     np.testing.assert_allclose(matrix_to_rotvec(rotvec_to_matrix([3e-13, 0.0, -1e-13])), [3e-13, 0.0, -1e-13],
                                rtol=1e-3, atol=1e-16)
+
+
+def test_quaternion_rows_is_rodrigues():
+    for axis, a in zip(*_axis_angle_cases(seed=11)):
+        k = axis / np.linalg.norm(axis)
+        q = (*(math.sin(a / 2) * k), math.cos(a / 2))
+        np.testing.assert_allclose(quaternion_rows(q), _rodrigues(axis, a), atol=1e-14)
+
+
+def test_rotvec_quaternion_is_the_half_angle_about_the_axis():
+    """Exp(a k) = (sin(a/2) k, cos(a/2)) from axis and angle (floats and a numpy batch), and the Taylor branch
+    below 1e-6 rad against sin(a/2)/a evaluated directly (accurate there: no 0/0 yet)."""
+    axes, angles = _axis_angle_cases(seed=12)
+    k = axes / np.linalg.norm(axes, axis=1, keepdims=True)
+    v = angles[:, None] * k
+    want = np.concatenate([np.sin(angles / 2)[:, None] * k, np.cos(angles / 2)[:, None]], axis=1)
+    for vi, wi in zip(v, want):
+        np.testing.assert_allclose(rotvec_quaternion(SCALAR, *vi), wi, atol=1e-15)
+    np.testing.assert_allclose(np.stack(rotvec_quaternion(NUMPY, *v.T), axis=1), want, atol=1e-15)
+    assert rotvec_quaternion(SCALAR, 0.0, 0.0, 0.0) == (0.0, 0.0, 0.0, 1.0)
+    for a in (1e-9, 1e-7, 5e-7, 9.99e-7, 1.001e-6, 3e-6):
+        x, y, z, w = rotvec_quaternion(SCALAR, 0.6 * a, 0.0, -0.8 * a)
+        s = math.sin(a / 2) / a
+        np.testing.assert_allclose((x, z), (0.6 * a * s, -0.8 * a * s), rtol=1e-15)
+        assert w == math.cos(a / 2)
+
+
+def _exp(v):
+    return Rotation.from_rotvec(v).as_matrix()  # scipy's Exp and Log: not the library's
+
+
+def _log(R):
+    return Rotation.from_matrix(R).as_rotvec()
+
+
+def _phis():
+    rng = np.random.default_rng(13)
+    d = rng.normal(size=(12, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    return d * np.array([3e-9, 5e-7, 0.01, 0.3, 1.0, 1.7, 2.2, 2.6, 2.9, 3.0, 0.8, 1.2])[:, None]
+
+
+def test_left_jacobian_by_finite_differences_and_a_second_derivation():
+    """Exp(phi + h e_k) Exp(phi)^T = Exp(h J_l e_k + O(h^2)) (central differences with scipy's Exp/Log), and the
+    closed form J_l = (sin a / a) I + (1 - sin a / a) k k^T + ((1 - cos a) / a) [k]x (Barfoot's form)."""
+    h = 1e-6
+    for phi in _phis():
+        J = left_jacobian(phi)
+        fd = np.stack([(_log(_exp(phi + h * e) @ _exp(phi).T) - _log(_exp(phi - h * e) @ _exp(phi).T)) / (2 * h)
+                       for e in np.eye(3)], axis=1)
+        np.testing.assert_allclose(J, fd, atol=1e-8)
+        a = np.linalg.norm(phi)
+        k = phi / a
+        K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+        if a > 1e-3:
+            sa = math.sin(a) / a
+            np.testing.assert_allclose(J, sa * np.eye(3) + (1 - sa) * np.outer(k, k) + (1 - math.cos(a)) / a * K,
+                                       atol=1e-14)
+        else:  # first order: I + [phi]x / 2
+            np.testing.assert_allclose(J, np.eye(3) + 0.5 * a * K, atol=1e-14)
+    batch = _phis()
+    np.testing.assert_allclose(left_jacobian(batch), np.stack([left_jacobian(p) for p in batch]), atol=0.0)
+
+
+def test_left_jacobian_inverse_is_the_derivative_of_log():
+    """Log(Exp(h e_k) Exp(phi)) = phi + h J_l^-1 e_k + O(h^2) (central differences, scipy), and J_l^-1 J_l = I."""
+    h = 1e-6
+    for phi in _phis():
+        Ji = left_jacobian_inverse(phi)
+        fd = np.stack([(_log(_exp(h * e) @ _exp(phi)) - _log(_exp(-h * e) @ _exp(phi))) / (2 * h) for e in np.eye(3)],
+                      axis=1)
+        np.testing.assert_allclose(Ji, fd, atol=1e-7)
+        np.testing.assert_allclose(Ji @ left_jacobian(phi), np.eye(3), atol=1e-12)
+    a = 4e-7  # the Taylor branch: I - [phi]x / 2 + [phi]x^2 / 12 to first order
+    np.testing.assert_allclose(left_jacobian_inverse([a, 0.0, 0.0]), [[1, 0, 0], [0, 1, a / 2], [0, -a / 2, 1]],
+                               atol=1e-15)
+
+
+def test_nearest_rotation_is_the_polar_factor_and_the_wahba_solution():
+    rng = np.random.default_rng(14)
+    for _ in range(20):
+        R0 = _exp(rng.normal(size=3))
+        S = rng.normal(size=(3, 3))
+        S = S @ S.T + 0.5 * np.eye(3)  # symmetric positive definite: R0 S is the polar decomposition
+        np.testing.assert_allclose(nearest_rotation(R0 @ S), R0, atol=1e-12)
+        # a reflected factor: the nearest proper rotation of R0 diag(2, 1, -0.5) is R0 (max of tr(Q D) at Q = I)
+        Q = nearest_rotation(R0 @ np.diag([2.0, 1.0, -0.5]))
+        np.testing.assert_allclose(Q, R0, atol=1e-12)
+        M = R0 @ S
+        cost = np.linalg.norm(nearest_rotation(M) - M)
+        for _ in range(5):  # no rotation nearby is nearer
+            assert np.linalg.norm(_exp(0.05 * rng.normal(size=3)) @ nearest_rotation(M) - M) > cost
+        b = rng.normal(size=(10, 3))
+        a = b @ R0.T  # a_k = R0 b_k: Wahba's problem, solved by the rotation nearest sum_k a_k b_k^T
+        np.testing.assert_allclose(nearest_rotation(a.T @ b), R0, atol=1e-12)
+
+
+def test_rotation_mean_of_a_symmetric_spread_is_the_centre():
+    rng = np.random.default_rng(15)
+    R0 = _exp(rng.normal(size=3))
+    spread = [_exp(s * d * e) @ R0 for e in np.eye(3) for s in (-1, 1) for d in (0.1, 0.4)]
+    np.testing.assert_allclose(rotation_mean(np.array(spread)), R0, atol=1e-14)
+    lopsided = np.array([R0, _exp([0.2, 0.0, 0.0]) @ R0])  # two rotations: the mean is half way
+    np.testing.assert_allclose(rotation_mean(lopsided), _exp([0.1, 0.0, 0.0]) @ R0, atol=1e-14)

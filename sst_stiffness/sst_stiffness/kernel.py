@@ -25,6 +25,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from sst_kinematics.array_ns import NUMPY, NUMPY_FAST, SCALAR
 from sst_kinematics.legs import LegConstants, leg_angles, leg_constants, leg_dots, normal_rows, stroke_excess, unit_r
+from sst_kinematics.linalg3 import cofactors, matmul, matvec
 from sst_kinematics.rotations import rotation_angle, rotvec_matrix
 
 from sst_kinematics import SSTDesign
@@ -78,16 +79,8 @@ def compliance_entries(k: KernelConstants, xp: SimpleNamespace, ex: tuple, ey: t
     acos, clip = xp.acos, xp.clip
     betas = [acos(clip(q0 * ez0 + q1 * ez1 + q2 * ez2, -1.0, 1.0)) for q0, q1, q2 in rs]  # Eq. 16
     # rows m_i = n_j x n_k of det N [n_1 n_2 n_3]^-1 and p_i = r_j x r_k of det[r] [r_1 r_2 r_3]^-1
-    (n00, n01, n02), (n10, n11, n12), (n20, n21, n22) = ns
-    m0 = (n11 * n22 - n12 * n21, n12 * n20 - n10 * n22, n10 * n21 - n11 * n20)
-    m1 = (n21 * n02 - n22 * n01, n22 * n00 - n20 * n02, n20 * n01 - n21 * n00)
-    m2 = (n01 * n12 - n02 * n11, n02 * n10 - n00 * n12, n00 * n11 - n01 * n10)
-    detn = n00 * m0[0] + n01 * m0[1] + n02 * m0[2]
-    (q00, q01, q02), (q10, q11, q12), (q20, q21, q22) = rs
-    p = ((q11 * q22 - q12 * q21, q12 * q20 - q10 * q22, q10 * q21 - q11 * q20),
-         (q21 * q02 - q22 * q01, q22 * q00 - q20 * q02, q20 * q01 - q21 * q00),
-         (q01 * q12 - q02 * q11, q02 * q10 - q00 * q12, q00 * q11 - q01 * q10))
-    detr = q00 * p[0][0] + q01 * p[0][1] + q02 * p[0][2]
+    (m0, m1, m2), detn = cofactors(*ns)
+    p, detr = cofactors(*rs)
     singular = ((hs[0] == 0.0) | (hs[1] == 0.0) | (hs[2] == 0.0) | (abs(detn) < SINGULAR_DET_TOL)
                 | (abs(detr) < SINGULAR_DET_TOL))
     bend, tors, lb, la, mot = k.bend, k.tors, k.link_bend, k.link_axial, k.motor
@@ -187,11 +180,10 @@ class ComplianceModel:
         Raises:
             ValueError: for a NaN/Inf torque; SingularConfigurationError at singular poses.
         """
-        mx, my, mz = (float(x) for x in torque)
-        if not (math.isfinite(mx) and math.isfinite(my) and math.isfinite(mz)):
+        m = tuple(float(x) for x in torque)
+        if not all(math.isfinite(x) for x in m):
             raise ValueError("torque contains NaN or Inf")
-        c11, c22, c33, c12, c13, c23 = self.entries(R)
-        return (c11 * mx + c12 * my + c13 * mz, c12 * mx + c22 * my + c23 * mz, c13 * mx + c23 * my + c33 * mz)
+        return matvec(self.compliance(R), m)
 
     def gamma(self, R) -> tuple[float, float, float]:
         """Actuator angles gamma_i in rad (Eq. 15) at R (nested 3x3 floats)."""
@@ -221,18 +213,10 @@ class ComplianceModel:
         for it in range(1, max_iter + 1):  # noqa: B007
             d = self.deflection(R, torque)
             # loaded orientation Exp(d) R = Exp(d) Exp(-d_prev) R_target: residual = angle of Exp(d) Exp(-d_prev)
-            res = rotation_angle(_matmul(rotvec_matrix(*d), rotvec_matrix(-d_prev[0], -d_prev[1], -d_prev[2])))
+            res = rotation_angle(matmul(rotvec_matrix(*d), rotvec_matrix(-d_prev[0], -d_prev[1], -d_prev[2])))
             if res <= tol:
                 break
             d_prev = d
-            R = _matmul(rotvec_matrix(-d[0], -d[1], -d[2]), R_target)
+            R = matmul(rotvec_matrix(-d[0], -d[1], -d[2]), R_target)
         return R, res <= tol, it, res, self.reachable(R)
 
-
-def _matmul(A, B) -> list[list[float]]:
-    """A B for 3x3 nested sequences."""
-    (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = A
-    (b00, b01, b02), (b10, b11, b12), (b20, b21, b22) = B
-    return [[a00 * b00 + a01 * b10 + a02 * b20, a00 * b01 + a01 * b11 + a02 * b21, a00 * b02 + a01 * b12 + a02 * b22],
-            [a10 * b00 + a11 * b10 + a12 * b20, a10 * b01 + a11 * b11 + a12 * b21, a10 * b02 + a11 * b12 + a12 * b22],
-            [a20 * b00 + a21 * b10 + a22 * b20, a20 * b01 + a21 * b11 + a22 * b21, a20 * b02 + a21 * b12 + a22 * b22]]

@@ -5,7 +5,9 @@ here builds small numpy arrays: the orientation stays a unit quaternion (x, y, z
 and a nested 3x3 list, the compliance comes from the library's scalar path
 (:class:`sst_stiffness.ComplianceModel`, C(R) of Eq. 37, kept for the last R), and
 the loaded orientation Exp(delta phi) R is the quaternion product
-q(delta phi) * q(R) (:func:`sst_kinematics.rotations.quaternion_multiply`). The KSI
+q(delta phi) * q(R) (:func:`sst_kinematics.rotations.rotvec_quaternion`,
+:func:`~sst_kinematics.rotations.quaternion_multiply`), K = C^-1 by
+:func:`sst_kinematics.linalg3.inverse_rows`. The KSI
 (Eq. 87) is :func:`sst_stiffness.ksi`, called at the diagnostics rate only.
 """
 
@@ -15,7 +17,9 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from sst_kinematics.rotations import quaternion_multiply as multiply
+from sst_kinematics.array_ns import SCALAR
+from sst_kinematics.linalg3 import inverse_rows, matvec
+from sst_kinematics.rotations import quaternion_multiply, rotvec_quaternion
 
 from sst_kinematics import SSTDesign
 
@@ -28,40 +32,9 @@ Vec3 = tuple[float, float, float]
 Rows = list[list[float]]
 
 
-def quaternion_rows(q: Sequence[float]) -> Rows:
-    """Rotation matrix (nested 3x3 rows) of a unit quaternion (x, y, z, w)."""
-    x, y, z, w = q
-    return [[1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - z * w), 2.0 * (x * z + y * w)],
-            [2.0 * (x * y + z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - x * w)],
-            [2.0 * (x * z - y * w), 2.0 * (y * z + x * w), 1.0 - 2.0 * (x * x + y * y)]]
-
-
-def rotvec_quaternion(v: Sequence[float]) -> Quat:
-    """Unit quaternion (x, y, z, w) of the rotation vector v (rad): Exp(v)."""
-    x, y, z = v
-    a = math.sqrt(x * x + y * y + z * z)
-    h = 0.5 * a
-    s = 0.5 - a * a / 48.0 if a < 1e-6 else math.sin(h) / a
-    return (s * x, s * y, s * z, math.cos(h))
-
-
-def rotate(R: Rows, v: Sequence[float]) -> Vec3:
-    """R v for nested rows R and a 3-vector v."""
-    return (R[0][0] * v[0] + R[0][1] * v[1] + R[0][2] * v[2], R[1][0] * v[0] + R[1][1] * v[1] + R[1][2] * v[2],
-            R[2][0] * v[0] + R[2][1] * v[1] + R[2][2] * v[2])
-
-
-def inverse_sym3(c11: float, c22: float, c33: float, c12: float, c13: float, c23: float) -> Rows:
-    """Inverse of the symmetric 3x3 matrix with these entries (adjugate / determinant)."""
-    a11, a22, a33 = c22 * c33 - c23 * c23, c11 * c33 - c13 * c13, c11 * c22 - c12 * c12
-    a12, a13, a23 = c13 * c23 - c12 * c33, c12 * c23 - c13 * c22, c12 * c13 - c11 * c23
-    det = c11 * a11 + c12 * a12 + c13 * a13
-    return [[a11 / det, a12 / det, a13 / det], [a12 / det, a22 / det, a23 / det], [a13 / det, a23 / det, a33 / det]]
-
-
 def loaded_orientation(deflection: Sequence[float], q: Sequence[float]) -> Quat:
     """The loaded orientation Exp(delta phi) R as the quaternion product q(delta phi) * q(R) (x, y, z, w)."""
-    return multiply(rotvec_quaternion(deflection), q)
+    return quaternion_multiply(rotvec_quaternion(SCALAR, *deflection), q)
 
 
 @dataclass(frozen=True)
@@ -97,7 +70,8 @@ class StiffnessModel:
     def _compliance(self, q: Quat, R: Rows) -> tuple[tuple[float, ...], Rows]:
         if q != self._key:
             entries = self._scalar.entries(R)  # raises SingularConfigurationError
-            K = inverse_sym3(*entries)
+            c11, c22, c33, c12, c13, c23 = entries
+            K = inverse_rows(((c11, c12, c13), (c12, c22, c23), (c13, c23, c33)))
             self._key, self._entries, self._K = q, entries, K
         return self._entries, self._K
 
@@ -108,8 +82,7 @@ class StiffnessModel:
             SingularConfigurationError: where the model is singular (or C is not finite).
         """
         (c11, c22, c33, c12, c13, c23), K = self._compliance(q, R)
-        mx, my, mz = torque
-        d = (c11 * mx + c12 * my + c13 * mz, c12 * mx + c22 * my + c23 * mz, c13 * mx + c23 * my + c33 * mz)
+        d = matvec(((c11, c12, c13), (c12, c22, c23), (c13, c23, c33)), torque)
         if not all(math.isfinite(x) for x in d):
             from .errors import SingularConfigurationError
 

@@ -37,7 +37,7 @@ from .. import legs
 from ..design import SSTDesign, actuator_axes
 from ..forward_kinematics import forward_kinematics
 from ..legs import leg_constants
-from ..rotations import rotvec_to_matrix, skew
+from ..rotations import rotvec_to_matrix
 
 GEOMETRY_NAMES: tuple[str, ...] = (
     "v1_arc", "v1_out", "v2_arc", "v2_out", "v3_arc", "v3_out", "alpha_2", "alpha_3",
@@ -49,29 +49,6 @@ PARAMETER_NAMES: tuple[str, ...] = GEOMETRY_NAMES + NUISANCE_NAMES
 N_GEOMETRY = len(GEOMETRY_NAMES)
 N_PARAMS = len(PARAMETER_NAMES)
 _CS_STEP = 1e-30
-
-
-def left_jacobian(phi: np.ndarray) -> np.ndarray:
-    """SO(3) left Jacobian J_l(phi) (..., 3, 3): Exp(phi + d) = Exp(J_l(phi) d) Exp(phi) to first order."""
-    phi = np.asarray(phi, dtype=float)
-    th = np.linalg.norm(phi, axis=-1)[..., None, None]
-    K = skew(phi)
-    small = th < 1e-6
-    t = np.where(small, 1.0, th)
-    a = np.where(small, 0.5 - th**2 / 24.0, (1.0 - np.cos(t)) / t**2)
-    b = np.where(small, 1.0 / 6.0 - th**2 / 120.0, (t - np.sin(t)) / t**3)
-    return np.eye(3) + a * K + b * (K @ K)
-
-
-def left_jacobian_inverse(phi: np.ndarray) -> np.ndarray:
-    """J_l(phi)^-1 (..., 3, 3): Log(Exp(d) Exp(phi)) = phi + J_l(phi)^-1 d to first order (|phi| < pi)."""
-    phi = np.asarray(phi, dtype=float)
-    th = np.linalg.norm(phi, axis=-1)[..., None, None]
-    K = skew(phi)
-    small = th < 1e-6
-    t = np.where(small, 1.0, th)
-    c = np.where(small, 1.0 / 12.0 + th**2 / 720.0, 1.0 / t**2 - (1.0 + np.cos(t)) / (2.0 * t * np.sin(t)))
-    return np.eye(3) - 0.5 * K + c * (K @ K)
 
 
 def _legs(k: object, v: np.ndarray, u: np.ndarray, gamma: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

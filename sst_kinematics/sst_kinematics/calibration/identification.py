@@ -35,15 +35,15 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.optimize import least_squares
 
-from ..rotations import matrix_to_rotvec, rotvec_to_matrix
-from .error_model import (
-    N_GEOMETRY,
-    N_PARAMS,
-    PARAMETER_NAMES,
-    ErrorModel,
+from ..rotations import (
     left_jacobian,
     left_jacobian_inverse,
+    matrix_to_rotvec,
+    nearest_rotation,
+    rotation_mean,
+    rotvec_to_matrix,
 )
+from .error_model import N_GEOMETRY, N_PARAMS, PARAMETER_NAMES, ErrorModel
 
 MIN_POSES = 8
 """Fewest distinct poses a calibration accepts (3 residuals each; 14 parameters)."""
@@ -62,13 +62,6 @@ def orientation_error(Ra: np.ndarray, Rb: np.ndarray) -> np.ndarray:
     return matrix_to_rotvec(Ra @ np.swapaxes(Rb, -1, -2))
 
 
-def rotation_mean(R: np.ndarray) -> np.ndarray:
-    """Chordal L2 mean (3, 3) of rotations R (n, 3, 3): the projection of their average onto SO(3)."""
-    U, _, Vt = np.linalg.svd(np.mean(R, axis=0))
-    D = np.diag([1.0, 1.0, np.sign(np.linalg.det(U @ Vt))])
-    return U @ D @ Vt
-
-
 def initial_sensor_rotations(R_platform: np.ndarray, R_sensor: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Closed-form (W, M) with R_sensor,k ~ W R_platform,k M for rotations (n, 3, 3), any mounting.
 
@@ -78,8 +71,7 @@ def initial_sensor_rotations(R_platform: np.ndarray, R_sensor: np.ndarray) -> tu
     """
     a = orientation_error(R_sensor[1:], R_sensor[:1])
     b = orientation_error(R_platform[1:], R_platform[:1])
-    U, _, Vt = np.linalg.svd(a.T @ b)
-    W = U @ np.diag([1.0, 1.0, np.sign(np.linalg.det(U @ Vt))]) @ Vt
+    W = nearest_rotation(a.T @ b)
     M = rotation_mean(np.swapaxes(R_platform, -1, -2) @ W.T @ R_sensor)
     return W, M
 

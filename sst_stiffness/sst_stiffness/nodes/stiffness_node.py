@@ -32,6 +32,7 @@ import numpy as np
 from geometry_msgs.msg import QuaternionStamped, Vector3Stamped, WrenchStamped
 from rclpy.node import Node
 from sst_kinematics.ros_params import NORM_TOLERANCE_MIN, DesignParameters, require_sst
+from sst_kinematics.rotations import quaternion_rows
 from sst_msgs_py.conversions import MessageError, matrix_to_multiarray, validated_quaternion_tuple
 from sst_msgs_py.node import OK, WARN, Diagnostics, ParameterSet, ParamSpec, run_node
 from std_msgs.msg import Float64MultiArray
@@ -39,7 +40,7 @@ from std_msgs.msg import Float64MultiArray
 from sst_msgs_py import qos, topics
 
 from ..errors import SingularConfigurationError
-from ..pose_stiffness import StiffnessModel, StiffnessResult, loaded_orientation, quaternion_rows
+from ..pose_stiffness import StiffnessModel, StiffnessResult, loaded_orientation
 from .fem_worker import FEM_SPECS, FEMJob, FEMWorker, model_check
 from .material_params import SST_ONLY, MaterialParameters
 from .wrench_input import WRENCH_SPECS, ToolWrench, read_wrench, wrench_age, wrench_is_stale

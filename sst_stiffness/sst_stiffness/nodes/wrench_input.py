@@ -22,12 +22,11 @@ from dataclasses import dataclass
 from typing import Any
 
 from geometry_msgs.msg import WrenchStamped
+from sst_kinematics.linalg3 import cross, matvec
 from sst_msgs_py.conversions import MessageError, wrench_floats
 from sst_msgs_py.node import ParamSpec
 
 from sst_msgs_py import topics
-
-from ..pose_stiffness import rotate
 
 WRENCH_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("base_frame", topics.BASE_FRAME, "frame id of the fixed base; outputs use it"),
@@ -60,9 +59,10 @@ class ToolWrench:
         The plain-float form of :func:`sst_stiffness.wrench_to_torque` (M = tau + p x f) with
         p = R tool_point, and f, tau rotated by R for a tool-frame wrench (the node's hot path).
         """
-        p = rotate(R, tool_point)
-        f, t = (rotate(R, self.force), rotate(R, self.torque)) if self.in_tool_frame else (self.force, self.torque)
-        return (t[0] + p[1] * f[2] - p[2] * f[1], t[1] + p[2] * f[0] - p[0] * f[2], t[2] + p[0] * f[1] - p[1] * f[0])
+        p = matvec(R, tool_point)
+        f, t = (matvec(R, self.force), matvec(R, self.torque)) if self.in_tool_frame else (self.force, self.torque)
+        pf = cross(p, f)
+        return (t[0] + pf[0], t[1] + pf[1], t[2] + pf[2])
 
 
 def wrench_age(node: Any, received: Any) -> float | None:

@@ -1,0 +1,51 @@
+"""3-vectors and 3x3 matrices written out component by component: dot, cross, cofactors, inverse, products.
+
+A vector is a 3-tuple whose components are floats (one pose, the nodes' per-message path) or numpy
+arrays of a common shape (a batch); a matrix is given by its three rows. Only Python arithmetic is
+used, so one source serves both. The inverse is the adjugate over the determinant (Cramer's rule):
+A^-1 = [c_0 c_1 c_2] / det A with the columns c_i = r_j x r_k (i, j, k cyclic) for the rows r_i of A.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+
+def dot(a: Sequence, b: Sequence) -> Any:
+    """a . b."""
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def cross(a: Sequence, b: Sequence) -> tuple:
+    """a x b."""
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def cofactors(r0: Sequence, r1: Sequence, r2: Sequence) -> tuple[tuple[tuple, tuple, tuple], Any]:
+    """((c_0, c_1, c_2), det A) for the matrix A with rows r_0, r_1, r_2: c_i = r_j x r_k (i, j, k cyclic) are
+    the columns of adj(A) = det(A) A^-1 (and the rows of det(A) A^-T); det A = r_0 . (r_1 x r_2)."""
+    c0 = cross(r1, r2)
+    return (c0, cross(r2, r0), cross(r0, r1)), dot(r0, c0)
+
+
+def inverse_rows(rows: Sequence[Sequence]) -> list[list]:
+    """A^-1 as three rows for A given by its rows (adjugate / determinant). No singularity check: a zero
+    determinant raises ZeroDivisionError on floats and gives inf/NaN on arrays."""
+    (c0, c1, c2), det = cofactors(*rows)
+    return [[c0[0] / det, c1[0] / det, c2[0] / det], [c0[1] / det, c1[1] / det, c2[1] / det],
+            [c0[2] / det, c1[2] / det, c2[2] / det]]
+
+
+def matvec(A: Sequence[Sequence], v: Sequence) -> tuple:
+    """A v for A given by its rows."""
+    return (dot(A[0], v), dot(A[1], v), dot(A[2], v))
+
+
+def matmul(A: Sequence[Sequence], B: Sequence[Sequence]) -> list[list]:
+    """A B as three rows, for A and B given by their rows."""
+    (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = A
+    (b00, b01, b02), (b10, b11, b12), (b20, b21, b22) = B
+    return [[a00 * b00 + a01 * b10 + a02 * b20, a00 * b01 + a01 * b11 + a02 * b21, a00 * b02 + a01 * b12 + a02 * b22],
+            [a10 * b00 + a11 * b10 + a12 * b20, a10 * b01 + a11 * b11 + a12 * b21, a10 * b02 + a11 * b12 + a12 * b22],
+            [a20 * b00 + a21 * b10 + a22 * b20, a20 * b01 + a21 * b11 + a22 * b21, a20 * b02 + a21 * b12 + a22 * b22]]

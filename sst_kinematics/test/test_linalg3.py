@@ -1,0 +1,48 @@
+"""The component-wise 3x3 linear algebra of sst_kinematics.linalg3 against numpy's (an independent implementation)."""
+
+import numpy as np
+import pytest
+from sst_kinematics.linalg3 import cofactors, cross, dot, inverse_rows, matmul, matvec
+
+
+def _matrices(n=40, seed=21):
+    rng = np.random.default_rng(seed)
+    A = rng.normal(size=(n, 3, 3))
+    A[0] = np.diag([2.0, -3.0, 0.5])
+    A[1] = [[4.0, 1.0, 0.5], [1.0, 3.0, -0.2], [0.5, -0.2, 2.0]]  # symmetric positive definite (a compliance)
+    return A
+
+
+def _rows(A):
+    return tuple(tuple(float(x) for x in r) for r in A)
+
+
+def test_on_floats_against_numpy():
+    rng = np.random.default_rng(22)
+    for A in _matrices():
+        a, b = rng.normal(size=3), rng.normal(size=3)
+        assert dot(tuple(a), tuple(b)) == pytest.approx(float(a @ b), abs=1e-14)
+        np.testing.assert_allclose(cross(tuple(a), tuple(b)), np.cross(a, b), atol=1e-14)
+        cols, det = cofactors(*_rows(A))
+        assert det == pytest.approx(np.linalg.det(A), rel=1e-12)
+        np.testing.assert_allclose(A @ np.array(cols).T, det * np.eye(3), atol=1e-12)  # A adj(A) = det(A) I
+        np.testing.assert_allclose(inverse_rows(_rows(A)), np.linalg.inv(A), rtol=1e-10, atol=1e-12)
+        np.testing.assert_allclose(matvec(_rows(A), tuple(a)), A @ a, atol=1e-14)
+        B = rng.normal(size=(3, 3))
+        np.testing.assert_allclose(matmul(_rows(A), _rows(B)), A @ B, atol=1e-14)
+
+
+def test_on_component_arrays_against_numpy():
+    """A batch given component-wise: each entry an (n,) array."""
+    A = _matrices()
+    rows = tuple(tuple(A[:, i, j] for j in range(3)) for i in range(3))
+    inv = inverse_rows(rows)
+    np.testing.assert_allclose(np.moveaxis(np.array(inv), 2, 0), np.linalg.inv(A), rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(cofactors(*rows)[1], np.linalg.det(A), rtol=1e-12)
+    v = (A[:, 0, 0], A[:, 1, 1], A[:, 2, 2])
+    np.testing.assert_allclose(np.array(matvec(rows, v)).T, np.einsum("nij,nj->ni", A, np.array(v).T), atol=1e-14)
+
+
+def test_inverse_of_a_singular_matrix_raises_on_floats():
+    with pytest.raises(ZeroDivisionError):
+        inverse_rows(((1.0, 2.0, 3.0), (2.0, 4.0, 6.0), (0.0, 1.0, 0.0)))
