@@ -22,7 +22,8 @@ from typing import Any
 
 import numpy as np
 
-from .cli import emit_json
+from .cli import add_output_args, emit_json
+from .plotting import pyplot, save
 
 CONVENTION = ("base frame = the device's own: v1 at its nominal direction, v2 in the nominal plane (v1, v2) "
               "(fixes v1_arc, v1_out and v2's out-of-plane component; the common base rotation is "
@@ -81,10 +82,7 @@ def write_params_file(data: dict, design: Any, out: Path, header: str) -> None:
 
 def plot_residuals(res: Any, counts: np.ndarray, path: Path) -> None:
     """Residual orientation error per pose before / after calibration (deg) and the after-components."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     before = np.degrees(np.linalg.norm(res.residual_before, axis=1))
     after = np.degrees(np.linalg.norm(res.residual_after, axis=1))
@@ -108,8 +106,7 @@ def plot_residuals(res: Any, counts: np.ndarray, path: Path) -> None:
     ax2.set_title(f"after: chi2_red = {res.chi2_red:.2f}")
     ax2.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save(fig, path)
 
 
 def report(res: Any, data: Any, nominal: Any) -> dict:
@@ -263,10 +260,7 @@ def _cmd_poses(args: argparse.Namespace) -> int:
 
 def plot_study(rows: list[dict], path: Path) -> None:
     """Parameter error and tool error left vs number of poses, one line per sensor noise (log-log)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
     for k, sigma in enumerate(sorted({r["sigma"] for r in rows})):
@@ -287,8 +281,7 @@ def plot_study(rows: list[dict], path: Path) -> None:
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save(fig, path)
 
 
 def study_table(rows: list[dict]) -> str:
@@ -331,7 +324,7 @@ def register(sub: Any) -> None:
                    help="the nominal params file the nodes ran (default: sst_bringup's isotropic.yaml)")
     p.add_argument("--params-out", type=Path, default=None, help="write the calibrated params file here")
     p.add_argument("--plot", type=Path, default=None, help="residual plot (PNG)")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
+    add_output_args(p, progress=False)
     p.add_argument("--joint-topic", default=None, help="JointState topic (default: the bag's one, /joint_states)")
     p.add_argument("--imu-topic", default=None, help="Imu topic (default: the bag's one, /tool_imu)")
     p.add_argument("--sensor-noise", type=float, default=None,
@@ -354,7 +347,7 @@ def register(sub: Any) -> None:
     q.add_argument("--spread", type=float, default=0.4, help="candidates' rotation spread about home, rad (0.4)")
     q.add_argument("--candidates", type=int, default=600, help="feasible candidates searched (600)")
     q.add_argument("--params-file", type=Path, default=None, help="nominal params file (default isotropic.yaml)")
-    q.add_argument("--json", action="store_true", help="print one JSON object")
+    add_output_args(q, progress=False)
     q.set_defaults(func=_cmd_poses)
 
     m = sub.add_parser("calibration-study", help="Monte-Carlo: parameter error vs number of poses and sensor noise")
@@ -364,8 +357,7 @@ def register(sub: Any) -> None:
     m.add_argument("--jobs", type=int, default=None, help="worker processes (default: all cores)")
     m.add_argument("--plot", type=Path, default=None, help="PNG of the study")
     m.add_argument("--quick", action="store_true", help="N = 10, 20, 30 at 0.02 deg only")
-    m.add_argument("--no-progress", action="store_true", help="no progress bar")
-    m.add_argument("--json", action="store_true", help="print one JSON object")
+    add_output_args(m)
     m.set_defaults(func=_cmd_study)
 
 

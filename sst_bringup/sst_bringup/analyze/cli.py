@@ -8,7 +8,9 @@ The CLI is assembled from section modules so each library reports for itself:
 * ``COMMAND_MODULES``: modules with ``register(subparsers)`` adding subcommands
   (``ik``, ``fk``, ``workspace``, ``kci-map``, ``ksi-map``, ``compare``, ...).
 
-A listed module that does not exist yet is skipped; any other import error is raised.
+A listed module that does not exist yet is skipped; any other import error is raised. The options
+the subcommands share are added by :func:`add_output_args` (``--json``, ``--no-progress``) and
+:func:`add_parallel_args` (``--jobs``, ``--scheduler``); their figures go through :mod:`.plotting`.
 """
 
 from __future__ import annotations
@@ -74,6 +76,22 @@ def emit_json(obj: dict) -> None:
     sys.stdout.flush()
 
 
+def add_output_args(p: argparse.ArgumentParser, *, json: bool = True, progress: bool = True, json_note: str = "") -> None:
+    """The output options every subcommand shares: ``--json`` (one JSON object on stdout, :func:`emit_json`;
+    ``json_note`` appended to its help) and ``--no-progress`` (no tqdm bars on stderr)."""
+    if json:
+        p.add_argument("--json", action="store_true", help="write one JSON object to stdout" + json_note)
+    if progress:
+        p.add_argument("--no-progress", action="store_true", help="no progress bars on stderr")
+
+
+def add_parallel_args(p: argparse.ArgumentParser) -> None:
+    """``--jobs`` (local worker processes) and ``--scheduler`` (a Dask cluster) of the design atlases."""
+    p.add_argument("--jobs", type=int, default=None, help="local worker processes (default: all cores)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="run on a Dask cluster at this scheduler address (tcp://host:8786) instead of locally")
+
+
 def _cmd_paper(args: argparse.Namespace) -> int:
     sections = _optional_modules(PAPER_SECTIONS)
     results: dict[str, Any] = {}
@@ -98,8 +116,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("paper", help="every published number beside ours")
-    p.add_argument("--json", action="store_true", help="write one JSON object to stdout")
-    p.add_argument("--no-progress", action="store_true", help="no progress bars on stderr")
+    add_output_args(p)
     p.set_defaults(func=_cmd_paper)
     for mod in _optional_modules(COMMAND_MODULES):
         mod.register(sub)

@@ -11,6 +11,8 @@ import math
 import sys
 from typing import Any
 
+from .cli import add_output_args, add_parallel_args, emit_json
+
 
 def _task(args: argparse.Namespace):
     from sst_kinematics.design_task import cone_task
@@ -52,7 +54,6 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
 
     from sst_kinematics import SSTDesign
 
-    from .cli import emit_json
 
     task = _task(args)
     objective = Objective(gsi_floor=args.gsi_floor, gsi_weight=args.gsi_weight)
@@ -129,7 +130,6 @@ def _cmd_atlas(args: argparse.Namespace) -> int:
     from sst_kinematics.design_space import COORDINATES
     from sst_stiffness.design_atlas import axis_values, compute_design_atlas, plot_design_atlas
 
-    from .cli import emit_json
 
     task = _task(args) if args.task_cone is not None else None
 
@@ -168,7 +168,6 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     from sst_kinematics.design_task import cone_task
     from sst_stiffness.design_compare import compare_designs, plot_comparison, render_table
 
-    from .cli import emit_json
 
     specs = [((x, y, z), h, t) for x, y, z, h, t in args.task] if args.task else EXAMPLE_TASKS
     tasks = [cone_task(a, math.radians(h), math.radians(t), rings=args.rings) for a, h, t in specs]
@@ -221,8 +220,7 @@ def register(subparsers: Any) -> None:
                    help="do not put the isotropic design into the start population")
     p.add_argument("--resolution", type=float, default=6.0, help="workspace grid step for the reported indices, deg")
     p.add_argument("--params-out", default=None, metavar="FILE", help="write a params file the nodes load")
-    p.add_argument("--json", action="store_true", help="write one JSON object to stdout")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    add_output_args(p)
     p.set_defaults(func=_cmd_optimize)
 
     p = subparsers.add_parser("sst-atlas", help="SST design atlas: GCI, GSI, workspace over two design coordinates")
@@ -234,12 +232,9 @@ def register(subparsers: Any) -> None:
     _add_task_args(p, required=False)
     p.add_argument("--resolution", type=float, default=8.0, help="workspace grid step per design, deg (default 8)")
     p.add_argument("--no-stiffness", action="store_true", help="skip GSI (faster)")
-    p.add_argument("--jobs", type=int, default=None, help="local worker processes (default: all cores)")
-    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                   help="run on a Dask cluster at this scheduler address (tcp://host:8786) instead of locally")
+    add_parallel_args(p)
     p.add_argument("--out", default="sst_atlas.png", help="PNG path ('' for none)")
-    p.add_argument("--json", action="store_true", help="write one JSON object to stdout")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    add_output_args(p)
     p.set_defaults(func=_cmd_atlas)
 
     p = subparsers.add_parser("sst-design-compare",
@@ -252,8 +247,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--popsize", type=int, default=8, help="DE population per coordinate (default 8)")
     p.add_argument("--resolution", type=float, default=6.0, help="SST workspace grid step, deg (default 6)")
     p.add_argument("--out", default="design_compare.png", help="PNG path ('' for none)")
-    p.add_argument("--json", action="store_true", help="write one JSON object to stdout")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    add_output_args(p)
     p.set_defaults(func=_cmd_compare)
 
 

@@ -18,6 +18,9 @@ from typing import Any
 
 import numpy as np
 
+from .cli import add_output_args, emit_json
+from .plotting import pyplot, save, theta_phi_axes
+
 
 def _design_material(args: argparse.Namespace):
     from sst_stiffness.material import Material, Section
@@ -51,7 +54,7 @@ def _add_model_args(p: argparse.ArgumentParser, elements: int) -> None:
                    help="member diameter in m for the branches and links (default: the paper's 0.02)")
     p.add_argument("--motor-stiffness", type=float, default=None, help="k_m in N m/rad (default 2e6)")
     p.add_argument("--torque", type=float, default=10.0, help="|M_e| in N m, M_e along s (default 10)")
-    p.add_argument("--json", action="store_true", help="write one JSON object to stdout")
+    add_output_args(p, progress=False)
 
 
 def _cmd_fem(args: argparse.Namespace) -> int:
@@ -60,7 +63,6 @@ def _cmd_fem(args: argparse.Namespace) -> int:
 
     from sst_kinematics import rotation_zyz
 
-    from .cli import emit_json
 
     scale = math.pi / 180.0 if args.deg else 1.0
     theta, phi, psi = args.theta * scale, args.phi * scale, args.psi * scale
@@ -110,10 +112,7 @@ def map_json(fmap, design_radius: float, diameter: float) -> dict[str, Any]:
 
 def plot_map(fmap, path: str, title: str) -> None:
     """One panel per psi slice: log10 of the relative difference over (theta, phi), deg."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     n = len(fmap.psi)
     fig, axes = plt.subplots(1, n, figsize=(4.6 * n + 1.2, 4.4), squeeze=False, constrained_layout=True)
@@ -129,19 +128,15 @@ def plot_map(fmap, path: str, title: str) -> None:
         im = ax.pcolormesh(th, ph, np.ma.masked_invalid(z), shading="nearest", cmap="viridis", vmin=lo, vmax=hi)
         s = fmap.summary()[k]
         ax.set_title(f"psi = {np.degrees(fmap.psi[k]):.0f} deg  (max {100 * s['max']:.3g} %)")
-        ax.set_xlabel("theta [deg]")
-        ax.set_ylabel("phi [deg]")
-        ax.set_aspect("equal")
+        theta_phi_axes(ax)
     fig.colorbar(im, ax=axes[0].tolist(), label="log10 |FE - closed| / |closed|")
     fig.suptitle(title)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save(fig, path)
 
 
 def _cmd_fem_map(args: argparse.Namespace) -> int:
     from sst_stiffness.fem_map import fem_map, map_points
 
-    from .cli import emit_json
 
     if not args.plot and not args.json:
         raise ValueError("fem-map needs --plot FILE.png and/or --json")
@@ -212,6 +207,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     m.add_argument("--phi-range", type=float, nargs=2, default=(0.0, 90.0), metavar=("LO", "HI"),
                    help="phi range in deg (default 0 90)")
     m.add_argument("--psi", default="0,30,-30", help="comma-separated psi slices in deg (default 0,30,-30)")
-    m.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    add_output_args(m, json=False)
     _add_model_args(m, 32)
     m.set_defaults(func=_guarded(_cmd_fem_map))

@@ -15,7 +15,8 @@ from typing import Any
 
 import numpy as np
 
-from .cli import emit_json
+from .cli import add_output_args, emit_json
+from .plotting import pyplot, save, theta_phi_axes
 
 DEFAULT_PSI_DEG = [-60.0, -30.0, 0.0, 30.0, 60.0]
 
@@ -79,11 +80,26 @@ def _cmd_fk(args: argparse.Namespace) -> int:
     return 0
 
 
-def _plot_workspace(path: str, design, slices: list, profile, volume) -> None:
-    import matplotlib
+def _slice_axes(ax: Any, s: Any, title: str, first: bool) -> None:
+    """A (theta, phi) slice in deg, phi downwards, 1 deg margins; titled by psi and ``title``."""
+    ax.set_xlim(np.degrees(s.theta[0]) - 1, np.degrees(s.theta[-1]) + 1)
+    ax.set_ylim(np.degrees(s.phi[-1]) + 1, np.degrees(s.phi[0]) - 1)
+    ax.set_title(f"psi = {math.degrees(s.psi):.0f} deg\n{title}", fontsize=9)
+    theta_phi_axes(ax, phi_label=first)
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+
+def _psi_panel(ax: Any, ylabel: str, title: str, legend: bool = False) -> None:
+    """A curve over psi in deg (Figs. 12, 14, 15): labels, title, grid (and the legend)."""
+    ax.set_xlabel("psi [deg]")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=10)
+    ax.grid(alpha=0.3)
+    if legend:
+        ax.legend(fontsize=8)
+
+
+def _plot_workspace(path: str, design, slices: list, profile, volume) -> None:
+    plt = pyplot()
 
     n = len(slices)
     fig = plt.figure(figsize=(3.2 * max(n, 3), 11.0))
@@ -93,13 +109,7 @@ def _plot_workspace(path: str, design, slices: list, profile, volume) -> None:
                     colors=["tab:blue"], alpha=0.6)
         ax.contour(np.degrees(s.theta), np.degrees(s.phi), s.feasible.T.astype(float), levels=[0.5],
                    colors="k", linewidths=0.8)
-        ax.set_xlim(np.degrees(s.theta[0]) - 1, np.degrees(s.theta[-1]) + 1)
-        ax.set_ylim(np.degrees(s.phi[-1]) + 1, np.degrees(s.phi[0]) - 1)
-        ax.set_title(f"psi = {math.degrees(s.psi):.0f} deg\narea {s.area:.4f} sr", fontsize=9)
-        ax.set_xlabel("theta [deg]")
-        if i == 0:
-            ax.set_ylabel("phi [deg]")
-        ax.set_aspect("equal")
+        _slice_axes(ax, s, f"area {s.area:.4f} sr", i == 0)
         # the same slice on the unit sphere, seen from the base triangle's centroid direction (Fig. 10)
         ax3 = fig.add_subplot(3, n, n + i + 1, projection="3d")
         TH, PH = np.meshgrid(s.theta, s.phi, indexing="ij")
@@ -134,28 +144,28 @@ def _plot_workspace(path: str, design, slices: list, profile, volume) -> None:
     ax.plot(np.degrees(profile.psi), profile.area, "o-", ms=3, label="ours")
     ax.axhline(math.pi / 2, color="gray", ls="--", lw=0.8, label="pi/2 (octant)")
     ax.axhline(math.pi / 6, color="gray", ls=":", lw=0.8, label="pi/6")
-    ax.set_xlabel("psi [deg]")
-    ax.set_ylabel("workspace area [sr]")
-    ax.set_title("workspace area vs psi (Fig. 12)", fontsize=10)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    _psi_panel(ax, "workspace area [sr]", "workspace area vs psi (Fig. 12)", legend=True)
     fig.suptitle("SST isotropic design: workspace per psi (Fig. 10)", fontsize=11)
-    fig.savefig(path, dpi=110, bbox_inches="tight")
-    plt.close(fig)
+    save(fig, path, bbox_inches="tight")
 
 
-def _profile_psi(args: argparse.Namespace) -> np.ndarray:
-    return np.arange(-90.0, 90.0 + 1e-9, args.profile_step)
-
-
-def _cmd_workspace(args: argparse.Namespace) -> int:
-    from sst_kinematics import workspace_profile, workspace_slice, workspace_volume
+def _slices_and_profile(args: argparse.Namespace) -> tuple[Any, float, list, np.ndarray, Any]:
+    """(design, resolution in rad, a workspace slice per ``--psi``, the profile's psi in deg, the profile over
+    psi in [-90, 90] deg at ``--profile-step``) of ``workspace`` and ``kci-map``."""
+    from sst_kinematics import workspace_profile, workspace_slice
 
     design = _design()
     res = math.radians(args.resolution)
     slices = [workspace_slice(design, math.radians(p), resolution=res) for p in args.psi]
-    psi_prof = _profile_psi(args)
+    psi_prof = np.arange(-90.0, 90.0 + 1e-9, args.profile_step)
     profile = workspace_profile(design, np.radians(psi_prof), resolution=res, progress=not args.no_progress)
+    return design, res, slices, psi_prof, profile
+
+
+def _cmd_workspace(args: argparse.Namespace) -> int:
+    from sst_kinematics import workspace_volume
+
+    design, res, slices, psi_prof, profile = _slices_and_profile(args)
     volume = workspace_volume(design, resolution=max(res, math.radians(2.0)) if args.plot else res,
                               maps=bool(args.plot), progress=not args.no_progress)
     out: dict[str, Any] = {
@@ -182,10 +192,7 @@ def _cmd_workspace(args: argparse.Namespace) -> int:
 
 
 def _plot_kci(path: str, slices: list, profile) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     n = len(slices)
     fig = plt.figure(figsize=(3.2 * max(n, 3), 7.4))
@@ -197,45 +204,25 @@ def _plot_kci(path: str, slices: list, profile) -> None:
         if np.any(s.feasible):
             ax.contour(np.degrees(s.theta), np.degrees(s.phi), s.kci.T, levels=[0.5, 0.6, 0.7, 0.8, 0.9],
                        colors="w", linewidths=0.5)
-        ax.set_xlim(np.degrees(s.theta[0]) - 1, np.degrees(s.theta[-1]) + 1)
-        ax.set_ylim(np.degrees(s.phi[-1]) + 1, np.degrees(s.phi[0]) - 1)
         kmin = "-" if math.isnan(s.kci_min) else f"{s.kci_min:.3f}"
         kmax = "-" if math.isnan(s.kci_max) else f"{s.kci_max:.3f}"
-        ax.set_title(f"psi = {math.degrees(s.psi):.0f} deg\nKCI {kmin} .. {kmax}", fontsize=9)
-        ax.set_xlabel("theta [deg]")
-        if i == 0:
-            ax.set_ylabel("phi [deg]")
-        ax.set_aspect("equal")
+        _slice_axes(ax, s, f"KCI {kmin} .. {kmax}", i == 0)
     if im is not None:
         fig.colorbar(im, ax=fig.axes[:n], shrink=0.8, label="KCI")
     psi = np.degrees(profile.psi)
     ax = fig.add_subplot(2, 2, 3)
     ax.plot(psi, profile.kci_max, "o-", ms=3)
-    ax.set_xlabel("psi [deg]")
-    ax.set_ylabel("max KCI")
-    ax.set_title("maximum KCI vs psi (Fig. 14)", fontsize=10)
-    ax.grid(alpha=0.3)
+    _psi_panel(ax, "max KCI", "maximum KCI vs psi (Fig. 14)")
     ax = fig.add_subplot(2, 2, 4)
     ax.plot(psi, profile.kci_min, "o-", ms=3, color="tab:red")
     ax.axhline(0.412, color="gray", ls="--", lw=0.8, label="paper min 0.412")
-    ax.set_xlabel("psi [deg]")
-    ax.set_ylabel("min KCI")
-    ax.set_title("minimum KCI vs psi (Fig. 15)", fontsize=10)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    _psi_panel(ax, "min KCI", "minimum KCI vs psi (Fig. 15)", legend=True)
     fig.suptitle("SST isotropic design: KCI on the workspace (Fig. 13)", fontsize=11)
-    fig.savefig(path, dpi=110, bbox_inches="tight")
-    plt.close(fig)
+    save(fig, path, bbox_inches="tight")
 
 
 def _cmd_kci_map(args: argparse.Namespace) -> int:
-    from sst_kinematics import workspace_profile, workspace_slice
-
-    design = _design()
-    res = math.radians(args.resolution)
-    slices = [workspace_slice(design, math.radians(p), resolution=res) for p in args.psi]
-    psi_prof = _profile_psi(args)
-    profile = workspace_profile(design, np.radians(psi_prof), resolution=res, progress=not args.no_progress)
+    _, _, slices, psi_prof, profile = _slices_and_profile(args)
     out: dict[str, Any] = {
         "resolution_deg": args.resolution,
         "slices": {f"{p:g}": {"kci_min": s.kci_min, "kci_max": s.kci_max, "gci": s.gci, "area": s.area}
@@ -265,7 +252,7 @@ def register(subparsers: Any) -> None:
     g.add_argument("--zyz", nargs=3, type=float, metavar=("THETA", "PHI", "PSI"),
                    help="w-v-w Euler angles of Eq. 3 in deg")
     g.add_argument("--quat", nargs=4, type=float, metavar=("X", "Y", "Z", "W"), help="quaternion, ROS order")
-    p.add_argument("--json", action="store_true", help="write one JSON object to stdout (angles in rad)")
+    add_output_args(p, progress=False, json_note=" (angles in rad)")
     p.set_defaults(func=_cmd_ik)
 
     p = subparsers.add_parser("fk", help="forward kinematics (Newton on SO(3)) of one actuator vector")
@@ -274,7 +261,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--rad", action="store_true", help="--gamma is in rad")
     p.add_argument("--initial-zyz", nargs=3, type=float, metavar=("THETA", "PHI", "PSI"),
                    help="start pose in deg (default the home pose); picks the assembly mode")
-    p.add_argument("--json", action="store_true", help="write one JSON object to stdout (angles in rad)")
+    add_output_args(p, progress=False, json_note=" (angles in rad)")
     p.set_defaults(func=_cmd_fk)
 
     for name, func, helptext in (("workspace", _cmd_workspace, "workspace per psi, volume, area vs psi (Figs. 10-12)"),
@@ -283,7 +270,6 @@ def register(subparsers: Any) -> None:
         p.add_argument("--psi", nargs="+", type=float, default=DEFAULT_PSI_DEG, help="psi slices in deg")
         p.add_argument("--resolution", type=float, default=1.0, help="theta/phi grid step in deg (default 1)")
         p.add_argument("--profile-step", type=float, default=5.0, help="psi step of the vs-psi curves, deg")
-        p.add_argument("--json", action="store_true", help="write one JSON object to stdout")
         p.add_argument("--plot", metavar="FILE.png", help="write the figure to FILE.png")
-        p.add_argument("--no-progress", action="store_true", help="no progress bars on stderr")
+        add_output_args(p)
         p.set_defaults(func=func)

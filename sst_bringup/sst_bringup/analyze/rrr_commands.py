@@ -11,6 +11,8 @@ import math
 import sys
 from typing import Any
 
+from .cli import add_output_args, add_parallel_args, emit_json
+
 DEFAULT_COMPARE = [(90.0, 90.0, math.degrees(math.atan(math.sqrt(2.0))), math.degrees(math.atan(math.sqrt(2.0)))),
                    (90.0, 90.0, 60.0, 45.0), (90.0, 90.0, 60.0, 90.0)]
 
@@ -25,7 +27,6 @@ def _cmd_atlas(args: argparse.Namespace) -> int:
     import numpy as np
     from sst_kinematics.rrr_atlas import compute_atlas, plot_atlas
 
-    from .cli import emit_json
 
     _grid(args.grid)
     atlas = compute_atlas(math.radians(args.beta1), math.radians(args.beta2), n=args.n, grid=tuple(args.grid),
@@ -58,7 +59,6 @@ def _cmd_map(args: argparse.Namespace) -> int:
     from sst_kinematics.rrr_atlas import plot_direction_maps
     from sst_kinematics.rrr_design import RRRDesign
 
-    from .cli import emit_json
 
     design = RRRDesign.from_degrees(args.alpha1, args.alpha2, args.beta1, args.beta2)
     summary = plot_direction_maps(design, args.out, grid=_grid(args.grid), mode=args.mode)
@@ -93,7 +93,6 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     from sst_kinematics.rrr_compare import compare, plot_comparison
     from sst_kinematics.rrr_design import RRRDesign
 
-    from .cli import emit_json
 
     designs = [RRRDesign.from_degrees(*d) for d in (args.rrr or DEFAULT_COMPARE)]
     rows = [r.to_json() for r in compare(designs, grid=_grid(args.grid), mode=args.mode)]
@@ -130,12 +129,9 @@ def register(subparsers: Any) -> None:
                    help="ZYZ Euler workspace grid per design (default 24 12 24)")
     p.add_argument("--mode", type=_mode, default="+++", help="working mode, e.g. +++ or +-+ (default +++)")
     p.add_argument("--measure", choices=["euler", "haar"], default="euler", help="workspace measure for the plot")
-    p.add_argument("--jobs", type=int, default=None, help="local worker processes (default: all cores)")
-    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                   help="run on a Dask cluster at this scheduler address (tcp://host:8786) instead of locally")
+    add_parallel_args(p)
     p.add_argument("--out", default="rrr_atlas.png", help="PNG path ('' for none)")
-    p.add_argument("--json", action="store_true", help="write one JSON object to stdout")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    add_output_args(p)
     p.set_defaults(func=_cmd_atlas)
 
     p = subparsers.add_parser("rrr-map", help="3-RRR dexterity and stiffness maps on the conformal plane (Figs. 6-7)")
@@ -145,7 +141,7 @@ def register(subparsers: Any) -> None:
                    help="directions (phi1, phi2) x phi3 samples (default 72 36 48)")
     p.add_argument("--mode", type=_mode, default="+++", help="working mode (default +++)")
     p.add_argument("--out", default="rrr_map.png", help="PNG path")
-    p.add_argument("--json", action="store_true", help="write one JSON object to stdout")
+    add_output_args(p, progress=False)
     p.set_defaults(func=_cmd_map)
 
     p = subparsers.add_parser("compare", help="SST (isotropic) vs 3-RRR designs on the same measures")
@@ -155,7 +151,7 @@ def register(subparsers: Any) -> None:
                    help="ZYZ Euler grid over SO(3) (default 64 32 64)")
     p.add_argument("--mode", type=_mode, default="+++", help="3-RRR working mode (default +++)")
     p.add_argument("--out", default="compare.png", help="PNG path ('' for none)")
-    p.add_argument("--json", action="store_true", help="write one JSON object to stdout")
+    add_output_args(p, progress=False)
     p.set_defaults(func=_cmd_compare)
 
 

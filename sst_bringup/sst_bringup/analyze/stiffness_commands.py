@@ -13,6 +13,9 @@ import math
 import sys
 from typing import Any
 
+from .cli import add_output_args
+from .plotting import pyplot, save, theta_phi_axes
+
 DEFAULT_PSI_DEG = [-60.0, -40.0, -20.0, 0.0, 20.0, 40.0, 60.0]
 
 
@@ -52,7 +55,7 @@ def _add_pose_args(p: argparse.ArgumentParser) -> None:
                         "torque (the force resultant itself is not modelled)")
     p.add_argument("--tool-point", type=float, nargs=3, metavar=("PX", "PY", "PZ"), default=None,
                    help="point of application of --force in m, base frame (default E = r s)")
-    p.add_argument("--json", action="store_true", help="write one JSON object to stdout")
+    add_output_args(p, progress=False)
 
 
 def _pose_and_torque(args: argparse.Namespace, design):
@@ -177,10 +180,7 @@ def _cmd_gsi(args: argparse.Namespace) -> int:
 
 def plot_ksi_maps(maps: list[tuple[float, Any, Any, Any]], path: str) -> None:
     """Fig. 21: one KSI map per psi over (theta, phi) in deg, shared colour scale."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
     import numpy as np
 
     n = len(maps)
@@ -196,24 +196,18 @@ def plot_ksi_maps(maps: list[tuple[float, Any, Any, Any]], path: str) -> None:
             ax.set_title(f"psi = {math.degrees(psi):g} deg (max {np.nanmax(k):.3f})", fontsize=9)
         else:
             ax.set_title(f"psi = {math.degrees(psi):g} deg (unreachable)", fontsize=9)
-        ax.set_xlabel("theta [deg]")
-        ax.set_ylabel("phi [deg]")
-        ax.set_aspect("equal")
+        theta_phi_axes(ax)
     for ax in list(axes.flat)[n:]:
         ax.set_visible(False)
     if im is not None:
         fig.colorbar(im, ax=axes, shrink=0.8, label="KSI = sigma_min(K) / sigma_max(K)")
     fig.suptitle("SST KSI (Eq. 87) on the workspace, isotropic design, section 7.1 data (cf. Fig. 21)")
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save(fig, path)
 
 
 def plot_max_ksi(psi, max_ksi, path: str) -> None:
     """Fig. 22: maximum KSI over each psi slice versus psi."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
     import numpy as np
 
     fig, ax = plt.subplots(figsize=(6, 4), constrained_layout=True)
@@ -222,8 +216,7 @@ def plot_max_ksi(psi, max_ksi, path: str) -> None:
     ax.set_ylabel("max KSI over the slice")
     ax.set_title("Maximum KSI vs psi (cf. Fig. 22)")
     ax.grid(True, alpha=0.4)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save(fig, path)
 
 
 def _cmd_ksi_map(args: argparse.Namespace) -> int:
@@ -305,8 +298,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="sphere: sin(phi) dtheta dphi dpsi (default); euler: uniform in the angles")
     p.add_argument("--terms", nargs="+", choices=["star", "links", "motors"], default=["star", "links", "motors"],
                    help="compliance terms to include (default all)")
-    p.add_argument("--json", action="store_true", help="write one JSON object to stdout")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    add_output_args(p)
     _add_model_args(p)
     p.set_defaults(func=_cmd_gsi)
 
@@ -317,7 +309,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--plot", metavar="FILE.png", help="write the KSI maps (Fig. 21)")
     p.add_argument("--max-plot", metavar="FILE.png", help="write max KSI vs psi (Fig. 22)")
     p.add_argument("--max-step", type=float, default=2.0, help="psi step in deg of the --max-plot curve")
-    p.add_argument("--json", action="store_true", help="write one JSON object to stdout")
-    p.add_argument("--no-progress", action="store_true", help="no progress bars on stderr")
+    add_output_args(p)
     _add_model_args(p)
     p.set_defaults(func=_cmd_ksi_map)
