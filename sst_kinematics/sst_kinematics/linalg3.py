@@ -25,8 +25,10 @@ def cross(a: Sequence, b: Sequence) -> tuple:
 def cofactors(r0: Sequence, r1: Sequence, r2: Sequence) -> tuple[tuple[tuple, tuple, tuple], Any]:
     """((c_0, c_1, c_2), det A) for the matrix A with rows r_0, r_1, r_2: c_i = r_j x r_k (i, j, k cyclic) are
     the columns of adj(A) = det(A) A^-1 (and the rows of det(A) A^-T); det A = r_0 . (r_1 x r_2)."""
-    c0 = cross(r1, r2)
-    return (c0, cross(r2, r0), cross(r0, r1)), dot(r0, c0)
+    (a0, a1, a2), (b0, b1, b2), (c0, c1, c2) = r0, r1, r2  # written out: on floats a call costs more than a product
+    x0, x1, x2 = b1 * c2 - b2 * c1, b2 * c0 - b0 * c2, b0 * c1 - b1 * c0
+    return ((x0, x1, x2), (c1 * a2 - c2 * a1, c2 * a0 - c0 * a2, c0 * a1 - c1 * a0),
+            (a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0)), a0 * x0 + a1 * x1 + a2 * x2
 
 
 def inverse_rows(rows: Sequence[Sequence]) -> list[list]:
@@ -39,7 +41,9 @@ def inverse_rows(rows: Sequence[Sequence]) -> list[list]:
 
 def matvec(A: Sequence[Sequence], v: Sequence) -> tuple:
     """A v for A given by its rows."""
-    return (dot(A[0], v), dot(A[1], v), dot(A[2], v))
+    (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = A
+    v0, v1, v2 = v
+    return (a00 * v0 + a01 * v1 + a02 * v2, a10 * v0 + a11 * v1 + a12 * v2, a20 * v0 + a21 * v1 + a22 * v2)
 
 
 def matmul(A: Sequence[Sequence], B: Sequence[Sequence]) -> list[list]:
