@@ -93,6 +93,8 @@ def eigvals_3x3(xp: SimpleNamespace, a11, a22, a33, a12, a13, a23, det=None) -> 
     # P = det / lambda_max (lambda_max is well conditioned): take the larger without cancellation and
     # lambda_min = P / lambda_mid.
     small = lmid + lmin < _SMALL_PAIR * lmax
+    if not xp.any(small):  # the common case: skip the quadratic (its where() would keep lmin, lmid)
+        return lmin, lmid, lmax
     S = tr - lmax
     P = xp.div_where(lmax > 0.0, det, lmax, 0.0)
     lmid_q = 0.5 * (S + xp.sqrt(xp.maximum(S * S - 4.0 * P, 0.0)))

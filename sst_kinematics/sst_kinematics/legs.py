@@ -116,10 +116,13 @@ def leg_gamma(xp: SimpleNamespace, vts: tuple, uts: tuple) -> tuple:
 
 def scaled_r(k: LegConstants, vts: tuple, uts: tuple) -> tuple:
     """h_i r_i = (u_i . t_i) v_i - (v_i . t_i) u_i: Eq. 12 with the cos and sin of Eq. 15 times h_i."""
-    out = []
-    for (v0, v1, v2), (u0, u1, u2), vt, ut in zip(k.v, k.u, vts, uts):
-        out.append((v0 * ut - u0 * vt, v1 * ut - u1 * vt, v2 * ut - u2 * vt))
-    return tuple(out)
+    (v00, v01, v02), (v10, v11, v12), (v20, v21, v22) = k.v
+    (u00, u01, u02), (u10, u11, u12), (u20, u21, u22) = k.u
+    vt0, vt1, vt2 = vts
+    ut0, ut1, ut2 = uts
+    return ((v00 * ut0 - u00 * vt0, v01 * ut0 - u01 * vt0, v02 * ut0 - u02 * vt0),
+            (v10 * ut1 - u10 * vt1, v11 * ut1 - u11 * vt1, v12 * ut1 - u12 * vt1),
+            (v20 * ut2 - u20 * vt2, v21 * ut2 - u21 * vt2, v22 * ut2 - u22 * vt2))
 
 
 def slider_directions(k: LegConstants, xp: SimpleNamespace, gamma: tuple) -> tuple:
@@ -129,11 +132,14 @@ def slider_directions(k: LegConstants, xp: SimpleNamespace, gamma: tuple) -> tup
     The same vectors as :func:`unit_r`, which takes cos and sin of gamma from the pose (Eq. 15)
     instead: FK, drawing and the load singularity start from gamma, IK from the pose.
     """
-    out = []
-    for (v0, v1, v2), (u0, u1, u2), g in zip(k.v, k.u, gamma):
-        c, s = xp.cos(g), xp.sin(g)
-        out.append((c * v0 + s * u0, c * v1 + s * u1, c * v2 + s * u2))
-    return tuple(out)
+    (v00, v01, v02), (v10, v11, v12), (v20, v21, v22) = k.v
+    (u00, u01, u02), (u10, u11, u12), (u20, u21, u22) = k.u
+    cos, sin = xp.cos, xp.sin
+    g0, g1, g2 = gamma
+    c0, s0, c1, s1, c2, s2 = cos(g0), sin(g0), cos(g1), sin(g1), cos(g2), sin(g2)
+    return ((c0 * v00 + s0 * u00, c0 * v01 + s0 * u01, c0 * v02 + s0 * u02),
+            (c1 * v10 + s1 * u10, c1 * v11 + s1 * u11, c1 * v12 + s1 * u12),
+            (c2 * v20 + s2 * u20, c2 * v21 + s2 * u21, c2 * v22 + s2 * u22))
 
 
 def unit_r(k: LegConstants, xp: SimpleNamespace, vts: tuple, uts: tuple) -> tuple[tuple, tuple]:
@@ -159,15 +165,20 @@ def unit_r(k: LegConstants, xp: SimpleNamespace, vts: tuple, uts: tuple) -> tupl
 
 def normal_rows(k: LegConstants, t: tuple, rs: tuple) -> tuple[tuple, tuple]:
     """(n, c): n_i = r_i x t_i, the rows of N = -J2 (Eq. 19), and c_i = n_i . w_i (J1 = diag(c), Eqs. 18, 20)."""
-    ns = []
-    cs = []
-    for (r0, r1, r2), (t0, t1, t2), (w0, w1, w2) in zip(rs, t, k.w):
-        n0 = r1 * t2 - r2 * t1
-        n1 = r2 * t0 - r0 * t2
-        n2 = r0 * t1 - r1 * t0
-        ns.append((n0, n1, n2))
-        cs.append(w0 * n0 + w1 * n1 + w2 * n2)
-    return tuple(ns), tuple(cs)
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = rs
+    (t00, t01, t02), (t10, t11, t12), (t20, t21, t22) = t
+    (w00, w01, w02), (w10, w11, w12), (w20, w21, w22) = k.w
+    n00 = r01 * t02 - r02 * t01
+    n01 = r02 * t00 - r00 * t02
+    n02 = r00 * t01 - r01 * t00
+    n10 = r11 * t12 - r12 * t11
+    n11 = r12 * t10 - r10 * t12
+    n12 = r10 * t11 - r11 * t10
+    n20 = r21 * t22 - r22 * t21
+    n21 = r22 * t20 - r20 * t22
+    n22 = r20 * t21 - r21 * t20
+    return (((n00, n01, n02), (n10, n11, n12), (n20, n21, n22)),
+            (w00 * n00 + w01 * n01 + w02 * n02, w10 * n10 + w11 * n11 + w12 * n12, w20 * n20 + w21 * n21 + w22 * n22))
 
 
 def jacobian_rows(k: LegConstants, xp: SimpleNamespace, ex: tuple, ey: tuple) -> tuple[tuple, tuple]:
@@ -179,20 +190,23 @@ def jacobian_rows(k: LegConstants, xp: SimpleNamespace, ex: tuple, ey: tuple) ->
 def assembled(k: LegConstants, ez: tuple, hs: tuple) -> object:
     """Eq. 1's sign for every leg: (s x r_i) . t_i = (w_i . s) / h_i >= -ASSEMBLY_TOL (module docstring)."""
     ez0, ez1, ez2 = ez
-    out = True
-    for (w0, w1, w2), h in zip(k.w, hs):
-        out = out & (w0 * ez0 + w1 * ez1 + w2 * ez2 >= -ASSEMBLY_TOL * h)
-    return out
+    (w00, w01, w02), (w10, w11, w12), (w20, w21, w22) = k.w
+    h0, h1, h2 = hs
+    return ((w00 * ez0 + w01 * ez1 + w02 * ez2 >= -ASSEMBLY_TOL * h0)
+            & (w10 * ez0 + w11 * ez1 + w12 * ez2 >= -ASSEMBLY_TOL * h1)
+            & (w20 * ez0 + w21 * ez1 + w22 * ez2 >= -ASSEMBLY_TOL * h2))
 
 
 def stroke_excess(k: LegConstants, xp: SimpleNamespace, gamma: tuple) -> tuple:
     """Signed excess of each gamma_i over its stroke in rad (below lo: negative); 0 within STROKE_TOL."""
     clip = xp.clip
-    out = []
-    for g, lo, hi in zip(gamma, k.lo, k.hi):
-        e = g - clip(g, lo, hi)
-        out.append(e * (abs(e) > STROKE_TOL) + 0.0)  # + 0.0: -0.0 -> 0.0
-    return tuple(out)
+    g0, g1, g2 = gamma
+    (lo0, lo1, lo2), (hi0, hi1, hi2) = k.lo, k.hi
+    e0 = g0 - clip(g0, lo0, hi0)
+    e1 = g1 - clip(g1, lo1, hi1)
+    e2 = g2 - clip(g2, lo2, hi2)
+    # + 0.0: -0.0 -> 0.0
+    return (e0 * (abs(e0) > STROKE_TOL) + 0.0, e1 * (abs(e1) > STROKE_TOL) + 0.0, e2 * (abs(e2) > STROKE_TOL) + 0.0)
 
 
 def solve(k: LegConstants, xp: SimpleNamespace, ex: tuple, ey: tuple, ez: tuple, want_kci: bool = True
@@ -203,20 +217,16 @@ def solve(k: LegConstants, xp: SimpleNamespace, ex: tuple, ey: tuple, ez: tuple,
     """
     t, vts, uts = leg_dots(k, ex, ey)
     gamma = leg_gamma(xp, vts, uts)
+    (vt0, vt1, vt2), (ut0, ut1, ut2) = vts, uts
+    h2 = (ut0 * ut0 + vt0 * vt0, ut1 * ut1 + vt1 * vt1, ut2 * ut2 + vt2 * vt2)
     sqrt = xp.sqrt
-    h2 = []
-    hs = []
-    for vt, ut in zip(vts, uts):
-        h = ut * ut + vt * vt
-        h2.append(h)
-        hs.append(sqrt(h))
-    ok = assembled(k, ez, hs)
-    e0, e1, e2 = stroke_excess(k, xp, gamma)
+    ok = assembled(k, ez, (sqrt(h2[0]), sqrt(h2[1]), sqrt(h2[2])))
+    violation = e0, e1, e2 = stroke_excess(k, xp, gamma)
     reachable = (e0 == 0.0) & (e1 == 0.0) & (e2 == 0.0)
     if not want_kci:
-        return gamma, (e0, e1, e2), reachable, None, ok
+        return gamma, violation, reachable, None, ok
     ns, cs = normal_rows(k, t, scaled_r(k, vts, uts))
-    return gamma, (e0, e1, e2), reachable, kci_from_normals(xp, ns, cs, h2), ok
+    return gamma, violation, reachable, kci_from_normals(xp, ns, cs, h2), ok
 
 
 def kci_from_normals(xp: SimpleNamespace, normals: tuple, cs: tuple, hs: tuple) -> object:

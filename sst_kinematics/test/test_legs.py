@@ -162,3 +162,26 @@ def jacobian_inverse(design, R):
     n = np.cross(sol.r, sol.t)
     c = np.einsum("ij,ij->i", n, design.w)
     return n / c[:, None]
+
+
+def test_stroke_excess_uses_each_legs_own_limits():
+    """Strokes that differ per leg: the signed excess of every leg against a plain per-leg if/else here,
+    in the scalar and the batch IK (a limit taken from the wrong leg shows)."""
+    strokes = np.array([[0.1, 1.2], [0.3, 1.0], [-0.2, 1.4]])
+    design = SSTDesign(base=GENERAL.base, alpha=GENERAL.alpha, strokes=strokes)
+    R = _random_rotations(400, 11)
+    batch = ik_kci(design, R)
+    gam = inverse_kinematics(design, R).gamma
+    for i in range(R.shape[0]):
+        s = ik_scalar(design, R[i].tolist())
+        want = []
+        for leg in range(3):
+            g, (lo, hi) = s.gamma[leg], strokes[leg]
+            want.append(g - lo if g < lo - 1e-9 else (g - hi if g > hi + 1e-9 else 0.0))
+        assert s.violation == pytest.approx(tuple(want), abs=1e-12)
+        assert s.reachable == all(w == 0.0 for w in want)
+        np.testing.assert_allclose(batch.violation[i], want, atol=1e-12)
+        np.testing.assert_allclose(gam[i], s.gamma, atol=1e-12)
+    # the sample covers each side of each limit
+    v = batch.violation
+    assert ((v < 0).sum(axis=0) > 0).all() and ((v > 0).sum(axis=0) > 0).all() and (batch.reachable.sum() > 0)

@@ -277,10 +277,15 @@ def key_values(values: dict[str, object], cache: dict[str, KeyValue] | None = No
 
 def format_value(value: object) -> str:
     """The KeyValue text of one value: repr of a float (full precision), ", "-joined for sequences and arrays."""
-    if isinstance(value, np.ndarray):
-        value = value.reshape(-1).tolist()
-    if isinstance(value, list | tuple):
-        return ", ".join(_fmt(x) for x in value)
+    t = type(value)
+    if t is float:
+        return repr(value)
+    if t is tuple or t is list:
+        return ", ".join(map(_fmt, value))
+    if t is np.ndarray:
+        return ", ".join(map(_fmt, value.reshape(-1).tolist()))
+    if isinstance(value, list | tuple):  # subclasses (NamedTuple)
+        return ", ".join(map(_fmt, value))
     return _fmt(value)
 
 
