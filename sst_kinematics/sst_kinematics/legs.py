@@ -148,19 +148,12 @@ def unit_r(k: LegConstants, xp: SimpleNamespace, vts: tuple, uts: tuple) -> tupl
     Where t_i is along w_i (h_i = 0, gamma_i = atan2(0, 0) = 0), r_i = v_i.
     """
     sqrt = xp.sqrt
-    hs = []
-    ds = []
-    guarded = []
-    for vt, ut in zip(vts, uts):
-        h = sqrt(ut * ut + vt * vt)
-        zero = h == 0.0  # then ut = vt = 0: r_i = (1 v_i - 0 u_i) / 1
-        hs.append(h)
-        ds.append(h + zero)
-        guarded.append(ut + zero)
-    rs = []
-    for (x, y, z), d in zip(scaled_r(k, vts, guarded), ds):
-        rs.append((x / d, y / d, z / d))
-    return tuple(rs), tuple(hs)
+    (vt0, vt1, vt2), (ut0, ut1, ut2) = vts, uts
+    h0, h1, h2 = sqrt(ut0 * ut0 + vt0 * vt0), sqrt(ut1 * ut1 + vt1 * vt1), sqrt(ut2 * ut2 + vt2 * vt2)
+    z0, z1, z2 = h0 == 0.0, h1 == 0.0, h2 == 0.0  # then ut = vt = 0: r_i = (1 v_i - 0 u_i) / 1
+    (x0, y0, w0), (x1, y1, w1), (x2, y2, w2) = scaled_r(k, vts, (ut0 + z0, ut1 + z1, ut2 + z2))
+    d0, d1, d2 = h0 + z0, h1 + z1, h2 + z2
+    return ((x0 / d0, y0 / d0, w0 / d0), (x1 / d1, y1 / d1, w1 / d1), (x2 / d2, y2 / d2, w2 / d2)), (h0, h1, h2)
 
 
 def normal_rows(k: LegConstants, t: tuple, rs: tuple) -> tuple[tuple, tuple]:

@@ -47,10 +47,14 @@ def arc_integrals(xp: SimpleNamespace, betas) -> tuple[list, list]:
     s2s = []
     s4s = []
     for b in betas:
-        b2 = b * b
         sin2b = sin(2.0 * b)
-        s2s.append(where(abs(b) < 0.01, b**3 * (1.0 / 3.0 - b2 * (1.0 / 15.0 - 2.0 * b2 / 315.0)),
-                         0.5 * b - 0.25 * sin2b))
-        s4s.append(where(abs(b) < 0.1, b**5 * (1.0 / 80.0 - b2 * (1.0 / 672.0 - b2 / 11520.0)),
-                         0.375 * b - 0.5 * sin(b) + 0.0625 * sin2b))
+        s2 = 0.5 * b - 0.25 * sin2b
+        s4 = 0.375 * b - 0.5 * sin(b) + 0.0625 * sin2b
+        small = abs(b) < 0.1
+        if xp.any(small):  # the series only where some beta needs it (where() keeps the rest as it is)
+            b2 = b * b
+            s2 = where(abs(b) < 0.01, b**3 * (1.0 / 3.0 - b2 * (1.0 / 15.0 - 2.0 * b2 / 315.0)), s2)
+            s4 = where(small, b**5 * (1.0 / 80.0 - b2 * (1.0 / 672.0 - b2 / 11520.0)), s4)
+        s2s.append(s2)
+        s4s.append(s4)
     return s2s, s4s

@@ -76,7 +76,6 @@ def compliance_entries(k: KernelConstants, xp: SimpleNamespace, ex: tuple, ey: t
     ez0, ez1, ez2 = ez
     ns, cs = normal_rows(legs, t, rs)  # Eq. 34: c_i is the motor lever
     acos, clip = xp.acos, xp.clip
-    betas = [acos(clip(q0 * ez0 + q1 * ez1 + q2 * ez2, -1.0, 1.0)) for q0, q1, q2 in rs]  # Eq. 16
     # rows m_i = n_j x n_k of det N [n_1 n_2 n_3]^-1 and p_i = r_j x r_k of det[r] [r_1 r_2 r_3]^-1
     (n00, n01, n02), (n10, n11, n12), (n20, n21, n22) = ns
     m0 = (n11 * n22 - n12 * n21, n12 * n20 - n10 * n22, n10 * n21 - n11 * n20)
@@ -84,6 +83,8 @@ def compliance_entries(k: KernelConstants, xp: SimpleNamespace, ex: tuple, ey: t
     m2 = (n01 * n12 - n02 * n11, n02 * n10 - n00 * n12, n00 * n11 - n01 * n10)
     detn = n00 * m0[0] + n01 * m0[1] + n02 * m0[2]
     (q00, q01, q02), (q10, q11, q12), (q20, q21, q22) = rs
+    betas = (acos(clip(q00 * ez0 + q01 * ez1 + q02 * ez2, -1.0, 1.0)),  # Eq. 16
+             acos(clip(q10 * ez0 + q11 * ez1 + q12 * ez2, -1.0, 1.0)), acos(clip(q20 * ez0 + q21 * ez1 + q22 * ez2, -1.0, 1.0)))
     p = ((q11 * q22 - q12 * q21, q12 * q20 - q10 * q22, q10 * q21 - q11 * q20),
          (q21 * q02 - q22 * q01, q22 * q00 - q20 * q02, q20 * q01 - q21 * q00),
          (q01 * q12 - q02 * q11, q02 * q10 - q00 * q12, q00 * q11 - q01 * q10))
@@ -91,16 +92,18 @@ def compliance_entries(k: KernelConstants, xp: SimpleNamespace, ex: tuple, ey: t
     singular = ((hs[0] == 0.0) | (hs[1] == 0.0) | (hs[2] == 0.0) | (abs(detn) < SINGULAR_DET_TOL)
                 | (abs(detr) < SINGULAR_DET_TOL))
     bend, tors, lb, la, mot = k.bend, k.tors, k.link_bend, k.link_axial, k.motor
-    ka = []
-    kb = []
-    for s2, s4, c, mi in zip(*arc_integrals(xp, betas), cs, mot):
-        ka.append(bend * s2 + tors * s4 + lb + mi * c * c)  # Eqs. 62, 77, 86: the a_i a_i^T terms
-        kb.append(bend * s2 + la)  # the b_i b_i^T terms
+    (s20, s21, s22), (s40, s41, s42) = arc_integrals(xp, betas)
+    c0, c1, c2 = cs
+    mot0, mot1, mot2 = mot
+    # Eqs. 62, 77, 86: the a_i a_i^T terms (H's diagonal before G) and the b_i b_i^T terms
+    h11 = bend * s20 + tors * s40 + lb + mot0 * c0 * c0
+    h22 = bend * s21 + tors * s41 + lb + mot1 * c1 * c1
+    h33 = bend * s22 + tors * s42 + lb + mot2 * c2 * c2
+    kb = (bend * s20 + la, bend * s21 + la, bend * s22 + la)
     g = xp.div_where(detr != 0.0, -1.0, detr, 0.0)
-    h11, h22, h33 = ka
     h12 = h13 = h23 = 0.0
     (t00, t01, t02), (t10, t11, t12), (t20, t21, t22) = t
-    for (px, py, pz), kbi in zip(p, kb):
+    for (px, py, pz), kbi in zip(p, kb):  # H += G^T diag(k_b) G, one row of G per leg
         g1 = g * (px * t00 + py * t01 + pz * t02)
         g2 = g * (px * t10 + py * t11 + pz * t12)
         g3 = g * (px * t20 + py * t21 + pz * t22)

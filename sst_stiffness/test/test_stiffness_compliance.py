@@ -3,7 +3,9 @@
 import numpy as np
 import pytest
 from scipy.integrate import quad
+from sst_kinematics.array_ns import SCALAR
 from sst_kinematics.rotations import rotvec_to_matrix
+from sst_stiffness.integrals import arc_integrals
 
 from sst_kinematics import SSTDesign, inverse_kinematics, rotation_zyz
 from sst_stiffness import (
@@ -37,12 +39,15 @@ def _poses(design, n, seed=0):
 POSES = _poses(ISO, 6)
 
 
-@pytest.mark.parametrize("beta", [1e-3, 0.05, 0.3, 0.6155, 1.0, 1.9, 2.8, np.pi])
+@pytest.mark.parametrize("beta", [1e-6, 1e-3, 0.009, 0.011, 0.05, 0.099, 0.101, 0.3, 0.6155, 1.0, 1.9, 2.8, np.pi])
 def test_arc_integrals_against_quad(beta):
     q2 = quad(lambda x: np.sin(x) ** 2, 0.0, beta, epsabs=0.0, epsrel=1e-13)[0]
     q4 = quad(lambda x: np.sin(x / 2) ** 4, 0.0, beta, epsabs=0.0, epsrel=1e-13)[0]
-    assert sin2_integral(beta) == pytest.approx(q2, rel=1e-9)
-    assert sin4_half_integral(beta) == pytest.approx(q4, rel=1e-9)
+    # abs=0: pytest's default absolute tolerance (1e-12) would accept anything for the tiny values
+    assert sin2_integral(beta) == pytest.approx(q2, rel=1e-9, abs=0.0)
+    assert sin4_half_integral(beta) == pytest.approx(q4, rel=1e-9, abs=0.0)
+    (s2,), (s4,) = arc_integrals(SCALAR, (float(beta),))  # the per-message path (floats)
+    assert s2 == pytest.approx(q2, rel=1e-9, abs=0.0) and s4 == pytest.approx(q4, rel=1e-9, abs=0.0)
     # the paper's printed torsion closed form (Eqs. 56-61) is wrong wherever beta is not tiny
     printed = 0.75 * beta - 0.75 * np.sin(2 * beta) - 0.5 * np.sin(beta / 2) ** 3 * np.cos(beta / 2)
     if beta > 0.2:
