@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -128,6 +129,35 @@ def test_lz4_and_chunk_duration(tmp_path):
         chunks = make_reader(f).get_summary().chunk_indexes
     assert {c.compression for c in chunks} == {"lz4"}
     assert len(chunks) >= 4 and max(c.message_end_time - c.message_start_time for c in chunks) < 500_000_000
+
+
+def test_chunks_close_by_log_time_as_an_independent_partition(tmp_path):
+    """Chunk boundaries where the log time first reaches chunk_duration past the chunk's first message
+    (computed here), also backwards; flush_if_due only flushes a chunk that has messages."""
+    times = [int(t * 1e6) for t in range(0, 3500, 7)]  # 7 ms apart, 3.5 s
+    times += [times[-1] - 2_200_000_000, times[-1] - 2_100_000_000]  # back by more than 1 s of the open chunk
+    w = BagWriter(tmp_path / "b", compression="none", chunk_duration=1.0)
+    cid = w.add_topic("/x", "std_msgs/msg/String")
+    for t in times:
+        w.write(cid, b"\x00\x01\x00\x00\x01\x00\x00\x00\x00", t)
+    w.close()
+    want, first = [], None
+    for t in times:
+        if first is None or abs(t - first) >= 1_000_000_000:
+            first = t
+            want.append([])
+        want[-1].append(t)
+    with (tmp_path / "b" / "b_0.mcap").open("rb") as f:
+        chunks = sorted(make_reader(f).get_summary().chunk_indexes, key=lambda c: c.chunk_start_offset)
+    got = [(c.message_start_time, c.message_end_time) for c in chunks if c.message_end_time or c.message_start_time]
+    assert got == [(min(c), max(c)) for c in want] and len(want) == 5
+    w2 = BagWriter(tmp_path / "c", chunk_duration=0.001)
+    cid = w2.add_topic("/x", "std_msgs/msg/String")
+    assert w2.flush_if_due() is False  # nothing written yet
+    w2.write(cid, b"\x00\x01\x00\x00\x01\x00\x00\x00\x00", 5)
+    time.sleep(0.01)
+    assert w2.flush_if_due() is True and w2.flush_if_due() is False  # the flushed chunk is empty
+    w2.close()
 
 
 def test_bad_arguments(tmp_path):

@@ -22,7 +22,7 @@ import json
 import os
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from importlib.metadata import version as _pkg_version
 from pathlib import Path
 from typing import Any
@@ -68,13 +68,6 @@ class _Topic:
     sequence: int = 0
 
 
-@dataclass
-class _ChunkState:
-    first_log_ns: int | None = None
-    opened_wall: float = field(default_factory=time.monotonic)
-    messages: int = 0
-
-
 class BagWriter:
     """A rosbag2 MCAP bag being written; a context manager (``close`` on exit, even on error).
 
@@ -111,7 +104,8 @@ class BagWriter:
         self._schemas: dict[str, int] = {}
         self._topics: dict[str, _Topic] = {}
         self._by_channel: dict[int, _Topic] = {}
-        self._chunk = _ChunkState()
+        self._chunk_first_ns: int | None = None  # log time of the open chunk's first message
+        self._chunk_opened_wall = time.monotonic()
         self._start_ns: int | None = None
         self._end_ns = 0
         self.closed = False
@@ -160,25 +154,22 @@ class BagWriter:
             if self.closed:
                 raise ValueError(f"bag {self.path} is closed")
             topic = self._by_channel[channel_id]
-            chunk = self._chunk
-            if chunk.first_log_ns is None:
-                chunk.first_log_ns = log_time_ns
-                chunk.opened_wall = time.monotonic()
-            elif abs(log_time_ns - chunk.first_log_ns) >= self.chunk_duration_ns:
+            first = self._chunk_first_ns
+            if first is None:
+                self._chunk_first_ns = log_time_ns
+                self._chunk_opened_wall = time.monotonic()
+            elif log_time_ns - first >= self.chunk_duration_ns or first - log_time_ns >= self.chunk_duration_ns:
                 self._flush_locked()
-                chunk = self._chunk
-                chunk.first_log_ns = log_time_ns
-                chunk.opened_wall = time.monotonic()
+                self._chunk_first_ns = log_time_ns
+                self._chunk_opened_wall = time.monotonic()
+            seq = topic.sequence
             self._writer.add_message(channel_id, log_time_ns, data,
-                                     log_time_ns if publish_time_ns is None else publish_time_ns,
-                                     sequence=topic.sequence)
-            topic.sequence += 1
-            topic.record.message_count += 1
-            chunk.messages += 1
-            if self._start_ns is None or log_time_ns < self._start_ns:
-                self._start_ns = log_time_ns
+                                     log_time_ns if publish_time_ns is None else publish_time_ns, sequence=seq)
+            topic.sequence = seq + 1  # = the topic's message count
             if log_time_ns > self._end_ns:
                 self._end_ns = log_time_ns
+            if self._start_ns is None or log_time_ns < self._start_ns:
+                self._start_ns = log_time_ns
 
     def flush(self) -> None:
         """Close the open chunk and push it to the file (the OS), so a crash after this loses nothing."""
@@ -189,16 +180,16 @@ class BagWriter:
     def flush_if_due(self) -> bool:
         """Flush if the open chunk has messages and has been open ``chunk_duration`` of wall time."""
         with self._lock:
-            if self.closed or not self._chunk.messages:
+            if self.closed or self._chunk_first_ns is None:
                 return False
-            if (time.monotonic() - self._chunk.opened_wall) * 1e9 < self.chunk_duration_ns:
+            if (time.monotonic() - self._chunk_opened_wall) * 1e9 < self.chunk_duration_ns:
                 return False
             self._flush_locked()
             return True
 
     def _flush_locked(self) -> None:
         self._writer.flush()
-        self._chunk = _ChunkState()
+        self._chunk_first_ns = None  # no message in the open chunk
 
     def _check_open(self) -> None:
         if self.closed:
@@ -208,12 +199,12 @@ class BagWriter:
     @property
     def counts(self) -> dict[str, int]:
         """Messages written per topic."""
-        return {name: t.record.message_count for name, t in self._topics.items()}
+        return {name: t.sequence for name, t in self._topics.items()}
 
     @property
     def message_count(self) -> int:
         """Messages written in total."""
-        return sum(t.record.message_count for t in self._topics.values())
+        return sum(t.sequence for t in self._topics.values())
 
     def write_progress(self, received: dict[str, int]) -> None:
         """Record (atomically) how many messages per topic the recorder has received so far.
@@ -230,7 +221,7 @@ class BagWriter:
         start = self._start_ns or 0
         duration = max(0, self._end_ns - start) if self._start_ns is not None else 0
         topics = [TopicRecord(t.record.name, t.record.type, list(t.record.offered_qos_profiles),
-                              t.record.type_description_hash, t.record.message_count)
+                              t.record.type_description_hash, t.sequence)
                   for t in self._topics.values()]
         count = sum(t.message_count for t in topics)
         return BagMetadata(topics=topics, files=[FileRecord(self.file_name, start, duration, count)],
