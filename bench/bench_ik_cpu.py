@@ -11,7 +11,8 @@ Kinds: ``bare`` (plain rclpy: takes the Quaternion, publishes a 3-joint JointSta
 DiagnosticStatus with one KeyValue, no math, no validation: the floor the issue compares against),
 ``ik`` (this tree's ik_node) and ``ik@COMMIT`` (ik_node of the baseline commit, its packages
 extracted by bench/baseline.py). Printed side by side in one run; ratio ik/bare (aim <= 1.2) and
-after/before (aim <= 1.1). A second table times ik_node's target callback alone (``_on_target``
+after/before (aim <= 1.1); the same for the round trip target -> command (p50/p99 of the time from
+publishing a target to receiving its command on the probe; commands arrive in order, one per target). A second table times ik_node's target callback alone (``_on_target``
 called in a loop, no DDS receive, no subscribers), before and after, interleaved. Needs Linux
 (/proc). Exits 0.
 """
@@ -22,6 +23,7 @@ import argparse
 import math
 import os
 import signal
+import statistics
 import subprocess
 import sys
 import time
@@ -108,7 +110,14 @@ def measure(kind: str, commit: str | None, seconds: float, rate_hz: float, idx: 
         probe = Node("cpu_probe", context=ctx, namespace=ns)
         qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         got = [0]
-        probe.create_subscription(JointState, "actuator_commands", lambda m: got.__setitem__(0, got[0] + 1), qos)
+        sent_at: list[float] = []  # perf_counter of each target sent in the measured window
+        recv_at: list[float] = []  # ... of each command received (in order: one command per target)
+
+        def on_command(_msg: JointState) -> None:
+            got[0] += 1
+            recv_at.append(time.perf_counter())
+
+        probe.create_subscription(JointState, "actuator_commands", on_command, qos)
         pub = probe.create_publisher(Quaternion, "target_orientation", qos)
         ex.add_node(probe)
         from bench_nodes import target_ring
@@ -127,6 +136,7 @@ def measure(kind: str, commit: str | None, seconds: float, rate_hz: float, idx: 
             while time.perf_counter() < t0 + duration:
                 now = time.perf_counter()
                 if now >= next_t:
+                    sent_at.append(time.perf_counter())
                     pub.publish(msgs[n % len(msgs)])
                     n += 1
                     next_t += period
@@ -135,7 +145,12 @@ def measure(kind: str, commit: str | None, seconds: float, rate_hz: float, idx: 
             return n
 
         drive(1.0)  # warm-up
+        drain = time.perf_counter() + 0.5
+        while got[0] < len(sent_at) and time.perf_counter() < drain:
+            ex.spin_once(timeout_sec=0.01)
         got[0] = 0
+        sent_at.clear()
+        recv_at.clear()
         c0 = _cpu_seconds(child.pid)
         t0 = time.perf_counter()
         n = drive(seconds)
@@ -154,8 +169,11 @@ def measure(kind: str, commit: str | None, seconds: float, rate_hz: float, idx: 
         except subprocess.TimeoutExpired:
             child.kill()
             child.wait()
+    m = min(len(sent_at), len(recv_at))
+    lat = sorted((r - t) * 1e6 for t, r in zip(sent_at[:m], recv_at[:m]))
     return {"kind": kind if commit is None else f"{kind}@{commit}", "sent": n, "received": got[0],
-            "cpu_us_per_target": (c1 - c0) / max(n, 1) * 1e6, "cpu_fraction": (c1 - c0) / wall}
+            "cpu_us_per_target": (c1 - c0) / max(n, 1) * 1e6, "cpu_fraction": (c1 - c0) / wall,
+            "rtt_p50_us": lat[m // 2] if m else math.nan, "rtt_p99_us": lat[min(m - 1, int(0.99 * m))] if m else math.nan}
 
 
 CALLBACK_SNIPPET = """
@@ -220,17 +238,20 @@ def main(argv: list[str] | None = None) -> int:
             runs.setdefault(r["kind"], []).append(r)
     print(f"CPU per target of the node under test in its own process, {args.rate:.0f} Hz, {args.seconds:g} s x "
           f"{args.rounds} rounds (median of rounds)")
-    print(f"{'node':16} {'sent':>7} {'recv':>7} {'CPU us/target':>14} {'CPU':>6}")
-    med = {}
+    print(f"{'node':16} {'sent':>7} {'recv':>7} {'CPU us/target':>14} {'CPU':>6} {'RTT p50 us':>11} {'p99 us':>8}")
+    med, rtt = {}, {}
     for kind, rs in runs.items():
-        cpu = sorted(r["cpu_us_per_target"] for r in rs)
-        med[kind] = cpu[len(cpu) // 2] if len(cpu) % 2 else 0.5 * (cpu[len(cpu) // 2 - 1] + cpu[len(cpu) // 2])
+        med[kind] = statistics.median(r["cpu_us_per_target"] for r in rs)
+        rtt[kind] = statistics.median(r["rtt_p50_us"] for r in rs)
         frac = sum(r["cpu_fraction"] for r in rs) / len(rs)
+        p99 = statistics.median(r["rtt_p99_us"] for r in rs)
         print(f"{kind:16} {sum(r['sent'] for r in rs):7d} {sum(r['received'] for r in rs):7d} {med[kind]:14.1f} "
-              f"{frac:6.2f}")
+              f"{frac:6.2f} {rtt[kind]:11.0f} {p99:8.0f}")
     bare, after, old = med["bare"], med["ik"], med[f"ik@{before}"]
-    print(f"ratio ik/bare: after {after / bare:.2f}, before {old / bare:.2f} (aim <= 1.20); "
+    print(f"CPU per target, ratio ik/bare: after {after / bare:.2f}, before {old / bare:.2f} (aim <= 1.20); "
           f"after/before {after / old:.2f} (aim <= 1.10)")
+    print(f"round trip target -> command p50, ratio ik/bare: after {rtt['ik'] / rtt['bare']:.2f}, before "
+          f"{rtt[f'ik@{before}'] / rtt['bare']:.2f}; after/before {rtt['ik'] / rtt[f'ik@{before}']:.2f} (aim <= 1.10)")
     old_cb, new_cb = callback_cost(before, args.rounds)
     print(f"ik_node target callback alone (best of 5 x 2000 calls, {args.rounds} interleaved rounds): "
           f"before {min(old_cb):.1f} us, after {min(new_cb):.1f} us, after/before {min(new_cb) / min(old_cb):.2f}")
