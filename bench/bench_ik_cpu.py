@@ -111,11 +111,11 @@ def measure(kind: str, commit: str | None, seconds: float, rate_hz: float, idx: 
         qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         got = [0]
         sent_at: list[float] = []  # perf_counter of each target sent in the measured window
-        recv_at: list[float] = []  # ... of each command received (in order: one command per target)
+        recv_at: list[tuple[float, tuple]] = []  # ... and the joint positions of each command received
 
-        def on_command(_msg: JointState) -> None:
+        def on_command(msg: JointState) -> None:
             got[0] += 1
-            recv_at.append(time.perf_counter())
+            recv_at.append((time.perf_counter(), tuple(msg.position)))
 
         probe.create_subscription(JointState, "actuator_commands", on_command, qos)
         pub = probe.create_publisher(Quaternion, "target_orientation", qos)
@@ -169,11 +169,45 @@ def measure(kind: str, commit: str | None, seconds: float, rate_hz: float, idx: 
         except subprocess.TimeoutExpired:
             child.kill()
             child.wait()
-    m = min(len(sent_at), len(recv_at))
-    lat = sorted((r - t) * 1e6 for t, r in zip(sent_at[:m], recv_at[:m]))
+    lat = round_trips(kind, msgs, sent_at, recv_at)
+    m = len(lat)
     return {"kind": kind if commit is None else f"{kind}@{commit}", "sent": n, "received": got[0],
             "cpu_us_per_target": (c1 - c0) / max(n, 1) * 1e6, "cpu_fraction": (c1 - c0) / wall,
             "rtt_p50_us": lat[m // 2] if m else math.nan, "rtt_p99_us": lat[min(m - 1, int(0.99 * m))] if m else math.nan}
+
+
+def round_trips(kind: str, msgs: list, sent_at: list[float], recv_at: list[tuple[float, tuple]]) -> list[float]:
+    """Sorted round trips in us: each command matched to its target by content, not by order.
+
+    Target n is ring message n % len(msgs); a command's joint positions identify its ring message
+    (bare: the quaternion's x, y, z; ik: gamma of that target by this tree's IK, which the baseline
+    reproduces to rounding). It answers the latest target of that message sent before it arrived
+    (a message repeats every len(msgs) periods, far longer than a round trip), so a lost or rejected
+    command costs one sample, not a shift of every later one.
+    """
+    import numpy as np
+
+    from sst_kinematics import SSTDesign, ik_scalar
+
+    if kind == "bare":
+        expected = np.array([(m.x, m.y, m.z) for m in msgs])
+    else:
+        design = SSTDesign.isotropic()
+        expected = np.array([ik_scalar(design, (m.x, m.y, m.z, m.w)).gamma for m in msgs])
+    pending: list[list[float]] = [[] for _ in msgs]
+    for n, t in enumerate(sent_at):
+        pending[n % len(msgs)].append(t)
+    heads = [0] * len(msgs)
+    out = []
+    for r, pos in recv_at:
+        i = int(np.argmin(np.abs(expected - np.asarray(pos)).sum(axis=1)))
+        q, h = pending[i], heads[i]
+        while h + 1 < len(q) and q[h + 1] <= r:  # an earlier target of this message got no command
+            h += 1
+        if h < len(q) and q[h] <= r:
+            out.append((r - q[h]) * 1e6)
+            heads[i] = h + 1
+    return sorted(out)
 
 
 CALLBACK_SNIPPET = """
