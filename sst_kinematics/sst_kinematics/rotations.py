@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from types import SimpleNamespace
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -137,27 +138,51 @@ def quaternion_columns(x, y, z, w, s) -> tuple[tuple, tuple, tuple]:
 def quaternion_from_columns(xp: SimpleNamespace, ex: tuple, ey: tuple, ez: tuple) -> tuple:
     """Unit quaternion (x, y, z, w), w >= 0, of the rotation with columns ex, ey, ez, component-wise over ``xp``.
 
-    Shepperd's method: the branch on the largest of (trace, m00, m11, m22) (the first on ties).
+    Shepperd's method: the branch on the largest of (trace, m00, m11, m22) (the first on ties). Where
+    every pose takes the same branch (always for one pose) only that branch is computed.
     """
     m00, m10, m20 = ex
     m01, m11, m21 = ey
     m02, m12, m22 = ez
     tr = m00 + m11 + m22
-    sqrt, maximum, where = xp.sqrt, xp.maximum, xp.where
-    s0 = sqrt(maximum(1.0 + tr, 1e-300)) * 2.0
-    s1 = sqrt(maximum(1.0 + m00 - m11 - m22, 1e-300)) * 2.0
-    s2 = sqrt(maximum(1.0 + m11 - m00 - m22, 1e-300)) * 2.0
-    s3 = sqrt(maximum(1.0 + m22 - m00 - m11, 1e-300)) * 2.0
-    q3 = ((m02 + m20) / s3, (m12 + m21) / s3, 0.25 * s3, (m10 - m01) / s3)
-    q2 = ((m01 + m10) / s2, 0.25 * s2, (m12 + m21) / s2, (m02 - m20) / s2)
-    q1 = (0.25 * s1, (m01 + m10) / s1, (m02 + m20) / s1, (m21 - m12) / s1)
-    q0 = ((m21 - m12) / s0, (m02 - m20) / s0, (m10 - m01) / s0, 0.25 * s0)
-    qa = where(m11 >= m22, q2, q3)
-    qa = where((m00 >= m11) & (m00 >= m22), q1, qa)
-    x, y, z, w = where((tr >= m00) & (tr >= m11) & (tr >= m22), q0, qa)
-    n = sqrt(x * x + y * y + z * z + w * w)
-    n = where(w < 0.0, -n, n)
+    c0 = (tr >= m00) & (tr >= m11) & (tr >= m22)
+    c1 = (m00 >= m11) & (m00 >= m22)
+    c2 = m11 >= m22
+    if xp.all(c0):
+        x, y, z, w = _shepperd_branch(xp, 0, ex, ey, ez, tr)
+    elif not xp.any(c0) and xp.all(c1):
+        x, y, z, w = _shepperd_branch(xp, 1, ex, ey, ez, tr)
+    elif not xp.any(c0 | c1) and xp.all(c2):
+        x, y, z, w = _shepperd_branch(xp, 2, ex, ey, ez, tr)
+    elif not xp.any(c0 | c1 | c2):
+        x, y, z, w = _shepperd_branch(xp, 3, ex, ey, ez, tr)
+    else:  # a batch with mixed branches: all four, selected per pose
+        where = xp.where
+        qa = where(c2, _shepperd_branch(xp, 2, ex, ey, ez, tr), _shepperd_branch(xp, 3, ex, ey, ez, tr))
+        qa = where(c1, _shepperd_branch(xp, 1, ex, ey, ez, tr), qa)
+        x, y, z, w = where(c0, _shepperd_branch(xp, 0, ex, ey, ez, tr), qa)
+    n = xp.sqrt(x * x + y * y + z * z + w * w)
+    n = xp.where(w < 0.0, -n, n)
     return (x / n, y / n, z / n, w / n)
+
+
+def _shepperd_branch(xp: SimpleNamespace, k: int, ex: tuple, ey: tuple, ez: tuple, tr: Any) -> tuple:
+    """Branch k of Shepperd's method (0: the trace, 1-3: m00, m11, m22 largest): (x, y, z, w), not normalised."""
+    m00, m10, m20 = ex
+    m01, m11, m21 = ey
+    m02, m12, m22 = ez
+    sqrt, maximum = xp.sqrt, xp.maximum
+    if k == 0:
+        s = sqrt(maximum(1.0 + tr, 1e-300)) * 2.0
+        return ((m21 - m12) / s, (m02 - m20) / s, (m10 - m01) / s, 0.25 * s)
+    if k == 1:
+        s = sqrt(maximum(1.0 + m00 - m11 - m22, 1e-300)) * 2.0
+        return (0.25 * s, (m01 + m10) / s, (m02 + m20) / s, (m21 - m12) / s)
+    if k == 2:
+        s = sqrt(maximum(1.0 + m11 - m00 - m22, 1e-300)) * 2.0
+        return ((m01 + m10) / s, 0.25 * s, (m12 + m21) / s, (m02 - m20) / s)
+    s = sqrt(maximum(1.0 + m22 - m00 - m11, 1e-300)) * 2.0
+    return ((m02 + m20) / s, (m12 + m21) / s, 0.25 * s, (m10 - m01) / s)
 
 
 def matrix_to_quaternion(R: ArrayLike) -> np.ndarray:
@@ -206,9 +231,14 @@ def rotvec_columns(xp: SimpleNamespace, x, y, z) -> tuple[tuple, tuple, tuple]:
     a = 1e-8."""
     a2 = x * x + y * y + z * z
     small = a2 < 1e-16
-    a = xp.sqrt(xp.where(small, 1.0, a2))
-    s = xp.where(small, 1.0 - a2 / 6.0, xp.sin(a) / a)
-    c = xp.where(small, 0.5 - a2 / 24.0, (1.0 - xp.cos(a)) / xp.where(small, 1.0, a2))
+    if xp.any(small):
+        a = xp.sqrt(xp.where(small, 1.0, a2))
+        s = xp.where(small, 1.0 - a2 / 6.0, xp.sin(a) / a)
+        c = xp.where(small, 0.5 - a2 / 24.0, (1.0 - xp.cos(a)) / xp.where(small, 1.0, a2))
+    else:  # the same expressions, without the Taylor terms no pose needs
+        a = xp.sqrt(a2)
+        s = xp.sin(a) / a
+        c = (1.0 - xp.cos(a)) / a2
     return ((1.0 - c * (y * y + z * z), c * x * y + s * z, c * x * z - s * y),
             (c * x * y - s * z, 1.0 - c * (x * x + z * z), c * y * z + s * x),
             (c * x * z + s * y, c * y * z - s * x, 1.0 - c * (x * x + y * y)))

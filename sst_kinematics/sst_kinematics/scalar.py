@@ -141,8 +141,8 @@ class ScalarKinematics:
         Raises:
             ValueError: for non-finite gamma or a bad initial orientation.
         """
-        g = tuple(float(x) for x in gamma)
-        if len(g) != 3 or not all(math.isfinite(x) for x in g):
+        g = tuple(map(float, gamma))
+        if len(g) != 3 or not (math.isfinite(g[0]) and math.isfinite(g[1]) and math.isfinite(g[2])):
             raise ValueError(f"gamma must be 3 finite angles in rad, got {tuple(gamma)!r}")
         if initial is None:
             ex, ey, ez = self.home_columns
@@ -154,8 +154,9 @@ class ScalarKinematics:
         ex, ey, ez, it = sol.ex, sol.ey, sol.ez, sol.iterations
         converged = sol.residual <= tol
         if converged:
-            back = leg_angles(self._k, SCALAR, ex, ey)[3]
-            converged = all(abs(_wrap(x - y)) <= BRANCH_TOL for x, y in zip(back, g))
+            b0, b1, b2 = leg_angles(self._k, SCALAR, ex, ey)[3]
+            converged = (abs(_wrap(b0 - g[0])) <= BRANCH_TOL and abs(_wrap(b1 - g[1])) <= BRANCH_TOL
+                         and abs(_wrap(b2 - g[2])) <= BRANCH_TOL)
         R = ((ex[0], ey[0], ez[0]), (ex[1], ey[1], ez[1]), (ex[2], ey[2], ez[2]))
         return ScalarFK(R, quaternion_from_columns(SCALAR, ex, ey, ez), converged, it)
 

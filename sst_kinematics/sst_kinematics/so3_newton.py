@@ -77,9 +77,11 @@ def newton_so3(xp: SimpleNamespace, constraints: Constraints, ex: tuple, ey: tup
 
 def orthonormalise(xp: SimpleNamespace, ex: tuple, ey: tuple) -> tuple[tuple, tuple]:
     """Gram-Schmidt: ex normalised, ey made orthogonal to it and normalised (component-wise)."""
-    nx = xp.sqrt(ex[0] * ex[0] + ex[1] * ex[1] + ex[2] * ex[2])
-    ex = (ex[0] / nx, ex[1] / nx, ex[2] / nx)
-    p = ex[0] * ey[0] + ex[1] * ey[1] + ex[2] * ey[2]
-    ey = (ey[0] - p * ex[0], ey[1] - p * ex[1], ey[2] - p * ex[2])
-    ny = xp.sqrt(ey[0] * ey[0] + ey[1] * ey[1] + ey[2] * ey[2])
-    return ex, (ey[0] / ny, ey[1] / ny, ey[2] / ny)
+    x0, x1, x2 = ex
+    y0, y1, y2 = ey
+    nx = xp.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
+    x0, x1, x2 = x0 / nx, x1 / nx, x2 / nx
+    p = x0 * y0 + x1 * y1 + x2 * y2
+    y0, y1, y2 = y0 - p * x0, y1 - p * x1, y2 - p * x2
+    ny = xp.sqrt(y0 * y0 + y1 * y1 + y2 * y2)
+    return (x0, x1, x2), (y0 / ny, y1 / ny, y2 / ny)

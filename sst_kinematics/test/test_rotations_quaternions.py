@@ -82,6 +82,21 @@ def test_quaternion_from_columns_recovers_axis_angle():
         np.testing.assert_allclose(matrix_to_quaternion(R), got, atol=1e-12)
 
 
+def test_quaternion_from_columns_batch_takes_each_poses_own_branch():
+    """Batches mixing Shepperd branches (each pose of its own largest diagonal term) give every pose its
+    axis-angle quaternion to 1e-15, as one pose alone does: a small turn about x (trace largest) beside
+    turns where m00, m11 or m22 is largest; tiny angles are where a wrong branch loses digits."""
+    cases = [((1, 0, 0), 1e-7), ((1, 0, 0), 2.5), ((0, 1, 0), 2.7), ((0, 0, 1), 2.9), ((1, 0.2, 0), 3e-8),
+             ((1, 1e-6, 0), 2.5), ((1e-6, 0, 1), 2.9)]
+    for pick in ([0, 1], [4, 1], [0, 2], [0, 3], [1, 2, 3], [0, 1, 2, 3, 4], [5, 2], [5, 6], [2, 6]):
+        sub = [cases[i] for i in pick]
+        R = np.stack([_rodrigues(ax, a) for ax, a in sub])
+        got = matrix_to_quaternion(R)
+        for row, (ax, a) in zip(got, sub):
+            k = np.asarray(ax, dtype=float) / np.linalg.norm(ax)
+            np.testing.assert_allclose(row, np.append(math.sin(a / 2) * k, math.cos(a / 2)), rtol=0, atol=1e-15)
+
+
 def test_rotation_zyz_is_the_product_of_elementary_rotations():
     def rz(a):
         return np.array([[math.cos(a), -math.sin(a), 0.0], [math.sin(a), math.cos(a), 0.0], [0.0, 0.0, 1.0]])
