@@ -256,7 +256,10 @@ def rotvec_quaternion(xp: SimpleNamespace, x, y, z) -> tuple:
     a <= pi); Taylor term sin(a/2)/a = 1/2 - a^2/48 below a = 1e-6."""
     a = xp.sqrt(x * x + y * y + z * z)
     h = 0.5 * a
-    s = xp.div_where(a >= 1e-6, xp.sin(h), a, 0.5 - a * a / 48.0)
+    if xp.any(a < 1e-6):
+        s = xp.div_where(a >= 1e-6, xp.sin(h), a, 0.5 - a * a / 48.0)
+    else:  # the same expression, without the Taylor term no rotation needs
+        s = xp.sin(h) / a
     return (s * x, s * y, s * z, xp.cos(h))
 
 
