@@ -187,7 +187,8 @@ class ComplianceModel:
         mx, my, mz = (float(x) for x in torque)
         if not (math.isfinite(mx) and math.isfinite(my) and math.isfinite(mz)):
             raise ValueError("torque contains NaN or Inf")
-        return matvec(self.compliance(R), (mx, my, mz))
+        c11, c22, c33, c12, c13, c23 = self.entries(R)
+        return matvec(((c11, c12, c13), (c12, c22, c23), (c13, c23, c33)), (mx, my, mz))
 
     def gamma(self, R) -> tuple[float, float, float]:
         """Actuator angles gamma_i in rad (Eq. 15) at R (nested 3x3 floats)."""
