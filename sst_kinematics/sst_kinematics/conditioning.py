@@ -20,6 +20,7 @@ from numpy.typing import ArrayLike
 from .array_ns import NUMPY, NUMPY_FAST
 from .design import SSTDesign
 from .legs import ASSEMBLY_TOL, jacobian_rows, leg_constants, solve
+from .linalg3 import adjugate
 from .rotations import ROTATION_TOL, as_rotation_matrix
 
 __all__ = ["ASSEMBLY_TOL", "IKConditioning", "ik_kci", "jacobian", "jacobian_matrices", "kci"]
@@ -147,9 +148,7 @@ def jacobian(design: SSTDesign, R: ArrayLike) -> np.ndarray:
         ValueError: if R is not a (batch of) proper rotation matrices.
     """
     n, c = _normals(design, R)
-    n1, n2, n3 = n[..., 0, :], n[..., 1, :], n[..., 2, :]
-    adj = np.stack([np.cross(n2, n3), np.cross(n3, n1), np.cross(n1, n2)], axis=-1)  # columns
-    det = np.einsum("...i,...i->...", n1, np.cross(n2, n3))
+    adj, det = adjugate(n)  # J = N^-1 diag(c) = adj(N) diag(c) / det N
     with np.errstate(divide="ignore", invalid="ignore"):
         return adj * c[..., None, :] / det[..., None, None]
 

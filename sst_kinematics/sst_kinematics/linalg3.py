@@ -11,6 +11,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
+import numpy as np
+
 
 def dot(a: Sequence, b: Sequence) -> Any:
     """a . b."""
@@ -29,6 +31,13 @@ def cofactors(r0: Sequence, r1: Sequence, r2: Sequence) -> tuple[tuple[tuple, tu
     x0, x1, x2 = b1 * c2 - b2 * c1, b2 * c0 - b0 * c2, b0 * c1 - b1 * c0
     return ((x0, x1, x2), (c1 * a2 - c2 * a1, c2 * a0 - c0 * a2, c0 * a1 - c1 * a0),
             (a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0)), a0 * x0 + a1 * x1 + a2 * x2
+
+
+def adjugate(M: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(adj M, det M) of matrices (..., 3, 3): :func:`cofactors` on the components, adj M's columns
+    c_i = r_j x r_k stacked back into (..., 3, 3) arrays (det M shape (...))."""
+    (c0, c1, c2), det = cofactors(*(tuple(M[..., i, k] for k in range(3)) for i in range(3)))
+    return np.stack([np.stack(c0, axis=-1), np.stack(c1, axis=-1), np.stack(c2, axis=-1)], axis=-1), det
 
 
 def inverse_rows(rows: Sequence[Sequence]) -> list[list]:

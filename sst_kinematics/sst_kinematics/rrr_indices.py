@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .linalg3 import adjugate
 from .rotations import rotation_zyz
 from .rrr_design import RRRDesign
 from .rrr_kinematics import _inverse_kinematics, as_mode, kci_of_rows, scaled_inverse_jacobian
@@ -46,12 +47,6 @@ def weighted_frobenius_norm(M: ArrayLike) -> np.ndarray:
     return np.sqrt(np.einsum("...ij,...ij->...", M, M) / M.shape[-1])
 
 
-def _adj3(M: np.ndarray) -> np.ndarray:
-    """Adjugate (transposed cofactors) of 3x3 matrices (..., 3, 3)."""
-    r0, r1, r2 = M[..., 0, :], M[..., 1, :], M[..., 2, :]
-    return np.stack([np.cross(r1, r2), np.cross(r2, r0), np.cross(r0, r1)], axis=-1)
-
-
 def inverse_condition_number(M: ArrayLike, norm: str = "frobenius") -> np.ndarray:
     """1 / kappa(M) in [0, 1] for 3x3 matrices (..., 3, 3); 0 for singular or non-finite M.
 
@@ -67,8 +62,7 @@ def inverse_condition_number(M: ArrayLike, norm: str = "frobenius") -> np.ndarra
     if norm == "2":
         out = np.asarray(kci_of_rows([tuple(M[..., i, k] for k in range(3)) for i in range(3)]))
     else:
-        adj = _adj3(M)
-        det = np.einsum("...j,...j->...", M[..., 0, :], adj[..., :, 0])
+        adj, det = adjugate(M)
         with np.errstate(divide="ignore", invalid="ignore"):
             den = np.sqrt(np.einsum("...ij,...ij->...", M, M) * np.einsum("...ij,...ij->...", adj, adj))
             out = np.where(den > 0, 3.0 * np.abs(det) / den, 0.0)

@@ -30,7 +30,7 @@ from numpy.typing import ArrayLike
 
 from .array_ns import NUMPY
 from .eigen3 import eigvals_3x3
-from .linalg3 import cross, dot
+from .linalg3 import adjugate, cross, dot
 from .rotations import as_rotation_matrix
 from .rrr_design import RRRDesign
 from .so3_newton import NewtonSO3, newton_so3
@@ -227,9 +227,7 @@ def jacobian_from_velocity_matrices(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     """J = -A^-1 B = -adj(A) B / det A (omega = J theta_dot) from A (..., 3, 3) and b = diag B (..., 3) of
     :class:`RRRIKSolution` (Eqs. 4-7); inf/NaN where det A = 0 (no error)."""
     with np.errstate(divide="ignore", invalid="ignore"):
-        r0, r1, r2 = A[..., 0, :], A[..., 1, :], A[..., 2, :]
-        adj = np.stack([np.cross(r1, r2), np.cross(r2, r0), np.cross(r0, r1)], axis=-1)
-        det = np.einsum("...i,...i->...", r0, np.cross(r1, r2))
+        adj, det = adjugate(A)
         return -adj * b[..., None, :] / det[..., None, None]
 
 

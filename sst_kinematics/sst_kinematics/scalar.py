@@ -23,7 +23,9 @@ from .array_ns import SCALAR
 from .design import SSTDesign
 from .forward_kinematics import BRANCH_TOL, FK_MAX_ITER, FK_MAX_STEP, FK_TOL, fk_columns
 from .legs import jacobian_rows, leg_angles, leg_constants, solve
+from .linalg3 import cofactors
 from .rotations import ROTATION_TOL, quaternion_columns, quaternion_from_columns, zyz_columns
+from .so3_newton import SINGULAR_DET
 
 Vec3 = tuple[float, float, float]
 Mat3 = tuple[Vec3, Vec3, Vec3]
@@ -163,42 +165,12 @@ class ScalarKinematics:
     def jacobian(self, R: Sequence[Sequence[float]], check: bool = True) -> Mat3:
         """J (3 rows) with omega = J gamma_dot (Eq. 21). Raises ValueError at a parallel singularity (det J2 = 0)."""
         ex, ey, _ = matrix_columns(R, check)
-        ns, cs = jacobian_rows(self._k, SCALAR, ex, ey)
-        cols = []
-        for j in range(3):
-            e = [0.0, 0.0, 0.0]
-            e[j] = cs[j]
-            col = solve3(ns, e)
-            if col is None:
-                raise ValueError("J2 is singular at this orientation (parallel singularity)")
-            cols.append(col)
-        return tuple((cols[0][i], cols[1][i], cols[2][i]) for i in range(3))
-
-
-def cross(a: Sequence[float], b: Sequence[float]) -> Vec3:
-    """a x b of two 3-vectors."""
-    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
-
-
-def solve3(ns: Sequence[Sequence[float]], f: Sequence[float]) -> Vec3 | None:
-    """x with N x = f, N rows ns (Cramer's rule); None if N is numerically singular (|det N| < 1e-14)."""
-    n1, n2, n3 = ns
-    c23 = (n2[1] * n3[2] - n2[2] * n3[1], n2[2] * n3[0] - n2[0] * n3[2], n2[0] * n3[1] - n2[1] * n3[0])
-    c31 = (n3[1] * n1[2] - n3[2] * n1[1], n3[2] * n1[0] - n3[0] * n1[2], n3[0] * n1[1] - n3[1] * n1[0])
-    c12 = (n1[1] * n2[2] - n1[2] * n2[1], n1[2] * n2[0] - n1[0] * n2[2], n1[0] * n2[1] - n1[1] * n2[0])
-    det = n1[0] * c23[0] + n1[1] * c23[1] + n1[2] * c23[2]
-    if abs(det) < 1e-14:
-        return None
-    f1, f2, f3 = f
-    return ((f1 * c23[0] + f2 * c31[0] + f3 * c12[0]) / det, (f1 * c23[1] + f2 * c31[1] + f3 * c12[1]) / det,
-            (f1 * c23[2] + f2 * c31[2] + f3 * c12[2]) / det)
-
-
-def _quaternion_from_columns(ex: Vec3, ey: Vec3) -> tuple[float, float, float, float]:
-    """Quaternion of the columns ex, ey; kept for callers of the former private name."""
-    return quaternion_from_columns(SCALAR, ex, ey, cross(ex, ey))
-
-
+        ns, (c0, c1, c2) = jacobian_rows(self._k, SCALAR, ex, ey)
+        (a, b, c), det = cofactors(*ns)  # N^-1 = [a b c] / det N (Cramer)
+        if abs(det) < SINGULAR_DET:
+            raise ValueError("J2 is singular at this orientation (parallel singularity)")
+        # J = N^-1 diag(c): column j is c_j (N^-1 e_j)
+        return tuple((c0 * a[i] / det, c1 * b[i] / det, c2 * c[i] / det) for i in range(3))
 
 
 _CACHE_ATTR = "_scalar_kinematics"

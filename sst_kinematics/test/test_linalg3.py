@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from sst_kinematics.linalg3 import cofactors, cross, dot, inverse_rows, matmul, matvec
+from sst_kinematics.linalg3 import adjugate, cofactors, cross, dot, inverse_rows, matmul, matvec
 
 
 def _matrices(n=40, seed=21):
@@ -41,6 +41,15 @@ def test_on_component_arrays_against_numpy():
     np.testing.assert_allclose(cofactors(*rows)[1], np.linalg.det(A), rtol=1e-12)
     v = (A[:, 0, 0], A[:, 1, 1], A[:, 2, 2])
     np.testing.assert_allclose(np.array(matvec(rows, v)).T, np.einsum("nij,nj->ni", A, np.array(v).T), atol=1e-14)
+
+
+def test_adjugate_of_stacked_matrices_is_det_times_numpys_inverse():
+    """(..., 3, 3) layout: adj(A) = det(A) A^-1 and det against numpy, for a (2, 20) stack."""
+    A = _matrices().reshape(2, 20, 3, 3)
+    adj, det = adjugate(A)
+    assert adj.shape == A.shape and det.shape == (2, 20)
+    np.testing.assert_allclose(det, np.linalg.det(A), rtol=1e-12)
+    np.testing.assert_allclose(adj, det[..., None, None] * np.linalg.inv(A), rtol=1e-10, atol=1e-12)
 
 
 def test_inverse_of_a_singular_matrix_raises_on_floats():
