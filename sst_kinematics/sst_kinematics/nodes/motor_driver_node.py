@@ -282,8 +282,7 @@ class MotorDriverNode(LifecycleNode):
         self._stale = False
         self._last_step: Any = None
         self._next_publish: int | None = None  # node-clock ns of the next joint_states on the rate_hz grid
-        self._ticks = 0  # model updates since the last diagnostics: the achieved update rate
-        self._rate_window: tuple[int, int] | None = None  # (node-clock ns, ticks) at the last diagnostics
+        self._rate_window: tuple[int, int] | None = None  # (node-clock ns, model_updates) at the last diagnostics
 
     def destroy_node(self) -> None:
         """Run the shutdown transition (release the drive, publish it on transition_event), then destroy."""
@@ -354,9 +353,14 @@ class MotorDriverNode(LifecycleNode):
         self._advance(Time.from_msg(msg.clock, clock_type=self.get_clock().clock_type))
 
     def _tick(self) -> None:
-        self._advance(self.get_clock().now())
+        # each call of the rate_hz timer is a slot of its own: rcl_timer_call moves the timer's next call past now
+        # (skipping the slots a late executor missed, never a burst), so every tick publishes. The /clock grid
+        # below, anchored at a late first tick, withheld the on-time tick after each late one (docs/reliability.md)
+        self._advance(self.get_clock().now(), own_slot=True)
 
-    def _advance(self, now: Any) -> None:
+    def _advance(self, now: Any, own_slot: bool = False) -> None:
+        """Step the model to ``now`` and publish joint_states: on a timer tick (``own_slot``) always, on a /clock
+        step when it reaches the next slot of the ``rate_hz`` grid."""
         if not self._following:
             # a timer or /clock event queued before deactivate/cleanup destroyed its source is still
             # dispatched afterwards (the EventsExecutor's queue): an inactive drive never steps
@@ -367,15 +371,15 @@ class MotorDriverNode(LifecycleNode):
             self._last_step = t
             self._next_publish = None
         dt = min((t - self._last_step) * 1e-9, 1.0)
-        self._ticks += 1
+        self.diagnostics.counters["model_updates"] += 1  # = joint_states_published + joint_states_withheld on wall time
         self._check_watchdog(now)
         self.model.step(dt)
         self._last_step = t
         period_ns = int(1e9 / self.params["rate_hz"])
         due = self._next_publish
-        if due is not None and t < due - period_ns // 10:  # (a tick up to a tenth of a period early counts)
+        if not own_slot and due is not None and t < due - period_ns // 10:  # (a step a tenth of a period early counts)
             return
-        # the next one a period after this one's slot on a fixed grid: a late tick followed by an on-time one
+        # the next one a period after this one's slot on a fixed grid: a late step followed by an on-time one
         # publishes both (the rate stays rate_hz), and a drive more than a period behind resynchronises
         self._next_publish = due + period_ns if due is not None and t - due < period_ns else t + period_ns
         position = self.model.reading()
@@ -445,7 +449,7 @@ class MotorDriverNode(LifecycleNode):
 
     def _achieved_rate(self) -> float | None:
         """Model updates per s (node clock) since the previous call, or None over less than 0.5 s."""
-        now, ticks = self.get_clock().now().nanoseconds, self._ticks
+        now, ticks = self.get_clock().now().nanoseconds, self.diagnostics.counters["model_updates"]
         last = self._rate_window
         if last is None or now < last[0]:
             self._rate_window = (now, ticks)
