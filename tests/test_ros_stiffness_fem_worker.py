@@ -86,18 +86,21 @@ def test_worker_process_solves_the_fe_library_without_holding_the_gil_and_recove
         got = np.array(run(w, done, j).deflection)
         want = fem_deflection(DESIGN, np.array(j.R), np.array(j.torque), MATERIAL, n_elements=8)
         assert np.linalg.norm(got - want) <= 1e-9 * np.linalg.norm(want)
-        # the executor thread stays responsive: openseespy holds the GIL through most of a solve in
-        # this process (measured here side by side), not when the solve runs in the child
+        # the executor thread stays responsive: openseespy holds the GIL through most of a solve in this process,
+        # not when the solve runs in the child. A Python thread sleeping 1 ms per tick (an executor waiting for
+        # work) counts how often it gets the GIL: during a solve in the child, during one here, and, as the
+        # control, while this thread only sleeps as long as the child's solve took (what the host's load allows
+        # a ticking thread at all, measured side by side: its scheduling latency slows every phase alike)
         big = dataclasses.replace(j, n_elements=1024)
-        ticks, stop = [], threading.Event()
+        ticks, stop = [0], threading.Event()
 
         def tick():
             while not stop.is_set():
-                ticks.append(time.perf_counter())
+                ticks[0] += 1
                 time.sleep(0.001)
 
-        def max_gap(fn):
-            ticks.clear()
+        def tick_rate(fn):
+            ticks[0] = 0
             stop.clear()
             t = threading.Thread(target=tick)
             t.start()
@@ -106,23 +109,38 @@ def test_worker_process_solves_the_fe_library_without_holding_the_gil_and_recove
             elapsed = time.perf_counter() - t0
             stop.set()
             t.join()
-            return max(np.diff(ticks)), elapsed
+            return ticks[0] / elapsed, elapsed
 
-        gap_child, t_child = max_gap(lambda: run(w, done, big))
-        gap_here, t_here = max_gap(lambda: fem_deflection(DESIGN, np.array(j.R), np.array(j.torque), MATERIAL,
-                                                          n_elements=1024))
-        assert gap_child < 0.25 * t_child, (gap_child, t_child, gap_here, t_here)
-        assert gap_child < gap_here
+        rate_child, t_child = tick_rate(lambda: run(w, done, big))
+        rate_control, _ = tick_rate(lambda: time.sleep(t_child))
+        rate_here, t_here = tick_rate(lambda: fem_deflection(DESIGN, np.array(j.R), np.array(j.torque), MATERIAL,
+                                                             n_elements=1024))
+        rates = (rate_child, rate_control, rate_here, t_child, t_here)
+        assert rate_child > 0.5 * rate_control, rates  # (about 1.0 here, idle or loaded)
+        assert rate_here < 0.5 * rate_control, rates  # the stall the child avoids (about 0.03 here)
         # errors come back with their type; a killed child is reported, then restarted
         singular = dataclasses.replace(j, R=rotation_zyz(0.0, math.pi / 2, 0.0).tolist())
         assert isinstance(run(w, done, singular).error, SingularConfigurationError)
+        # killed between two jobs, and dead before the next one (a loaded host's order of events): that job
+        # finds it dead and fails, it is not replaced unreported
         pid = w.process.pid
         os.kill(pid, signal.SIGKILL)
+        w.process._proc.wait(timeout=5.0)
         out = run(w, done, j)
-        assert isinstance(out.error, FEMProcessError) and "died" in str(out.error)
+        assert isinstance(out.error, FEMProcessError) and "died" in str(out.error) and "-9" in str(out.error)
         out = run(w, done, j)
         assert out.error is None and np.linalg.norm(np.array(out.deflection) - want) <= 1e-9 * np.linalg.norm(want)
         assert w.process.pid != pid
+        # killed with a job in flight (sent or about to be): that job fails, the next one gets a new child
+        pid = w.process.pid
+        assert w.submit(big)
+        os.kill(pid, signal.SIGKILL)
+        assert done.acquire(timeout=20.0)
+        out = w.take()
+        assert isinstance(out.error, FEMProcessError) and "died" in str(out.error), out
+        out = run(w, done, j)
+        assert out.error is None and np.linalg.norm(np.array(out.deflection) - want) <= 1e-9 * np.linalg.norm(want)
+        assert w.process.pid not in (pid, None)
         child = w.process._proc
     finally:
         assert w.stop(timeout=10.0)

@@ -10,11 +10,12 @@ published back in the executor thread). While a job is pending, solving or not y
 :meth:`FEMWorker.submit` refuses new ones: the node drops and counts them.
 
 Why a child process and not just a thread: openseespy holds the GIL through most of a solve
-(a ticking Python thread stalls for up to ~60 % of it), so an in-process solve would stall the
-executor anyway. The child has its own interpreter and its own OpenSees globals; the worker
+(a ticking Python thread gets 3-7 % of its ticks through a solve), so an in-process solve would
+stall the executor anyway. The child has its own interpreter and its own OpenSees globals; the worker
 thread waits on a pipe, which releases the GIL. The child ignores SIGINT (Ctrl-C reaches the
 whole process group; the node stops it), exits when the pipe closes (also if the node is
-killed), and is restarted on the next job if it dies (that job is reported as failed).
+killed), and if it dies (during a job or between two) the job that finds it dead is reported as
+failed and the next one starts a new child.
 
 ``fem`` is allowed only where :func:`model_check` is built with ``allow_fem=True``: the
 ``stiffness_node`` console script (the node in its own process). The in-process bringup never
@@ -164,18 +165,25 @@ class FEMProcess:
             the child's exception (e.g. ``SingularConfigurationError``, ``FEMSolveError``), or
             FEMProcessError if the child died (it is restarted on the next call).
         """
+        # a child that died since the last job fails this one, as one that dies during it does: found here or in
+        # the pipe below, whichever the scheduler makes first (start() alone would replace it unreported)
+        if self._proc is not None and self._proc.poll() is not None:
+            raise self._died()
         self.start()
         try:
             self._send.send((job.design, job.material, job.n_elements, job.R, job.torque))
             ok, value = self._recv.recv()
         except (EOFError, OSError) as exc:
-            code = self._proc.poll() if self._proc is not None else None
-            self._discard()
-            raise FEMProcessError(f"the FE solver process died (exit status {code}); it is restarted on the "
-                                  "next solve") from exc
+            raise self._died() from exc
         if ok:
             return value
         raise value
+
+    def _died(self) -> FEMProcessError:
+        """The error for a dead child (exit status from ``poll``), which is discarded: the next solve starts one."""
+        code = self._proc.poll() if self._proc is not None else None
+        self._discard()
+        return FEMProcessError(f"the FE solver process died (exit status {code}); it is restarted on the next solve")
 
     def close(self, timeout: float = 2.0) -> None:
         """Ask the child to exit; terminate it after ``timeout`` s."""
