@@ -80,10 +80,26 @@ def play(bag: Path, *args: str) -> subprocess.Popen:
 RELIABLE = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
 
 
+def sent_at(msg_info) -> float:
+    """When the player published a message (s): the DDS source timestamp, its writer's clock at the write. The
+    receive time adds the delivery, which is not the player's: under load the first samples, written before the
+    subscriber's side of discovery had the writer, come by the reliable protocol's repair, bunched and up to
+    0.13 s late (docs/reliability.md, "A suite without reruns")."""
+    return msg_info["source_timestamp"] * 1e-9
+
+
+def lateness_ms(sent: np.ndarray, schedule: np.ndarray) -> np.ndarray:
+    """How late each publication is against ``t_start + schedule`` (ms), ``t_start`` the latest start the
+    publications allow (the least late one on time). A player that schedules against its start is late by each
+    message's own wake-up latency; one that adds up its sleeps, skips a gap or plays at another rate drifts."""
+    r = sent - schedule
+    return (r - r.min()) * 1e3
+
+
 def test_replay_keeps_recorded_timing(node, tmp_path):
     bag = make_bag(tmp_path / "timing", topics=("/timing_a",))
     arrivals: list[tuple[float, float]] = []
-    sub = node.create_subscription(Quaternion, "/timing_a", lambda m: arrivals.append((time.perf_counter(), m.z)),
+    sub = node.create_subscription(Quaternion, "/timing_a", lambda m, info: arrivals.append((sent_at(info), m.z)),
                                    RELIABLE)
     proc = play(bag)
     spin_collect(node, proc)
@@ -92,16 +108,19 @@ def test_replay_keeps_recorded_timing(node, tmp_path):
     assert proc.returncode == 0, err
     assert [z for _, z in arrivals] == list(range(len(OFFSETS)))
     t = np.array([a for a, _ in arrivals])
-    # inter-arrival times follow the recorded ones (generous tolerance: shared CI host)
+    # the intervals between publications follow the recorded ones, and no lateness builds up over the replay
+    # (nor over the 300 ms gap): each publication is late only by its own wake-up, which a loaded host may make
+    # tens of ms for one message, not for most
     err_ms = np.abs(np.diff(t) - np.diff(OFFSETS)) * 1e3
-    assert np.median(err_ms) < 5.0 and err_ms.max() < 60.0, err_ms
-    assert abs((t[-1] - t[0]) - OFFSETS[-1]) < 0.06
+    late = lateness_ms(t, OFFSETS)
+    assert np.median(err_ms) < 5.0, err_ms
+    assert np.median(late) < 5.0 and np.median(late[-10:]) < 5.0, late
 
 
 def test_rate_filter_remap_clock(node, tmp_path):
     bag = make_bag(tmp_path / "remap", topics=("/rm_a", "/rm_c"))
     got_b, got_c, clocks = [], [], []
-    subs = [node.create_subscription(Quaternion, "/rm_b", lambda m: got_b.append(time.perf_counter()), RELIABLE),
+    subs = [node.create_subscription(Quaternion, "/rm_b", lambda m, info: got_b.append(sent_at(info)), RELIABLE),
             node.create_subscription(Quaternion, "/rm_c", lambda m: got_c.append(m), RELIABLE),
             node.create_subscription(Clock, "/clock", lambda m: clocks.append(m.clock.sec * 10**9 + m.clock.nanosec),
                                      10)]
@@ -112,7 +131,8 @@ def test_rate_filter_remap_clock(node, tmp_path):
         node.destroy_subscription(s)
     assert proc.returncode == 0, err
     assert len(got_b) == len(OFFSETS) and got_c == []
-    assert abs((got_b[-1] - got_b[0]) - OFFSETS[-1] / 2.0) < 0.15  # twice as fast (1x would be 0.5 s longer)
+    late = lateness_ms(np.array(got_b), OFFSETS / 2.0)  # twice as fast (1x: the last one 0.5 s late)
+    assert np.median(late) < 5.0 and np.median(late[-10:]) < 5.0, late
     assert len(clocks) >= 10
     assert T0 <= min(clocks) and max(clocks) <= T0 + int(OFFSETS[-1] * 1e9) + 100_000_000
     assert clocks == sorted(clocks)
