@@ -32,6 +32,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from sst_kinematics.inverse_kinematics import IKSolution
 from sst_kinematics.legs import leg_constants, normal_rows
+from sst_kinematics.linalg3 import adjugate
 
 from sst_kinematics import SSTDesign, inverse_kinematics
 
@@ -80,10 +81,10 @@ def _force_matrices(design: SSTDesign, ik: IKSolution) -> ForceMatrices:
 
     ns, cs = normal_rows(leg_constants(design), legs(ik.t), legs(ik.r))
     n = np.stack([np.stack(ni, axis=-1) for ni in ns], axis=-2)  # rows r_i x t_i (Eq. 19)
-    Nc = _columns(n)
-    Rc = _columns(ik.r)
-    det_n = np.linalg.det(Nc)
-    det_r = np.linalg.det(Rc)
+    # the inverses by cofactors (linalg3, as the compliance kernel's M and G): [n_1 n_2 n_3]^-1 has the rows
+    # n_j x n_k / det N, [r_1 r_2 r_3]^-1 the rows r_j x r_k / det[r]
+    adj_n, det_n = adjugate(_columns(n))
+    adj_r, det_r = adjugate(_columns(ik.r))
     bad = (np.abs(det_n) < SINGULAR_DET_TOL) | (np.abs(det_r) < SINGULAR_DET_TOL)
     if np.any(bad):
         idx = np.argwhere(np.atleast_1d(bad))[0]
@@ -92,8 +93,8 @@ def _force_matrices(design: SSTDesign, ik: IKSolution) -> ForceMatrices:
             f"det[r1 r2 r3] = {float(np.atleast_1d(det_r)[tuple(idx)]):.3g}, "
             f"det[r_i x t_i] = {float(np.atleast_1d(det_n)[tuple(idx)]):.3g}; "
             "the reaction forces are unbounded there (E at or near a base vertex?)")
-    A = -np.linalg.inv(design.radius * Nc)
-    B = -np.linalg.solve(Rc, _columns(ik.t) @ A)
+    A = -adj_n / (design.radius * det_n)[..., None, None]  # Eq. 32
+    B = -(adj_r @ (_columns(ik.t) @ A)) / det_r[..., None, None]  # Eq. 33
     return ForceMatrices(A=A, B=B, c=np.stack(cs, axis=-1), ik=ik)
 
 
