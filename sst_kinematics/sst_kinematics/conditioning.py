@@ -21,7 +21,7 @@ from .array_ns import NUMPY, NUMPY_FAST
 from .design import SSTDesign
 from .legs import ASSEMBLY_TOL, jacobian_rows, leg_constants, solve
 from .linalg3 import adjugate
-from .rotations import ROTATION_TOL, as_rotation_matrix
+from .rotations import ROTATION_TOL, as_rotation_matrix, rotation_error
 
 __all__ = ["ASSEMBLY_TOL", "IKConditioning", "ik_kci", "jacobian", "jacobian_matrices", "kci"]
 
@@ -81,14 +81,9 @@ def _ik_kci_columns(design: SSTDesign, ex: np.ndarray, ey: np.ndarray, ez: np.nd
 
 
 def _check_columns(ex: np.ndarray, ey: np.ndarray, ez: np.ndarray) -> None:
-    """Reject NaN/Inf and non-rotations from the columns (3, n): unit, orthogonal, right-handed."""
-    err = np.abs(ex[0] * ex[0] + ex[1] * ex[1] + ex[2] * ex[2] - 1.0)
-    np.maximum(err, np.abs(ey[0] * ey[0] + ey[1] * ey[1] + ey[2] * ey[2] - 1.0), out=err)
-    np.maximum(err, np.abs(ex[0] * ey[0] + ex[1] * ey[1] + ex[2] * ey[2]), out=err)
-    np.maximum(err, np.abs(ex[1] * ey[2] - ex[2] * ey[1] - ez[0]), out=err)
-    np.maximum(err, np.abs(ex[2] * ey[0] - ex[0] * ey[2] - ez[1]), out=err)
-    np.maximum(err, np.abs(ex[0] * ey[1] - ex[1] * ey[0] - ez[2]), out=err)
-    worst = float(np.max(err, initial=0.0))
+    """Reject NaN/Inf and non-rotations from the columns (3, n) (:func:`.rotations.rotation_error`)."""
+    with np.errstate(invalid="ignore", over="ignore"):  # a NaN/Inf/huge entry makes the error NaN/Inf: rejected
+        worst = float(np.max(rotation_error(NUMPY, tuple(ex), tuple(ey), tuple(ez)), initial=0.0))
     if not worst <= ROTATION_TOL:  # NaN-safe
         if not np.all(np.isfinite(ex)) or not np.all(np.isfinite(ey)) or not np.all(np.isfinite(ez)):
             raise ValueError("rotation matrix contains NaN or Inf")

@@ -65,6 +65,23 @@ def zyz_from_matrix(R: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return theta, phi, psi
 
 
+def rotation_error(xp: SimpleNamespace, ex: tuple, ey: tuple, ez: tuple) -> Any:
+    """How far the columns ex, ey, ez are from a proper rotation, component-wise over ``xp``: the largest
+    of |ex . ex - 1|, |ey . ey - 1|, |ex . ey| and the components of |ex x ey - ez| (unit, orthogonal,
+    right-handed); NaN where any entry is NaN or Inf (so ``not err <= tol`` rejects those too)."""
+    (x0, x1, x2), (y0, y1, y2), (z0, z1, z2) = ex, ey, ez
+    t0 = abs(x0 * x0 + x1 * x1 + x2 * x2 - 1.0)
+    t1 = abs(y0 * y0 + y1 * y1 + y2 * y2 - 1.0)
+    t2 = abs(x0 * y0 + x1 * y1 + x2 * y2)
+    t3 = abs(x1 * y2 - x2 * y1 - z0)
+    t4 = abs(x2 * y0 - x0 * y2 - z1)
+    t5 = abs(x0 * y1 - x1 * y0 - z2)
+    maximum = xp.maximum
+    worst = maximum(maximum(maximum(t0, t1), maximum(t2, t3)), maximum(t4, t5))
+    # + 0 * the sum: exact for finite terms, NaN if any is NaN or Inf (a max may drop a NaN operand)
+    return worst + 0.0 * (t0 + t1 + t2 + t3 + t4 + t5)
+
+
 def as_rotation_matrix(R: ArrayLike, tol: float = ROTATION_TOL) -> np.ndarray:
     """Validate that ``R`` (..., 3, 3) holds proper rotation matrices; return it as float array.
 
@@ -76,12 +93,11 @@ def as_rotation_matrix(R: ArrayLike, tol: float = ROTATION_TOL) -> np.ndarray:
         raise ValueError(f"rotation matrices must have shape (..., 3, 3), got {R.shape}")
     if not np.all(np.isfinite(R)):
         raise ValueError("rotation matrix contains NaN or Inf")
-    err = np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3)).max(axis=(-1, -2))
-    if np.any(err > tol):
-        raise ValueError(f"not a rotation matrix: |R^T R - I| = {float(np.max(err)):.3g} > {tol:g}")
-    det = np.linalg.det(R)
-    if np.any(np.abs(det - 1.0) > tol):
-        raise ValueError("not a proper rotation matrix: det(R) != +1")
+    with np.errstate(invalid="ignore", over="ignore"):  # huge entries overflow to Inf: rejected below
+        err = rotation_error(NUMPY, *(tuple(R[..., i, c] for i in range(3)) for c in range(3)))
+    worst = float(np.max(err, initial=0.0))
+    if not worst <= tol:
+        raise ValueError(f"not a proper rotation matrix: orthonormality/handedness error {worst:.3g} > {tol:g}")
     return R
 
 

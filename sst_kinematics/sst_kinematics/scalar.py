@@ -24,7 +24,7 @@ from .design import SSTDesign
 from .forward_kinematics import BRANCH_TOL, FK_MAX_ITER, FK_MAX_STEP, FK_TOL, fk_columns
 from .legs import jacobian_rows, leg_angles, leg_constants, solve
 from .linalg3 import cofactors
-from .rotations import ROTATION_TOL, quaternion_columns, quaternion_from_columns, zyz_columns
+from .rotations import ROTATION_TOL, quaternion_columns, quaternion_from_columns, rotation_error, zyz_columns
 from .so3_newton import SINGULAR_DET
 
 Vec3 = tuple[float, float, float]
@@ -80,13 +80,12 @@ def matrix_columns(R: Sequence[Sequence[float]], check: bool = True) -> tuple[Ve
         (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R
     except (TypeError, ValueError):
         raise ValueError("rotation matrix must be 3 rows of 3 floats") from None
+    cols = (r00, r10, r20), (r01, r11, r21), (r02, r12, r22)
     if check:
-        err = max(abs(r00 * r00 + r10 * r10 + r20 * r20 - 1.0), abs(r01 * r01 + r11 * r11 + r21 * r21 - 1.0),
-                  abs(r00 * r01 + r10 * r11 + r20 * r21), abs(r10 * r21 - r20 * r11 - r02),
-                  abs(r20 * r01 - r00 * r21 - r12), abs(r00 * r11 - r10 * r01 - r22))
-        if not err <= ROTATION_TOL:  # also catches NaN / Inf
+        err = rotation_error(SCALAR, *cols)
+        if not err <= ROTATION_TOL:  # NaN for a NaN / Inf entry
             raise ValueError(f"not a proper rotation matrix (orthonormality/handedness error {err:.3g})")
-    return (r00, r10, r20), (r01, r11, r21), (r02, r12, r22)
+    return cols
 
 
 def _wrap(a: float) -> float:

@@ -256,3 +256,39 @@ def test_rotation_mean_of_a_symmetric_spread_is_the_centre():
     np.testing.assert_allclose(rotation_mean(np.array(spread)), R0, atol=1e-14)
     lopsided = np.array([R0, _exp([0.2, 0.0, 0.0]) @ R0])  # two rotations: the mean is half way
     np.testing.assert_allclose(rotation_mean(lopsided), _exp([0.1, 0.0, 0.0]) @ R0, atol=1e-14)
+
+
+def _validators():
+    """The three entry points that validate a rotation matrix: floats, (..., 3, 3) and column-major batches."""
+    from sst_kinematics import SSTDesign, as_rotation_matrix, ik_kci, ik_scalar
+
+    iso = SSTDesign.isotropic()
+    return {"scalar": lambda R: ik_scalar(iso, R.tolist()), "as_rotation_matrix": as_rotation_matrix,
+            "ik_kci": lambda R: ik_kci(iso, R[None])}
+
+
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
+def test_every_validator_rejects_a_non_finite_entry_anywhere(bad):
+    """A NaN or Inf in any of the nine entries is rejected by each validator (the scalar path once let a
+    NaN in the third column through: a max() over the error terms kept a finite first operand)."""
+    R0 = rotation_zyz(0.785, 0.955, 0.0)
+    for check in _validators().values():
+        for i in range(3):
+            for j in range(3):
+                R = R0.copy()
+                R[i, j] = bad
+                with pytest.raises(ValueError):
+                    check(R)
+
+
+def test_every_validator_has_the_same_tolerance_and_rejects_reflections():
+    """Scaling R by (1 + d) makes |ex . ex - 1| = 2d + d^2 (the largest error term, computed here by hand):
+    d = 0.4e-6 passes ROTATION_TOL = 1e-6 in every validator, d = 0.6e-6 fails in every one; a reflection
+    (det -1) fails everywhere."""
+    R0 = rotation_zyz(0.3, 1.1, -0.4)
+    for check in _validators().values():
+        check(R0 * (1.0 + 0.4e-6))
+        with pytest.raises(ValueError):
+            check(R0 * (1.0 + 0.6e-6))
+        with pytest.raises(ValueError):
+            check(R0 @ np.diag([1.0, 1.0, -1.0]))
