@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 from rclpy.node import Node
-from sst_msgs_py.node import ParameterSet, ParamSpec
+from sst_msgs_py.node import BuiltParameters, ParameterSet, ParamSpec
 
 from .design import SSTDesign
 from .mechanism import Mechanism, RRRMechanism, SSTMechanism
@@ -85,29 +85,19 @@ def design_to_values(design: SSTDesign) -> dict[str, Any]:
             "design.joint_offset": [float(x) for x in design.joint_offset]}
 
 
-def _check_design(values: Mapping[str, Any]) -> str | None:
-    try:
-        design_from_values(values)
-    except ValueError as exc:
-        return f"invalid design: {exc}"
-    return None
-
-
-class DesignParameters:
+class DesignParameters(BuiltParameters[SSTDesign]):
     """Declares the ``design.*`` parameters on ``node``; ``.design`` is the current SSTDesign.
 
-    ``on_change(design)`` runs after an accepted change.
+    ``on_change(design)`` runs after an accepted change; values that make no design are rejected
+    (``invalid design: ...``).
     """
 
     def __init__(self, node: Node, on_change: Callable[[SSTDesign], None] | None = None) -> None:
-        self._callback = on_change
-        self.params = ParameterSet(node, DESIGN_SPECS, checks=[_check_design], on_change=self._changed)
-        self.design = design_from_values(self.params.values)
+        super().__init__(node, DESIGN_SPECS, design_from_values, "design", on_change)
 
-    def _changed(self, names: set[str]) -> None:
-        self.design = design_from_values(self.params.values)
-        if self._callback is not None:
-            self._callback(self.design)
+    @property
+    def design(self) -> SSTDesign:
+        return self.value
 
 
 MECHANISMS = ("sst", "rrr")
@@ -139,14 +129,6 @@ def rrr_from_values(values: Mapping[str, Any]) -> RRRMechanism:
     return RRRMechanism(design, as_mode(str(values["rrr.mode"])))
 
 
-def _check_rrr(values: Mapping[str, Any]) -> str | None:
-    try:
-        rrr_from_values(values)
-    except ValueError as exc:
-        return f"invalid rrr design: {exc}"
-    return None
-
-
 class MechanismParameters:
     """Declares ``mechanism`` and ``rrr.*`` on ``node``.
 
@@ -156,21 +138,20 @@ class MechanismParameters:
     """
 
     def __init__(self, node: Node, on_change: Callable[[RRRMechanism], None] | None = None) -> None:
-        self._callback = on_change
         self._name_params = ParameterSet(node, (MECHANISM_SPEC,))
         self.name: str = self._name_params["mechanism"]
-        self.params = ParameterSet(node, RRR_SPECS, checks=[_check_rrr], on_change=self._changed)
-        self.rrr = rrr_from_values(self.params.values)
+        self._rrr = BuiltParameters(node, RRR_SPECS, rrr_from_values, "rrr design", on_change)
+        self.params = self._rrr.params
+
+    @property
+    def rrr(self) -> RRRMechanism:
+        return self._rrr.value
 
     @property
     def is_rrr(self) -> bool:
         """True when the node models the 3-RRR."""
         return self.name == "rrr"
 
-    def _changed(self, names: set[str]) -> None:
-        self.rrr = rrr_from_values(self.params.values)
-        if self._callback is not None:
-            self._callback(self.rrr)
 
 
 class UnsupportedMechanismError(ValueError):

@@ -14,11 +14,13 @@ import math
 import sys
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Generic, TypeVar
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.exceptions import InvalidParameterValueException
 from rclpy.node import Node
+
+T = TypeVar("T")
 
 _BIG = sys.float_info.max
 
@@ -174,6 +176,35 @@ class ParameterSet:
                 changed.add(p.name)
         if changed and not self._declaring and self._on_change is not None:
             self._on_change(changed)
+
+
+class BuiltParameters(Generic[T]):
+    """A :class:`ParameterSet` whose current value is one object built from it (a design, a material).
+
+    ``build(values)`` (name -> value) makes the object and raises ValueError for values that do not make
+    one: such a set is rejected with the reason ``"invalid <what>: <error>"``. ``.value`` is the current
+    object, ``.params`` the underlying set; ``on_change(value)`` runs after an accepted change.
+    """
+
+    def __init__(self, node: Node, specs: Sequence[ParamSpec], build: Callable[[Mapping[str, Any]], T], what: str,
+                 on_change: Callable[[T], None] | None = None) -> None:
+        self._build = build
+        self._what = what
+        self._callback = on_change
+        self.params = ParameterSet(node, specs, checks=[self._check], on_change=self._changed)
+        self.value: T = build(self.params.values)
+
+    def _check(self, values: Mapping[str, Any]) -> str | None:
+        try:
+            self._build(values)
+        except ValueError as exc:
+            return f"invalid {self._what}: {exc}"
+        return None
+
+    def _changed(self, names: set[str]) -> None:
+        self.value = self._build(self.params.values)
+        if self._callback is not None:
+            self._callback(self.value)
 
 
 def _plain(value: Any) -> Any:

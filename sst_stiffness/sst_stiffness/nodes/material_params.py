@@ -16,7 +16,7 @@ from collections.abc import Callable, Mapping
 from typing import Any
 
 from rclpy.node import Node
-from sst_msgs_py.node import ParameterSet, ParamSpec
+from sst_msgs_py.node import BuiltParameters, ParamSpec
 
 from ..material import Material, Section
 
@@ -66,26 +66,16 @@ def material_to_values(material: Material) -> dict[str, Any]:
             "material.link_length": float(material.link_length or 0.0)}
 
 
-def _check(values: Mapping[str, Any]) -> str | None:
-    try:
-        material_from_values(values)
-    except ValueError as exc:
-        return f"invalid material: {exc}"
-    return None
-
-
-class MaterialParameters:
+class MaterialParameters(BuiltParameters[Material]):
     """Declares the ``material.*`` parameters on ``node``; ``.material`` is the current Material.
 
-    ``on_change(material)`` runs after an accepted change.
+    ``on_change(material)`` runs after an accepted change; values that make no material are rejected
+    (``invalid material: ...``).
     """
 
     def __init__(self, node: Node, on_change: Callable[[Material], None] | None = None) -> None:
-        self._callback = on_change
-        self.params = ParameterSet(node, MATERIAL_SPECS, checks=[_check], on_change=self._changed)
-        self.material = material_from_values(self.params.values)
+        super().__init__(node, MATERIAL_SPECS, material_from_values, "material", on_change)
 
-    def _changed(self, names: set[str]) -> None:
-        self.material = material_from_values(self.params.values)
-        if self._callback is not None:
-            self._callback(self.material)
+    @property
+    def material(self) -> Material:
+        return self.value
