@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -19,6 +20,8 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.typesys import Stores, get_typestore
 from rosgraph_msgs.msg import Clock
 from sst_msgs_py.bag.metadata import qos_dict
+from sst_msgs_py.bag.player import Player
+from sst_msgs_py.bag.reader import BagReader
 from sst_msgs_py.bag.writer import BagWriter
 
 pytestmark = pytest.mark.ros
@@ -77,7 +80,13 @@ def play(bag: Path, *args: str) -> subprocess.Popen:
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=os.environ.copy())
 
 
+def play_timed(bag: Path, *args: str) -> subprocess.Popen:
+    """``play`` with the ``sst_play`` logger at debug level: each publish is logged with its lateness."""
+    return play(bag, *args, "--ros-args", "--log-level", "sst_play:=debug")
+
+
 RELIABLE = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
+PUBLISHED = re.compile(r"published (\S+) #(\d+) (-?[0-9.]+) ms late")
 
 
 def sent_at(msg_info) -> float:
@@ -88,12 +97,26 @@ def sent_at(msg_info) -> float:
     return msg_info["source_timestamp"] * 1e-9
 
 
-def lateness_ms(sent: np.ndarray, schedule: np.ndarray) -> np.ndarray:
-    """How late each publication is against ``t_start + schedule`` (ms), ``t_start`` the latest start the
-    publications allow (the least late one on time). A player that schedules against its start is late by each
-    message's own wake-up latency; one that adds up its sleeps, skips a gap or plays at another rate drifts."""
-    r = sent - schedule
-    return (r - r.min()) * 1e3
+def reported_lateness_ms(stderr: str, topic: str) -> np.ndarray:
+    """The lateness sst_play logged for each publish on ``topic``, in order (ms)."""
+    rows = [(int(k), float(ms)) for t, k, ms in PUBLISHED.findall(stderr) if t == topic]
+    return np.array([ms for _, ms in sorted(rows)])
+
+
+def assert_on_schedule(sent: np.ndarray, schedule: np.ndarray, reported_ms: np.ndarray) -> None:
+    """Each publication is at ``t_start + schedule`` plus the lateness the player measured for it.
+
+    The publication times are the DDS source timestamps (the system clock, at the write); the player's
+    lateness is its own ``perf_counter`` at the wake-up minus its target. A host stall makes both late
+    together (the player then catches up at once), so the test holds on any load. A wrong schedule does
+    not: a player that adds up its sleeps (each target from the last publish), skips a gap or plays at
+    another rate is on time by its own targets and off the recorded ones, by 14 ms or more here. One
+    message may be off by a stall between the wake-up and the write (about 50 us of rclpy)."""
+    assert len(reported_ms) == len(sent) == len(schedule)
+    assert np.all(reported_ms >= 0.0), reported_ms  # never early
+    off = (sent - schedule) * 1e3 - reported_ms  # t_start (ms) as each publication tells it
+    off -= np.median(off)
+    assert np.sum(np.abs(off) > 3.0) <= 1, np.round(off, 2)
 
 
 def test_replay_keeps_recorded_timing(node, tmp_path):
@@ -101,20 +124,58 @@ def test_replay_keeps_recorded_timing(node, tmp_path):
     arrivals: list[tuple[float, float]] = []
     sub = node.create_subscription(Quaternion, "/timing_a", lambda m, info: arrivals.append((sent_at(info), m.z)),
                                    RELIABLE)
-    proc = play(bag)
+    proc = play_timed(bag)
     spin_collect(node, proc)
     out, err = proc.communicate(timeout=10)
     node.destroy_subscription(sub)
     assert proc.returncode == 0, err
     assert [z for _, z in arrivals] == list(range(len(OFFSETS)))
-    t = np.array([a for a, _ in arrivals])
-    # the intervals between publications follow the recorded ones, and no lateness builds up over the replay
-    # (nor over the 300 ms gap): each publication is late only by its own wake-up, which a loaded host may make
-    # tens of ms for one message, not for most
-    err_ms = np.abs(np.diff(t) - np.diff(OFFSETS)) * 1e3
-    late = lateness_ms(t, OFFSETS)
-    assert np.median(err_ms) < 5.0, err_ms
-    assert np.median(late) < 5.0 and np.median(late[-10:]) < 5.0, late
+    # the publications follow the recorded offsets, over the 300 ms gap too, and no lateness builds up
+    assert_on_schedule(np.array([a for a, _ in arrivals]), OFFSETS, reported_lateness_ms(err, "/timing_a"))
+    assert re.search(r"published 31 messages on 1 topics in [0-9.]+ s \(1 pass\); late median [0-9.]+ ms, "
+                     r"max [0-9.]+ ms", out), out
+
+
+def test_a_stalled_player_catches_up(node, tmp_path):
+    """SIGSTOP sst_play for 0.2 s after its first message (what a busy host does to it): the messages due
+    meanwhile go out at once when it runs again, and the rest keep the recorded schedule; nothing shifts."""
+    bag = make_bag(tmp_path / "stall", topics=("/stall_a",))
+    sent: list[float] = []
+    sub = node.create_subscription(Quaternion, "/stall_a", lambda m, info: sent.append(sent_at(info)), RELIABLE)
+    proc = play_timed(bag)
+    executor = rclpy.executors.SingleThreadedExecutor(context=node.context)
+    executor.add_node(node)
+    deadline = time.monotonic() + 20
+    while not sent and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.002)
+    executor.remove_node(node)
+    proc.send_signal(signal.SIGSTOP)
+    time.sleep(0.2)
+    proc.send_signal(signal.SIGCONT)
+    spin_collect(node, proc)
+    out, err = proc.communicate(timeout=10)
+    node.destroy_subscription(sub)
+    assert proc.returncode == 0, err
+    reported = reported_lateness_ms(err, "/stall_a")
+    assert len(sent) == len(OFFSETS) and reported.max() > 100.0, reported  # the player saw its stall
+    assert_on_schedule(np.array(sent), OFFSETS, reported)
+    burst = np.flatnonzero(reported > 30.0)  # the messages due during the stall: out together
+    assert len(burst) >= 5 and np.ptp(np.array(sent)[burst]) < 0.03, (burst, np.round(reported, 1))
+
+
+class SlowFirstRead(BagReader):
+    """A bag whose first message takes 1 s to read (a big first chunk on a slow disk)."""
+
+    def messages(self, topics=None):
+        time.sleep(1.0)
+        yield from super().messages(topics)
+
+
+def test_the_clock_starts_after_the_first_read(node, tmp_path):
+    bag = SlowFirstRead(make_bag(tmp_path / "slow", topics=("/slow_a",)))
+    stats = Player(node, bag).play(node.context.ok)
+    assert stats.message_count == len(OFFSETS)
+    assert stats.lateness[0] < 0.5, stats.lateness[:5]  # 1 s or more if the read were on the schedule
 
 
 def test_rate_filter_remap_clock(node, tmp_path):
@@ -124,15 +185,15 @@ def test_rate_filter_remap_clock(node, tmp_path):
             node.create_subscription(Quaternion, "/rm_c", lambda m: got_c.append(m), RELIABLE),
             node.create_subscription(Clock, "/clock", lambda m: clocks.append(m.clock.sec * 10**9 + m.clock.nanosec),
                                      10)]
-    proc = play(bag, "--rate", "2.0", "--topics", "/rm_a", "--remap", "/rm_a:=/rm_b", "--clock", "50")
+    proc = play_timed(bag, "--rate", "2.0", "--topics", "/rm_a", "--remap", "/rm_a:=/rm_b", "--clock", "50")
     spin_collect(node, proc)
     out, err = proc.communicate(timeout=10)
     for s in subs:
         node.destroy_subscription(s)
     assert proc.returncode == 0, err
     assert len(got_b) == len(OFFSETS) and got_c == []
-    late = lateness_ms(np.array(got_b), OFFSETS / 2.0)  # twice as fast (1x: the last one 0.5 s late)
-    assert np.median(late) < 5.0 and np.median(late[-10:]) < 5.0, late
+    # twice as fast (at 1x the last publication would be 0.5 s off)
+    assert_on_schedule(np.array(got_b), OFFSETS / 2.0, reported_lateness_ms(err, "/rm_b"))
     assert len(clocks) >= 10
     assert T0 <= min(clocks) and max(clocks) <= T0 + int(OFFSETS[-1] * 1e9) + 100_000_000
     assert clocks == sorted(clocks)

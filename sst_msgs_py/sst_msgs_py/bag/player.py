@@ -9,8 +9,12 @@ in the bag; reliable topics get KEEP_ALL history so even ``--fast`` replay never
 overwrites a message a subscriber has not acknowledged.
 
 Timing: message ``k`` is published at ``t_start + (log_time_k - log_time_0) / rate``
-(sleep, then a short busy-wait for the last millisecond). ``--clock HZ``
-publishes ``/clock`` with the bag time at that rate (for ``use_sim_time`` nodes).
+(sleep, then a short busy-wait for the last millisecond), ``t_start`` taken once
+the first message has been read. A message that is late (the process was not
+scheduled in time) goes out at once, so one stall is caught up, never carried
+on. The summary line gives the median and largest lateness; the ``sst_play``
+logger at debug level logs each publish with its own. ``--clock HZ`` publishes
+``/clock`` with the bag time at that rate (for ``use_sim_time`` nodes).
 
 Command line::
 
@@ -21,16 +25,19 @@ Command line::
 from __future__ import annotations
 
 import argparse
+import itertools
 import re
+import statistics
 import sys
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
 import rclpy
 from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
+from rclpy.logging import LoggingSeverity
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -97,6 +104,12 @@ class PlayStats:
     def message_count(self) -> int:
         """Messages published."""
         return sum(self.counts.values())
+
+    def lateness_summary(self) -> str:
+        """``late median X ms, max Y ms`` over the timed publishes ("" if none was timed, e.g. ``--fast``)."""
+        if not self.lateness:
+            return ""
+        return f"late median {statistics.median(self.lateness) * 1e3:.2f} ms, max {max(self.lateness) * 1e3:.2f} ms"
 
 
 class Player:
@@ -215,7 +228,11 @@ class Player:
 
     def _play_passes(self, stats: PlayStats, out_names: dict[str, str], ok: Callable[[], bool]) -> None:
         start_ns = self.bag.start_ns
+        log = self.node.get_logger()
         while ok():
+            # the first read (the file's summary, its first chunk) happens before the clock starts, so a big
+            # first chunk does not make the first messages late; each later read comes right after a publish
+            messages = _primed(self.bag.messages(self.selected))
             t0 = time.perf_counter()
             self._next_clock = t0
 
@@ -224,20 +241,35 @@ class Player:
 
             if self._clock_pub is not None:
                 self._publish_clock(start_ns)
-            for msg in self.bag.messages(self.selected):
+            for k, msg in enumerate(messages):
                 if not ok():
                     return
                 if not self.fast:
                     target = t0 + (msg.log_time_ns - start_ns) / 1e9 / self.rate
                     self._wait_until(target, bag_of, ok)
-                    stats.lateness.append(time.perf_counter() - target)
+                    late = time.perf_counter() - target
+                    stats.lateness.append(late)
                 if self._clock_pub is not None and self.fast:
                     self._publish_clock(msg.log_time_ns)
                 self._publishers[msg.topic].publish(msg.data)
                 stats.counts[out_names[msg.topic]] += 1
+                if not self.fast and log.is_enabled_for(LoggingSeverity.DEBUG):
+                    log.debug(f"published {out_names[msg.topic]} #{k} {late * 1e3:.3f} ms late")
             stats.loops += 1
             if not self.loop:
                 return
+
+
+def _primed(messages: Iterator[Any]) -> Iterator[Any]:
+    """``messages`` with its first item already read (an empty iterator stays empty)."""
+    first = next(messages, _END)
+    if first is _END:
+        return iter(())
+    return itertools.chain((first,), messages)
+
+
+_END = object()
+
 
 def split_ros_args(args: list[str]) -> tuple[list[str], list[str]]:
     """Split ``args`` into own arguments and the ``--ros-args ... [--]`` sections (kept for rclpy).
@@ -306,8 +338,10 @@ def main(args: list[str] | None = None) -> int:
         while ok() and time.monotonic() < end:
             time.sleep(0.01)
         stats = player.play(ok)
+        late = stats.lateness_summary()
         print(f"sst_play: published {stats.message_count} messages on {len(stats.counts)} topics in "
-              f"{stats.wall_time:.3f} s ({stats.loops} pass{'es' if stats.loops != 1 else ''})", flush=True)
+              f"{stats.wall_time:.3f} s ({stats.loops} pass{'es' if stats.loops != 1 else ''})"
+              f"{'; ' + late if late else ''}", flush=True)
     except BagError as exc:
         print(f"sst_play: error: {exc}", file=sys.stderr)
         status = 1
