@@ -40,12 +40,22 @@ def _s_minimum(a: float, b: float) -> float:
     return a if a <= b else b
 
 
+def _s_compress(mask: bool, *values: float) -> tuple:
+    return values
+
+
+def _s_expand(mask: bool, part: float, whole: float) -> float:
+    return part if mask else whole
+
+
 SCALAR = SimpleNamespace(
     name="scalar", sqrt=math.sqrt, cos=math.cos, sin=math.sin, acos=math.acos, atan2=math.atan2, hypot=math.hypot,
     clip=_s_clip, maximum=_s_maximum, minimum=_s_minimum, where=_s_where, div_where=_s_div_where,
-    unit_clip=_s_unit_clip, all=bool, any=bool, fold=False)
+    unit_clip=_s_unit_clip, all=bool, any=bool, compress=_s_compress, expand=_s_expand, fold=False)
 """Python floats with :mod:`math` (one pose). ``div_where(c, n, d, o)`` is n / d where c else o;
-``unit_clip`` clamps to [0, 1] with NaN -> 0; ``all`` / ``any`` reduce a condition to one bool."""
+``unit_clip`` clamps to [0, 1] with NaN -> 0; ``all`` / ``any`` reduce a condition to one bool.
+``compress(mask, *values)`` keeps the elements where ``mask`` holds and ``expand(mask, part, whole)``
+puts them back into a copy of ``whole``: a step only a few elements need runs on those alone."""
 
 
 def _n_div_where(c: np.ndarray, num: np.ndarray, den: np.ndarray, other: np.ndarray) -> np.ndarray:
@@ -55,6 +65,16 @@ def _n_div_where(c: np.ndarray, num: np.ndarray, den: np.ndarray, other: np.ndar
 
 def _n_unit_clip(x: np.ndarray) -> np.ndarray:
     return np.fmin(np.fmax(x, 0.0), 1.0)  # fmax first: NaN -> 0
+
+
+def _n_compress(mask: np.ndarray, *values: np.ndarray) -> tuple:
+    return tuple(np.broadcast_to(v, mask.shape)[mask] for v in values)
+
+
+def _n_expand(mask: np.ndarray, part: np.ndarray, whole: np.ndarray) -> np.ndarray:
+    out = np.array(np.broadcast_to(whole, mask.shape), dtype=np.result_type(part, whole))
+    out[mask] = part
+    return out
 
 
 def _n_atan2_half(y: np.ndarray, x: np.ndarray) -> np.ndarray:
@@ -75,7 +95,8 @@ def _n_atan2_half(y: np.ndarray, x: np.ndarray) -> np.ndarray:
 NUMPY = SimpleNamespace(
     name="numpy", sqrt=np.sqrt, cos=np.cos, sin=np.sin, acos=np.arccos, atan2=np.arctan2, hypot=np.hypot,
     clip=np.clip, maximum=np.maximum, minimum=np.minimum, where=np.where, div_where=_n_div_where,
-    unit_clip=_n_unit_clip, all=lambda c: bool(np.all(c)), any=lambda c: bool(np.any(c)), fold=False)
+    unit_clip=_n_unit_clip, all=lambda c: bool(np.all(c)), any=lambda c: bool(np.any(c)), compress=_n_compress,
+    expand=_n_expand, fold=False)
 """numpy arrays (a batch); same operations as :data:`SCALAR`, elementwise."""
 
 NUMPY_FAST = SimpleNamespace(**{**vars(NUMPY), "name": "numpy_fast", "atan2": _n_atan2_half, "fold": True})

@@ -12,6 +12,7 @@ KCI = sigma_min / sigma_max of J (Eq. 22), in closed form; the formulas are thos
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
@@ -50,10 +51,27 @@ class IKConditioning(NamedTuple):
     assembled: np.ndarray
 
 
-def _kernel(design: SSTDesign, ex: np.ndarray, ey: np.ndarray, ez: np.ndarray, want_kci: bool
-            ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray]:
-    gamma, violation, _, kci, assembled = solve(leg_constants(design, folded=True), NUMPY_FAST, ex, ey, ez, want_kci)
-    return np.array(gamma), np.array(violation), kci, np.asarray(assembled)
+def _ik_kci_chunks(design: SSTDesign, n: int, columns: Callable[[slice], tuple], want_kci: bool, chunk: int
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray]:
+    """:func:`.legs.solve` over ``n`` orientations in chunks; ``columns(sl)`` gives the (3, m) columns
+    R e_x, R e_y, R e_z of the slice ``sl``. Returns gamma (3, n), violation (3, n), kci (n,) or None,
+    assembled (n,) bool."""
+    k = leg_constants(design, folded=True)
+    gamma = np.empty((3, n))
+    violation = np.empty((3, n))
+    kci = np.empty(n) if want_kci else None
+    ok = np.empty(n, dtype=bool)
+    for start in range(0, n, chunk):
+        sl = slice(start, min(start + chunk, n))
+        ex, ey, ez = columns(sl)
+        g, v, _, kc, a = solve(k, NUMPY_FAST, tuple(ex), tuple(ey), tuple(ez), want_kci)
+        for i in range(3):
+            gamma[i, sl] = g[i]
+            violation[i, sl] = v[i]
+        ok[sl] = a
+        if want_kci:
+            kci[sl] = kc
+    return gamma, violation, kci, ok
 
 
 def _ik_kci_columns(design: SSTDesign, ex: np.ndarray, ey: np.ndarray, ez: np.ndarray, want_kci: bool = True,
@@ -62,22 +80,7 @@ def _ik_kci_columns(design: SSTDesign, ex: np.ndarray, ey: np.ndarray, ez: np.nd
 
     Returns gamma (3, n), violation (3, n), kci (n,) or None, assembled (n,) bool.
     """
-    n = ex.shape[1]
-    if n <= chunk:
-        return _kernel(design, ex, ey, ez, want_kci)
-    gamma = np.empty((3, n))
-    violation = np.empty((3, n))
-    kci = np.empty(n) if want_kci else None
-    assembled = np.empty(n, dtype=bool)
-    for start in range(0, n, chunk):
-        sl = slice(start, min(start + chunk, n))
-        g, v, k, ok = _kernel(design, ex[:, sl], ey[:, sl], ez[:, sl], want_kci)
-        gamma[:, sl] = g
-        violation[:, sl] = v
-        assembled[sl] = ok
-        if want_kci:
-            kci[sl] = k
-    return gamma, violation, kci, assembled
+    return _ik_kci_chunks(design, ex.shape[1], lambda sl: (ex[:, sl], ey[:, sl], ez[:, sl]), want_kci, chunk)
 
 
 def _check_columns(ex: np.ndarray, ey: np.ndarray, ez: np.ndarray) -> None:
@@ -105,11 +108,16 @@ def ik_kci(design: SSTDesign, R: ArrayLike, *, validate: bool = True) -> IKCondi
         raise ValueError(f"rotation matrices must have shape (..., 3, 3), got {R.shape}")
     shape = R.shape[:-2]
     flat = R.reshape(-1, 3, 3)
-    cols = np.ascontiguousarray(flat.transpose(2, 1, 0))  # (3, 3, n): R e_x, R e_y, R e_z
-    ex, ey, ez = cols[0], cols[1], cols[2]
-    if validate:
-        _check_columns(ex, ey, ez)
-    gamma, violation, kci, assembled = _ik_kci_columns(design, ex, ey, ez)
+    buffer = np.empty((3, 3, min(len(flat), CHUNK)))
+
+    def columns(sl: slice) -> np.ndarray:
+        cols = buffer[:, :, :sl.stop - sl.start]  # R e_x, R e_y, R e_z of the chunk, component-major (in cache)
+        np.copyto(cols, flat[sl].transpose(2, 1, 0))
+        if validate:
+            _check_columns(cols[0], cols[1], cols[2])
+        return cols
+
+    gamma, violation, kci, assembled = _ik_kci_chunks(design, len(flat), columns, True, CHUNK)
     reachable = ~np.any(violation != 0.0, axis=0)
     return IKConditioning(gamma=gamma.T.reshape(shape + (3,)), reachable=reachable.reshape(shape),
                           violation=violation.T.reshape(shape + (3,)), kci=kci.reshape(shape),

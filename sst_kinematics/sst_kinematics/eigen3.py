@@ -93,12 +93,12 @@ def eigvals_3x3(xp: SimpleNamespace, a11, a22, a33, a12, a13, a23, det=None) -> 
     # P = det / lambda_max (lambda_max is well conditioned): take the larger without cancellation and
     # lambda_min = P / lambda_mid.
     small = lmid + lmin < _SMALL_PAIR * lmax
-    if not xp.any(small):  # the common case: skip the quadratic (its where() would keep lmin, lmid)
+    if not xp.any(small):  # the common case: no quadratic
         return lmin, lmid, lmax
-    S = tr - lmax
-    P = xp.div_where(lmax > 0.0, det, lmax, 0.0)
+    trs, lmaxs, dets = xp.compress(small, tr, lmax, det)  # (a batch: only the matrices that need it)
+    S = trs - lmaxs
+    P = xp.div_where(lmaxs > 0.0, dets, lmaxs, 0.0)
     lmid_q = 0.5 * (S + xp.sqrt(xp.maximum(S * S - 4.0 * P, 0.0)))
     # (rounding can make S^2 < 4 P for a matrix of rank <= 1: the roots are then both ~ S / 2)
-    lmin = xp.where(small, xp.minimum(xp.div_where(lmid_q > 0.0, P, lmid_q, 0.0), lmid_q), lmin)
-    lmid = xp.where(small, lmid_q, lmid)
-    return lmin, lmid, lmax
+    lmin_q = xp.minimum(xp.div_where(lmid_q > 0.0, P, lmid_q, 0.0), lmid_q)
+    return xp.expand(small, lmin_q, lmin), xp.expand(small, lmid_q, lmid), lmax

@@ -94,7 +94,7 @@ def test_kci_isotropic_home_is_one_and_singular_is_zero():
 
 def test_ik_kci_agrees_with_ik():
     rng = np.random.default_rng(7)
-    R = quaternion_to_matrix(rng.normal(size=(5000, 4)))
+    R = quaternion_to_matrix(rng.normal(size=(40000, 4)))  # 2.4 chunks of the batched kernel
     a = ik_kci(ISO, R)
     b = inverse_kinematics(ISO, R)
     np.testing.assert_allclose(a.gamma, b.gamma, atol=1e-14)
@@ -135,3 +135,19 @@ def test_half_angle_atan2_matches_numpy_on_edge_cases():
     out = NUMPY_FAST.atan2(y, x)
     np.testing.assert_array_equal(np.signbit(out[:2]), np.signbit(np.arctan2(y, x)[:2]))
     np.testing.assert_allclose(out, np.arctan2(y, x), atol=1e-15)
+
+
+def test_ik_kci_refuses_a_bad_matrix_in_any_chunk():
+    """Validation covers every orientation of a batch, not only the first chunk of the kernel."""
+    rng = np.random.default_rng(9)
+    R = quaternion_to_matrix(rng.normal(size=(40000, 4)))
+    assert np.all(np.isfinite(ik_kci(ISO, R).gamma))
+    for bad, what in ((np.nan, "NaN or Inf"), (np.inf, "NaN or Inf"), (1.01, "not a proper rotation")):
+        Rb = R.copy()
+        Rb[-3, 1, 2] = bad
+        with pytest.raises(ValueError, match=what):
+            ik_kci(ISO, Rb)
+        Rb = R.copy()
+        Rb[35000] = -Rb[35000]  # a reflection
+        with pytest.raises(ValueError, match="not a proper rotation"):
+            ik_kci(ISO, Rb)

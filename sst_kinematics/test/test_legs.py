@@ -156,6 +156,28 @@ def test_kci_near_an_actuator_singularity_matches_the_svd(design):
     assert checked > 20
 
 
+@pytest.mark.parametrize("design", [ISO, GENERAL])
+def test_kci_of_a_batch_mixing_near_singular_and_ordinary_poses_matches_the_svd(design):
+    """The near-rank-one step runs on the poses that need it only: in one batch of poses near c_i = 0
+    among ordinary ones (and in shuffled order), each KCI is the SVD's (np.linalg.svd), none taken from
+    another pose."""
+    rng = np.random.default_rng(12)
+    near = []
+    for axis in np.vstack([[0.0, 1.0, 1.0], rng.normal(size=(30, 3))]):
+        for eps in (1e-2, 1e-3, 1e-4, 1e-5):
+            q = np.append(axis, eps)
+            near.append(quaternion_to_matrix(q / np.linalg.norm(q)))
+    R = np.concatenate([np.array(near), _random_rotations(300, 13)])
+    R = R[rng.permutation(len(R))]
+    want = np.array([(lambda s: s[-1] / s[0])(np.linalg.svd(np.linalg.inv(jacobian_inverse(design, r)),
+                                                           compute_uv=False)) for r in R])
+    got = ik_kci(design, R).kci
+    small = (want > 1e-7) & (want < 1e-1)
+    assert small.sum() > 20 and (~small).sum() > 200
+    np.testing.assert_allclose(got[small], want[small], rtol=1e-6)
+    np.testing.assert_allclose(got[~small & (want > 1e-7)], want[~small & (want > 1e-7)], rtol=1e-9)
+
+
 def jacobian_inverse(design, R):
     """J^-1 = diag(1/c) N from the Jacobian rows, computed here from the IK solution (Eqs. 18-21)."""
     sol = inverse_kinematics(design, R)
