@@ -8,6 +8,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -103,18 +104,50 @@ def reported_lateness_ms(stderr: str, topic: str) -> np.ndarray:
     return np.array([ms for _, ms in sorted(rows)])
 
 
-def assert_on_schedule(sent: np.ndarray, schedule: np.ndarray, reported_ms: np.ndarray) -> None:
+class ClockSamples:
+    """Pairs (system clock, monotonic clock) taken every 5 ms while the ``with`` block runs.
+
+    DDS stamps a sample with the system clock; the player schedules by the monotonic one. They are
+    not the same clock: on this machine the system clock has run 0.5 % fast (stepped 0.5 ms every
+    100 ms), which is 5 ms over a one-second replay. :meth:`monotonic` maps system times onto the
+    monotonic clock by interpolating the pairs."""
+
+    def __enter__(self) -> ClockSamples:
+        self.pairs: list[tuple[float, float]] = [(time.time(), time.monotonic())]
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+        return self
+
+    def _run(self) -> None:
+        while not self._stop.wait(0.005):
+            self.pairs.append((time.time(), time.monotonic()))
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        self._thread.join()
+        self.pairs.append((time.time(), time.monotonic()))
+
+    def monotonic(self, wall: np.ndarray) -> np.ndarray:
+        w, m = np.array(self.pairs).T
+        assert w[0] <= wall.min() and wall.max() <= w[-1], "a publication outside the sampled interval"
+        return np.interp(wall, w, m)
+
+
+def assert_on_schedule(sent: np.ndarray, schedule: np.ndarray, reported_ms: np.ndarray,
+                       clocks: ClockSamples) -> None:
     """Each publication is at ``t_start + schedule`` plus the lateness the player measured for it.
 
-    The publication times are the DDS source timestamps (the system clock, at the write); the player's
-    lateness is its own ``perf_counter`` at the wake-up minus its target. A host stall makes both late
-    together (the player then catches up at once), so the test holds on any load. A wrong schedule does
-    not: a player that adds up its sleeps (each target from the last publish), skips a gap or plays at
-    another rate is on time by its own targets and off the recorded ones, by 14 ms or more here. One
-    message may be off by a stall between the wake-up and the write (about 50 us of rclpy)."""
+    The publication times are the DDS source timestamps (the system clock, at the write; mapped onto
+    the monotonic clock by ``clocks``); the player's lateness is its own ``perf_counter`` at the wake-up
+    minus its target. A host stall makes both late together (the player then catches up at once), so
+    the test holds on any load. A wrong schedule does not: a player that adds up its sleeps (each
+    target from the last publish), skips a gap or plays at another rate is on time by its own targets
+    and off the recorded ones, by 14 ms or more here. One message may be off by a stall between the
+    wake-up and the write (about 50 us of rclpy)."""
     assert len(reported_ms) == len(sent) == len(schedule)
     assert np.all(reported_ms >= 0.0), reported_ms  # never early
-    off = (sent - schedule) * 1e3 - reported_ms  # t_start (ms) as each publication tells it
+    off = (clocks.monotonic(sent) - schedule) * 1e3 - reported_ms  # t_start (ms) as each publication tells it
     off -= np.median(off)
     assert np.sum(np.abs(off) > 3.0) <= 1, np.round(off, 2)
 
@@ -124,14 +157,15 @@ def test_replay_keeps_recorded_timing(node, tmp_path):
     arrivals: list[tuple[float, float]] = []
     sub = node.create_subscription(Quaternion, "/timing_a", lambda m, info: arrivals.append((sent_at(info), m.z)),
                                    RELIABLE)
-    proc = play_timed(bag)
-    spin_collect(node, proc)
-    out, err = proc.communicate(timeout=10)
+    with ClockSamples() as clocks:
+        proc = play_timed(bag)
+        spin_collect(node, proc)
+        out, err = proc.communicate(timeout=10)
     node.destroy_subscription(sub)
     assert proc.returncode == 0, err
     assert [z for _, z in arrivals] == list(range(len(OFFSETS)))
     # the publications follow the recorded offsets, over the 300 ms gap too, and no lateness builds up
-    assert_on_schedule(np.array([a for a, _ in arrivals]), OFFSETS, reported_lateness_ms(err, "/timing_a"))
+    assert_on_schedule(np.array([a for a, _ in arrivals]), OFFSETS, reported_lateness_ms(err, "/timing_a"), clocks)
     assert re.search(r"published 31 messages on 1 topics in [0-9.]+ s \(1 pass\); late median [0-9.]+ ms, "
                      r"max [0-9.]+ ms", out), out
 
@@ -142,23 +176,24 @@ def test_a_stalled_player_catches_up(node, tmp_path):
     bag = make_bag(tmp_path / "stall", topics=("/stall_a",))
     sent: list[float] = []
     sub = node.create_subscription(Quaternion, "/stall_a", lambda m, info: sent.append(sent_at(info)), RELIABLE)
-    proc = play_timed(bag)
-    executor = rclpy.executors.SingleThreadedExecutor(context=node.context)
-    executor.add_node(node)
-    deadline = time.monotonic() + 20
-    while not sent and time.monotonic() < deadline:
-        executor.spin_once(timeout_sec=0.002)
-    executor.remove_node(node)
-    proc.send_signal(signal.SIGSTOP)
-    time.sleep(0.2)
-    proc.send_signal(signal.SIGCONT)
-    spin_collect(node, proc)
-    out, err = proc.communicate(timeout=10)
+    with ClockSamples() as clocks:
+        proc = play_timed(bag)
+        executor = rclpy.executors.SingleThreadedExecutor(context=node.context)
+        executor.add_node(node)
+        deadline = time.monotonic() + 20
+        while not sent and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.002)
+        executor.remove_node(node)
+        proc.send_signal(signal.SIGSTOP)
+        time.sleep(0.2)
+        proc.send_signal(signal.SIGCONT)
+        spin_collect(node, proc)
+        out, err = proc.communicate(timeout=10)
     node.destroy_subscription(sub)
     assert proc.returncode == 0, err
     reported = reported_lateness_ms(err, "/stall_a")
     assert len(sent) == len(OFFSETS) and reported.max() > 100.0, reported  # the player saw its stall
-    assert_on_schedule(np.array(sent), OFFSETS, reported)
+    assert_on_schedule(np.array(sent), OFFSETS, reported, clocks)
     burst = np.flatnonzero(reported > 30.0)  # the messages due during the stall: out together
     assert len(burst) >= 5 and np.ptp(np.array(sent)[burst]) < 0.03, (burst, np.round(reported, 1))
 
@@ -185,15 +220,16 @@ def test_rate_filter_remap_clock(node, tmp_path):
             node.create_subscription(Quaternion, "/rm_c", lambda m: got_c.append(m), RELIABLE),
             node.create_subscription(Clock, "/clock", lambda m: clocks.append(m.clock.sec * 10**9 + m.clock.nanosec),
                                      10)]
-    proc = play_timed(bag, "--rate", "2.0", "--topics", "/rm_a", "--remap", "/rm_a:=/rm_b", "--clock", "50")
-    spin_collect(node, proc)
-    out, err = proc.communicate(timeout=10)
+    with ClockSamples() as wall:
+        proc = play_timed(bag, "--rate", "2.0", "--topics", "/rm_a", "--remap", "/rm_a:=/rm_b", "--clock", "50")
+        spin_collect(node, proc)
+        out, err = proc.communicate(timeout=10)
     for s in subs:
         node.destroy_subscription(s)
     assert proc.returncode == 0, err
     assert len(got_b) == len(OFFSETS) and got_c == []
     # twice as fast (at 1x the last publication would be 0.5 s off)
-    assert_on_schedule(np.array(got_b), OFFSETS / 2.0, reported_lateness_ms(err, "/rm_b"))
+    assert_on_schedule(np.array(got_b), OFFSETS / 2.0, reported_lateness_ms(err, "/rm_b"), wall)
     assert len(clocks) >= 10
     assert T0 <= min(clocks) and max(clocks) <= T0 + int(OFFSETS[-1] * 1e9) + 100_000_000
     assert clocks == sorted(clocks)
