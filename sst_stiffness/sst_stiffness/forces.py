@@ -27,12 +27,15 @@ Convention: F_ti, F_ri are the components of the force the leg exerts ON the MSS
 from __future__ import annotations
 
 from dataclasses import dataclass
+from types import SimpleNamespace
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
+from sst_kinematics.array_ns import NUMPY
 from sst_kinematics.inverse_kinematics import IKSolution
 from sst_kinematics.legs import leg_constants, normal_rows
-from sst_kinematics.linalg3 import adjugate
+from sst_kinematics.linalg3 import cofactors
 
 from sst_kinematics import SSTDesign, inverse_kinematics
 
@@ -75,16 +78,34 @@ def force_matrices(design: SSTDesign, R: ArrayLike) -> ForceMatrices:
     return _force_matrices(design, ik)
 
 
+def force_rows(xp: SimpleNamespace, ns: tuple, rs: tuple, t: tuple) -> tuple[tuple, Any, tuple, Any]:
+    """A and B of Eqs. 32-33, component-wise over ``xp``: (M, det N, G, det[r]) with A = -M / (r det N), B = G A.
+
+    ns, rs, t: the rows n_i = r_i x t_i (:func:`~sst_kinematics.legs.normal_rows`), r_i and t_i (3 components
+    each, floats or arrays). M has the rows m_i = n_j x n_k (i, j, k cyclic) of det N [n_1 n_2 n_3]^-1;
+    G_ik = -(p_i . t_k) / det[r] with p_i = r_j x r_k the rows of det[r] [r_1 r_2 r_3]^-1 (G = 0 where det[r] = 0).
+    """
+    m, detn = cofactors(*ns)
+    p, detr = cofactors(*rs)
+    g = xp.div_where(detr != 0.0, -1.0, detr, 0.0)
+    (t00, t01, t02), (t10, t11, t12), (t20, t21, t22) = t
+    G = tuple((g * (px * t00 + py * t01 + pz * t02), g * (px * t10 + py * t11 + pz * t12),
+               g * (px * t20 + py * t21 + pz * t22)) for px, py, pz in p)
+    return m, detn, G, detr
+
+
+def _stack_rows(rows: tuple) -> np.ndarray:
+    return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
+
+
 def _force_matrices(design: SSTDesign, ik: IKSolution) -> ForceMatrices:
     def legs(a: np.ndarray) -> tuple:
         return tuple(tuple(np.moveaxis(a[..., i, :], -1, 0)) for i in range(3))
 
-    ns, cs = normal_rows(leg_constants(design), legs(ik.t), legs(ik.r))
-    n = np.stack([np.stack(ni, axis=-1) for ni in ns], axis=-2)  # rows r_i x t_i (Eq. 19)
-    # the inverses by cofactors (linalg3, as the compliance kernel's M and G): [n_1 n_2 n_3]^-1 has the rows
-    # n_j x n_k / det N, [r_1 r_2 r_3]^-1 the rows r_j x r_k / det[r]
-    adj_n, det_n = adjugate(_columns(n))
-    adj_r, det_r = adjugate(_columns(ik.r))
+    t, rs = legs(ik.t), legs(ik.r)
+    ns, cs = normal_rows(leg_constants(design), t, rs)  # rows r_i x t_i (Eq. 19)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        m, det_n, G, det_r = force_rows(NUMPY, ns, rs, t)
     bad = (np.abs(det_n) < SINGULAR_DET_TOL) | (np.abs(det_r) < SINGULAR_DET_TOL)
     if np.any(bad):
         idx = np.argwhere(np.atleast_1d(bad))[0]
@@ -93,8 +114,8 @@ def _force_matrices(design: SSTDesign, ik: IKSolution) -> ForceMatrices:
             f"det[r1 r2 r3] = {float(np.atleast_1d(det_r)[tuple(idx)]):.3g}, "
             f"det[r_i x t_i] = {float(np.atleast_1d(det_n)[tuple(idx)]):.3g}; "
             "the reaction forces are unbounded there (E at or near a base vertex?)")
-    A = -adj_n / (design.radius * det_n)[..., None, None]  # Eq. 32
-    B = -(adj_r @ (_columns(ik.t) @ A)) / det_r[..., None, None]  # Eq. 33
+    A = -_stack_rows(m) / (design.radius * det_n)[..., None, None]  # Eq. 32
+    B = _stack_rows(G) @ A  # Eq. 33
     return ForceMatrices(A=A, B=B, c=np.stack(cs, axis=-1), ik=ik)
 
 

@@ -25,13 +25,13 @@ import numpy as np
 from numpy.typing import ArrayLike
 from sst_kinematics.array_ns import NUMPY, NUMPY_FAST, SCALAR
 from sst_kinematics.legs import LegConstants, leg_angles, leg_constants, leg_dots, normal_rows, stroke_excess, unit_r
-from sst_kinematics.linalg3 import cofactors, matmul, matvec
+from sst_kinematics.linalg3 import matmul, matvec
 from sst_kinematics.rotations import rotation_angle, rotvec_matrix
 
 from sst_kinematics import SSTDesign
 
 from .errors import SingularConfigurationError
-from .forces import SINGULAR_DET_TOL
+from .forces import SINGULAR_DET_TOL, force_rows
 from .integrals import arc_integrals
 from .material import Material
 
@@ -77,9 +77,7 @@ def compliance_entries(k: KernelConstants, xp: SimpleNamespace, ex: tuple, ey: t
     ez0, ez1, ez2 = ez
     ns, cs = normal_rows(legs, t, rs)  # Eq. 34: c_i is the motor lever
     acos, clip = xp.acos, xp.clip
-    # rows m_i = n_j x n_k of det N [n_1 n_2 n_3]^-1 and p_i = r_j x r_k of det[r] [r_1 r_2 r_3]^-1
-    (m0, m1, m2), detn = cofactors(*ns)
-    p, detr = cofactors(*rs)
+    (m0, m1, m2), detn, G, detr = force_rows(xp, ns, rs, t)  # A = -M / (r det N), B = G A (Eqs. 32-33)
     (q00, q01, q02), (q10, q11, q12), (q20, q21, q22) = rs
     betas = (acos(clip(q00 * ez0 + q01 * ez1 + q02 * ez2, -1.0, 1.0)),  # Eq. 16
              acos(clip(q10 * ez0 + q11 * ez1 + q12 * ez2, -1.0, 1.0)), acos(clip(q20 * ez0 + q21 * ez1 + q22 * ez2, -1.0, 1.0)))
@@ -94,13 +92,8 @@ def compliance_entries(k: KernelConstants, xp: SimpleNamespace, ex: tuple, ey: t
     h22 = bend * s21 + tors * s41 + lb + mot1 * c1 * c1
     h33 = bend * s22 + tors * s42 + lb + mot2 * c2 * c2
     kb = (bend * s20 + la, bend * s21 + la, bend * s22 + la)
-    g = xp.div_where(detr != 0.0, -1.0, detr, 0.0)
     h12 = h13 = h23 = 0.0
-    (t00, t01, t02), (t10, t11, t12), (t20, t21, t22) = t
-    for (px, py, pz), kbi in zip(p, kb):  # H += G^T diag(k_b) G, one row of G per leg
-        g1 = g * (px * t00 + py * t01 + pz * t02)
-        g2 = g * (px * t10 + py * t11 + pz * t12)
-        g3 = g * (px * t20 + py * t21 + pz * t22)
+    for (g1, g2, g3), kbi in zip(G, kb):  # H += G^T diag(k_b) G, one row of G per leg
         k1 = kbi * g1
         k2 = kbi * g2
         h11 = h11 + k1 * g1
