@@ -26,6 +26,7 @@ Convention: F_ti, F_ri are the components of the force the leg exerts ON the MSS
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from types import SimpleNamespace
 from typing import Any
@@ -35,7 +36,7 @@ from numpy.typing import ArrayLike
 from sst_kinematics.array_ns import NUMPY
 from sst_kinematics.inverse_kinematics import IKSolution
 from sst_kinematics.legs import leg_constants, normal_rows
-from sst_kinematics.linalg3 import cofactors
+from sst_kinematics.linalg3 import cofactors, cross
 
 from sst_kinematics import SSTDesign, inverse_kinematics
 
@@ -181,4 +182,11 @@ def wrench_to_torque(force: ArrayLike, torque: ArrayLike, tool_point: ArrayLike)
     f = _torque_array(force, "force")
     t = _torque_array(torque)
     p = _torque_array(tool_point, "tool point")
-    return t + np.cross(p, f)
+    return np.stack(moment_about_origin(*(tuple(np.moveaxis(a, -1, 0)) for a in (f, t, p))), axis=-1)
+
+
+def moment_about_origin(force: Sequence, torque: Sequence, tool_point: Sequence) -> tuple:
+    """M = torque + p x force, component-wise (3 floats or arrays each, N and N m; p in m): the torque about O
+    of a wrench applied at p. No validation (:func:`wrench_to_torque` validates)."""
+    pf = cross(tool_point, force)
+    return (torque[0] + pf[0], torque[1] + pf[1], torque[2] + pf[2])

@@ -22,11 +22,13 @@ from dataclasses import dataclass
 from typing import Any
 
 from geometry_msgs.msg import WrenchStamped
-from sst_kinematics.linalg3 import cross, matvec
+from sst_kinematics.linalg3 import matvec
 from sst_msgs_py.conversions import MessageError, wrench_floats
 from sst_msgs_py.node import ParamSpec
 
 from sst_msgs_py import topics
+
+from ..forces import moment_about_origin
 
 WRENCH_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("base_frame", topics.BASE_FRAME, "frame id of the fixed base; outputs use it"),
@@ -56,13 +58,12 @@ class ToolWrench:
     def torque_about_origin(self, R: Sequence[Sequence[float]], tool_point: Sequence[float]) -> tuple[float, ...]:
         """Torque M_e in N m about O, base frame, at the orientation R (3x3 rows, base <- tool).
 
-        The plain-float form of :func:`sst_stiffness.wrench_to_torque` (M = tau + p x f) with
-        p = R tool_point, and f, tau rotated by R for a tool-frame wrench (the node's hot path).
+        M = tau + p x f (:func:`~sst_stiffness.forces.moment_about_origin`) on floats with p = R tool_point,
+        and f, tau rotated by R for a tool-frame wrench.
         """
         p = matvec(R, tool_point)
         f, t = (matvec(R, self.force), matvec(R, self.torque)) if self.in_tool_frame else (self.force, self.torque)
-        pf = cross(p, f)
-        return (t[0] + pf[0], t[1] + pf[1], t[2] + pf[2])
+        return moment_about_origin(f, t, p)
 
 
 def wrench_age(node: Any, received: Any) -> float | None:
