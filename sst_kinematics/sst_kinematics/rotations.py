@@ -9,7 +9,6 @@ rotation, the nodes' per-message path) or arrays and are what the numpy function
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from types import SimpleNamespace
 from typing import Any
@@ -385,13 +384,15 @@ def geodesic_samples(R0: ArrayLike, R1: ArrayLike, max_step: float) -> np.ndarra
     return geodesic(R0, R1, np.linspace(0.0, 1.0, n))
 
 
-def rotvec_matrix(x: float, y: float, z: float) -> list[list[float]]:
-    """Exp map of one rotation vector (x, y, z) in rad on floats: R as 3 nested rows (:func:`rotvec_columns`)."""
-    (r00, r10, r20), (r01, r11, r21), (r02, r12, r22) = rotvec_columns(SCALAR, x, y, z)
+def rotvec_matrix(x: Any, y: Any, z: Any, xp: SimpleNamespace = SCALAR) -> list[list]:
+    """Exp map of the rotation vector (x, y, z) in rad (floats, or arrays with ``xp``): R as 3 nested rows
+    (:func:`rotvec_columns`)."""
+    (r00, r10, r20), (r01, r11, r21), (r02, r12, r22) = rotvec_columns(xp, x, y, z)
     return [[r00, r01, r02], [r10, r11, r12], [r20, r21, r22]]
 
 
-def rotation_angle(R) -> float:
-    """Rotation angle in [0, pi] rad of one rotation R (3 nested rows), accurate near 0."""
+def rotation_angle(R, xp: SimpleNamespace = SCALAR) -> Any:
+    """Rotation angle in [0, pi] rad of the rotation R (3 nested rows of floats, or of arrays with ``xp``),
+    accurate near 0."""
     x, y, z = R[2][1] - R[1][2], R[0][2] - R[2][0], R[1][0] - R[0][1]
-    return math.atan2(0.5 * math.sqrt(x * x + y * y + z * z), 0.5 * (R[0][0] + R[1][1] + R[2][2] - 1.0))
+    return xp.atan2(0.5 * xp.sqrt(x * x + y * y + z * z), 0.5 * (R[0][0] + R[1][1] + R[2][2] - 1.0))

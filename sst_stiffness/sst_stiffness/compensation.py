@@ -17,11 +17,13 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
+from sst_kinematics.array_ns import NUMPY
 from sst_kinematics.rotations import matrix_to_rotvec, rotvec_to_matrix
 
 from sst_kinematics import SSTDesign, as_rotation_matrix, inverse_kinematics
 
 from .compliance import compliance
+from .fixed_point import fixed_point, fixed_point_step
 from .forces import _torque_array
 from .material import Material
 
@@ -58,6 +60,10 @@ def _residual(design: SSTDesign, R: np.ndarray, M: np.ndarray, RtT: np.ndarray, 
     return matrix_to_rotvec(rotvec_to_matrix(d) @ R @ RtT), d
 
 
+def _stack_rows(rows: tuple) -> np.ndarray:
+    return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
+
+
 def compensate(design: SSTDesign, R_target: ArrayLike, torque: ArrayLike, material: Material, *,
                method: str = "newton", tol: float = 1e-12, max_iter: int = 30) -> CompensationResult:
     """Commanded orientation R_cmd with Exp(C(R_cmd) M_e) R_cmd = R_target, on SO(3).
@@ -88,8 +94,19 @@ def compensate(design: SSTDesign, R_target: ArrayLike, torque: ArrayLike, materi
     Rt = np.broadcast_to(Rt, shape + (3, 3))
     M = np.broadcast_to(M, shape + (3,))
     RtT = np.swapaxes(Rt, -1, -2)
-    d0 = np.einsum("...ij,...j->...i", compliance(design, Rt, material), M)
-    R = rotvec_to_matrix(-d0) @ Rt  # first fixed-point step
+    rows = tuple(tuple(Rt[..., i, j] for j in range(3)) for i in range(3))
+
+    def deflection(R_rows: tuple) -> tuple:
+        C = compliance(design, _stack_rows(R_rows), material)
+        return tuple(np.moveaxis(np.einsum("...ij,...j->...i", C, M), -1, 0))
+
+    if method == "fixed_point":
+        R_rows, d, res, it = fixed_point(NUMPY, deflection, rows, tol, max_iter)
+        R = _stack_rows(R_rows)
+        return CompensationResult(R_cmd=R, deflection=np.stack(d, axis=-1), converged=np.asarray(res <= tol),
+                                  iterations=it, residual=np.asarray(res),
+                                  reachable=np.asarray(inverse_kinematics(design, R).reachable))
+    R = _stack_rows(fixed_point_step(NUMPY, rows, (0.0, 0.0, 0.0), deflection(rows))[1])  # from the first fixed-point step
     F, d = _residual(design, R, M, RtT, material)
     res = np.linalg.norm(F, axis=-1)
     it = 1
@@ -97,11 +114,6 @@ def compensate(design: SSTDesign, R_target: ArrayLike, torque: ArrayLike, materi
     eye = np.eye(3)
     while it < max_iter and np.any(res > tol):
         it += 1
-        if method == "fixed_point":
-            R = rotvec_to_matrix(-d) @ Rt
-            F, d = _residual(design, R, M, RtT, material)
-            res = np.linalg.norm(F, axis=-1)
-            continue
         # Jacobian dF/d(delta) for R -> Exp(delta) R, central differences, one batched call
         steps = np.concatenate([eye * h, -eye * h])  # (6, 3)
         Rp = rotvec_to_matrix(steps)[:, None] @ R.reshape(-1, 3, 3)[None]  # (6, n, 3, 3)

@@ -25,12 +25,12 @@ import numpy as np
 from numpy.typing import ArrayLike
 from sst_kinematics.array_ns import NUMPY, NUMPY_FAST, SCALAR
 from sst_kinematics.legs import LegConstants, leg_angles, leg_constants, leg_dots, normal_rows, stroke_excess, unit_r
-from sst_kinematics.linalg3 import matmul, matvec
-from sst_kinematics.rotations import rotation_angle, rotvec_matrix
+from sst_kinematics.linalg3 import matvec
 
 from sst_kinematics import SSTDesign
 
 from .errors import SingularConfigurationError
+from .fixed_point import fixed_point
 from .forces import SINGULAR_DET_TOL, force_rows
 from .integrals import arc_integrals
 from .material import Material
@@ -194,7 +194,8 @@ class ComplianceModel:
         return e0 == 0.0 and e1 == 0.0 and e2 == 0.0
 
     def compensate(self, R_target, torque, tol: float = 1e-10, max_iter: int = 50):
-        """Scalar fixed-point twin of :func:`~sst_stiffness.compensate` (fast for small deflections).
+        """The fixed point of :mod:`.fixed_point` on floats (:func:`~sst_stiffness.compensate` with
+        ``method="fixed_point"`` on one pose).
 
         Returns:
             (R_cmd nested 3x3 list, converged, iterations, residual in rad, reachable).
@@ -204,17 +205,5 @@ class ComplianceModel:
         """
         if isinstance(R_target, np.ndarray):
             R_target = R_target.tolist()
-        R = R_target
-        d_prev = (0.0, 0.0, 0.0)
-        res = math.inf
-        it = 0
-        for it in range(1, max_iter + 1):  # noqa: B007
-            d = self.deflection(R, torque)
-            # loaded orientation Exp(d) R = Exp(d) Exp(-d_prev) R_target: residual = angle of Exp(d) Exp(-d_prev)
-            res = rotation_angle(matmul(rotvec_matrix(*d), rotvec_matrix(-d_prev[0], -d_prev[1], -d_prev[2])))
-            if res <= tol:
-                break
-            d_prev = d
-            R = matmul(rotvec_matrix(-d[0], -d[1], -d[2]), R_target)
+        R, _, res, it = fixed_point(SCALAR, lambda R: self.deflection(R, torque), R_target, tol, max_iter)
         return R, res <= tol, it, res, self.reachable(R)
-

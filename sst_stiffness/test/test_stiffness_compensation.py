@@ -71,3 +71,15 @@ def test_compensate_bad_input():
         compensate(ISO, rotation_zyz(0.7, 0.9, 0.0), [1.0, 0.0, 0.0], STEEL, method="bisect")
     with pytest.raises(ValueError, match="rotation"):
         compensate(ISO, np.ones((3, 3)), [1.0, 0.0, 0.0], STEEL)
+
+
+def test_fixed_point_on_a_batch_lands_every_target():
+    Rt = rotation_zyz(np.array([0.7, 0.4]), np.array([0.9, 1.1]), np.array([0.2, -0.3]))
+    M = np.array([[10.0, 20.0, -30.0], [30.0, -10.0, 20.0]])
+    fp = compensate(ISO, Rt, M, STEEL, method="fixed_point")
+    assert fp.R_cmd.shape == (2, 3, 3) and fp.residual.shape == (2,) and fp.ok
+    for i in range(2):
+        np.testing.assert_allclose(_loaded(fp.R_cmd[i], M[i]), Rt[i], atol=1e-10)
+        np.testing.assert_allclose(fp.deflection[i], compliance(ISO, fp.R_cmd[i], STEEL) @ M[i], rtol=1e-12)
+    zero = compensate(ISO, Rt, np.zeros(3), STEEL, method="fixed_point")  # no load: the target itself
+    assert zero.iterations == 1 and np.array_equal(zero.R_cmd, Rt)
