@@ -114,7 +114,8 @@ def device_parts(model: Mechanism, radius: float, R: np.ndarray, q: np.ndarray, 
     if model.name == "sst":
         axes = [np.array([np.zeros(3), 1.2 * radius * design.w[i]]) for i in range(3)]
         parts.append(ScenePart("actuator_axes", "line", np.concatenate(axes), COLOURS["axis"], 0.5 * width, (0, 2, 4)))
-        parts.append(ScenePart("sliders", "points", radius * leg_points(design, q), COLOURS["joint"], 5.0 * width))
+        parts.append(ScenePart("sliders", "points", radius * leg_points(design, design.model_from_joint(q)), COLOURS["joint"],
+                               5.0 * width))
     else:
         parts.append(ScenePart("joints", "points", radius * rrr_axes(design, R, q)[1], COLOURS["joint"], 5.0 * width))
     if R_commanded is not None:

@@ -1,5 +1,6 @@
 """The device's scene parts and their Foxglove messages (no ROS): exaggerated deflection, arrow poses, frames."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -73,3 +74,16 @@ def test_frames_and_scene_encode():
     parts = device_parts(SSTMechanism(SSTDesign.isotropic()), 1.0, np.eye(3), np.zeros(3))
     update = scene_update(parts, "base", 5)
     assert len(update.encode()) > 1000
+
+
+def test_a_joint_offset_moves_no_part_at_the_same_model_angles():
+    base = SSTDesign.isotropic()
+    offset = np.array([0.2, -0.1, 0.3])
+    shifted = dataclasses.replace(base, joint_offset=offset)
+    R = rot_z(0.7) @ rot_y(0.9)
+    gamma = SSTMechanism(base).ik(R).q  # model angles (no offset)
+    plain = {p.name: p for p in device_parts(SSTMechanism(base), 1.0, R, gamma)}
+    moved = {p.name: p for p in device_parts(SSTMechanism(shifted), 1.0, R, gamma - offset)}  # its joint angles
+    assert plain.keys() == moved.keys() and "sliders" in plain
+    for name, part in plain.items():
+        np.testing.assert_allclose(moved[name].points, part.points, atol=1e-12, err_msg=name)
