@@ -16,7 +16,7 @@ set (:func:`parameter_box`), evaluated in chunks of psi so memory stays bounded.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
@@ -300,8 +300,3 @@ def gci(design: SSTDesign, psi: float | None = 0.0, resolution: float = DEFAULT_
     if psi is None:
         return workspace_volume(design, resolution, box, progress=progress).gci
     return workspace_slice(design, psi, resolution, box).gci
-
-
-def psi_degrees(values: Sequence[float]) -> np.ndarray:
-    """Convenience: psi values given in degrees as rad."""
-    return np.radians(np.asarray(values, dtype=float))

@@ -15,8 +15,8 @@ section force is linear in M_e, so U = 1/2 M_e^T C M_e and delta phi = dU/dM_e =
 * motor i (Eqs. 78-86): tau_i = r c_i F_ti, U_m = tau_i^2/(2 k_i), c_i^2 = 1 - (w_i . t_i)^2, so
   C_m = sum_i r^2 c_i^2 / k_i a_i a_i^T.
 
-Hence C = A^T diag(k_a) A + B^T diag(k_b) B with per-leg coefficients k_a, k_b (m^2/(N m)... see
-:func:`leg_coefficients`). Shear and axial strain of the arcs are neglected (assumption 6 and Eq. 46).
+Hence C = A^T diag(k_a) A + B^T diag(k_b) B with per-leg coefficients k_a, k_b in m/N (the sums above;
+:func:`.kernel.compliance_entries` computes them). Shear and axial strain of the arcs are neglected (assumption 6 and Eq. 46).
 """
 
 from __future__ import annotations

@@ -56,16 +56,6 @@ def material_from_values(values: Mapping[str, Any]) -> Material:
                     link_length=link_length if link_length > 0.0 else None)
 
 
-def material_to_values(material: Material) -> dict[str, Any]:
-    """The ``material.*`` parameter values of a Material (inverse of :func:`material_from_values`)."""
-    return {"material.youngs_modulus": float(material.youngs_modulus),
-            "material.poisson_ratio": float(material.poisson_ratio),
-            "material.branch_diameter": float(material.branch_section.diameter),
-            "material.link_diameter": float(material.link_section.diameter),
-            "material.motor_stiffness": [float(k) for k in material.motor_stiffness_array],
-            "material.link_length": float(material.link_length or 0.0)}
-
-
 class MaterialParameters(BuiltParameters[Material]):
     """Declares the ``material.*`` parameters on ``node``; ``.material`` is the current Material.
 
