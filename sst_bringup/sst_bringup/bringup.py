@@ -356,8 +356,7 @@ class Bringup:
 
         On wall time the EventsExecutor runs ``spin_until_future_complete`` for at most
         ``spin_period`` (less when a :meth:`call_at` is due sooner): every event of that
-        span is dispatched in C++, with no Python round trip per message (at 1 kHz the
-        round trips cost a third of the loop's CPU; docs/reliability.md). Another
+        span is dispatched in C++, with no Python round trip per message (docs/bringup.md). Another
         thread queueing a node or a call completes the wake future to end it early; the
         future is made before the queues are read, so nothing queued is left waiting.
         """

@@ -1,9 +1,8 @@
 """Array namespaces: the few elementary operations the component-wise formulas need.
 
 Every formula of the library is written once, component by component, against a namespace
-``xp`` passed in: :data:`SCALAR` runs it on Python floats (one pose per call, the nodes'
-per-message path; :mod:`math` costs tens of nanoseconds where numpy on 3-vectors costs
-microseconds) and :data:`NUMPY` / :data:`NUMPY_FAST` run it on numpy arrays of any common shape
+``xp`` passed in: :data:`SCALAR` runs it on Python floats with :mod:`math` (one pose per call, the
+nodes' per-message path) and :data:`NUMPY` / :data:`NUMPY_FAST` run it on numpy arrays of any common shape
 (a batch over a leading axis). Arithmetic, comparisons, ``abs`` and ``&`` are Python operators
 and work on both; only what differs between floats and arrays lives here.
 """
@@ -78,7 +77,7 @@ def _n_expand(mask: np.ndarray, part: np.ndarray, whole: np.ndarray) -> np.ndarr
 
 
 def _n_atan2_half(y: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """atan2(y, x) by the half-angle tangent with r = hypot(x, y) (np.arctan is ~3x cheaper than np.arctan2).
+    """atan2(y, x) by the half-angle tangent with r = hypot(x, y): one np.arctan in place of np.arctan2.
 
     tan(a/2) = y / (r + x) for x >= 0 and (r - x) / y for x < 0 (no cancellation either way);
     x = -r, y = -0 gives -pi like atan2, and r = 0 gives 0.

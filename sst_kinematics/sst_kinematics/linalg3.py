@@ -27,7 +27,7 @@ def cross(a: Sequence, b: Sequence) -> tuple:
 def cofactors(r0: Sequence, r1: Sequence, r2: Sequence) -> tuple[tuple[tuple, tuple, tuple], Any]:
     """((c_0, c_1, c_2), det A) for the matrix A with rows r_0, r_1, r_2: c_i = r_j x r_k (i, j, k cyclic) are
     the columns of adj(A) = det(A) A^-1 (and the rows of det(A) A^-T); det A = r_0 . (r_1 x r_2)."""
-    (a0, a1, a2), (b0, b1, b2), (c0, c1, c2) = r0, r1, r2  # written out: on floats a call costs more than a product
+    (a0, a1, a2), (b0, b1, b2), (c0, c1, c2) = r0, r1, r2  # written out, no cross() / dot() calls
     x0, x1, x2 = b1 * c2 - b2 * c1, b2 * c0 - b0 * c2, b0 * c1 - b1 * c0
     return ((x0, x1, x2), (c1 * a2 - c2 * a1, c2 * a0 - c0 * a2, c0 * a1 - c1 * a0),
             (a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0)), a0 * x0 + a1 * x1 + a2 * x2

@@ -51,7 +51,7 @@ def validated_quaternion(msg: Quaternion, norm_tolerance: float = 1e-3) -> np.nd
 
 
 def validated_quaternion_tuple(msg: Quaternion, norm_tolerance: float = 1e-3) -> tuple[float, float, float, float]:
-    """:func:`validated_quaternion` as a tuple of floats (no numpy: a few microseconds per message)."""
+    """:func:`validated_quaternion` as a tuple of floats (plain float arithmetic, no numpy)."""
     x, y, z, w = msg.x, msg.y, msg.z, msg.w
     if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z) and math.isfinite(w)):
         raise MessageError("nan", f"quaternion has a NaN or Inf component: {[x, y, z, w]}")

@@ -71,8 +71,8 @@ class ServoModel:
         initial: (n,) start position in rad (clipped to the stops).
         seed: seed of the encoder-noise generator (a run is reproducible).
 
-    The state is kept as Python floats (for n = 3 that is several times faster than
-    numpy per step); the attributes below return fresh (n,) arrays.
+    The state is kept as Python floats and stepped with scalar arithmetic; the attributes below
+    return fresh (n,) arrays.
 
     Raises:
         ValueError: for mismatched shapes, NaN/Inf or lower > upper.

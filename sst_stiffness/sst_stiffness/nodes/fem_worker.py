@@ -19,8 +19,8 @@ failed and the next one starts a new child.
 
 ``fem`` is allowed only where :func:`model_check` is built with ``allow_fem=True``: the
 ``stiffness_node`` console script (the node in its own process). The in-process bringup never
-runs the FE model in its executor thread (a solve takes 5-170 ms, and OpenSees keeps one global
-model per process), so there ``model: fem`` is refused with the reason.
+runs the FE model in its executor thread (a solve would block every other callback, docs/fem.md, and
+OpenSees keeps one global model per process), so there ``model: fem`` is refused with the reason.
 """
 
 from __future__ import annotations

@@ -98,7 +98,7 @@ class StiffnessNode(Node):
                                  qos.profile(topics.MEASURED_ORIENTATION))
         self.create_subscription(WrenchStamped, topics.WRENCH.name, self._on_wrench, qos.profile(topics.WRENCH))
         # outgoing messages built once, their fields set per publication (publish() serialises synchronously,
-        # so reuse is safe; constructing three stamped messages per wrench cost more than the model)
+        # so reuse is safe)
         self._k_msg = matrix_to_multiarray(np.eye(3), "row", "col")
         self._defl_msg = Vector3Stamped()
         self._loaded_msg = QuaternionStamped()
