@@ -39,7 +39,7 @@ FK_MAX_ITER = 50
 """Newton iterations per solve (per continuation step in the batch FK)."""
 FK_MAX_STEP = 0.25
 """Largest Newton rotation step in rad, and the largest actuator change per continuation step of the
-batch FK (see docs/kinematics.md, "FK step cap")."""
+batch FK (see docs/formulas.md, "FK step cap")."""
 
 
 class ForwardKinematicsError(ValueError):
