@@ -33,10 +33,20 @@ def cofactors(r0: Sequence, r1: Sequence, r2: Sequence) -> tuple[tuple[tuple, tu
             (a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0)), a0 * x0 + a1 * x1 + a2 * x2
 
 
+def rows_of(M: np.ndarray) -> tuple[tuple, tuple, tuple]:
+    """The rows of matrices (..., 3, 3) as components: row i is (M[..., i, 0], M[..., i, 1], M[..., i, 2])."""
+    return tuple(tuple(M[..., i, k] for k in range(3)) for i in range(3))  # type: ignore[return-value]
+
+
+def stack_rows(rows: Sequence[Sequence]) -> np.ndarray:
+    """The (..., 3, 3) array of the matrix given by its rows of components (inverse of :func:`rows_of`)."""
+    return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
+
+
 def adjugate(M: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(adj M, det M) of matrices (..., 3, 3): :func:`cofactors` on the components, adj M's columns
     c_i = r_j x r_k stacked back into (..., 3, 3) arrays (det M shape (...))."""
-    (c0, c1, c2), det = cofactors(*(tuple(M[..., i, k] for k in range(3)) for i in range(3)))
+    (c0, c1, c2), det = cofactors(*rows_of(M))
     return np.stack([np.stack(c0, axis=-1), np.stack(c1, axis=-1), np.stack(c2, axis=-1)], axis=-1), det
 
 

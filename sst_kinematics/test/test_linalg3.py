@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from sst_kinematics.linalg3 import adjugate, cofactors, cross, dot, inverse_rows, matmul, matvec
+from sst_kinematics.linalg3 import adjugate, cofactors, cross, dot, inverse_rows, matmul, matvec, rows_of, stack_rows
 
 
 def _matrices(n=40, seed=21):
@@ -55,3 +55,14 @@ def test_adjugate_of_stacked_matrices_is_det_times_numpys_inverse():
 def test_inverse_of_a_singular_matrix_raises_on_floats():
     with pytest.raises(ZeroDivisionError):
         inverse_rows(((1.0, 2.0, 3.0), (2.0, 4.0, 6.0), (0.0, 1.0, 0.0)))
+
+
+def test_rows_of_and_stack_rows_index_row_then_column():
+    M = np.arange(2 * 4 * 9, dtype=float).reshape(2, 4, 3, 3)
+    rows = rows_of(M)
+    for i in range(3):
+        for k in range(3):
+            assert np.array_equal(rows[i][k], M[:, :, i, k])
+    assert np.array_equal(stack_rows(rows), M)
+    assert np.array_equal(stack_rows(((1.0, 2.0, 3.0), (4.0, 5.0, 6.0), (7.0, 8.0, 9.0))),
+                          [[1.0, 2.0, 3.0], [4.0, 5.0, 6.0], [7.0, 8.0, 9.0]])

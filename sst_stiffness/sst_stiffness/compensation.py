@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 from sst_kinematics.array_ns import NUMPY
+from sst_kinematics.linalg3 import rows_of, stack_rows
 from sst_kinematics.rotations import matrix_to_rotvec, rotvec_to_matrix
 
 from sst_kinematics import SSTDesign, as_rotation_matrix, inverse_kinematics
@@ -60,10 +61,6 @@ def _residual(design: SSTDesign, R: np.ndarray, M: np.ndarray, RtT: np.ndarray, 
     return matrix_to_rotvec(rotvec_to_matrix(d) @ R @ RtT), d
 
 
-def _stack_rows(rows: tuple) -> np.ndarray:
-    return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
-
-
 def compensate(design: SSTDesign, R_target: ArrayLike, torque: ArrayLike, material: Material, *,
                method: str = "newton", tol: float = 1e-12, max_iter: int = 30) -> CompensationResult:
     """Commanded orientation R_cmd with Exp(C(R_cmd) M_e) R_cmd = R_target, on SO(3).
@@ -94,19 +91,19 @@ def compensate(design: SSTDesign, R_target: ArrayLike, torque: ArrayLike, materi
     Rt = np.broadcast_to(Rt, shape + (3, 3))
     M = np.broadcast_to(M, shape + (3,))
     RtT = np.swapaxes(Rt, -1, -2)
-    rows = tuple(tuple(Rt[..., i, j] for j in range(3)) for i in range(3))
+    rows = rows_of(Rt)
 
     def deflection(R_rows: tuple) -> tuple:
-        C = compliance(design, _stack_rows(R_rows), material)
+        C = compliance(design, stack_rows(R_rows), material)
         return tuple(np.moveaxis(np.einsum("...ij,...j->...i", C, M), -1, 0))
 
     if method == "fixed_point":
         R_rows, d, res, it = fixed_point(NUMPY, deflection, rows, tol, max_iter)
-        R = _stack_rows(R_rows)
+        R = stack_rows(R_rows)
         return CompensationResult(R_cmd=R, deflection=np.stack(d, axis=-1), converged=np.asarray(res <= tol),
                                   iterations=it, residual=np.asarray(res),
                                   reachable=np.asarray(inverse_kinematics(design, R).reachable))
-    R = _stack_rows(fixed_point_step(NUMPY, rows, (0.0, 0.0, 0.0), deflection(rows))[1])  # from the first fixed-point step
+    R = stack_rows(fixed_point_step(NUMPY, rows, (0.0, 0.0, 0.0), deflection(rows))[1])  # from the first fixed-point step
     F, d = _residual(design, R, M, RtT, material)
     res = np.linalg.norm(F, axis=-1)
     it = 1

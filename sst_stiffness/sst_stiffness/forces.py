@@ -36,7 +36,7 @@ from numpy.typing import ArrayLike
 from sst_kinematics.array_ns import NUMPY
 from sst_kinematics.inverse_kinematics import IKSolution
 from sst_kinematics.legs import leg_constants, normal_rows
-from sst_kinematics.linalg3 import cofactors, cross
+from sst_kinematics.linalg3 import cofactors, cross, stack_rows
 
 from sst_kinematics import SSTDesign, inverse_kinematics
 
@@ -95,10 +95,6 @@ def force_rows(xp: SimpleNamespace, ns: tuple, rs: tuple, t: tuple) -> tuple[tup
     return m, detn, G, detr
 
 
-def _stack_rows(rows: tuple) -> np.ndarray:
-    return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
-
-
 def _force_matrices(design: SSTDesign, ik: IKSolution) -> ForceMatrices:
     def legs(a: np.ndarray) -> tuple:
         return tuple(tuple(np.moveaxis(a[..., i, :], -1, 0)) for i in range(3))
@@ -115,8 +111,8 @@ def _force_matrices(design: SSTDesign, ik: IKSolution) -> ForceMatrices:
             f"det[r1 r2 r3] = {float(np.atleast_1d(det_r)[tuple(idx)]):.3g}, "
             f"det[r_i x t_i] = {float(np.atleast_1d(det_n)[tuple(idx)]):.3g}; "
             "the reaction forces are unbounded there (E at or near a base vertex?)")
-    A = -_stack_rows(m) / (design.radius * det_n)[..., None, None]  # Eq. 32
-    B = _stack_rows(G) @ A  # Eq. 33
+    A = -stack_rows(m) / (design.radius * det_n)[..., None, None]  # Eq. 32
+    B = stack_rows(G) @ A  # Eq. 33
     return ForceMatrices(A=A, B=B, c=np.stack(cs, axis=-1), ik=ik)
 
 
