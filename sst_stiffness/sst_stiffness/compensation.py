@@ -24,7 +24,7 @@ from sst_kinematics.rotations import matrix_to_rotvec, rotvec_to_matrix
 from sst_kinematics import SSTDesign, as_rotation_matrix, inverse_kinematics
 
 from .compliance import compliance
-from .fixed_point import fixed_point, fixed_point_step
+from .fixed_point import fixed_point, fixed_point_update
 from .forces import _torque_array
 from .material import Material
 
@@ -103,7 +103,7 @@ def compensate(design: SSTDesign, R_target: ArrayLike, torque: ArrayLike, materi
         return CompensationResult(R_cmd=R, deflection=np.stack(d, axis=-1), converged=np.asarray(res <= tol),
                                   iterations=it, residual=np.asarray(res),
                                   reachable=np.asarray(inverse_kinematics(design, R).reachable))
-    R = stack_rows(fixed_point_step(NUMPY, rows, (0.0, 0.0, 0.0), deflection(rows))[1])  # from the first fixed-point step
+    R = stack_rows(fixed_point_update(NUMPY, rows, deflection(rows)))  # from the first fixed-point step
     F, d = _residual(design, R, M, RtT, material)
     res = np.linalg.norm(F, axis=-1)
     it = 1

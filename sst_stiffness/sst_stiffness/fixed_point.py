@@ -19,12 +19,16 @@ from sst_kinematics.linalg3 import matmul
 from sst_kinematics.rotations import rotation_angle, rotvec_matrix
 
 
-def fixed_point_step(xp: SimpleNamespace, R_target: Sequence, d_prev: Sequence, d: Sequence) -> tuple[Any, list]:
-    """(residual in rad of R_k, R_{k+1} as 3 rows) for R_k = Exp(-d_prev) R_target and d = C(R_k) M_e (rad,
-    base frame, 3 components each)."""
-    res = rotation_angle(matmul(rotvec_matrix(d[0], d[1], d[2], xp), rotvec_matrix(-d_prev[0], -d_prev[1], -d_prev[2], xp)),
-                         xp)
-    return res, matmul(rotvec_matrix(-d[0], -d[1], -d[2], xp), R_target)
+def fixed_point_residual(xp: SimpleNamespace, d_prev: Sequence, d: Sequence) -> Any:
+    """Residual in rad of R_k = Exp(-d_prev) R_target with d = C(R_k) M_e: the angle of Exp(d) Exp(-d_prev)
+    (rad, base frame, 3 components each)."""
+    return rotation_angle(matmul(rotvec_matrix(d[0], d[1], d[2], xp), rotvec_matrix(-d_prev[0], -d_prev[1], -d_prev[2], xp)),
+                          xp)
+
+
+def fixed_point_update(xp: SimpleNamespace, R_target: Sequence, d: Sequence) -> list:
+    """R_{k+1} = Exp(-d) R_target as 3 rows, for d = C(R_k) M_e (rad, base frame)."""
+    return matmul(rotvec_matrix(-d[0], -d[1], -d[2], xp), R_target)
 
 
 def fixed_point(xp: SimpleNamespace, deflection: Callable[[Sequence], Sequence], R_target: Sequence, tol: float,
@@ -45,8 +49,8 @@ def fixed_point(xp: SimpleNamespace, deflection: Callable[[Sequence], Sequence],
     d, res, it = d_prev, math.inf, 0
     for it in range(1, max_iter + 1):  # noqa: B007
         d = deflection(R)
-        res, R_next = fixed_point_step(xp, R_target, d_prev, d)
+        res = fixed_point_residual(xp, d_prev, d)
         if xp.all(res <= tol):
             break
-        d_prev, R = d, R_next
+        d_prev, R = d, fixed_point_update(xp, R_target, d)
     return R, d, res, it

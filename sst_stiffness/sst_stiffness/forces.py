@@ -90,9 +90,13 @@ def force_rows(xp: SimpleNamespace, ns: tuple, rs: tuple, t: tuple) -> tuple[tup
     p, detr = cofactors(*rs)
     g = xp.div_where(detr != 0.0, -1.0, detr, 0.0)
     (t00, t01, t02), (t10, t11, t12), (t20, t21, t22) = t
-    G = tuple((g * (px * t00 + py * t01 + pz * t02), g * (px * t10 + py * t11 + pz * t12),
-               g * (px * t20 + py * t21 + pz * t22)) for px, py, pz in p)
-    return m, detn, G, detr
+    (a0, a1, a2), (b0, b1, b2), (c0, c1, c2) = p  # written out (per-message path)
+    return m, detn, ((g * (a0 * t00 + a1 * t01 + a2 * t02), g * (a0 * t10 + a1 * t11 + a2 * t12),
+                      g * (a0 * t20 + a1 * t21 + a2 * t22)),
+                     (g * (b0 * t00 + b1 * t01 + b2 * t02), g * (b0 * t10 + b1 * t11 + b2 * t12),
+                      g * (b0 * t20 + b1 * t21 + b2 * t22)),
+                     (g * (c0 * t00 + c1 * t01 + c2 * t02), g * (c0 * t10 + c1 * t11 + c2 * t12),
+                      g * (c0 * t20 + c1 * t21 + c2 * t22))), detr
 
 
 def _force_matrices(design: SSTDesign, ik: IKSolution) -> ForceMatrices:
