@@ -23,7 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-MECHANISMS = ("sst", "rrr")
+from sst_kinematics.mechanism import MECHANISMS
 
 
 class SuiteError(ValueError):

@@ -48,6 +48,9 @@ from .scalar import scalar_kinematics
 
 Quat = tuple[float, float, float, float]
 
+MECHANISMS = ("sst", "rrr")
+"""The mechanism names :func:`make_mechanism` builds (the ``mechanism`` parameter's choices)."""
+
 JOINT_NAMES = ("gamma_1", "gamma_2", "gamma_3")
 """Joint names on the wire (JointState ``name``) for both devices: drives, bags and the ros2_control
 mirror key on them (sst_msgs_py.topics.JOINT_NAMES); statuses and messages use ``joint_symbol``."""

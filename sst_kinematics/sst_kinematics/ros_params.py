@@ -36,7 +36,7 @@ from rclpy.node import Node
 from sst_msgs_py.node import BuiltParameters, ParameterSet, ParamSpec
 
 from .design import SSTDesign
-from .mechanism import Mechanism, RRRMechanism, SSTMechanism
+from .mechanism import MECHANISMS, Mechanism, RRRMechanism, SSTMechanism
 from .rrr_design import RRRDesign
 from .rrr_kinematics import as_mode
 
@@ -99,8 +99,6 @@ class DesignParameters(BuiltParameters[SSTDesign]):
     def design(self) -> SSTDesign:
         return self.value
 
-
-MECHANISMS = ("sst", "rrr")
 
 MECHANISM_SPEC = ParamSpec("mechanism", "sst", "which manipulator the node models: sst (the 3-RRP spherical star"
                            " triangle, design.*) or rrr (the 3-RRR spherical parallel manipulator, rrr.*); read at"
