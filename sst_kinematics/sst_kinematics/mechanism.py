@@ -28,6 +28,7 @@ from typing import Any, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike
+from sst_msgs_py.topics import JOINT_NAMES
 
 from . import device_geometry
 from . import rrr_kinematics as rk
@@ -50,10 +51,6 @@ Quat = tuple[float, float, float, float]
 
 MECHANISMS = ("sst", "rrr")
 """The mechanism names :func:`make_mechanism` builds (the ``mechanism`` parameter's choices)."""
-
-JOINT_NAMES = ("gamma_1", "gamma_2", "gamma_3")
-"""Joint names on the wire (JointState ``name``) for both devices: drives, bags and the ros2_control
-mirror key on them (sst_msgs_py.topics.JOINT_NAMES); statuses and messages use ``joint_symbol``."""
 
 RRR_CONTINUATION_STEPS = 8
 """Sub-steps of the joint path when the 3-RRR's warm-started FK does not converge in one go."""
@@ -221,6 +218,9 @@ class SSTMechanism:
     name = "sst"
     joint_symbol = "gamma"
     joint_names = JOINT_NAMES
+    """Joint names on the wire (JointState ``name``), the contract's :data:`sst_msgs_py.topics.JOINT_NAMES` for
+    both devices: drives, bags and the ros2_control mirror key on them; statuses and messages use
+    ``joint_symbol``."""
 
     def __init__(self, design: SSTDesign | None = None) -> None:
         self.design = SSTDesign.isotropic() if design is None else design

@@ -23,10 +23,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from sst_msgs_py.topics import JOINT_NAMES
 
 JOINT_TYPE = "sensor_msgs/msg/JointState"
 IMU_TYPE = "sensor_msgs/msg/Imu"
-JOINT_NAMES = ("gamma_1", "gamma_2", "gamma_3")
 
 
 class CalibrationDataError(ValueError):
