@@ -35,7 +35,7 @@ from . import rrr_kinematics as rk
 from .array_ns import NUMPY, SCALAR
 from .conditioning import ik_kci
 from .design import SSTDesign
-from .forward_kinematics import forward_kinematics, home_pose
+from .forward_kinematics import FK_MAX_ITER, FK_TOL, forward_kinematics, home_pose
 from .load_singularity import LOAD_DET_MIN, radial_determinant
 from .rotations import (
     as_rotation_matrix,
@@ -54,9 +54,6 @@ MECHANISMS = ("sst", "rrr")
 
 RRR_CONTINUATION_STEPS = 8
 """Sub-steps of the joint path when the 3-RRR's warm-started FK does not converge in one go."""
-
-RRR_FK_MAX_STEP = 0.5
-"""Newton step cap of the 3-RRR's per-pose FK (rad), as :func:`.rrr_kinematics.forward_kinematics`'s default."""
 
 
 class MechanismIK(NamedTuple):
@@ -146,7 +143,7 @@ class Mechanism(Protocol):
         ...
 
     def fk_pose(self, joints: Sequence[float], warm: Sequence[float], previous: Sequence[float] | None = None, *,
-                tol: float = 1e-12, max_iter: int = 50) -> PoseFK:
+                tol: float = ..., max_iter: int = ...) -> PoseFK:
         """FK of one joint vector from the warm-start quaternion ``warm`` (the last pose, whose joints
         were ``previous``); continues along the joint path when the warm start alone fails.
 
@@ -162,8 +159,11 @@ class Mechanism(Protocol):
     # ---- batched
     def ik(self, R: ArrayLike) -> MechanismIK: ...
 
-    def fk(self, q: ArrayLike, R0: ArrayLike | None = None, *, tol: float = 1e-12,
-           max_iter: int = 50) -> MechanismFK: ...
+    def fk(self, q: ArrayLike, R0: ArrayLike | None = None, *, tol: float = ...,
+           max_iter: int = ...) -> MechanismFK:
+        """Batched FK of joints q (..., 3) from R0 (default the home pose); the defaults of tol and max_iter are
+        each model's (:data:`.forward_kinematics.FK_TOL`, :data:`.rrr_kinematics.FK_TOL`, ...)."""
+        ...
 
     def jacobian(self, R: ArrayLike) -> np.ndarray: ...
 
@@ -271,7 +271,7 @@ class SSTMechanism:
         return _path_low_kci(sol.kci, min_kci)
 
     def fk_pose(self, joints: Sequence[float], warm: Sequence[float], previous: Sequence[float] | None = None, *,
-                tol: float = 1e-12, max_iter: int = 50) -> PoseFK:
+                tol: float = FK_TOL, max_iter: int = FK_MAX_ITER) -> PoseFK:
         """Scalar Newton from ``warm``; if it fails, the batched solver's continuation along the actuator path."""
         if self._offset is not None:
             joints = tuple(float(g) + o for g, o in zip(joints, self._offset))
@@ -292,8 +292,8 @@ class SSTMechanism:
         return MechanismIK(q=self.design.joint_from_model(sol.gamma), reachable=sol.reachable & sol.assembled,
                            violation=sol.violation)
 
-    def fk(self, q: ArrayLike, R0: ArrayLike | None = None, *, tol: float = 1e-12,
-           max_iter: int = 50) -> MechanismFK:
+    def fk(self, q: ArrayLike, R0: ArrayLike | None = None, *, tol: float = FK_TOL,
+           max_iter: int = FK_MAX_ITER) -> MechanismFK:
         R, ok = forward_kinematics(self.design, self.design.model_from_joint(q), R0, return_status=True, tol=tol,
                                    max_iter=max_iter)
         return MechanismFK(R=R, converged=ok)
@@ -356,7 +356,7 @@ class RRRMechanism:
         return _path_low_kci(self.kci(path), min_kci)
 
     def fk_pose(self, joints: Sequence[float], warm: Sequence[float], previous: Sequence[float] | None = None, *,
-                tol: float = 1e-12, max_iter: int = 50) -> PoseFK:
+                tol: float = rk.FK_TOL, max_iter: int = rk.FK_MAX_ITER) -> PoseFK:
         """Newton on floats from ``warm`` (:func:`.rrr_kinematics.fk_columns`); if it fails, continuation along the
         joint path from ``previous`` (default: the warm start's IK joints), each joint the short way round, in
         RRR_CONTINUATION_STEPS steps.
@@ -369,8 +369,8 @@ class RRRMechanism:
             raise ValueError(f"theta must be 3 finite angles in rad, got {tuple(joints)!r}")
         cols = self._columns(warm)
         d = self.design
-        sol = rk.fk_columns(SCALAR, d, theta, *cols, tol=tol, max_iter=max_iter, max_step=RRR_FK_MAX_STEP)
-        if sol.residual < max(tol, 1e-10):
+        sol = rk.fk_columns(SCALAR, d, theta, *cols, tol=tol, max_iter=max_iter, max_step=rk.FK_MAX_STEP)
+        if rk.fk_converged(sol.residual, tol):
             return PoseFK(quaternion_from_columns(SCALAR, sol.ex, sol.ey, sol.ez), True, False)
         start = tuple(float(x) for x in previous) if previous is not None else self.solve(warm).joints
         if not all(math.isfinite(x) for x in start):
@@ -379,9 +379,9 @@ class RRRMechanism:
         for k in range(1, RRR_CONTINUATION_STEPS + 1):
             s = k / RRR_CONTINUATION_STEPS
             sol = rk.fk_columns(SCALAR, d, [s0 + s * st for s0, st in zip(start, step)], *cols, tol=tol,
-                                max_iter=max_iter, max_step=RRR_FK_MAX_STEP)
+                                max_iter=max_iter, max_step=rk.FK_MAX_STEP)
             cols = (sol.ex, sol.ey, sol.ez)
-        return PoseFK(quaternion_from_columns(SCALAR, *cols), bool(sol.residual < max(tol, 1e-10)), True)
+        return PoseFK(quaternion_from_columns(SCALAR, *cols), bool(rk.fk_converged(sol.residual, tol)), True)
 
     @staticmethod
     def _columns(q: Sequence[float]) -> tuple[tuple, tuple, tuple]:
@@ -408,8 +408,8 @@ class RRRMechanism:
                          for i in range(3)], axis=-1)
         return MechanismIK(q=sol.theta, reachable=sol.reachable, violation=viol)
 
-    def fk(self, q: ArrayLike, R0: ArrayLike | None = None, *, tol: float = 1e-12,
-           max_iter: int = 50) -> MechanismFK:
+    def fk(self, q: ArrayLike, R0: ArrayLike | None = None, *, tol: float = rk.FK_TOL,
+           max_iter: int = rk.FK_MAX_ITER) -> MechanismFK:
         sol = rk.forward_kinematics(self.design, q, R0, tol=tol, max_iter=max_iter)
         return MechanismFK(R=sol.R, converged=sol.converged)
 

@@ -40,6 +40,14 @@ DEFAULT_MODE = (1, 1, 1)
 
 REACH_TOL = 1e-12
 """Tolerance on |c| / hypot(a, b) - 1 for a leg to count as closable."""
+FK_TOL = 1e-12
+"""Newton tolerance of the 3-RRR FK on the residuals |w_i . v_i - cos(alpha2)|, batch and per pose."""
+FK_MAX_ITER = 50
+"""Newton iterations per 3-RRR FK solve (per continuation step of :meth:`.mechanism.RRRMechanism.fk_pose`)."""
+FK_MAX_STEP = 0.5
+"""Largest Newton rotation step of the 3-RRR FK in rad, batch and per pose."""
+FK_CONVERGED_MIN = 1e-10
+"""A 3-RRR FK solve counts as converged when its residual is below max(tol, FK_CONVERGED_MIN) (:func:`fk_converged`)."""
 
 
 def as_mode(mode: ArrayLike | str | None) -> np.ndarray:
@@ -279,7 +287,8 @@ class RRRFKSolution:
 
 
 def forward_kinematics(design: RRRDesign, theta: ArrayLike, R0: ArrayLike | None = None, *,
-                       tol: float = 1e-12, max_iter: int = 50, max_step: float = 0.5) -> RRRFKSolution:
+                       tol: float = FK_TOL, max_iter: int = FK_MAX_ITER, max_step: float = FK_MAX_STEP
+                       ) -> RRRFKSolution:
     """Numeric FK: Newton on SO(3) for w_i(theta_i) . R v0_i = cos(alpha2), from R0 (default home I).
 
     :func:`fk_columns` on numpy arrays (the batch). Which assembly mode is found depends on R0.
@@ -302,7 +311,12 @@ def forward_kinematics(design: RRRDesign, theta: ArrayLike, R0: ArrayLike | None
                          max_step=max_step)
     R = np.stack([np.stack(np.broadcast_arrays(*col), axis=-1) for col in (sol.ex, sol.ey, sol.ez)], axis=-1)
     res = np.broadcast_to(sol.residual, batch)
-    return RRRFKSolution(R=R, converged=res < max(tol, 1e-10), residual=res, iterations=sol.iterations)
+    return RRRFKSolution(R=R, converged=fk_converged(res, tol), residual=res, iterations=sol.iterations)
+
+
+def fk_converged(residual: Any, tol: float) -> Any:
+    """residual < max(tol, :data:`FK_CONVERGED_MIN`): the 3-RRR FK's convergence test (float or array)."""
+    return residual < max(tol, FK_CONVERGED_MIN)
 
 
 def fk_columns(xp: Any, design: RRRDesign, theta: Sequence, ex: tuple, ey: tuple, ez: tuple, *, tol: float,
