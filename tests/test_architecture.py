@@ -10,6 +10,7 @@ module -> module edges, lifted to package -> package and layer -> layer edges. T
 * a module under ``nodes/`` that is no ROS adapter (imports neither rclpy, a ROS interface package nor
   sst_msgs_py): pure math belongs in the library;
 * a layer -> layer edge the diagram does not show, and an edge of the diagram no import makes.
+* an import cycle between production modules (TYPE_CHECKING-only and function-local imports count).
 
 There is no allow-list: every rule holds for every module.
 """
@@ -178,3 +179,65 @@ def test_the_rules_catch_what_they_claim(monkeypatch):
     assert ("sst_kinematics.rotations", "rclpy.node") in found
     assert ("sst_kinematics.nodes.ik_node", NOT_AN_ADAPTER) in found
     assert ("bringup", "kin_nodes") in layer_edges()
+
+
+def import_cycles(imports: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected components of more than one module (or a module importing itself) of the
+    production import graph ``imports`` (Tarjan), each sorted: every import cycle, TYPE_CHECKING-only and
+    function-local imports included."""
+    graph = {a: sorted(b for b in targets if b in imports) for a, targets in imports.items()}
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on_stack: set[str] = set()
+    out = []
+
+    def visit(root: str) -> None:  # iterative: no recursion limit on a deep graph
+        work = [(root, iter(graph[root]))]
+        index[root] = low[root] = len(index)
+        stack.append(root)
+        on_stack.add(root)
+        while work:
+            node, children = work[-1]
+            child = next(children, None)
+            if child is None:
+                work.pop()
+                if work:
+                    low[work[-1][0]] = min(low[work[-1][0]], low[node])
+                if low[node] == index[node]:
+                    component = []
+                    while True:
+                        m = stack.pop()
+                        on_stack.discard(m)
+                        component.append(m)
+                        if m == node:
+                            break
+                    if len(component) > 1 or node in graph[node]:
+                        out.append(sorted(component))
+            elif child not in index:
+                index[child] = low[child] = len(index)
+                stack.append(child)
+                on_stack.add(child)
+                work.append((child, iter(graph[child])))
+            elif child in on_stack:
+                low[node] = min(low[node], index[child])
+
+    for module in sorted(graph):
+        if module not in index:
+            visit(module)
+    return sorted(out)
+
+
+def test_no_import_cycles():
+    cycles = import_cycles(IMPORTS)
+    assert not cycles, "import cycles (strongly connected components of the module graph):\n" + "\n".join(
+        " <-> ".join(c) for c in cycles)
+
+
+def test_the_cycle_check_finds_a_planted_cycle(monkeypatch):
+    """A planted back edge makes a cycle of three modules; a self-import is a cycle of one."""
+    assert import_cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+    assert import_cycles({"a": {"a"}, "b": {"a"}}) == [["a"]]
+    assert import_cycles({"a": {"b"}, "b": set()}) == []
+    monkeypatch.setitem(IMPORTS, "sst_kinematics.design", IMPORTS["sst_kinematics.design"] | {"sst_kinematics.scalar"})
+    assert any({"sst_kinematics.design", "sst_kinematics.scalar"} <= set(c) for c in import_cycles(IMPORTS))

@@ -1,12 +1,13 @@
 """Geometry of the devices for drawing them (pure numpy): great-circle arcs of the SST's base and
-star, or the 3-RRR's joint axes and links, as :class:`~sst_kinematics.mechanism.Stroke` lists.
+star, or the 3-RRR's joint axes and links, as :class:`Stroke` lists (re-exported by
+:mod:`.mechanism`, whose ``drawing`` returns them).
 
 Points are unit vectors (base frame); scale by the sphere radius to get metres.
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import NamedTuple
 
 import numpy as np
 
@@ -16,8 +17,17 @@ from .inverse_kinematics import branch_normals
 from .legs import leg_constants, slider_directions
 from .rrr_design import RRRDesign
 
-if TYPE_CHECKING:
-    from .mechanism import Stroke
+
+class Stroke(NamedTuple):
+    """One drawn element of the device: namespace, index, ``line`` or ``arrow``, colour name, points
+    (n, 3) in units of the sphere radius (base frame), line width in units of the drawing's width."""
+
+    ns: str
+    index: int
+    kind: str
+    colour: str
+    points: np.ndarray
+    width: float = 1.0
 
 
 def great_arc(a: np.ndarray, b: np.ndarray, n: int = 24) -> np.ndarray:
@@ -61,8 +71,6 @@ def rrr_axes(design: RRRDesign, R: np.ndarray, theta: np.ndarray) -> tuple[np.nd
 def sst_strokes(design: SSTDesign, R: np.ndarray, gamma: np.ndarray, star_scale: float) -> list[Stroke]:
     """The SST: base arcs P_i P_i+1, star arcs E R_i (on a sphere ``star_scale`` larger), actuator links
     P_i R_i (the travelled stroke gamma_i) and the tool axis O E."""
-    from .mechanism import Stroke
-
     v = design.v
     s, r = star_tips(design, R, gamma)
     out = [Stroke("base_arcs", i, "line", "base", great_arc(v[i], v[(i + 1) % 3])) for i in range(3)]
@@ -75,8 +83,6 @@ def sst_strokes(design: SSTDesign, R: np.ndarray, gamma: np.ndarray, star_scale:
 def rrr_strokes(design: RRRDesign, R: np.ndarray, theta: np.ndarray, star_scale: float) -> list[Stroke]:
     """The 3-RRR: base axes (O -> u_i), proximal (u_i w_i) and distal (w_i v_i) links, the platform
     (arcs v_1 v_2 v_3) and its axis O -> R e_z (scaled by ``star_scale``)."""
-    from .mechanism import Stroke
-
     u, w, v = rrr_axes(design, R, theta)
     origin = np.zeros(3)
     out = [Stroke("base_axes", i, "line", "base", np.array([origin, u[i]])) for i in range(3)]

@@ -35,6 +35,7 @@ from . import rrr_kinematics as rk
 from .array_ns import NUMPY, SCALAR
 from .conditioning import ik_kci
 from .design import SSTDesign
+from .device_geometry import Stroke
 from .forward_kinematics import FK_MAX_ITER, FK_TOL, forward_kinematics, home_pose
 from .load_singularity import LOAD_DET_MIN, radial_determinant
 from .rotations import (
@@ -48,6 +49,7 @@ from .rrr_design import RRRDesign
 from .scalar import scalar_kinematics
 
 Quat = tuple[float, float, float, float]
+
 
 MECHANISMS = ("sst", "rrr")
 """The mechanism names :func:`make_mechanism` builds (the ``mechanism`` parameter's choices)."""
@@ -107,18 +109,6 @@ class PoseFK(NamedTuple):
     quaternion: Quat
     converged: bool
     continued: bool
-
-
-class Stroke(NamedTuple):
-    """One drawn element of the device: namespace, index, ``line`` or ``arrow``, colour name, points
-    (n, 3) in units of the sphere radius (base frame), line width in units of the drawing's width."""
-
-    ns: str
-    index: int
-    kind: str
-    colour: str
-    points: np.ndarray
-    width: float = 1.0
 
 
 @runtime_checkable
