@@ -6,7 +6,7 @@ import re
 
 import numpy as np
 import pytest
-from diagnostic_msgs.msg import DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Quaternion, QuaternionStamped
 from rcl_interfaces.srv import SetParameters
 from rclpy.parameter import Parameter
@@ -17,7 +17,7 @@ from sst_kinematics.nodes.motor_driver_node import MotorDriverNode
 from sst_kinematics.nodes.viz_node import VizNode
 from sst_kinematics.rrr_design import RRRDesign
 from sst_kinematics.rrr_kinematics import inverse_kinematics
-from sst_msgs_py.testing.ros import RosHarness, q_of, quat_angle, status_values, unique_name
+from sst_msgs_py.testing.ros import RosHarness, latest_status, q_of, quat_angle, status_values, unique_name
 from visualization_msgs.msg import MarkerArray
 
 from sst_kinematics import matrix_to_quaternion, rotvec_to_matrix
@@ -159,6 +159,24 @@ def test_invalid_rrr_design_at_start_is_refused():
     with RosHarness() as h2, pytest.raises(InvalidParameterValueException, match="rrr"):
         IKNode(unique_name("ik_node"), context=h2.context,
                parameter_overrides=rrr_params(AGILE) + [Parameter("rrr.mode", value="++")])
+
+
+def test_driver_faults_name_the_rrr_joints_theta(h):
+    """The 3-RRR's joints are theta_i in the drive's diagnostics (the SST's are gamma_i); the names on the wire
+    stay gamma_1..3 (docs/mechanism_interface.md)."""
+    diags = h.collect(DiagnosticArray, "/diagnostics")
+    js = h.collect(JointState, "joint_states")
+    drv = h.add(MotorDriverNode(unique_name("motor_driver_node"), context=h.context, parameter_overrides=rrr_params(
+        AGILE, autostart=True, **{"fault.stall": [False, True, False], "fault.encoder_dropout": [False, False, True]})))
+    assert h.spin_until(lambda: (s := latest_status(diags, drv.get_name())) is not None
+                        and s.level == DiagnosticStatus.ERROR, 5.0)
+    status = latest_status(diags, drv.get_name())
+    assert status.message == "fault: stall theta_2, encoder drop-out theta_3", status.message
+    assert status_values(status)["faults"] == "stall theta_2, encoder drop-out theta_3"
+    drv.set_parameters([Parameter("fault.encoder_dropout", value=[False, False, False])])
+    assert h.spin_until(lambda: len(js) > 0, 5.0)
+    assert list(js[-1].name) == ["gamma_1", "gamma_2", "gamma_3"]
+    h.remove(drv)
 
 
 def test_closed_loop_settles_on_rrr_targets_across_the_angle_wrap(h):

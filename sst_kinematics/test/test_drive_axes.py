@@ -43,3 +43,6 @@ def test_start_position_at_home_or_given_and_refused_beyond_a_stop():
     rrr = make_mechanism("rrr")
     # the Agile Eye at R = I: 3 pi / 4 on every leg (docs/ros_interface.md, Mechanisms)
     assert DriveAxes.of(rrr).start_position(rrr, True, [0.0] * 3) == pytest.approx([3 * math.pi / 4] * 3, abs=1e-9)
+    # a 3-RRR start beyond the (out-of-reach) stops names the joint by the 3-RRR's symbol, theta_i
+    with pytest.raises(ValueError, match=r"start position outside the limits: theta_2 = 2e\+06 rad not in"):
+        DriveAxes.of(rrr).start_position(rrr, False, [0.0, 2.0 * CONTINUOUS_STOP, 0.0])

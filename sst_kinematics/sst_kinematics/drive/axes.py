@@ -67,7 +67,7 @@ class DriveAxes:
         Raises:
             ValueError: with the reason, if the home pose has no reachable IK or ``initial`` lies beyond a stop.
         """
-        names = [f"gamma_{i + 1}" for i in range(3)]
+        names = [f"{mechanism.joint_symbol}_{i + 1}" for i in range(3)]
         if at_home:
             sol = mechanism.ik(mechanism.home())
             q = np.asarray(sol.q, dtype=float)

@@ -132,6 +132,7 @@ class MotorDriverNode(LifecycleNode):
         # current Mechanism (rebuilt on a change of the active group, which moves the stops while configured)
         self.models = ModelParameters(self, on_change=lambda _: self._limits_changed())
         self.design_params, self.mechanism_params = self.models.design_params, self.models.mechanism
+        self._joint_symbol = self.models.model.joint_symbol  # gamma / theta in messages (mechanism is read-only)
         self._sim_time = bool(self.get_parameter("use_sim_time").value)
         self.model: ServoModel | None = None
         self.axes: DriveAxes | None = None
@@ -320,10 +321,11 @@ class MotorDriverNode(LifecycleNode):
         self.model.set_faults(stalled=self.params["fault.stall"], dropout=self.params["fault.encoder_dropout"])
 
     def _faults(self) -> list[str]:
-        """The faults present (from the parameters, so also while not configured)."""
-        names = topics.JOINT_NAMES
-        return ([f"stall {names[i]}" for i, x in enumerate(self.params["fault.stall"]) if x]
-                + [f"encoder drop-out {names[i]}" for i, x in enumerate(self.params["fault.encoder_dropout"]) if x])
+        """The faults present (from the parameters, so also while not configured), joints named by the model's
+        ``joint_symbol`` (gamma_i, theta_i)."""
+        sym = self._joint_symbol
+        return ([f"stall {sym}_{i + 1}" for i, x in enumerate(self.params["fault.stall"]) if x]
+                + [f"encoder drop-out {sym}_{i + 1}" for i, x in enumerate(self.params["fault.encoder_dropout"]) if x])
 
     # ------------------------------------------------------------------ commands
     def _on_command(self, msg: JointState) -> None:
@@ -339,7 +341,8 @@ class MotorDriverNode(LifecycleNode):
             position = tuple(self.axes.unwrap(position, self.model.command).tolist())
         outside = [i for i, (x, (lo, hi)) in enumerate(zip(position, self._limits)) if x < lo - 1e-9 or x > hi + 1e-9]
         if outside:
-            axes = ", ".join(f"{topics.JOINT_NAMES[i]} = {position[i]:.6g} rad" for i in outside)
+            sym = self._joint_symbol
+            axes = ", ".join(f"{sym}_{i + 1} = {position[i]:.6g} rad" for i in outside)
             self.diagnostics.reject("out_of_stroke", f"command outside the strokes: {axes}")
             return
         self.model.set_command(position)
