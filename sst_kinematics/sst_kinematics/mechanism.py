@@ -41,12 +41,11 @@ from .load_singularity import LOAD_DET_MIN, radial_determinant
 from .rotations import (
     as_rotation_matrix,
     matrix_to_quaternion,
-    quaternion_columns,
     quaternion_from_columns,
     quaternion_to_matrix,
 )
 from .rrr_design import RRRDesign
-from .scalar import scalar_kinematics
+from .scalar import quaternion_columns_checked, scalar_kinematics
 
 Quat = tuple[float, float, float, float]
 
@@ -357,7 +356,7 @@ class RRRMechanism:
         theta = tuple(float(x) for x in joints)
         if len(theta) != 3 or not all(math.isfinite(x) for x in theta):
             raise ValueError(f"theta must be 3 finite angles in rad, got {tuple(joints)!r}")
-        cols = self._columns(warm)
+        cols = quaternion_columns_checked(warm)
         d = self.design
         sol = rk.fk_columns(SCALAR, d, theta, *cols, tol=tol, max_iter=max_iter, max_step=rk.FK_MAX_STEP)
         if rk.fk_converged(sol.residual, tol):
@@ -373,20 +372,10 @@ class RRRMechanism:
             cols = (sol.ex, sol.ey, sol.ez)
         return PoseFK(quaternion_from_columns(SCALAR, *cols), bool(rk.fk_converged(sol.residual, tol)), True)
 
-    @staticmethod
-    def _columns(q: Sequence[float]) -> tuple[tuple, tuple, tuple]:
-        """Columns of R for the quaternion q (x, y, z, w), any non-zero norm (normalised here)."""
-        x, y, z, w = (float(c) for c in q)
-        n2 = x * x + y * y + z * z + w * w
-        if not (math.isfinite(n2) and n2 > 1e-24):
-            raise ValueError(f"quaternion must be finite and non-zero, got {tuple(q)!r}")
-        return quaternion_columns(x, y, z, w, 2.0 / n2)
-
     def _platform_axes(self, q: Sequence[float]) -> list[tuple]:
-        """v_i = R v0_i (floats) for the quaternion q."""
-        ex, ey, ez = self._columns(q)
-        return [(ex[0] * a + ey[0] * b + ez[0] * c, ex[1] * a + ey[1] * b + ez[1] * c, ex[2] * a + ey[2] * b + ez[2] * c)
-                for a, b, c in self.design.v0_rows]
+        """v_i = R v0_i (floats) for the quaternion q (:func:`.rrr_kinematics.platform_axis`)."""
+        cols = quaternion_columns_checked(q)
+        return [rk.platform_axis(self.design, i, *cols) for i in range(3)]
 
     def drawing(self, R: np.ndarray, joints: np.ndarray, star_scale: float) -> list[Stroke]:
         return device_geometry.rrr_strokes(self.design, R, joints, star_scale)

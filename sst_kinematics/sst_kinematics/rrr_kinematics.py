@@ -96,9 +96,17 @@ class RRRIKSolution:
     reachable: np.ndarray
 
 
+def platform_axis(design: RRRDesign, i: int, ex: Sequence, ey: Sequence, ez: Sequence) -> tuple:
+    """v_i = R v0_i = [ex ey ez] v0_i, 3 components, from the columns ex, ey, ez of R (floats or arrays): the
+    one formula of the per-pose IK, the FK's constraints and the batch :func:`platform_axes`."""
+    a, b, c = design.v0_rows[i]
+    return (ex[0] * a + ey[0] * b + ez[0] * c, ex[1] * a + ey[1] * b + ez[1] * c, ex[2] * a + ey[2] * b + ez[2] * c)
+
+
 def platform_axes(design: RRRDesign, R: np.ndarray) -> np.ndarray:
-    """v_i = R v0_i as rows, shape (..., 3, 3); no validation."""
-    return np.einsum("...jk,ik->...ij", R, design.v0)
+    """v_i = R v0_i as rows, shape (..., 3, 3) (:func:`platform_axis`); no validation."""
+    cols = [tuple(R[..., r, c] for r in range(3)) for c in range(3)]
+    return np.stack([np.stack(platform_axis(design, i, *cols), axis=-1) for i in range(3)], axis=-2)
 
 
 def intermediate_axes(design: RRRDesign, theta: np.ndarray) -> np.ndarray:
@@ -219,9 +227,11 @@ def kci_of_rows(rows: Sequence[Sequence], xp: Any = NUMPY) -> Any:
 
 
 def _inverse_kinematics(design: RRRDesign, R: np.ndarray, m: np.ndarray) -> RRRIKSolution:
-    v = platform_axes(design, R)
+    cols = [tuple(R[..., r, c] for r in range(3)) for c in range(3)]
+    vs = [platform_axis(design, i, *cols) for i in range(3)]
+    v = np.stack([np.stack(vi, axis=-1) for vi in vs], axis=-2)
     with np.errstate(invalid="ignore"):
-        legs = [leg_ik(NUMPY, design, i, float(m[i]), (v[..., i, 0], v[..., i, 1], v[..., i, 2])) for i in range(3)]
+        legs = [leg_ik(NUMPY, design, i, float(m[i]), vs[i]) for i in range(3)]
     theta = np.stack([leg.theta for leg in legs], axis=-1)
     w = np.stack([np.stack(leg.w, axis=-1) for leg in legs], axis=-2)
     A = np.stack([np.stack(leg.row, axis=-1) for leg in legs], axis=-2)
@@ -324,15 +334,13 @@ def fk_columns(xp: Any, design: RRRDesign, theta: Sequence, ex: tuple, ey: tuple
     """The 3-RRR FK over ``xp`` from R = [ex ey ez]: :func:`.so3_newton.newton_so3` on the constraints
     f_i = w_i(theta_i) . R v0_i - cos(alpha2), whose rows are n_i = w_i x v_i (row i of A, Eq. 6):
     f(Exp(dw) R) = f - A dw to first order. ``theta``: three angles in rad (floats or arrays)."""
-    legs = [(intermediate_axis(xp, design, i, theta[i]), design.v0_rows[i]) for i in range(3)]
+    legs = [intermediate_axis(xp, design, i, theta[i]) for i in range(3)]
     ca2 = design.trig[2]
 
     def constraints(ex: tuple, ey: tuple, ez: tuple) -> tuple[tuple, tuple]:
         f, rows = [], []
-        for (w0, w1, w2), (a, b, c) in legs:
-            v0 = ex[0] * a + ey[0] * b + ez[0] * c
-            v1 = ex[1] * a + ey[1] * b + ez[1] * c
-            v2 = ex[2] * a + ey[2] * b + ez[2] * c
+        for i, (w0, w1, w2) in enumerate(legs):
+            v0, v1, v2 = platform_axis(design, i, ex, ey, ez)
             f.append(w0 * v0 + w1 * v1 + w2 * v2 - ca2)
             rows.append((w1 * v2 - w2 * v1, w2 * v0 - w0 * v2, w0 * v1 - w1 * v0))
         return f, rows
