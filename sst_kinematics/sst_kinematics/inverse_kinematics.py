@@ -17,7 +17,7 @@ from numpy.typing import ArrayLike
 
 from .array_ns import NUMPY
 from .design import SSTDesign
-from .legs import STROKE_TOL, leg_angles, leg_constants, stroke_excess, unit_r
+from .legs import STROKE_TOL, branch_arcs, leg_angles, leg_constants, stroke_excess, unit_r
 from .legs import branch_normals as _branch_normals
 from .rotations import as_rotation_matrix
 
@@ -84,7 +84,7 @@ def _inverse_kinematics(design: SSTDesign, R: np.ndarray) -> IKSolution:
     t, vts, uts, gs = leg_angles(k, NUMPY, ex, ey)
     rs, _ = unit_r(k, NUMPY, vts, uts)
     with np.errstate(invalid="ignore"):
-        beta = tuple(np.arccos(np.clip(r[0] * ez[0] + r[1] * ez[1] + r[2] * ez[2], -1.0, 1.0)) for r in rs)  # Eq. 16
+        beta = branch_arcs(NUMPY, rs, ez)  # Eq. 16
     violation = np.stack(stroke_excess(k, NUMPY, gs), axis=-1)
     gamma = np.stack(gs, axis=-1)
     r = np.stack([np.stack(ri, axis=-1) for ri in rs], axis=-2)

@@ -10,6 +10,7 @@ and the batched workspace kernels run the same source. Leg i, with the design's 
   with s = R e_z and s x t_1 = -R e_x (Eqs. 5-10), so t_i = a_i R e_y - b_i R e_x;
 * gamma_i = atan2(-v_i . t_i, u_i . t_i) (Eq. 15), h_i = hypot(u_i . t_i, v_i . t_i);
 * h_i r_i = (u_i . t_i) v_i - (v_i . t_i) u_i (Eq. 12 with the cos and sin of Eq. 15);
+* beta_i = acos(r_i . s) (Eq. 16), the arcs E R_i of the star branches;
 * Jacobian rows n_i = r_i x t_i and c_i = n_i . w_i (Eqs. 18-20), J = N^-1 diag(c) (Eq. 21);
 * assembled (the sign of Eq. 1): (s x r_i) . t_i >= 0. With h_i r_i = t_i x w_i this is
   (t_i x w_i) . (t_i x s) / h_i = (w_i . s) / h_i (|t_i| = 1, t_i . s = 0): s on the inner side of
@@ -154,6 +155,16 @@ def unit_r(k: LegConstants, xp: SimpleNamespace, vts: tuple, uts: tuple) -> tupl
     (x0, y0, w0), (x1, y1, w1), (x2, y2, w2) = scaled_r(k, vts, (ut0 + z0, ut1 + z1, ut2 + z2))
     d0, d1, d2 = h0 + z0, h1 + z1, h2 + z2
     return ((x0 / d0, y0 / d0, w0 / d0), (x1 / d1, y1 / d1, w1 / d1), (x2 / d2, y2 / d2, w2 / d2)), (h0, h1, h2)
+
+
+def branch_arcs(xp: SimpleNamespace, rs: tuple, ez: tuple) -> tuple:
+    """beta_i = acos(r_i . s) in rad (Eq. 16): the arcs E R_i of the star branches, from the unit r_i and
+    s = R e_z (components; the dot product clipped to [-1, 1])."""
+    acos, clip = xp.acos, xp.clip
+    (q00, q01, q02), (q10, q11, q12), (q20, q21, q22) = rs
+    ez0, ez1, ez2 = ez
+    return (acos(clip(q00 * ez0 + q01 * ez1 + q02 * ez2, -1.0, 1.0)),
+            acos(clip(q10 * ez0 + q11 * ez1 + q12 * ez2, -1.0, 1.0)), acos(clip(q20 * ez0 + q21 * ez1 + q22 * ez2, -1.0, 1.0)))
 
 
 def normal_rows(k: LegConstants, t: tuple, rs: tuple) -> tuple[tuple, tuple]:

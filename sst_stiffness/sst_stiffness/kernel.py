@@ -24,7 +24,16 @@ from types import SimpleNamespace
 import numpy as np
 from numpy.typing import ArrayLike
 from sst_kinematics.array_ns import NUMPY, NUMPY_FAST, SCALAR
-from sst_kinematics.legs import LegConstants, leg_angles, leg_constants, leg_dots, normal_rows, stroke_excess, unit_r
+from sst_kinematics.legs import (
+    LegConstants,
+    branch_arcs,
+    leg_angles,
+    leg_constants,
+    leg_dots,
+    normal_rows,
+    stroke_excess,
+    unit_r,
+)
 from sst_kinematics.linalg3 import cofactors, matmul, matvec
 from sst_kinematics.rotations import rotation_angle, rotvec_matrix
 
@@ -74,15 +83,11 @@ def compliance_entries(k: KernelConstants, xp: SimpleNamespace, ex: tuple, ey: t
     legs = k.legs_folded if xp.fold else k.legs
     t, vts, uts = leg_dots(legs, ex, ey)
     rs, hs = unit_r(legs, xp, vts, uts)
-    ez0, ez1, ez2 = ez
     ns, cs = normal_rows(legs, t, rs)  # Eq. 34: c_i is the motor lever
-    acos, clip = xp.acos, xp.clip
     # rows m_i = n_j x n_k of det N [n_1 n_2 n_3]^-1 and p_i = r_j x r_k of det[r] [r_1 r_2 r_3]^-1
     (m0, m1, m2), detn = cofactors(*ns)
     p, detr = cofactors(*rs)
-    (q00, q01, q02), (q10, q11, q12), (q20, q21, q22) = rs
-    betas = (acos(clip(q00 * ez0 + q01 * ez1 + q02 * ez2, -1.0, 1.0)),  # Eq. 16
-             acos(clip(q10 * ez0 + q11 * ez1 + q12 * ez2, -1.0, 1.0)), acos(clip(q20 * ez0 + q21 * ez1 + q22 * ez2, -1.0, 1.0)))
+    betas = branch_arcs(xp, rs, ez)  # Eq. 16
     singular = ((hs[0] == 0.0) | (hs[1] == 0.0) | (hs[2] == 0.0) | (abs(detn) < SINGULAR_DET_TOL)
                 | (abs(detr) < SINGULAR_DET_TOL))
     bend, tors, lb, la, mot = k.bend, k.tors, k.link_bend, k.link_axial, k.motor
