@@ -24,11 +24,10 @@ and the batched workspace kernels run the same source. Leg i, with the design's 
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from types import SimpleNamespace
 
-from .array_ns import fold
+from .array_ns import SCALAR, fold
 from .design import SSTDesign
 from .eigen3 import eigvals_3x3
 
@@ -74,11 +73,17 @@ def leg_constants(design: SSTDesign, folded: bool = False) -> LegConstants:
             return tuple(tuple(conv(float(x)) for x in row) for row in m)
 
         k = LegConstants(v=rows(design.v), u=rows(design.u), w=rows(design.w),
-                         t23=((math.cos(a3), math.sin(a3)), (math.cos(a2), -math.sin(a2))),
+                         t23=star_coefficients(SCALAR, a2, a3),
                          lo=tuple(float(x) for x in design.strokes[:, 0]),
                          hi=tuple(float(x) for x in design.strokes[:, 1]))
         object.__setattr__(design, attr, k)
     return k
+
+
+def star_coefficients(xp: SimpleNamespace, alpha_2: object, alpha_3: object) -> tuple[tuple, tuple]:
+    """((a_2, b_2), (a_3, b_3)) = ((cos alpha_3, sin alpha_3), (cos alpha_2, -sin alpha_2)): t_i = a_i R e_y - b_i R e_x
+    (Eqs. 9-10) from the star angles in rad (floats, or arrays / complex over ``xp`` for the error model's complex step)."""
+    return (xp.cos(alpha_3), xp.sin(alpha_3)), (xp.cos(alpha_2), -xp.sin(alpha_2))
 
 
 def branch_normals(k: LegConstants, ex: tuple, ey: tuple) -> tuple[tuple, tuple, tuple]:

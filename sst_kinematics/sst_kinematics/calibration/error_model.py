@@ -34,6 +34,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .. import legs
+from ..array_ns import NUMPY
 from ..design import SSTDesign, actuator_axes
 from ..forward_kinematics import forward_kinematics
 from ..legs import leg_constants
@@ -51,15 +52,25 @@ N_PARAMS = len(PARAMETER_NAMES)
 _CS_STEP = 1e-30
 
 
-def _legs(k: object, v: np.ndarray, u: np.ndarray, gamma: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(r (n, 3, 3), t (n, 3, 3)): slider directions r_i (Eq. 12) at model angles gamma (n, 3) and branch normals
+def _leg_vectors(k: object, v: np.ndarray, u: np.ndarray, gamma: np.ndarray, R: np.ndarray) -> tuple[tuple, tuple]:
+    """(r, t) as components: slider directions r_i (Eq. 12) at model angles gamma (n, 3) and branch normals
     t_i (Eqs. 9-10, constants ``k.t23``) at poses R (n, 3, 3), through the library's component-wise formulas."""
     ex = tuple(R[..., i, 0] for i in range(3))
     ey = tuple(R[..., i, 1] for i in range(3))
     t = legs.branch_normals(k, ex, ey)
     r = legs.slider_directions(SimpleNamespace(v=v, u=u), np, tuple(gamma[..., i] for i in range(3)))  # the perturbed rows
-    return (np.stack([np.stack(ri, axis=-1) for ri in r], axis=-2),
-            np.stack([np.stack(np.broadcast_arrays(*ti), axis=-1) for ti in t], axis=-2))
+    return r, t
+
+
+def _rows(m: tuple) -> np.ndarray:
+    """(n, 3, 3) array of three rows given as 3 components each."""
+    return np.stack([np.stack(np.broadcast_arrays(*mi), axis=-1) for mi in m], axis=-2)
+
+
+def _legs(k: object, v: np.ndarray, u: np.ndarray, gamma: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(r (n, 3, 3), t (n, 3, 3)) of :func:`_leg_vectors`."""
+    r, t = _leg_vectors(k, v, u, gamma, R)
+    return _rows(r), _rows(t)
 
 
 def _unit(x: np.ndarray) -> np.ndarray:
@@ -113,7 +124,7 @@ class ErrorModel:
         v, alpha, offset = self._geometry_arrays(p)
         w, u = actuator_axes(v)
         _, a2, a3 = alpha
-        k = SimpleNamespace(t23=((np.cos(a3), np.sin(a3)), (np.cos(a2), -np.sin(a2))))  # as legs.leg_constants
+        k = SimpleNamespace(t23=legs.star_coefficients(NUMPY, a2, a3))  # complex for the complex step
         r, t = _legs(k, v, u, gamma_joint + offset, R)
         return np.sum(r * t, axis=-1)
 
@@ -133,8 +144,9 @@ class ErrorModel:
             q[k] += 1j * _CS_STEP
             F[:, :, k] = self.closure(q, R, gamma_joint).imag / _CS_STEP
         design = self.design(p)
-        r, t = _legs(leg_constants(design), design.v, design.u, design.model_from_joint(gamma_joint), R)
-        return np.linalg.solve(np.cross(r, t), F)  # N rows n_i = r_i x t_i (Eq. 19)
+        k = leg_constants(design)
+        r, t = _leg_vectors(k, design.v, design.u, design.model_from_joint(gamma_joint), R)
+        return np.linalg.solve(_rows(legs.normal_rows(k, t, r)[0]), F)  # N rows n_i = r_i x t_i (Eq. 19)
 
     # ------------------------------------------------------------------ measurement
     def predict(self, p: ArrayLike, gamma_joint: ArrayLike, initial: ArrayLike | None = None
