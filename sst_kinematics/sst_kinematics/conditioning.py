@@ -20,8 +20,8 @@ from numpy.typing import ArrayLike
 
 from .array_ns import NUMPY, NUMPY_FAST
 from .design import SSTDesign
-from .legs import ASSEMBLY_TOL, jacobian_rows, leg_constants, solve
-from .linalg3 import adjugate
+from .legs import ASSEMBLY_TOL, jacobian_from_cofactors, jacobian_rows, leg_constants, solve
+from .linalg3 import cofactors
 from .rotations import ROTATION_TOL, as_rotation_matrix, rotation_error
 
 __all__ = ["ASSEMBLY_TOL", "IKConditioning", "ik_kci", "jacobian", "jacobian_matrices", "kci"]
@@ -124,11 +124,16 @@ def ik_kci(design: SSTDesign, R: ArrayLike, *, validate: bool = True) -> IKCondi
                           assembled=assembled.reshape(shape))
 
 
+def _normal_components(design: SSTDesign, R: ArrayLike) -> tuple[tuple, tuple]:
+    """(n, c) of :func:`.legs.jacobian_rows` as components (arrays (...)) at validated R."""
+    R = as_rotation_matrix(R)
+    return jacobian_rows(leg_constants(design), NUMPY, tuple(np.moveaxis(R[..., :, 0], -1, 0)),
+                         tuple(np.moveaxis(R[..., :, 1], -1, 0)))
+
+
 def _normals(design: SSTDesign, R: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """Unit rows n (..., 3, 3) of N = -J2 (Eq. 19) and c (..., 3) (Eqs. 18, 20) at validated R."""
-    R = as_rotation_matrix(R)
-    ns, cs = jacobian_rows(leg_constants(design), NUMPY, tuple(np.moveaxis(R[..., :, 0], -1, 0)),
-                           tuple(np.moveaxis(R[..., :, 1], -1, 0)))
+    ns, cs = _normal_components(design, R)
     n = np.moveaxis(np.array(ns), (0, 1), (-2, -1))
     c = np.moveaxis(np.array(cs), 0, -1)
     return n, c
@@ -150,10 +155,11 @@ def jacobian(design: SSTDesign, R: ArrayLike) -> np.ndarray:
     Raises:
         ValueError: if R is not a (batch of) proper rotation matrices.
     """
-    n, c = _normals(design, R)
-    adj, det = adjugate(n)  # J = N^-1 diag(c) = adj(N) diag(c) / det N
+    ns, cs = _normal_components(design, R)
+    adj, det = cofactors(*ns)
     with np.errstate(divide="ignore", invalid="ignore"):
-        return adj * c[..., None, :] / det[..., None, None]
+        rows = jacobian_from_cofactors(adj, det, cs)  # Eq. 21
+    return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
 
 
 def kci(design: SSTDesign, R: ArrayLike) -> np.ndarray:

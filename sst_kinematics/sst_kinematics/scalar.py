@@ -22,7 +22,7 @@ from typing import NamedTuple
 from .array_ns import SCALAR
 from .design import SSTDesign
 from .forward_kinematics import BRANCH_TOL, FK_MAX_ITER, FK_MAX_STEP, FK_TOL, fk_columns
-from .legs import jacobian_rows, leg_angles, leg_constants, solve
+from .legs import jacobian_from_cofactors, jacobian_rows, leg_angles, leg_constants, solve
 from .linalg3 import cofactors
 from .rotations import ROTATION_TOL, quaternion_columns, quaternion_from_columns, rotation_error, zyz_columns
 from .so3_newton import SINGULAR_DET
@@ -164,12 +164,11 @@ class ScalarKinematics:
     def jacobian(self, R: Sequence[Sequence[float]], check: bool = True) -> Mat3:
         """J (3 rows) with omega = J gamma_dot (Eq. 21). Raises ValueError at a parallel singularity (det J2 = 0)."""
         ex, ey, _ = matrix_columns(R, check)
-        ns, (c0, c1, c2) = jacobian_rows(self._k, SCALAR, ex, ey)
-        (a, b, c), det = cofactors(*ns)  # N^-1 = [a b c] / det N (Cramer)
+        ns, cs = jacobian_rows(self._k, SCALAR, ex, ey)
+        adj, det = cofactors(*ns)  # N^-1 = adj(N) / det N (Cramer)
         if abs(det) < SINGULAR_DET:
             raise ValueError("J2 is singular at this orientation (parallel singularity)")
-        # J = N^-1 diag(c): column j is c_j (N^-1 e_j)
-        return tuple((c0 * a[i] / det, c1 * b[i] / det, c2 * c[i] / det) for i in range(3))
+        return jacobian_from_cofactors(adj, det, cs)
 
 
 _CACHE_ATTR = "_scalar_kinematics"
