@@ -83,10 +83,3 @@ def calibration_scenario(scenario_cls: type, target_cls: type):
                     overrides={"tool_sensor_node": sensor_overrides()}, tool_sensor=True,
                     recorded=(topics.TARGET_ORIENTATION, topics.ACTUATOR_COMMANDS, topics.TARGET_STATUS,
                               topics.JOINT_STATES, topics.MEASURED_ORIENTATION, topics.TOOL_IMU))
-
-
-def quaternion_error(q: np.ndarray, target: np.ndarray) -> float:
-    """Angle (rad) between orientations q and target (x, y, z, w)."""
-    from sst_kinematics.rotations import matrix_to_rotvec, quaternion_to_matrix
-
-    return float(np.linalg.norm(matrix_to_rotvec(quaternion_to_matrix(q) @ quaternion_to_matrix(target).T)))

@@ -145,10 +145,12 @@ def held(t_ref: np.ndarray, values: np.ndarray, t: np.ndarray) -> np.ndarray:
     return out
 
 
-def rotation_angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def quaternion_angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Angle (rad, (N,)) of the rotation between unit quaternions ``a`` and ``b`` ((N, 4)): 4 atan2(|a-b|, |a+b|).
 
-    ``b`` is taken on ``a``'s hemisphere (q and -q are one rotation); the half-angle form keeps
+    The bag plotter's own measure, on the quaternions as the bag stores them (sst_msgs_py is the lowest layer
+    and imports no sst_kinematics; :func:`sst_kinematics.rotations.rotation_angle` is the angle of one rotation
+    matrix). ``b`` is taken on ``a``'s hemisphere (q and -q are one rotation); the half-angle form keeps
     full precision near 0 and pi, where acos of the dot product loses half the digits.
     """
     s = np.where(np.sum(a * b, axis=1, keepdims=True) < 0.0, -1.0, 1.0)
@@ -173,7 +175,7 @@ def tool_error(bag: BagReader, imu_topic: str) -> tuple[np.ndarray, np.ndarray] 
     t, q = quaternion_series(bag, imu_topic)
     q_ref = held(ref[0], ref[1], t)
     keep = np.isfinite(q_ref[:, 0]) & np.isfinite(q[:, 0])
-    return t[keep], rotation_angle(q[keep], q_ref[keep])
+    return t[keep], quaternion_angle(q[keep], q_ref[keep])
 
 
 def run_figure(bag: BagReader):
