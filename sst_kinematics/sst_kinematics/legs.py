@@ -10,7 +10,9 @@ and the batched workspace kernels run the same source. Leg i, with the design's 
   with s = R e_z and s x t_1 = -R e_x (Eqs. 5-10), so t_i = a_i R e_y - b_i R e_x;
 * gamma_i = atan2(-v_i . t_i, u_i . t_i) (Eq. 15), h_i = hypot(u_i . t_i, v_i . t_i);
 * h_i r_i = (u_i . t_i) v_i - (v_i . t_i) u_i (Eq. 12 with the cos and sin of Eq. 15);
-* Jacobian rows n_i = r_i x t_i and c_i = n_i . w_i (Eqs. 18-20), J = N^-1 diag(c) (Eq. 21);
+* beta_i = acos(r_i . s) (Eq. 16), the arcs E R_i of the star branches;
+* Jacobian rows n_i = r_i x t_i and c_i = n_i . w_i (Eqs. 18-20), J = N^-1 diag(c) (Eq. 21,
+  :func:`jacobian_from_cofactors`);
 * assembled (the sign of Eq. 1): (s x r_i) . t_i >= 0. With h_i r_i = t_i x w_i this is
   (t_i x w_i) . (t_i x s) / h_i = (w_i . s) / h_i (|t_i| = 1, t_i . s = 0): s on the inner side of
   the base edge P_i P_i+1;
@@ -23,11 +25,10 @@ and the batched workspace kernels run the same source. Leg i, with the design's 
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from types import SimpleNamespace
 
-from .array_ns import fold
+from .array_ns import SCALAR, fold
 from .design import SSTDesign
 from .eigen3 import eigvals_3x3
 
@@ -73,11 +74,17 @@ def leg_constants(design: SSTDesign, folded: bool = False) -> LegConstants:
             return tuple(tuple(conv(float(x)) for x in row) for row in m)
 
         k = LegConstants(v=rows(design.v), u=rows(design.u), w=rows(design.w),
-                         t23=((math.cos(a3), math.sin(a3)), (math.cos(a2), -math.sin(a2))),
+                         t23=star_coefficients(SCALAR, a2, a3),
                          lo=tuple(float(x) for x in design.strokes[:, 0]),
                          hi=tuple(float(x) for x in design.strokes[:, 1]))
         object.__setattr__(design, attr, k)
     return k
+
+
+def star_coefficients(xp: SimpleNamespace, alpha_2: object, alpha_3: object) -> tuple[tuple, tuple]:
+    """((a_2, b_2), (a_3, b_3)) = ((cos alpha_3, sin alpha_3), (cos alpha_2, -sin alpha_2)): t_i = a_i R e_y - b_i R e_x
+    (Eqs. 9-10) from the star angles in rad (floats, or arrays / complex over ``xp`` for the error model's complex step)."""
+    return (xp.cos(alpha_3), xp.sin(alpha_3)), (xp.cos(alpha_2), -xp.sin(alpha_2))
 
 
 def branch_normals(k: LegConstants, ex: tuple, ey: tuple) -> tuple[tuple, tuple, tuple]:
@@ -156,6 +163,16 @@ def unit_r(k: LegConstants, xp: SimpleNamespace, vts: tuple, uts: tuple) -> tupl
     return ((x0 / d0, y0 / d0, w0 / d0), (x1 / d1, y1 / d1, w1 / d1), (x2 / d2, y2 / d2, w2 / d2)), (h0, h1, h2)
 
 
+def branch_arcs(xp: SimpleNamespace, rs: tuple, ez: tuple) -> tuple:
+    """beta_i = acos(r_i . s) in rad (Eq. 16): the arcs E R_i of the star branches, from the unit r_i and
+    s = R e_z (components; the dot product clipped to [-1, 1])."""
+    acos, clip = xp.acos, xp.clip
+    (q00, q01, q02), (q10, q11, q12), (q20, q21, q22) = rs
+    ez0, ez1, ez2 = ez
+    return (acos(clip(q00 * ez0 + q01 * ez1 + q02 * ez2, -1.0, 1.0)),
+            acos(clip(q10 * ez0 + q11 * ez1 + q12 * ez2, -1.0, 1.0)), acos(clip(q20 * ez0 + q21 * ez1 + q22 * ez2, -1.0, 1.0)))
+
+
 def normal_rows(k: LegConstants, t: tuple, rs: tuple) -> tuple[tuple, tuple]:
     """(n, c): n_i = r_i x t_i, the rows of N = -J2 (Eq. 19), and c_i = n_i . w_i (J1 = diag(c), Eqs. 18, 20)."""
     (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = rs
@@ -178,6 +195,16 @@ def jacobian_rows(k: LegConstants, xp: SimpleNamespace, ex: tuple, ey: tuple) ->
     """(n, c) of :func:`normal_rows` with the unit r_i: J = N^-1 diag(c) (Eq. 21)."""
     t, vts, uts = leg_dots(k, ex, ey)
     return normal_rows(k, t, unit_r(k, xp, vts, uts)[0])
+
+
+def jacobian_from_cofactors(adj: tuple, det: object, cs: tuple) -> tuple[tuple, tuple, tuple]:
+    """J = N^-1 diag(c) = adj(N) diag(c) / det N (Eq. 21) as three rows, from the columns ``adj`` of adj(N) and
+    det N (:func:`~sst_kinematics.linalg3.cofactors` of the rows n_i) and c (:func:`normal_rows`). Column j of
+    J is c_j (N^-1 e_j). No singularity check: floats raise ZeroDivisionError at det N = 0, arrays give inf/NaN."""
+    (a0, a1, a2), (b0, b1, b2), (d0, d1, d2) = adj
+    c0, c1, c2 = cs
+    return ((c0 * a0 / det, c1 * b0 / det, c2 * d0 / det), (c0 * a1 / det, c1 * b1 / det, c2 * d1 / det),
+            (c0 * a2 / det, c1 * b2 / det, c2 * d2 / det))
 
 
 def assembled(k: LegConstants, ez: tuple, hs: tuple) -> object:

@@ -28,35 +28,33 @@ from typing import Any, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike
+from sst_msgs_py.topics import JOINT_NAMES
 
 from . import device_geometry
 from . import rrr_kinematics as rk
 from .array_ns import NUMPY, SCALAR
 from .conditioning import ik_kci
 from .design import SSTDesign
-from .forward_kinematics import forward_kinematics, home_pose
+from .device_geometry import Stroke
+from .forward_kinematics import FK_MAX_ITER, FK_TOL, forward_kinematics, home_pose
 from .load_singularity import LOAD_DET_MIN, radial_determinant
 from .rotations import (
     as_rotation_matrix,
     matrix_to_quaternion,
-    quaternion_columns,
     quaternion_from_columns,
     quaternion_to_matrix,
 )
 from .rrr_design import RRRDesign
-from .scalar import scalar_kinematics
+from .scalar import quaternion_columns_checked, scalar_kinematics
 
 Quat = tuple[float, float, float, float]
 
-JOINT_NAMES = ("gamma_1", "gamma_2", "gamma_3")
-"""Joint names on the wire (JointState ``name``) for both devices: drives, bags and the ros2_control
-mirror key on them (sst_msgs_py.topics.JOINT_NAMES); statuses and messages use ``joint_symbol``."""
+
+MECHANISMS = ("sst", "rrr")
+"""The mechanism names :func:`make_mechanism` builds (the ``mechanism`` parameter's choices)."""
 
 RRR_CONTINUATION_STEPS = 8
 """Sub-steps of the joint path when the 3-RRR's warm-started FK does not converge in one go."""
-
-RRR_FK_MAX_STEP = 0.5
-"""Newton step cap of the 3-RRR's per-pose FK (rad), as :func:`.rrr_kinematics.forward_kinematics`'s default."""
 
 
 class MechanismIK(NamedTuple):
@@ -112,18 +110,6 @@ class PoseFK(NamedTuple):
     continued: bool
 
 
-class Stroke(NamedTuple):
-    """One drawn element of the device: namespace, index, ``line`` or ``arrow``, colour name, points
-    (n, 3) in units of the sphere radius (base frame), line width in units of the drawing's width."""
-
-    ns: str
-    index: int
-    kind: str
-    colour: str
-    points: np.ndarray
-    width: float = 1.0
-
-
 @runtime_checkable
 class Mechanism(Protocol):
     """What the nodes need from a spherical parallel manipulator."""
@@ -146,7 +132,7 @@ class Mechanism(Protocol):
         ...
 
     def fk_pose(self, joints: Sequence[float], warm: Sequence[float], previous: Sequence[float] | None = None, *,
-                tol: float = 1e-12, max_iter: int = 50) -> PoseFK:
+                tol: float = ..., max_iter: int = ...) -> PoseFK:
         """FK of one joint vector from the warm-start quaternion ``warm`` (the last pose, whose joints
         were ``previous``); continues along the joint path when the warm start alone fails.
 
@@ -162,8 +148,11 @@ class Mechanism(Protocol):
     # ---- batched
     def ik(self, R: ArrayLike) -> MechanismIK: ...
 
-    def fk(self, q: ArrayLike, R0: ArrayLike | None = None, *, tol: float = 1e-12,
-           max_iter: int = 50) -> MechanismFK: ...
+    def fk(self, q: ArrayLike, R0: ArrayLike | None = None, *, tol: float = ...,
+           max_iter: int = ...) -> MechanismFK:
+        """Batched FK of joints q (..., 3) from R0 (default the home pose); the defaults of tol and max_iter are
+        each model's (:data:`.forward_kinematics.FK_TOL`, :data:`.rrr_kinematics.FK_TOL`, ...)."""
+        ...
 
     def jacobian(self, R: ArrayLike) -> np.ndarray: ...
 
@@ -218,6 +207,9 @@ class SSTMechanism:
     name = "sst"
     joint_symbol = "gamma"
     joint_names = JOINT_NAMES
+    """Joint names on the wire (JointState ``name``), the contract's :data:`sst_msgs_py.topics.JOINT_NAMES` for
+    both devices: drives, bags and the ros2_control mirror key on them; statuses and messages use
+    ``joint_symbol``."""
 
     def __init__(self, design: SSTDesign | None = None) -> None:
         self.design = SSTDesign.isotropic() if design is None else design
@@ -268,7 +260,7 @@ class SSTMechanism:
         return _path_low_kci(sol.kci, min_kci)
 
     def fk_pose(self, joints: Sequence[float], warm: Sequence[float], previous: Sequence[float] | None = None, *,
-                tol: float = 1e-12, max_iter: int = 50) -> PoseFK:
+                tol: float = FK_TOL, max_iter: int = FK_MAX_ITER) -> PoseFK:
         """Scalar Newton from ``warm``; if it fails, the batched solver's continuation along the actuator path."""
         if self._offset is not None:
             joints = tuple(float(g) + o for g, o in zip(joints, self._offset))
@@ -289,8 +281,8 @@ class SSTMechanism:
         return MechanismIK(q=self.design.joint_from_model(sol.gamma), reachable=sol.reachable & sol.assembled,
                            violation=sol.violation)
 
-    def fk(self, q: ArrayLike, R0: ArrayLike | None = None, *, tol: float = 1e-12,
-           max_iter: int = 50) -> MechanismFK:
+    def fk(self, q: ArrayLike, R0: ArrayLike | None = None, *, tol: float = FK_TOL,
+           max_iter: int = FK_MAX_ITER) -> MechanismFK:
         R, ok = forward_kinematics(self.design, self.design.model_from_joint(q), R0, return_status=True, tol=tol,
                                    max_iter=max_iter)
         return MechanismFK(R=R, converged=ok)
@@ -353,7 +345,7 @@ class RRRMechanism:
         return _path_low_kci(self.kci(path), min_kci)
 
     def fk_pose(self, joints: Sequence[float], warm: Sequence[float], previous: Sequence[float] | None = None, *,
-                tol: float = 1e-12, max_iter: int = 50) -> PoseFK:
+                tol: float = rk.FK_TOL, max_iter: int = rk.FK_MAX_ITER) -> PoseFK:
         """Newton on floats from ``warm`` (:func:`.rrr_kinematics.fk_columns`); if it fails, continuation along the
         joint path from ``previous`` (default: the warm start's IK joints), each joint the short way round, in
         RRR_CONTINUATION_STEPS steps.
@@ -364,10 +356,10 @@ class RRRMechanism:
         theta = tuple(float(x) for x in joints)
         if len(theta) != 3 or not all(math.isfinite(x) for x in theta):
             raise ValueError(f"theta must be 3 finite angles in rad, got {tuple(joints)!r}")
-        cols = self._columns(warm)
+        cols = quaternion_columns_checked(warm)
         d = self.design
-        sol = rk.fk_columns(SCALAR, d, theta, *cols, tol=tol, max_iter=max_iter, max_step=RRR_FK_MAX_STEP)
-        if sol.residual < max(tol, 1e-10):
+        sol = rk.fk_columns(SCALAR, d, theta, *cols, tol=tol, max_iter=max_iter, max_step=rk.FK_MAX_STEP)
+        if rk.fk_converged(sol.residual, tol):
             return PoseFK(quaternion_from_columns(SCALAR, sol.ex, sol.ey, sol.ez), True, False)
         start = tuple(float(x) for x in previous) if previous is not None else self.solve(warm).joints
         if not all(math.isfinite(x) for x in start):
@@ -376,24 +368,14 @@ class RRRMechanism:
         for k in range(1, RRR_CONTINUATION_STEPS + 1):
             s = k / RRR_CONTINUATION_STEPS
             sol = rk.fk_columns(SCALAR, d, [s0 + s * st for s0, st in zip(start, step)], *cols, tol=tol,
-                                max_iter=max_iter, max_step=RRR_FK_MAX_STEP)
+                                max_iter=max_iter, max_step=rk.FK_MAX_STEP)
             cols = (sol.ex, sol.ey, sol.ez)
-        return PoseFK(quaternion_from_columns(SCALAR, *cols), bool(sol.residual < max(tol, 1e-10)), True)
-
-    @staticmethod
-    def _columns(q: Sequence[float]) -> tuple[tuple, tuple, tuple]:
-        """Columns of R for the quaternion q (x, y, z, w), any non-zero norm (normalised here)."""
-        x, y, z, w = (float(c) for c in q)
-        n2 = x * x + y * y + z * z + w * w
-        if not (math.isfinite(n2) and n2 > 1e-24):
-            raise ValueError(f"quaternion must be finite and non-zero, got {tuple(q)!r}")
-        return quaternion_columns(x, y, z, w, 2.0 / n2)
+        return PoseFK(quaternion_from_columns(SCALAR, *cols), bool(rk.fk_converged(sol.residual, tol)), True)
 
     def _platform_axes(self, q: Sequence[float]) -> list[tuple]:
-        """v_i = R v0_i (floats) for the quaternion q."""
-        ex, ey, ez = self._columns(q)
-        return [(ex[0] * a + ey[0] * b + ez[0] * c, ex[1] * a + ey[1] * b + ez[1] * c, ex[2] * a + ey[2] * b + ez[2] * c)
-                for a, b, c in self.design.v0_rows]
+        """v_i = R v0_i (floats) for the quaternion q (:func:`.rrr_kinematics.platform_axis`)."""
+        cols = quaternion_columns_checked(q)
+        return [rk.platform_axis(self.design, i, *cols) for i in range(3)]
 
     def drawing(self, R: np.ndarray, joints: np.ndarray, star_scale: float) -> list[Stroke]:
         return device_geometry.rrr_strokes(self.design, R, joints, star_scale)
@@ -405,8 +387,8 @@ class RRRMechanism:
                          for i in range(3)], axis=-1)
         return MechanismIK(q=sol.theta, reachable=sol.reachable, violation=viol)
 
-    def fk(self, q: ArrayLike, R0: ArrayLike | None = None, *, tol: float = 1e-12,
-           max_iter: int = 50) -> MechanismFK:
+    def fk(self, q: ArrayLike, R0: ArrayLike | None = None, *, tol: float = rk.FK_TOL,
+           max_iter: int = rk.FK_MAX_ITER) -> MechanismFK:
         sol = rk.forward_kinematics(self.design, q, R0, tol=tol, max_iter=max_iter)
         return MechanismFK(R=sol.R, converged=sol.converged)
 
