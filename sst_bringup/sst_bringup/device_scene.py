@@ -1,16 +1,15 @@
 """The device as a list of drawable parts (pure numpy): what the Foxglove bridge's 3D scene shows.
 
 Built from the mechanism's own drawing (:meth:`sst_kinematics.mechanism.Mechanism.drawing`,
-the strokes viz_node draws its markers from) in the configured design, plus what a 3D view
-adds:
+the strokes viz_node draws its markers from) in the configured design, with its joint marks:
 
-* SST (3-RRP): the sphere; from the drawing, the base triangle's arcs P_iP_{i+1}, the moving
-  star (arcs E -> R_i), the actuator links (arc P_i -> R_i, the travelled stroke gamma_i)
-  and the tool axis O -> E (s = R e_z, Eq. 5); added, the actuator axes w_i (Eq. 2; each
-  slider turns about w_i) and the sliders R_i (Eq. 12);
-* 3-RRR: the sphere; from the drawing, the base joint axes u_i, the proximal links (arcs
-  u_i w_i), the distal links (arcs w_i v_i), the platform (arcs v_1 v_2 v_3) and the
-  platform axis R e_z; added, the intermediate joints w_i.
+* SST (3-RRP): the sphere; the base triangle's arcs P_iP_{i+1}, the moving star (arcs E -> R_i),
+  the actuator links (arc P_i -> R_i, the travelled stroke gamma_i) and the tool axis O -> E
+  (s = R e_z, Eq. 5); as joint marks, the actuator axes w_i (Eq. 2; each slider turns about w_i)
+  and the sliders R_i (Eq. 12);
+* 3-RRR: the sphere; the base joint axes u_i, the proximal links (arcs u_i w_i), the distal
+  links (arcs w_i v_i), the platform (arcs v_1 v_2 v_3) and the platform axis R e_z; as joint
+  marks, the intermediate joints w_i.
 
 Both add, when given, the commanded tool axis R_cmd e_z and the deflected tool axis
 (the loaded orientation Exp(delta_phi) R of stiffness_node, drawn exaggerated). Points are
@@ -23,7 +22,6 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from sst_kinematics.device_geometry import leg_points, rrr_axes
 from sst_kinematics.mechanism import Mechanism
 from sst_kinematics.rotations import matrix_to_rotvec, rotvec_to_matrix
 
@@ -64,7 +62,7 @@ def _from_drawing(model: Mechanism, R: np.ndarray, q: np.ndarray, radius: float,
                   star_scale: float) -> list[ScenePart]:
     """The mechanism's strokes, one part per namespace (its strokes as the part's polylines)."""
     groups: dict[str, list] = {}
-    for stroke in model.drawing(R, q, star_scale):
+    for stroke in model.drawing(R, q, star_scale, joint_marks=True):
         groups.setdefault(stroke.ns, []).append(stroke)
     parts = []
     for ns, strokes in groups.items():
@@ -72,6 +70,10 @@ def _from_drawing(model: Mechanism, R: np.ndarray, q: np.ndarray, radius: float,
         if first.kind == "arrow":
             parts.append(ScenePart(ns, "arrow", radius * np.asarray(first.points, dtype=float), COLOURS[first.colour],
                                    2.0 * width * first.width))
+            continue
+        if first.kind == "points":
+            parts.append(ScenePart(ns, "points", radius * np.concatenate([s.points for s in strokes]),
+                                   COLOURS[first.colour], width * first.width))
             continue
         starts, n = [], 0
         for s in strokes:
@@ -110,14 +112,6 @@ def device_parts(model: Mechanism, radius: float, R: np.ndarray, q: np.ndarray, 
     star_r = star_scale * radius
     parts = [ScenePart("sphere", "sphere", np.zeros((1, 3)), COLOURS["sphere"], 2.0 * radius)]
     parts += _from_drawing(model, R, q, radius, width, star_scale)
-    design = model.design
-    if model.name == "sst":
-        axes = [np.array([np.zeros(3), 1.2 * radius * design.w[i]]) for i in range(3)]
-        parts.append(ScenePart("actuator_axes", "line", np.concatenate(axes), COLOURS["axis"], 0.5 * width, (0, 2, 4)))
-        parts.append(ScenePart("sliders", "points", radius * leg_points(design, design.model_from_joint(q)), COLOURS["joint"],
-                               5.0 * width))
-    else:
-        parts.append(ScenePart("joints", "points", radius * rrr_axes(design, R, q)[1], COLOURS["joint"], 5.0 * width))
     if R_commanded is not None:
         parts.append(_arrow("commanded_tool_axis", star_r * np.asarray(R_commanded, dtype=float)[:, 2],
                             "commanded", 1.5 * width))

@@ -141,8 +141,10 @@ class Mechanism(Protocol):
         """
         ...
 
-    def drawing(self, R: np.ndarray, joints: np.ndarray, star_scale: float) -> list[Stroke]:
-        """The device drawn at orientation R (3, 3) and joints (3,) rad, in units of the sphere radius."""
+    def drawing(self, R: np.ndarray, joints: np.ndarray, star_scale: float, joint_marks: bool = False
+                ) -> list[Stroke]:
+        """The device drawn at orientation R (3, 3) and joints (3,) rad, in units of the sphere radius; with
+        ``joint_marks``, also the joints themselves (axes, dots: the 3D scene's extra parts)."""
         ...
 
     # ---- batched
@@ -271,8 +273,10 @@ class SSTMechanism:
                                    return_status=True, tol=tol, max_iter=max_iter)
         return PoseFK(_quat(R) if ok else sol.quaternion, bool(ok), True)
 
-    def drawing(self, R: np.ndarray, joints: np.ndarray, star_scale: float) -> list[Stroke]:
-        return device_geometry.sst_strokes(self.design, R, self.design.model_from_joint(joints), star_scale)
+    def drawing(self, R: np.ndarray, joints: np.ndarray, star_scale: float, joint_marks: bool = False
+                ) -> list[Stroke]:
+        return device_geometry.sst_strokes(self.design, R, self.design.model_from_joint(joints), star_scale,
+                                           joint_marks)
 
     # ------------------------------------------------------------------ batched
     def ik(self, R: ArrayLike) -> MechanismIK:
@@ -377,8 +381,9 @@ class RRRMechanism:
         cols = quaternion_columns_checked(q)
         return [rk.platform_axis(self.design, i, *cols) for i in range(3)]
 
-    def drawing(self, R: np.ndarray, joints: np.ndarray, star_scale: float) -> list[Stroke]:
-        return device_geometry.rrr_strokes(self.design, R, joints, star_scale)
+    def drawing(self, R: np.ndarray, joints: np.ndarray, star_scale: float, joint_marks: bool = False
+                ) -> list[Stroke]:
+        return device_geometry.rrr_strokes(self.design, R, joints, star_scale, joint_marks)
 
     # ------------------------------------------------------------------ batched
     def ik(self, R: ArrayLike) -> MechanismIK:

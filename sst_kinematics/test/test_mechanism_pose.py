@@ -222,6 +222,40 @@ def test_pose_solution_is_feasible_iff_no_reason():
 
 
 @pytest.mark.parametrize("mech", [RRRS[1], SST], ids=["rrr", "sst"])
+def test_joint_marks_add_the_joints_where_the_links_meet(mech):
+    """``joint_marks`` adds the joints (the 3D scene's parts) and leaves the drawing (viz_node's markers)
+    as it is: the SST's sliders R_i at the ends of the actuator links, on each branch plane
+    (r_i . t_i = 0, Eq. 13), its actuator axes along w_i; the 3-RRR's joints w_i where the proximal links
+    end and the distal links start."""
+    R = rotvec_to_matrix([0.1, -0.05, 0.08]) @ mech.home()
+    q = mech.ik(R).q
+    plain = mech.drawing(R, q, 1.05)
+    marked = mech.drawing(R, q, 1.05, joint_marks=True)
+    assert all(s.kind != "points" for s in plain)
+    assert [(s.ns, s.index) for s in marked[:len(plain)]] == [(s.ns, s.index) for s in plain]
+    extra = {(s.ns, s.index): s for s in marked[len(plain):]}
+    links = {(s.ns, s.index): s for s in plain}
+    if mech.name == "rrr":
+        assert set(extra) == {("joints", 0)} and extra[("joints", 0)].kind == "points"
+        for i in range(3):
+            w = extra[("joints", 0)].points[i]
+            assert np.allclose(w, links[("proximal_links", i)].points[-1])
+            assert np.allclose(w, links[("distal_links", i)].points[0])
+    else:
+        d = mech.design
+        assert set(extra) == {("actuator_axes", 0), ("actuator_axes", 1), ("actuator_axes", 2), ("sliders", 0)}
+        e_x, e_y = R[:, 0], R[:, 1]
+        a = d.alpha
+        t = [e_y, math.cos(a[2]) * e_y - math.sin(a[2]) * e_x, math.cos(a[1]) * e_y + math.sin(a[1]) * e_x]
+        for i in range(3):
+            r = extra[("sliders", 0)].points[i]
+            assert np.allclose(r, links[("actuator_links", i)].points[-1])
+            assert abs(r @ t[i]) < 1e-12  # on branch plane i
+            axis = extra[("actuator_axes", i)].points
+            assert np.allclose(axis[0], 0.0) and np.allclose(axis[1], 1.2 * d.w[i])
+
+
+@pytest.mark.parametrize("mech", [RRRS[1], SST], ids=["rrr", "sst"])
 def test_drawing_links_have_the_design_lengths(mech):
     R = rotvec_to_matrix([0.1, -0.05, 0.08]) @ mech.home()
     q = mech.ik(R).q
