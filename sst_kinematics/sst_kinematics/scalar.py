@@ -1,8 +1,8 @@
 """Fast scalar path for one orientation: IK, KCI, stroke check and an FK solve on Python floats.
 
-The ROS nodes call these once per message, where numpy on 3-vectors costs tens of
-microseconds per call in overhead alone; here everything is ``math`` on floats with
-the design's constants cached as tuples in a :class:`ScalarKinematics` object.
+The ROS nodes call these once per message; everything is ``math`` on floats (no numpy
+on 3-vectors; the cost of each is in docs/formulas.md) with the design's constants cached
+as tuples in a :class:`ScalarKinematics` object.
 Same formulas and conventions as the batched modules (Eqs. 5-21; quaternions in ROS
 order (x, y, z, w); R given as 3 rows), so the two paths agree to rounding.
 

@@ -23,10 +23,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from sst_msgs_py.topics import JOINT_NAMES
+from sst_msgs_py.topics import JOINT_NAMES, JOINT_STATES, TOOL_IMU
 
-JOINT_TYPE = "sensor_msgs/msg/JointState"
-IMU_TYPE = "sensor_msgs/msg/Imu"
+JOINT_TYPE = JOINT_STATES.type
+IMU_TYPE = TOOL_IMU.type
 
 
 class CalibrationDataError(ValueError):

@@ -31,12 +31,13 @@ from ..topics import (
     JOINT_STATES,
     TARGET_ORIENTATION,
     TARGET_STATUS,
+    TOOL_IMU,
     TRACKING_ERROR,
     TopicSpec,
 )
 from .reader import BagReader
 
-IMU_TYPE = "sensor_msgs/msg/Imu"
+IMU_TYPE = TOOL_IMU.type
 WARN = 1
 """``diagnostic_msgs/msg/DiagnosticStatus.WARN``: the level of a rejected target's status."""
 
