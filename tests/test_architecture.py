@@ -6,7 +6,8 @@ module -> module edges, lifted to package -> package and layer -> layer edges. T
 * a package importing against the direction sst_msgs_py <- sst_kinematics <- sst_stiffness <- sst_bringup;
 * any import of another package's ``nodes`` subpackage;
 * a math module (a module of sst_kinematics / sst_stiffness outside ``nodes/``) importing rclpy or a ROS
-  interface package;
+  interface package, directly or through the production modules it imports (a package's lazy exports
+  resolved to their submodules);
 * a module under ``nodes/`` that is no ROS adapter (imports neither rclpy, a ROS interface package nor
   sst_msgs_py): pure math belongs in the library;
 * a layer -> layer edge the diagram does not show, and an edge of the diagram no import makes.
@@ -69,8 +70,27 @@ def imports_of(name: str, path: Path) -> set[str]:
                 module = node.module or ""
             for alias in node.names:
                 sub = f"{module}.{alias.name}"
-                out.add(sub if sub in MODULES else module)
+                lazy = LAZY_EXPORTS.get(module, {}).get(alias.name)
+                out.add(sub if sub in MODULES else f"{module}.{lazy}" if lazy else module)
     return out
+
+
+def lazy_exports() -> dict[str, dict[str, str]]:
+    """Package -> {public name: submodule} of every package ``__init__`` that exports lazily
+    (``_exports.lazy_exports``, PEP 562): ``from sst_msgs_py import qos_profile`` imports ``sst_msgs_py.qos``
+    when the name is used, which no import statement shows. Read from the ``_EXPORTS`` map each such
+    ``__init__`` passes (the package imported; its module body only builds the map)."""
+    import importlib
+
+    out = {}
+    for name, path in MODULES.items():
+        if path.name == "__init__.py" and "lazy_exports(" in path.read_text():
+            exports = importlib.import_module(name)._EXPORTS
+            out[name] = {public: target.partition(":")[0] for public, target in exports.items()}
+    return out
+
+
+LAZY_EXPORTS = lazy_exports()
 
 
 IMPORTS = {name: imports_of(name, path) for name, path in MODULES.items()}
@@ -117,13 +137,28 @@ def violations() -> dict[tuple[str, str], str]:
     for module, targets in IMPORTS.items():
         layer = layer_of(module)
         if layer in ("kin_math", "stiff_math"):
-            for t in sorted(targets):
-                if is_ros(t):
-                    found[(module, t)] = f"math module {module} imports ROS ({t})"
+            for t, via in sorted(ros_reached(module).items()):
+                found[(module, t)] = f"math module {module} imports ROS ({t}{' via ' + via if via != module else ''})"
         if layer in ("kin_nodes", "stiff_nodes") and not module.endswith(".nodes"):
             if not any(is_ros(t) or package_of(t) == "sst_msgs_py" for t in targets):
                 found[(module, NOT_AN_ADAPTER)] = f"{module} is under nodes/ but is no ROS adapter"
     return found
+
+
+def ros_reached(module: str) -> dict[str, str]:
+    """ROS module -> the production module that imports it, for every ROS module ``module`` imports directly
+    or through other production modules (importing a module runs its imports)."""
+    out: dict[str, str] = {}
+    seen, todo = {module}, [module]
+    while todo:
+        m = todo.pop()
+        for t in IMPORTS.get(m, ()):
+            if is_ros(t):
+                out.setdefault(t, m)
+            elif t in IMPORTS and t not in seen:
+                seen.add(t)
+                todo.append(t)
+    return out
 
 
 def layer_edges() -> dict[tuple[str, str], list[str]]:
@@ -169,6 +204,7 @@ def test_the_rules_catch_what_they_claim(monkeypatch):
         "sst_kinematics.design": {"sst_stiffness.compliance"},  # against the direction
         "sst_bringup.demo": {"sst_kinematics.nodes.ik_node"},  # another package's nodes
         "sst_kinematics.rotations": {"rclpy.node"},  # ROS in a math module
+        "sst_kinematics.linalg3": {"sst_msgs_py.qos"},  # ... and through the contract's QoS module
         "sst_kinematics.nodes.ik_node": set(),  # (stripped of its imports: no adapter any more)
     }
     for module, targets in planted.items():
@@ -177,6 +213,7 @@ def test_the_rules_catch_what_they_claim(monkeypatch):
     assert ("sst_kinematics.design", "sst_stiffness.compliance") in found
     assert ("sst_bringup.demo", "sst_kinematics.nodes.ik_node") in found
     assert ("sst_kinematics.rotations", "rclpy.node") in found
+    assert ("sst_kinematics.linalg3", "rclpy.qos") in found
     assert ("sst_kinematics.nodes.ik_node", NOT_AN_ADAPTER) in found
     assert ("bringup", "kin_nodes") in layer_edges()
 
@@ -241,3 +278,12 @@ def test_the_cycle_check_finds_a_planted_cycle(monkeypatch):
     assert import_cycles({"a": {"b"}, "b": set()}) == []
     monkeypatch.setitem(IMPORTS, "sst_kinematics.design", IMPORTS["sst_kinematics.design"] | {"sst_kinematics.scalar"})
     assert any({"sst_kinematics.design", "sst_kinematics.scalar"} <= set(c) for c in import_cycles(IMPORTS))
+
+
+def test_lazy_exports_count_as_imports_of_their_submodules(tmp_path):
+    """``from sst_msgs_py import qos_profile`` (a lazy export) imports sst_msgs_py.qos, and rclpy with it."""
+    fake = tmp_path / "fake.py"
+    fake.write_text("from sst_msgs_py import qos_profile, TARGET_ORIENTATION\nfrom sst_msgs_py.bag import BagWriter\n")
+    found = imports_of("sst_kinematics.fake", fake)
+    assert {"sst_msgs_py.qos", "sst_msgs_py.bag.writer"} <= found
+    assert "sst_msgs_py" in found  # TARGET_ORIENTATION: an attribute of the package itself
