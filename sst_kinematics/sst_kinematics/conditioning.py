@@ -21,7 +21,7 @@ from numpy.typing import ArrayLike
 from .array_ns import NUMPY, NUMPY_FAST
 from .design import SSTDesign
 from .legs import ASSEMBLY_TOL, jacobian_from_cofactors, jacobian_rows, leg_constants, solve
-from .linalg3 import cofactors
+from .linalg3 import cofactors, columns_of, stack_rows
 from .rotations import ROTATION_TOL, as_rotation_matrix, rotation_error
 
 __all__ = ["ASSEMBLY_TOL", "IKConditioning", "ik_kci", "jacobian", "jacobian_matrices", "kci"]
@@ -127,16 +127,14 @@ def ik_kci(design: SSTDesign, R: ArrayLike, *, validate: bool = True) -> IKCondi
 def _normal_components(design: SSTDesign, R: ArrayLike) -> tuple[tuple, tuple]:
     """(n, c) of :func:`.legs.jacobian_rows` as components (arrays (...)) at validated R."""
     R = as_rotation_matrix(R)
-    return jacobian_rows(leg_constants(design), NUMPY, tuple(np.moveaxis(R[..., :, 0], -1, 0)),
-                         tuple(np.moveaxis(R[..., :, 1], -1, 0)))
+    ex, ey, _ = columns_of(R)
+    return jacobian_rows(leg_constants(design), NUMPY, ex, ey)
 
 
 def _normals(design: SSTDesign, R: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """Unit rows n (..., 3, 3) of N = -J2 (Eq. 19) and c (..., 3) (Eqs. 18, 20) at validated R."""
     ns, cs = _normal_components(design, R)
-    n = np.moveaxis(np.array(ns), (0, 1), (-2, -1))
-    c = np.moveaxis(np.array(cs), 0, -1)
-    return n, c
+    return stack_rows(ns), np.stack(cs, axis=-1)
 
 
 def jacobian_matrices(design: SSTDesign, R: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
@@ -158,8 +156,7 @@ def jacobian(design: SSTDesign, R: ArrayLike) -> np.ndarray:
     ns, cs = _normal_components(design, R)
     adj, det = cofactors(*ns)
     with np.errstate(divide="ignore", invalid="ignore"):
-        rows = jacobian_from_cofactors(adj, det, cs)  # Eq. 21
-    return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
+        return stack_rows(jacobian_from_cofactors(adj, det, cs))  # Eq. 21
 
 
 def kci(design: SSTDesign, R: ArrayLike) -> np.ndarray:

@@ -28,6 +28,7 @@ from .array_ns import NUMPY
 from .design import SSTDesign
 from .inverse_kinematics import _inverse_kinematics
 from .legs import LegConstants, branch_normals, leg_constants, slider_directions
+from .linalg3 import columns_of, stack_columns
 from .rotations import as_rotation_matrix, rotation_zyz
 from .so3_newton import NewtonSO3, newton_so3
 
@@ -79,11 +80,11 @@ def fk_columns(xp: SimpleNamespace, k: LegConstants, gamma: Sequence, ex: tuple,
 def _newton(design: SSTDesign, R: np.ndarray, gamma: np.ndarray, tol: float, max_iter: int,
             max_step: float) -> tuple[np.ndarray, np.ndarray]:
     """:func:`fk_columns` on (n, 3, 3) R for (n, 3) gamma; returns (R, residual-converged (n,))."""
-    cols = [tuple(R[..., r, c] for r in range(3)) for c in range(3)]
+    cols = columns_of(R)
     with np.errstate(invalid="ignore", divide="ignore"):
         sol = fk_columns(NUMPY, leg_constants(design), [gamma[..., i] for i in range(3)], *cols, tol=tol,
                          max_iter=max_iter, max_step=max_step)
-    R = np.stack([np.stack(np.broadcast_arrays(*col), axis=-1) for col in (sol.ex, sol.ey, sol.ez)], axis=-1)
+    R = stack_columns((sol.ex, sol.ey, sol.ez))
     return R, np.broadcast_to(sol.residual <= tol, R.shape[:-2])
 
 

@@ -19,6 +19,7 @@ from .array_ns import NUMPY
 from .design import SSTDesign
 from .legs import STROKE_TOL, branch_arcs, leg_angles, leg_constants, stroke_excess, unit_r
 from .legs import branch_normals as _branch_normals
+from .linalg3 import columns_of, stack_rows
 from .rotations import as_rotation_matrix
 
 __all__ = ["STROKE_TOL", "IKSolution", "branch_normals", "inverse_kinematics", "stroke_violation"]
@@ -48,17 +49,12 @@ class IKSolution:
     violation: np.ndarray
 
 
-def _columns(R: np.ndarray) -> tuple[tuple, tuple, tuple]:
-    """Columns R e_x, R e_y, R e_z of R (..., 3, 3), each a 3-tuple of (...) arrays."""
-    return tuple(tuple(R[..., i, j] for i in range(3)) for j in range(3))
-
-
 def branch_normals(design: SSTDesign, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(s, t) for orientations R (..., 3, 3): s (..., 3) and t (..., 3, 3), Eqs. 5-10."""
     R = np.asarray(R, dtype=float)
-    ex, ey, _ = _columns(R)
+    ex, ey, _ = columns_of(R)
     t = _branch_normals(leg_constants(design), ex, ey)
-    return R[..., :, 2], np.stack([np.stack(ti, axis=-1) for ti in t], axis=-2)
+    return R[..., :, 2], stack_rows(t)
 
 
 def stroke_violation(design: SSTDesign, gamma: np.ndarray) -> np.ndarray:
@@ -80,14 +76,12 @@ def inverse_kinematics(design: SSTDesign, R: ArrayLike) -> IKSolution:
 
 def _inverse_kinematics(design: SSTDesign, R: np.ndarray) -> IKSolution:
     k = leg_constants(design)
-    ex, ey, ez = _columns(R)
+    ex, ey, ez = columns_of(R)
     t, vts, uts, gs = leg_angles(k, NUMPY, ex, ey)
     rs, _ = unit_r(k, NUMPY, vts, uts)
     with np.errstate(invalid="ignore"):
         beta = branch_arcs(NUMPY, rs, ez)  # Eq. 16
     violation = np.stack(stroke_excess(k, NUMPY, gs), axis=-1)
     gamma = np.stack(gs, axis=-1)
-    r = np.stack([np.stack(ri, axis=-1) for ri in rs], axis=-2)
-    return IKSolution(gamma=gamma, beta=np.stack(beta, axis=-1), r=r,
-                      t=np.stack([np.stack(ti, axis=-1) for ti in t], axis=-2), s=R[..., :, 2],
+    return IKSolution(gamma=gamma, beta=np.stack(beta, axis=-1), r=stack_rows(rs), t=stack_rows(t), s=R[..., :, 2],
                       reachable=np.all(violation == 0.0, axis=-1), violation=violation)

@@ -38,16 +38,28 @@ def rows_of(M: np.ndarray) -> tuple[tuple, tuple, tuple]:
     return tuple(tuple(M[..., i, k] for k in range(3)) for i in range(3))  # type: ignore[return-value]
 
 
+def columns_of(M: np.ndarray) -> tuple[tuple, tuple, tuple]:
+    """The columns of matrices (..., 3, 3) as components: column j is (M[..., 0, j], M[..., 1, j], M[..., 2, j])."""
+    return tuple(tuple(M[..., i, j] for i in range(3)) for j in range(3))  # type: ignore[return-value]
+
+
 def stack_rows(rows: Sequence[Sequence]) -> np.ndarray:
-    """The (..., 3, 3) array of the matrix given by its rows of components (inverse of :func:`rows_of`)."""
-    return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
+    """The (..., 3, 3) array of the matrix given by its rows of components (inverse of :func:`rows_of`); the
+    components (floats or arrays) are broadcast to one shape."""
+    entries = np.broadcast_arrays(*(c for row in rows for c in row))
+    return np.stack(entries, axis=-1).reshape(entries[0].shape + (3, 3))
+
+
+def stack_columns(columns: Sequence[Sequence]) -> np.ndarray:
+    """The (..., 3, 3) array of the matrix given by its columns of components (inverse of :func:`columns_of`)."""
+    return stack_rows([[columns[j][i] for j in range(3)] for i in range(3)])
 
 
 def adjugate(M: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(adj M, det M) of matrices (..., 3, 3): :func:`cofactors` on the components, adj M's columns
     c_i = r_j x r_k stacked back into (..., 3, 3) arrays (det M shape (...))."""
-    (c0, c1, c2), det = cofactors(*rows_of(M))
-    return np.stack([np.stack(c0, axis=-1), np.stack(c1, axis=-1), np.stack(c2, axis=-1)], axis=-1), det
+    columns, det = cofactors(*rows_of(M))
+    return stack_columns(columns), det
 
 
 def inverse_rows(rows: Sequence[Sequence]) -> list[list]:

@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .array_ns import NUMPY, SCALAR
+from .linalg3 import columns_of, stack_columns
 
 ROTATION_TOL = 1e-6
 """Tolerance on |R^T R - I| and |det R - 1| for accepting a rotation matrix."""
@@ -93,7 +94,7 @@ def as_rotation_matrix(R: ArrayLike, tol: float = ROTATION_TOL) -> np.ndarray:
     if not np.all(np.isfinite(R)):
         raise ValueError("rotation matrix contains NaN or Inf")
     with np.errstate(invalid="ignore", over="ignore"):  # huge entries overflow to Inf: rejected below
-        err = rotation_error(NUMPY, *(tuple(R[..., i, c] for i in range(3)) for c in range(3)))
+        err = rotation_error(NUMPY, *columns_of(R))
     worst = float(np.max(err, initial=0.0))
     if not worst <= tol:
         raise ValueError(f"not a proper rotation matrix: orthonormality/handedness error {worst:.3g} > {tol:g}")
@@ -124,8 +125,7 @@ def quaternion_to_matrix(q: ArrayLike, norm_tolerance: float | None = None) -> n
 
 def _quaternion_to_matrix(q: np.ndarray) -> np.ndarray:
     """Rotation matrices of unit quaternions (..., 4), no checks."""
-    ex, ey, ez = quaternion_columns(q[..., 0], q[..., 1], q[..., 2], q[..., 3], 2.0)
-    return np.stack([np.stack(ex, axis=-1), np.stack(ey, axis=-1), np.stack(ez, axis=-1)], axis=-1)
+    return stack_columns(quaternion_columns(q[..., 0], q[..., 1], q[..., 2], q[..., 3], 2.0))
 
 
 def quaternion_columns(x, y, z, w, s) -> tuple[tuple, tuple, tuple]:
@@ -242,8 +242,7 @@ def rotvec_to_matrix(phi: ArrayLike) -> np.ndarray:
 
 
 def _rotvec_to_matrix(phi: np.ndarray) -> np.ndarray:
-    ex, ey, ez = rotvec_columns(NUMPY, phi[..., 0], phi[..., 1], phi[..., 2])
-    return np.stack([np.stack(ex, axis=-1), np.stack(ey, axis=-1), np.stack(ez, axis=-1)], axis=-1)
+    return stack_columns(rotvec_columns(NUMPY, phi[..., 0], phi[..., 1], phi[..., 2]))
 
 
 def rotvec_columns(xp: SimpleNamespace, x, y, z) -> tuple[tuple, tuple, tuple]:

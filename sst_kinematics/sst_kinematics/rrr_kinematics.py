@@ -30,7 +30,7 @@ from numpy.typing import ArrayLike
 
 from .array_ns import NUMPY
 from .eigen3 import eigvals_3x3
-from .linalg3 import adjugate, cross, dot
+from .linalg3 import adjugate, columns_of, cross, dot, rows_of, stack_columns, stack_rows
 from .rotations import as_rotation_matrix
 from .rrr_design import RRRDesign
 from .so3_newton import NewtonSO3, newton_so3
@@ -105,15 +105,14 @@ def platform_axis(design: RRRDesign, i: int, ex: Sequence, ey: Sequence, ez: Seq
 
 def platform_axes(design: RRRDesign, R: np.ndarray) -> np.ndarray:
     """v_i = R v0_i as rows, shape (..., 3, 3) (:func:`platform_axis`); no validation."""
-    cols = [tuple(R[..., r, c] for r in range(3)) for c in range(3)]
-    return np.stack([np.stack(platform_axis(design, i, *cols), axis=-1) for i in range(3)], axis=-2)
+    cols = columns_of(R)
+    return stack_rows([platform_axis(design, i, *cols) for i in range(3)])
 
 
 def intermediate_axes(design: RRRDesign, theta: np.ndarray) -> np.ndarray:
     """w_i(theta_i) as rows, shape (..., 3, 3), for theta (..., 3) in rad (:func:`intermediate_axis` per leg)."""
     theta = np.asarray(theta, dtype=float)
-    return np.stack([np.stack(intermediate_axis(NUMPY, design, i, theta[..., i]), axis=-1) for i in range(3)],
-                    axis=-2)
+    return stack_rows([intermediate_axis(NUMPY, design, i, theta[..., i]) for i in range(3)])
 
 
 def inverse_kinematics(design: RRRDesign, R: ArrayLike, mode: ArrayLike | str | None = None) -> RRRIKSolution:
@@ -195,9 +194,7 @@ def closure_violation(xp: Any, design: RRRDesign, i: int, v: Sequence) -> Any:
 
 def scaled_inverse_jacobian(sol: RRRIKSolution) -> np.ndarray:
     """(b1 b2 b3) J^-1 (..., 3, 3) of a batch IK solution (:func:`scaled_inverse_jacobian_rows`)."""
-    rows = scaled_inverse_jacobian_rows([tuple(sol.A[..., i, k] for k in range(3)) for i in range(3)],
-                                        [sol.b[..., i] for i in range(3)])
-    return np.stack([np.stack(r, axis=-1) for r in rows], axis=-2)
+    return stack_rows(scaled_inverse_jacobian_rows(rows_of(sol.A), [sol.b[..., i] for i in range(3)]))
 
 
 def scaled_inverse_jacobian_rows(rows: Sequence[Sequence], b: Sequence) -> tuple:
@@ -227,14 +224,14 @@ def kci_of_rows(rows: Sequence[Sequence], xp: Any = NUMPY) -> Any:
 
 
 def _inverse_kinematics(design: RRRDesign, R: np.ndarray, m: np.ndarray) -> RRRIKSolution:
-    cols = [tuple(R[..., r, c] for r in range(3)) for c in range(3)]
+    cols = columns_of(R)
     vs = [platform_axis(design, i, *cols) for i in range(3)]
-    v = np.stack([np.stack(vi, axis=-1) for vi in vs], axis=-2)
+    v = stack_rows(vs)
     with np.errstate(invalid="ignore"):
         legs = [leg_ik(NUMPY, design, i, float(m[i]), vs[i]) for i in range(3)]
     theta = np.stack([leg.theta for leg in legs], axis=-1)
-    w = np.stack([np.stack(leg.w, axis=-1) for leg in legs], axis=-2)
-    A = np.stack([np.stack(leg.row, axis=-1) for leg in legs], axis=-2)
+    w = stack_rows([leg.w for leg in legs])
+    A = stack_rows([leg.row for leg in legs])
     bdiag = np.stack([leg.b for leg in legs], axis=-1)
     margin = np.stack([leg.margin for leg in legs], axis=-1)
     closable = np.stack([leg.closable for leg in legs], axis=-1)
@@ -315,11 +312,11 @@ def forward_kinematics(design: RRRDesign, theta: ArrayLike, R0: ArrayLike | None
         raise ValueError(f"theta must be finite joint angles in rad, shape (..., 3), got shape {theta.shape}")
     batch = theta.shape[:-1]
     R = np.broadcast_to(np.eye(3) if R0 is None else as_rotation_matrix(R0), batch + (3, 3))
-    cols = [tuple(R[..., r, c] for r in range(3)) for c in range(3)]
+    cols = columns_of(R)
     with np.errstate(invalid="ignore", divide="ignore"):
         sol = fk_columns(NUMPY, design, [theta[..., i] for i in range(3)], *cols, tol=tol, max_iter=max_iter,
                          max_step=max_step)
-    R = np.stack([np.stack(np.broadcast_arrays(*col), axis=-1) for col in (sol.ex, sol.ey, sol.ez)], axis=-1)
+    R = stack_columns((sol.ex, sol.ey, sol.ez))
     res = np.broadcast_to(sol.residual, batch)
     return RRRFKSolution(R=R, converged=fk_converged(res, tol), residual=res, iterations=sol.iterations)
 

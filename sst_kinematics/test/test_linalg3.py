@@ -2,7 +2,19 @@
 
 import numpy as np
 import pytest
-from sst_kinematics.linalg3 import adjugate, cofactors, cross, dot, inverse_rows, matmul, matvec, rows_of, stack_rows
+from sst_kinematics.linalg3 import (
+    adjugate,
+    cofactors,
+    columns_of,
+    cross,
+    dot,
+    inverse_rows,
+    matmul,
+    matvec,
+    rows_of,
+    stack_columns,
+    stack_rows,
+)
 
 
 def _matrices(n=40, seed=21):
@@ -66,3 +78,18 @@ def test_rows_of_and_stack_rows_index_row_then_column():
     assert np.array_equal(stack_rows(rows), M)
     assert np.array_equal(stack_rows(((1.0, 2.0, 3.0), (4.0, 5.0, 6.0), (7.0, 8.0, 9.0))),
                           [[1.0, 2.0, 3.0], [4.0, 5.0, 6.0], [7.0, 8.0, 9.0]])
+
+
+def test_columns_of_and_stack_columns_index_row_then_column_and_broadcast():
+    M = np.arange(2 * 4 * 9, dtype=float).reshape(2, 4, 3, 3)
+    cols = columns_of(M)
+    for j in range(3):
+        for i in range(3):
+            assert np.array_equal(cols[j][i], M[:, :, i, j])
+    assert np.array_equal(stack_columns(cols), M)
+    # components of different shapes (floats, arrays) are broadcast, rows and columns alike
+    a = np.array([1.0, 2.0])
+    got = stack_rows(((a, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, -a)))
+    assert got.shape == (2, 3, 3) and np.array_equal(got[1], np.diag([2.0, 1.0, -2.0]))
+    got = stack_columns(((a, 0.0, 3.0), (0.0, 1.0, 0.0), (0.0, 0.0, -a)))
+    assert got.shape == (2, 3, 3) and np.array_equal(got[0], [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [3.0, 0.0, -1.0]])

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
+from sst_kinematics.linalg3 import stack_rows
 
 from sst_kinematics import SSTDesign, as_rotation_matrix
 
@@ -78,7 +79,7 @@ def _matrices(k: KernelConstants, R: np.ndarray) -> np.ndarray:
         raise SingularConfigurationError(
             f"singular configuration (at batch index {tuple(int(i) for i in idx)}): det[r1 r2 r3] or "
             "det[r_i x t_i] vanishes; the reaction forces are unbounded there (E at or near a base vertex?)")
-    C = np.stack([np.stack([c11, c12, c13], -1), np.stack([c12, c22, c23], -1), np.stack([c13, c23, c33], -1)], -2)
+    C = stack_rows(((c11, c12, c13), (c12, c22, c23), (c13, c23, c33)))
     return C.reshape(shape + (3, 3))
 
 

@@ -38,6 +38,7 @@ from ..array_ns import NUMPY
 from ..design import SSTDesign, actuator_axes
 from ..forward_kinematics import forward_kinematics
 from ..legs import leg_constants
+from ..linalg3 import columns_of, stack_rows
 from ..rotations import rotvec_to_matrix
 
 GEOMETRY_NAMES: tuple[str, ...] = (
@@ -55,22 +56,16 @@ _CS_STEP = 1e-30
 def _leg_vectors(k: object, v: np.ndarray, u: np.ndarray, gamma: np.ndarray, R: np.ndarray) -> tuple[tuple, tuple]:
     """(r, t) as components: slider directions r_i (Eq. 12) at model angles gamma (n, 3) and branch normals
     t_i (Eqs. 9-10, constants ``k.t23``) at poses R (n, 3, 3), through the library's component-wise formulas."""
-    ex = tuple(R[..., i, 0] for i in range(3))
-    ey = tuple(R[..., i, 1] for i in range(3))
+    ex, ey, _ = columns_of(R)
     t = legs.branch_normals(k, ex, ey)
     r = legs.slider_directions(SimpleNamespace(v=v, u=u), np, tuple(gamma[..., i] for i in range(3)))  # the perturbed rows
     return r, t
 
 
-def _rows(m: tuple) -> np.ndarray:
-    """(n, 3, 3) array of three rows given as 3 components each."""
-    return np.stack([np.stack(np.broadcast_arrays(*mi), axis=-1) for mi in m], axis=-2)
-
-
 def _legs(k: object, v: np.ndarray, u: np.ndarray, gamma: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(r (n, 3, 3), t (n, 3, 3)) of :func:`_leg_vectors`."""
     r, t = _leg_vectors(k, v, u, gamma, R)
-    return _rows(r), _rows(t)
+    return stack_rows(r), stack_rows(t)
 
 
 def _unit(x: np.ndarray) -> np.ndarray:
@@ -146,7 +141,7 @@ class ErrorModel:
         design = self.design(p)
         k = leg_constants(design)
         r, t = _leg_vectors(k, design.v, design.u, design.model_from_joint(gamma_joint), R)
-        return np.linalg.solve(_rows(legs.normal_rows(k, t, r)[0]), F)  # N rows n_i = r_i x t_i (Eq. 19)
+        return np.linalg.solve(stack_rows(legs.normal_rows(k, t, r)[0]), F)  # N rows n_i = r_i x t_i (Eq. 19)
 
     # ------------------------------------------------------------------ measurement
     def predict(self, p: ArrayLike, gamma_joint: ArrayLike, initial: ArrayLike | None = None
