@@ -70,9 +70,9 @@ def rrr_axes(design: RRRDesign, R: np.ndarray, theta: np.ndarray) -> tuple[np.nd
 
 
 def sst_strokes(design: SSTDesign, R: np.ndarray, gamma: np.ndarray, star_scale: float,
-                joints: bool = False) -> list[Stroke]:
+                joint_marks: bool = False) -> list[Stroke]:
     """The SST: base arcs P_i P_i+1, star arcs E R_i (on a sphere ``star_scale`` larger), actuator links
-    P_i R_i (the travelled stroke gamma_i) and the tool axis O E; with ``joints``, also the actuator
+    P_i R_i (the travelled stroke gamma_i) and the tool axis O E; with ``joint_marks``, also the actuator
     axes O -> 1.2 w_i (Eq. 2; each slider turns about w_i) and the sliders R_i (Eq. 12) as dots."""
     v = design.v
     s, r = star_tips(design, R, gamma)
@@ -80,7 +80,7 @@ def sst_strokes(design: SSTDesign, R: np.ndarray, gamma: np.ndarray, star_scale:
     out += [Stroke("star_arcs", i, "line", "star", star_scale * great_arc(s, r[i])) for i in range(3)]
     out += [Stroke("actuator_links", i, "line", "link", great_arc(v[i], r[i]), 2.0) for i in range(3)]
     out.append(Stroke("tool_axis", 0, "arrow", "tool", np.array([np.zeros(3), star_scale * s])))
-    if joints:
+    if joint_marks:
         out += [Stroke("actuator_axes", i, "line", "axis", np.array([np.zeros(3), 1.2 * design.w[i]]), 0.5)
                 for i in range(3)]
         out.append(Stroke("sliders", 0, "points", "joint", r, 5.0))
@@ -88,9 +88,9 @@ def sst_strokes(design: SSTDesign, R: np.ndarray, gamma: np.ndarray, star_scale:
 
 
 def rrr_strokes(design: RRRDesign, R: np.ndarray, theta: np.ndarray, star_scale: float,
-                joints: bool = False) -> list[Stroke]:
+                joint_marks: bool = False) -> list[Stroke]:
     """The 3-RRR: base axes (O -> u_i), proximal (u_i w_i) and distal (w_i v_i) links, the platform
-    (arcs v_1 v_2 v_3) and its axis O -> R e_z (scaled by ``star_scale``); with ``joints``, also the
+    (arcs v_1 v_2 v_3) and its axis O -> R e_z (scaled by ``star_scale``); with ``joint_marks``, also the
     intermediate joints w_i as dots."""
     u, w, v = rrr_axes(design, R, theta)
     origin = np.zeros(3)
@@ -100,6 +100,6 @@ def rrr_strokes(design: RRRDesign, R: np.ndarray, theta: np.ndarray, star_scale:
     out.append(Stroke("platform", 0, "line", "star",
                       np.concatenate([great_arc(v[i], v[(i + 1) % 3]) for i in range(3)])))
     out.append(Stroke("tool_axis", 0, "arrow", "tool", np.array([origin, star_scale * np.asarray(R, float)[:, 2]])))
-    if joints:
+    if joint_marks:
         out.append(Stroke("joints", 0, "points", "joint", w, 5.0))
     return out
