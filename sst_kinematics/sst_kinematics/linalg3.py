@@ -33,6 +33,12 @@ def cofactors(r0: Sequence, r1: Sequence, r2: Sequence) -> tuple[tuple[tuple, tu
             (a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0)), a0 * x0 + a1 * x1 + a2 * x2
 
 
+def symmetric_rows(a11: Any, a22: Any, a33: Any, a12: Any, a13: Any, a23: Any) -> tuple[tuple, tuple, tuple]:
+    """The rows of the symmetric matrix with these six distinct entries (the order every six-entry form here
+    uses: diagonal, then 12, 13, 23)."""
+    return ((a11, a12, a13), (a12, a22, a23), (a13, a23, a33))
+
+
 def rows_of(M: np.ndarray) -> tuple[tuple, tuple, tuple]:
     """The rows of matrices (..., 3, 3) as components: row i is (M[..., i, 0], M[..., i, 1], M[..., i, 2])."""
     return tuple(tuple(M[..., i, k] for k in range(3)) for i in range(3))  # type: ignore[return-value]

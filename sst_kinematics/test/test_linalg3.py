@@ -14,6 +14,7 @@ from sst_kinematics.linalg3 import (
     rows_of,
     stack_columns,
     stack_rows,
+    symmetric_rows,
 )
 
 
@@ -93,3 +94,9 @@ def test_columns_of_and_stack_columns_index_row_then_column_and_broadcast():
     assert got.shape == (2, 3, 3) and np.array_equal(got[1], np.diag([2.0, 1.0, -2.0]))
     got = stack_columns(((a, 0.0, 3.0), (0.0, 1.0, 0.0), (0.0, 0.0, -a)))
     assert got.shape == (2, 3, 3) and np.array_equal(got[0], [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [3.0, 0.0, -1.0]])
+
+
+def test_symmetric_rows_place_the_six_entries():
+    """The six-entry order (11, 22, 33, 12, 13, 23) of the compliance entries and the eigen-solver."""
+    A = np.array(symmetric_rows(1.0, 2.0, 3.0, 4.0, 5.0, 6.0))
+    assert np.array_equal(A, [[1.0, 4.0, 5.0], [4.0, 2.0, 6.0], [5.0, 6.0, 3.0]])

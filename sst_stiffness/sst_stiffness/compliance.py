@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
-from sst_kinematics.linalg3 import stack_rows
+from sst_kinematics.linalg3 import stack_rows, symmetric_rows
 
 from sst_kinematics import SSTDesign, as_rotation_matrix
 
@@ -73,13 +73,13 @@ def _matrices(k: KernelConstants, R: np.ndarray) -> np.ndarray:
     """C (..., 3, 3) from the kernel entries at validated R (..., 3, 3); raises at singular poses."""
     shape = R.shape[:-2]
     flat = R.reshape(-1, 3, 3)
-    (c11, c22, c33, c12, c13, c23), singular, _ = compliance_columns(k, flat.transpose(2, 1, 0))
+    entries, singular, _ = compliance_columns(k, flat.transpose(2, 1, 0))
     if np.any(singular):
         idx = np.unravel_index(int(np.argmax(singular)), shape) if shape else ()
         raise SingularConfigurationError(
             f"singular configuration (at batch index {tuple(int(i) for i in idx)}): det[r1 r2 r3] or "
             "det[r_i x t_i] vanishes; the reaction forces are unbounded there (E at or near a base vertex?)")
-    C = stack_rows(((c11, c12, c13), (c12, c22, c23), (c13, c23, c33)))
+    C = stack_rows(symmetric_rows(*entries))
     return C.reshape(shape + (3, 3))
 
 

@@ -36,7 +36,7 @@ from numpy.typing import ArrayLike
 from sst_kinematics.array_ns import NUMPY
 from sst_kinematics.inverse_kinematics import IKSolution
 from sst_kinematics.legs import leg_constants, normal_rows
-from sst_kinematics.linalg3 import cofactors, cross, stack_rows
+from sst_kinematics.linalg3 import cofactors, cross, rows_of, stack_rows
 
 from sst_kinematics import SSTDesign, inverse_kinematics
 
@@ -61,10 +61,6 @@ class ForceMatrices:
     B: np.ndarray
     c: np.ndarray
     ik: IKSolution
-
-
-def _columns(rows: np.ndarray) -> np.ndarray:
-    return np.swapaxes(rows, -1, -2)
 
 
 def force_matrices(design: SSTDesign, R: ArrayLike) -> ForceMatrices:
@@ -100,10 +96,7 @@ def force_rows(xp: SimpleNamespace, ns: tuple, rs: tuple, t: tuple) -> tuple[tup
 
 
 def _force_matrices(design: SSTDesign, ik: IKSolution) -> ForceMatrices:
-    def legs(a: np.ndarray) -> tuple:
-        return tuple(tuple(np.moveaxis(a[..., i, :], -1, 0)) for i in range(3))
-
-    t, rs = legs(ik.t), legs(ik.r)
+    t, rs = rows_of(ik.t), rows_of(ik.r)
     ns, cs = normal_rows(leg_constants(design), t, rs)  # rows r_i x t_i (Eq. 19)
     with np.errstate(divide="ignore", invalid="ignore"):
         m, det_n, G, det_r = force_rows(NUMPY, ns, rs, t)

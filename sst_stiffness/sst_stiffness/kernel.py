@@ -34,7 +34,7 @@ from sst_kinematics.legs import (
     stroke_excess,
     unit_r,
 )
-from sst_kinematics.linalg3 import matvec
+from sst_kinematics.linalg3 import matvec, symmetric_rows
 
 from sst_kinematics import SSTDesign
 
@@ -173,8 +173,7 @@ class ComplianceModel:
 
     def compliance(self, R) -> tuple[tuple[float, float, float], ...]:
         """C at R as a nested 3x3 tuple, rad/(N m)."""
-        c11, c22, c33, c12, c13, c23 = self.entries(R)
-        return ((c11, c12, c13), (c12, c22, c23), (c13, c23, c33))
+        return symmetric_rows(*self.entries(R))
 
     def deflection(self, R, torque) -> tuple[float, float, float]:
         """delta phi = C(R) M_e (rad, base frame) for a torque (3 floats, N m).
@@ -185,8 +184,7 @@ class ComplianceModel:
         mx, my, mz = (float(x) for x in torque)
         if not (math.isfinite(mx) and math.isfinite(my) and math.isfinite(mz)):
             raise ValueError("torque contains NaN or Inf")
-        c11, c22, c33, c12, c13, c23 = self.entries(R)
-        return matvec(((c11, c12, c13), (c12, c22, c23), (c13, c23, c33)), (mx, my, mz))
+        return matvec(symmetric_rows(*self.entries(R)), (mx, my, mz))
 
     def gamma(self, R) -> tuple[float, float, float]:
         """Actuator angles gamma_i in rad (Eq. 15) at R (nested 3x3 floats)."""

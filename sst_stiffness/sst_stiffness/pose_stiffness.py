@@ -18,7 +18,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from sst_kinematics.array_ns import SCALAR
-from sst_kinematics.linalg3 import inverse_rows, matvec
+from sst_kinematics.linalg3 import inverse_rows, matvec, symmetric_rows
 from sst_kinematics.rotations import quaternion_multiply, rotvec_quaternion
 
 from sst_kinematics import SSTDesign
@@ -70,8 +70,7 @@ class StiffnessModel:
     def _compliance(self, q: Quat, R: Rows) -> tuple[tuple[float, ...], Rows]:
         if q != self._key:
             entries = self._scalar.entries(R)  # raises SingularConfigurationError
-            c11, c22, c33, c12, c13, c23 = entries
-            K = inverse_rows(((c11, c12, c13), (c12, c22, c23), (c13, c23, c33)))
+            K = inverse_rows(symmetric_rows(*entries))
             self._key, self._entries, self._K = q, entries, K
         return self._entries, self._K
 
@@ -81,8 +80,8 @@ class StiffnessModel:
         Raises:
             SingularConfigurationError: where the model is singular (or C is not finite).
         """
-        (c11, c22, c33, c12, c13, c23), K = self._compliance(q, R)
-        d = matvec(((c11, c12, c13), (c12, c22, c23), (c13, c23, c33)), torque)
+        entries, K = self._compliance(q, R)
+        d = matvec(symmetric_rows(*entries), torque)
         if not all(math.isfinite(x) for x in d):
             from .errors import SingularConfigurationError
 
