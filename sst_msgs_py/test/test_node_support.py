@@ -110,3 +110,36 @@ def test_node_processes_get_the_events_executor_unless_on_simulated_time():
         sim.destroy_node()
     finally:
         rclpy.try_shutdown(context=ctx)
+
+
+def test_built_parameters_build_each_accepted_set_once_and_refuse_what_builds_nothing():
+    """BuiltParameters: an accepted set is built once (the check's object is kept), a set whose values make no
+    object is refused with "invalid <what>: <error>" and leaves the value as it was."""
+    import rclpy
+    from rclpy.parameter import Parameter
+    from sst_msgs_py.node import BuiltParameters
+
+    builds = []
+
+    def build(values):
+        builds.append(values["x"])
+        if values["x"] < 0.0:
+            raise ValueError("x must be >= 0")
+        return ("thing", values["x"])
+
+    changed = []
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    try:
+        node = rclpy.create_node("built_params", context=ctx)
+        bp = BuiltParameters(node, [ParamSpec("x", 1.0, "a length")], build, "thing", changed.append)
+        assert bp.value == ("thing", 1.0)
+        n = len(builds)
+        assert node.set_parameters([Parameter("x", value=2.0)])[0].successful
+        assert bp.value == ("thing", 2.0) and changed == [("thing", 2.0)] and builds[n:] == [2.0]
+        result = node.set_parameters([Parameter("x", value=-1.0)])[0]
+        assert not result.successful and result.reason == "invalid thing: x must be >= 0"
+        assert bp.value == ("thing", 2.0) and changed == [("thing", 2.0)]
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)

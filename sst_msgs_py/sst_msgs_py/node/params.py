@@ -191,18 +191,25 @@ class BuiltParameters(Generic[T]):
         self._build = build
         self._what = what
         self._callback = on_change
+        self._checked: tuple[dict[str, Any], T] | None = None  # the last values the check built, and the object
         self.params = ParameterSet(node, specs, checks=[self._check], on_change=self._changed)
-        self.value: T = build(self.params.values)
+        self.value: T = self._built(self.params.values)
 
     def _check(self, values: Mapping[str, Any]) -> str | None:
         try:
-            self._build(values)
+            self._checked = (dict(values), self._build(values))
         except ValueError as exc:
             return f"invalid {self._what}: {exc}"
         return None
 
+    def _built(self, values: Mapping[str, Any]) -> T:
+        """The object of ``values``: the one the check built for them (they were accepted), else built now."""
+        if self._checked is not None and self._checked[0] == values:
+            return self._checked[1]
+        return self._build(values)
+
     def _changed(self, names: set[str]) -> None:
-        self.value = self._build(self.params.values)
+        self.value = self._built(self.params.values)
         if self._callback is not None:
             self._callback(self.value)
 
