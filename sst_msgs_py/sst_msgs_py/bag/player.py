@@ -261,14 +261,9 @@ class Player:
 
 
 def _primed(messages: Iterator[Any]) -> Iterator[Any]:
-    """``messages`` with its first item already read (an empty iterator stays empty)."""
-    first = next(messages, _END)
-    if first is _END:
-        return iter(())
-    return itertools.chain((first,), messages)
-
-
-_END = object()
+    """``messages`` (never None) with its first item already read (an empty iterator stays empty)."""
+    first = next(messages, None)
+    return iter(()) if first is None else itertools.chain((first,), messages)
 
 
 def split_ros_args(args: list[str]) -> tuple[list[str], list[str]]:
