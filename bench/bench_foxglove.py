@@ -60,8 +60,30 @@ def run_client(port: int) -> int:
             continue
         n += isinstance(m, bytes)
     print(n, flush=True)
-    ws.close()
+    close_draining(ws)
     return 0
+
+
+def close_draining(ws) -> None:
+    """Close the connection while reading what is still queued.
+
+    websockets pauses reading the socket once 16 frames wait unread, so a plain close()
+    after a backlog never sees the server's close frame and waits its 10 s close_timeout.
+    """
+    import threading
+
+    from websockets.exceptions import ConnectionClosed
+
+    def drain() -> None:
+        try:
+            for _ in ws:
+                pass
+        except ConnectionClosed:
+            pass
+    reader = threading.Thread(target=drain, daemon=True)
+    reader.start()
+    ws.close()
+    reader.join()
 
 
 def callback_costs(calls: int) -> dict[str, float]:
@@ -114,7 +136,7 @@ def callback_costs(calls: int) -> dict[str, float]:
         out["bridge callback, forwarded to a client"] = best(lambda: callback(data))
         stop.set()
         reader.join()
-        ws.close()
+        close_draining(ws)
     return out
 
 
@@ -176,7 +198,11 @@ def main(argv: list[str] | None = None) -> int:
                 cores[phase].append(100.0 * cpu / wall)
                 if client is not None:
                     client.send_signal(signal.SIGTERM)
-                    out, _ = client.communicate(timeout=10)
+                    try:
+                        out, _ = client.communicate(timeout=10)
+                    except subprocess.TimeoutExpired:
+                        client.kill()
+                        raise SystemExit(f"the {phase} client did not exit within 10 s of SIGTERM") from None
                     received[phase].append(int(out.split()[-1]) / wall)
                 if node is not None:
                     drop(node)

@@ -15,6 +15,7 @@ import json
 import math
 import socket
 import struct
+import threading
 import time
 from collections import defaultdict
 
@@ -34,6 +35,7 @@ from sst_kinematics.design import SSTDesign
 from sst_kinematics.forward_kinematics import forward_kinematics, home_pose
 from sst_kinematics.rotations import matrix_to_quaternion, quaternion_to_matrix, rotation_zyz
 from sst_msgs_py.msg_definitions import message_definition
+from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import connect
 
 from sst_msgs_py import qos, topics
@@ -90,7 +92,19 @@ class Client:
         self.ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
 
     def close(self) -> None:
+        """Close, reading on meanwhile: websockets stops reading the socket at 16 unread frames,
+        so after a backlog a bare ws.close() never sees the server's close frame (10 s close_timeout)."""
+        reader = threading.Thread(target=self._read_to_the_end, daemon=True)
+        reader.start()
         self.ws.close()
+        reader.join()
+
+    def _read_to_the_end(self) -> None:
+        try:
+            for _ in self.ws:
+                pass
+        except ConnectionClosed:
+            pass
 
 
 def ros_decoder(channel: dict):
@@ -296,6 +310,22 @@ def test_no_ros_subscription_without_a_subscribed_client():
         client.close()  # disconnect = unsubscribe: the subscription goes
         b.wait_for(lambda: bridge.ros_subscriptions == [], 5.0, "the bridge to unsubscribe")
         assert bridge.counters["ros_subscriptions_destroyed"] == 1
+
+
+def test_a_client_that_fell_behind_closes_at_once():
+    """A client that stopped reading (frames queued) still closes in well under websockets' 10 s close_timeout."""
+    with Bringup(nodes=["ik_node", "motor_driver_node", "fk_node"]) as b:
+        bridge = _bridge_node(b, throttle_hz=0.0).bridge
+        client = Client(bridge.port)
+        client.wait_channels(["/joint_states"])
+        client.subscribe(["/joint_states"])
+        client.pump(5.0, lambda: len(client.messages["/joint_states"]) >= 5)
+        sent = bridge.counters["forwarded.joint_states"]
+        b.wait_for(lambda: bridge.counters["forwarded.joint_states"] > sent + 100, 10.0, "a backlog")  # unread
+        t0 = time.monotonic()
+        client.close()
+        assert time.monotonic() - t0 < 3.0
+        b.wait_for(lambda: bridge.ros_subscriptions == [], 5.0, "the bridge to unsubscribe")
 
 
 def _local_non_loopback_ipv4() -> str | None:
