@@ -37,6 +37,7 @@ from .conditioning import ik_kci
 from .design import SSTDesign
 from .device_geometry import Stroke
 from .forward_kinematics import FK_MAX_ITER, FK_TOL, forward_kinematics, home_pose
+from .linalg3 import rows_of
 from .load_singularity import LOAD_DET_MIN, radial_determinant
 from .rotations import (
     as_rotation_matrix,
@@ -411,7 +412,7 @@ class RRRMechanism:
         sol = rk._inverse_kinematics(self.design, as_rotation_matrix(R), self.mode)
         Ms = rk.scaled_inverse_jacobian(sol)
         with np.errstate(invalid="ignore"):
-            k = rk.kci_of_rows([tuple(Ms[..., i, k] for k in range(3)) for i in range(3)])
+            k = rk.kci_of_rows(rows_of(Ms))
         return np.where(sol.reachable, k, 0.0)
 
     def home(self) -> np.ndarray:

@@ -216,9 +216,7 @@ def matrix_to_quaternion(R: ArrayLike) -> np.ndarray:
 
 
 def _matrix_to_quaternion(R: np.ndarray) -> np.ndarray:
-    q = quaternion_from_columns(NUMPY, (R[..., 0, 0], R[..., 1, 0], R[..., 2, 0]),
-                                (R[..., 0, 1], R[..., 1, 1], R[..., 2, 1]), (R[..., 0, 2], R[..., 1, 2], R[..., 2, 2]))
-    return np.stack(q, axis=-1)
+    return np.stack(quaternion_from_columns(NUMPY, *columns_of(R)), axis=-1)
 
 
 def skew(v: ArrayLike) -> np.ndarray:

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .linalg3 import adjugate
+from .linalg3 import adjugate, rows_of
 from .rotations import rotation_zyz
 from .rrr_design import RRRDesign
 from .rrr_kinematics import _inverse_kinematics, as_mode, kci_of_rows, scaled_inverse_jacobian
@@ -60,7 +60,7 @@ def inverse_condition_number(M: ArrayLike, norm: str = "frobenius") -> np.ndarra
     bad = ~np.all(np.isfinite(M), axis=(-1, -2))
     M = np.where(bad[..., None, None], 0.0, M)
     if norm == "2":
-        out = np.asarray(kci_of_rows([tuple(M[..., i, k] for k in range(3)) for i in range(3)]))
+        out = np.asarray(kci_of_rows(rows_of(M)))
     else:
         adj, det = adjugate(M)
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -107,7 +107,7 @@ def _local_kernel(design: RRRDesign, R: np.ndarray, m: np.ndarray, two_norm: boo
     ksi = inverse_condition_number(C)
     if two_norm:
         with np.errstate(invalid="ignore"):
-            kci2 = np.where(reach, kci_of_rows([tuple(Ms[..., i, k] for k in range(3)) for i in range(3)]), 0.0)
+            kci2 = np.where(reach, kci_of_rows(rows_of(Ms)), 0.0)
         ksi2 = kci2 * kci2
     else:
         kci2 = ksi2 = np.full(reach.shape, np.nan)
