@@ -20,8 +20,8 @@ from numpy.typing import ArrayLike
 
 from .array_ns import NUMPY, NUMPY_FAST
 from .design import SSTDesign
-from .legs import ASSEMBLY_TOL, jacobian_from_cofactors, jacobian_rows, leg_constants, solve
-from .linalg3 import cofactors, columns_of, stack_rows
+from .legs import ASSEMBLY_TOL, jacobian_rows, leg_constants, solve
+from .linalg3 import cofactors, columns_of, inverse_times_diagonal, stack_rows
 from .rotations import ROTATION_TOL, as_rotation_matrix, rotation_error
 
 __all__ = ["ASSEMBLY_TOL", "IKConditioning", "ik_kci", "jacobian", "jacobian_matrices", "kci"]
@@ -156,7 +156,7 @@ def jacobian(design: SSTDesign, R: ArrayLike) -> np.ndarray:
     ns, cs = _normal_components(design, R)
     adj, det = cofactors(*ns)
     with np.errstate(divide="ignore", invalid="ignore"):
-        return stack_rows(jacobian_from_cofactors(adj, det, cs))  # Eq. 21
+        return stack_rows(inverse_times_diagonal(adj, det, cs))  # J = N^-1 diag(c), Eq. 21
 
 
 def kci(design: SSTDesign, R: ArrayLike) -> np.ndarray:

@@ -12,7 +12,7 @@ and the batched workspace kernels run the same source. Leg i, with the design's 
 * h_i r_i = (u_i . t_i) v_i - (v_i . t_i) u_i (Eq. 12 with the cos and sin of Eq. 15);
 * beta_i = acos(r_i . s) (Eq. 16), the arcs E R_i of the star branches;
 * Jacobian rows n_i = r_i x t_i and c_i = n_i . w_i (Eqs. 18-20), J = N^-1 diag(c) (Eq. 21,
-  :func:`jacobian_from_cofactors`);
+  :func:`~sst_kinematics.linalg3.inverse_times_diagonal` of the cofactors of N);
 * assembled (the sign of Eq. 1): (s x r_i) . t_i >= 0. With h_i r_i = t_i x w_i this is
   (t_i x w_i) . (t_i x s) / h_i = (w_i . s) / h_i (|t_i| = 1, t_i . s = 0): s on the inner side of
   the base edge P_i P_i+1;
@@ -195,16 +195,6 @@ def jacobian_rows(k: LegConstants, xp: SimpleNamespace, ex: tuple, ey: tuple) ->
     """(n, c) of :func:`normal_rows` with the unit r_i: J = N^-1 diag(c) (Eq. 21)."""
     t, vts, uts = leg_dots(k, ex, ey)
     return normal_rows(k, t, unit_r(k, xp, vts, uts)[0])
-
-
-def jacobian_from_cofactors(adj: tuple, det: object, cs: tuple) -> tuple[tuple, tuple, tuple]:
-    """J = N^-1 diag(c) = adj(N) diag(c) / det N (Eq. 21) as three rows, from the columns ``adj`` of adj(N) and
-    det N (:func:`~sst_kinematics.linalg3.cofactors` of the rows n_i) and c (:func:`normal_rows`). Column j of
-    J is c_j (N^-1 e_j). No singularity check: floats raise ZeroDivisionError at det N = 0, arrays give inf/NaN."""
-    (a0, a1, a2), (b0, b1, b2), (d0, d1, d2) = adj
-    c0, c1, c2 = cs
-    return ((c0 * a0 / det, c1 * b0 / det, c2 * d0 / det), (c0 * a1 / det, c1 * b1 / det, c2 * d1 / det),
-            (c0 * a2 / det, c1 * b2 / det, c2 * d2 / det))
 
 
 def assembled(k: LegConstants, ez: tuple, hs: tuple) -> object:

@@ -76,6 +76,16 @@ def inverse_rows(rows: Sequence[Sequence]) -> list[list]:
             [c0[2] / det, c1[2] / det, c2[2] / det]]
 
 
+def inverse_times_diagonal(adj: Sequence[Sequence], det: Any, d: Sequence) -> tuple[tuple, tuple, tuple]:
+    """A^-1 diag(d) = adj(A) diag(d) / det A as three rows, from the columns ``adj`` of adj(A) and det A
+    (:func:`cofactors` of A's rows): column j is d_j (A^-1 e_j). No singularity check: a zero determinant
+    raises ZeroDivisionError on floats and gives inf/NaN on arrays."""
+    (a0, a1, a2), (b0, b1, b2), (c0, c1, c2) = adj
+    d0, d1, d2 = d
+    return ((d0 * a0 / det, d1 * b0 / det, d2 * c0 / det), (d0 * a1 / det, d1 * b1 / det, d2 * c1 / det),
+            (d0 * a2 / det, d1 * b2 / det, d2 * c2 / det))
+
+
 def matvec(A: Sequence[Sequence], v: Sequence) -> tuple:
     """A v for A given by its rows."""
     (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = A

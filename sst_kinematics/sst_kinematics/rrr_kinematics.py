@@ -30,7 +30,7 @@ from numpy.typing import ArrayLike
 
 from .array_ns import NUMPY
 from .eigen3 import eigvals_3x3
-from .linalg3 import adjugate, columns_of, cross, dot, rows_of, stack_columns, stack_rows
+from .linalg3 import cofactors, columns_of, cross, dot, inverse_times_diagonal, rows_of, stack_columns, stack_rows
 from .rotations import as_rotation_matrix
 from .rrr_design import RRRDesign
 from .so3_newton import NewtonSO3, newton_so3
@@ -239,11 +239,11 @@ def _inverse_kinematics(design: RRRDesign, R: np.ndarray, m: np.ndarray) -> RRRI
 
 
 def jacobian_from_velocity_matrices(A: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """J = -A^-1 B = -adj(A) B / det A (omega = J theta_dot) from A (..., 3, 3) and b = diag B (..., 3) of
-    :class:`RRRIKSolution` (Eqs. 4-7); inf/NaN where det A = 0 (no error)."""
+    """J = -A^-1 B = A^-1 diag(-b) (omega = J theta_dot, :func:`.linalg3.inverse_times_diagonal`) from A (..., 3, 3)
+    and b = diag B (..., 3) of :class:`RRRIKSolution` (Eqs. 4-7); inf/NaN where det A = 0 (no error)."""
     with np.errstate(divide="ignore", invalid="ignore"):
-        adj, det = adjugate(A)
-        return -adj * b[..., None, :] / det[..., None, None]
+        adj, det = cofactors(*rows_of(A))
+        return stack_rows(inverse_times_diagonal(adj, det, (-b[..., 0], -b[..., 1], -b[..., 2])))
 
 
 def inverse_jacobian(design: RRRDesign, R: ArrayLike, mode: ArrayLike | str | None = None) -> np.ndarray:

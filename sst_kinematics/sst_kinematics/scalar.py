@@ -22,8 +22,8 @@ from typing import NamedTuple
 from .array_ns import SCALAR
 from .design import SSTDesign
 from .forward_kinematics import BRANCH_TOL, FK_MAX_ITER, FK_MAX_STEP, FK_TOL, fk_columns
-from .legs import jacobian_from_cofactors, jacobian_rows, leg_angles, leg_constants, solve
-from .linalg3 import cofactors
+from .legs import jacobian_rows, leg_angles, leg_constants, solve
+from .linalg3 import cofactors, inverse_times_diagonal
 from .rotations import ROTATION_TOL, quaternion_columns, quaternion_from_columns, rotation_error, zyz_columns
 from .so3_newton import SINGULAR_DET
 
@@ -168,7 +168,7 @@ class ScalarKinematics:
         adj, det = cofactors(*ns)  # N^-1 = adj(N) / det N (Cramer)
         if abs(det) < SINGULAR_DET:
             raise ValueError("J2 is singular at this orientation (parallel singularity)")
-        return jacobian_from_cofactors(adj, det, cs)
+        return inverse_times_diagonal(adj, det, cs)  # J = N^-1 diag(c), Eq. 21
 
 
 _CACHE_ATTR = "_scalar_kinematics"

@@ -9,6 +9,7 @@ from sst_kinematics.linalg3 import (
     cross,
     dot,
     inverse_rows,
+    inverse_times_diagonal,
     matmul,
     matvec,
     rows_of,
@@ -43,6 +44,9 @@ def test_on_floats_against_numpy():
         np.testing.assert_allclose(matvec(_rows(A), tuple(a)), A @ a, atol=1e-14)
         B = rng.normal(size=(3, 3))
         np.testing.assert_allclose(matmul(_rows(A), _rows(B)), A @ B, atol=1e-14)
+        d = rng.normal(size=3)
+        np.testing.assert_allclose(inverse_times_diagonal(cols, det, tuple(d)), np.linalg.solve(A, np.diag(d)),
+                                   rtol=1e-10, atol=1e-12)
 
 
 def test_on_component_arrays_against_numpy():
@@ -54,6 +58,9 @@ def test_on_component_arrays_against_numpy():
     np.testing.assert_allclose(cofactors(*rows)[1], np.linalg.det(A), rtol=1e-12)
     v = (A[:, 0, 0], A[:, 1, 1], A[:, 2, 2])
     np.testing.assert_allclose(np.array(matvec(rows, v)).T, np.einsum("nij,nj->ni", A, np.array(v).T), atol=1e-14)
+    adj, det = cofactors(*rows)
+    got = np.moveaxis(np.array(inverse_times_diagonal(adj, det, v)), 2, 0)  # A^-1 diag(d), d per matrix
+    np.testing.assert_allclose(got, np.linalg.solve(A, np.array(v).T[:, :, None] * np.eye(3)), rtol=1e-10, atol=1e-12)
 
 
 def test_adjugate_of_stacked_matrices_is_det_times_numpys_inverse():
