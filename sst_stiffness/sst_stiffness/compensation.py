@@ -55,9 +55,14 @@ class CompensationResult:
         return bool(np.all(self.converged & self.reachable))
 
 
+def _deflection(design: SSTDesign, R: np.ndarray, M: np.ndarray, material: Material) -> np.ndarray:
+    """d = C(R) M (..., 3) in rad (Eq. 37)."""
+    return np.einsum("...ij,...j->...i", compliance(design, R, material), M)
+
+
 def _residual(design: SSTDesign, R: np.ndarray, M: np.ndarray, RtT: np.ndarray, material: Material):
     """(F, d): F = Log(Exp(C(R) M) R R_target^T) (..., 3) in rad and d = C(R) M."""
-    d = np.einsum("...ij,...j->...i", compliance(design, R, material), M)
+    d = _deflection(design, R, M, material)
     return matrix_to_rotvec(rotvec_to_matrix(d) @ R @ RtT), d
 
 
@@ -90,20 +95,27 @@ def compensate(design: SSTDesign, R_target: ArrayLike, torque: ArrayLike, materi
     shape = np.broadcast_shapes(Rt.shape[:-2], M.shape[:-1])
     Rt = np.broadcast_to(Rt, shape + (3, 3))
     M = np.broadcast_to(M, shape + (3,))
-    RtT = np.swapaxes(Rt, -1, -2)
     rows = rows_of(Rt)
 
     def deflection(R_rows: tuple) -> tuple:
-        C = compliance(design, stack_rows(R_rows), material)
-        return tuple(np.moveaxis(np.einsum("...ij,...j->...i", C, M), -1, 0))
+        return tuple(np.moveaxis(_deflection(design, stack_rows(R_rows), M, material), -1, 0))
 
     if method == "fixed_point":
         R_rows, d, res, it = fixed_point(NUMPY, deflection, rows, tol, max_iter)
-        R = stack_rows(R_rows)
-        return CompensationResult(R_cmd=R, deflection=np.stack(d, axis=-1), converged=np.asarray(res <= tol),
-                                  iterations=it, residual=np.asarray(res),
-                                  reachable=np.asarray(inverse_kinematics(design, R).reachable))
-    R = stack_rows(fixed_point_update(NUMPY, rows, deflection(rows)))  # from the first fixed-point step
+        R, d = stack_rows(R_rows), np.stack(d, axis=-1)
+    else:  # Newton from the first fixed-point step
+        R, d, res, it = _newton(design, stack_rows(fixed_point_update(NUMPY, rows, deflection(rows))), Rt, M,
+                                material, tol, max_iter)
+    return CompensationResult(R_cmd=R, deflection=d, converged=np.asarray(res <= tol), iterations=it,
+                              residual=np.asarray(res), reachable=np.asarray(inverse_kinematics(design, R).reachable))
+
+
+def _newton(design: SSTDesign, R: np.ndarray, Rt: np.ndarray, M: np.ndarray, material: Material, tol: float,
+            max_iter: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    """Newton on SO(3) for F(R) = 0 (:func:`_residual`) from R (the first fixed-point step, so one iteration is
+    counted), R <- Exp(delta) R with a central-difference Jacobian and step halving; (R, d, residual, iterations)."""
+    shape = R.shape[:-2]
+    RtT = np.swapaxes(Rt, -1, -2)
     F, d = _residual(design, R, M, RtT, material)
     res = np.linalg.norm(F, axis=-1)
     it = 1
@@ -140,6 +152,4 @@ def compensate(design: SSTDesign, R_target: ArrayLike, torque: ArrayLike, materi
         F = Fn.reshape(shape + (3,))
         d = dn.reshape(shape + (3,))
         res = rn.reshape(shape)
-    reach = inverse_kinematics(design, R).reachable
-    return CompensationResult(R_cmd=R, deflection=d, converged=np.asarray(res <= tol), iterations=it,
-                              residual=np.asarray(res), reachable=np.asarray(reach))
+    return R, d, res, it
