@@ -54,7 +54,6 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
 
     from sst_kinematics import SSTDesign
 
-
     task = _task(args)
     objective = Objective(gsi_floor=args.gsi_floor, gsi_weight=args.gsi_weight)
     bar = None
@@ -130,7 +129,6 @@ def _cmd_atlas(args: argparse.Namespace) -> int:
     from sst_kinematics.design_space import COORDINATES
     from sst_stiffness.design_atlas import axis_values, compute_design_atlas, plot_design_atlas
 
-
     task = _task(args) if args.task_cone is not None else None
 
     def conv(name: str, v: float | None) -> float | None:
@@ -167,7 +165,6 @@ EXAMPLE_TASKS = [((1.0, 1.0, 1.0), 25.0, 0.0), ((0.0, 0.0, 1.0), 30.0, 20.0), ((
 def _cmd_compare(args: argparse.Namespace) -> int:
     from sst_kinematics.design_task import cone_task
     from sst_stiffness.design_compare import compare_designs, plot_comparison, render_table
-
 
     specs = [((x, y, z), h, t) for x, y, z, h, t in args.task] if args.task else EXAMPLE_TASKS
     tasks = [cone_task(a, math.radians(h), math.radians(t), rings=args.rings) for a, h, t in specs]

@@ -63,7 +63,6 @@ def _cmd_fem(args: argparse.Namespace) -> int:
 
     from sst_kinematics import rotation_zyz
 
-
     scale = math.pi / 180.0 if args.deg else 1.0
     theta, phi, psi = args.theta * scale, args.phi * scale, args.psi * scale
     design, mat = _design_material(args)
@@ -136,7 +135,6 @@ def plot_map(fmap, path: str, title: str) -> None:
 
 def _cmd_fem_map(args: argparse.Namespace) -> int:
     from sst_stiffness.fem_map import fem_map, map_points
-
 
     if not args.plot and not args.json:
         raise ValueError("fem-map needs --plot FILE.png and/or --json")

@@ -27,7 +27,6 @@ def _cmd_atlas(args: argparse.Namespace) -> int:
     import numpy as np
     from sst_kinematics.rrr_atlas import compute_atlas, plot_atlas
 
-
     _grid(args.grid)
     atlas = compute_atlas(math.radians(args.beta1), math.radians(args.beta2), n=args.n, grid=tuple(args.grid),
                           mode=args.mode, jobs=args.jobs, scheduler=args.scheduler, progress=not args.no_progress)
@@ -58,7 +57,6 @@ def _cmd_atlas(args: argparse.Namespace) -> int:
 def _cmd_map(args: argparse.Namespace) -> int:
     from sst_kinematics.rrr_atlas import plot_direction_maps
     from sst_kinematics.rrr_design import RRRDesign
-
 
     design = RRRDesign.from_degrees(args.alpha1, args.alpha2, args.beta1, args.beta2)
     summary = plot_direction_maps(design, args.out, grid=_grid(args.grid), mode=args.mode)
@@ -92,7 +90,6 @@ def render_comparison(rows: list[dict[str, Any]]) -> str:
 def _cmd_compare(args: argparse.Namespace) -> int:
     from sst_kinematics.rrr_compare import compare, plot_comparison
     from sst_kinematics.rrr_design import RRRDesign
-
 
     designs = [RRRDesign.from_degrees(*d) for d in (args.rrr or DEFAULT_COMPARE)]
     rows = [r.to_json() for r in compare(designs, grid=_grid(args.grid), mode=args.mode)]

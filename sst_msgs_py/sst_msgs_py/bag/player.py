@@ -225,7 +225,6 @@ class Player:
         stats.wall_time = time.perf_counter() - t_begin
         return stats
 
-
     def _play_passes(self, stats: PlayStats, out_names: dict[str, str], ok: Callable[[], bool]) -> None:
         start_ns = self.bag.start_ns
         log = self.node.get_logger()
