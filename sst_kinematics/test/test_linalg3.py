@@ -77,24 +77,22 @@ def test_inverse_of_a_singular_matrix_raises_on_floats():
         inverse_rows(((1.0, 2.0, 3.0), (2.0, 4.0, 6.0), (0.0, 1.0, 0.0)))
 
 
-def test_rows_of_and_stack_rows_index_row_then_column():
+@pytest.mark.parametrize("split, stack, entry", [
+    (rows_of, stack_rows, lambda M, a, b: M[:, :, a, b]),  # rows[a][b] = M[a, b]
+    (columns_of, stack_columns, lambda M, a, b: M[:, :, b, a]),  # columns[a][b] = M[b, a]
+], ids=["rows", "columns"])
+def test_components_index_the_matrix_and_stack_back(split, stack, entry):
     M = np.arange(2 * 4 * 9, dtype=float).reshape(2, 4, 3, 3)
-    rows = rows_of(M)
-    for i in range(3):
-        for k in range(3):
-            assert np.array_equal(rows[i][k], M[:, :, i, k])
-    assert np.array_equal(stack_rows(rows), M)
+    parts = split(M)
+    for a in range(3):
+        for b in range(3):
+            assert np.array_equal(parts[a][b], entry(M, a, b))
+    assert np.array_equal(stack(parts), M)
+
+
+def test_stacking_floats_and_broadcasting_components():
     assert np.array_equal(stack_rows(((1.0, 2.0, 3.0), (4.0, 5.0, 6.0), (7.0, 8.0, 9.0))),
                           [[1.0, 2.0, 3.0], [4.0, 5.0, 6.0], [7.0, 8.0, 9.0]])
-
-
-def test_columns_of_and_stack_columns_index_row_then_column_and_broadcast():
-    M = np.arange(2 * 4 * 9, dtype=float).reshape(2, 4, 3, 3)
-    cols = columns_of(M)
-    for j in range(3):
-        for i in range(3):
-            assert np.array_equal(cols[j][i], M[:, :, i, j])
-    assert np.array_equal(stack_columns(cols), M)
     # components of different shapes (floats, arrays) are broadcast, rows and columns alike
     a = np.array([1.0, 2.0])
     got = stack_rows(((a, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, -a)))
