@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import errno
 import os
+import select
 import termios
 from collections.abc import Callable, Sequence
 from typing import TypeVar
@@ -41,8 +42,19 @@ T = TypeVar("T")
 
 
 class _Port(PortHandler):
-    """The SDK's PortHandler with the adapter's USB latency timer in its reply timeout (the SDK's constant is
-    16 ms: a 1 ms FTDI latency timer lets a missed reply cost 4 ms instead of 34 ms)."""
+    """The SDK's PortHandler with two settings of ours.
+
+    * The adapter's USB latency timer in its reply timeout (the SDK's constant is 16 ms: a 1 ms FTDI latency
+      timer lets a missed reply cost 4 ms instead of 34 ms).
+    * A read that waits for its bytes instead of spinning. The SDK's ``rxPacket`` calls ``readPort`` in a loop
+      on a port opened with a zero timeout, so it spins on the CPU until the status packet is in. Received
+      bytes reach a tty's reader through the kernel's flip-buffer worker (a pty, and a USB adapter too), and a
+      reader spinning on the core that worker was woken on keeps it off the CPU until the scheduler's slice or
+      tick ends: measured on a pty, about 40 % of the sync reads then took 3-4 ms (HZ=250) instead of 0.3 ms.
+      Here ``readPort(n)`` waits in ``select`` until ``n`` bytes are in or the packet's timeout (the SDK's own
+      ``packet_start_time + packet_timeout``) has passed, and returns what arrived, as the SDK expects: its
+      loop, its timeouts and its results are unchanged.
+    """
 
     def __init__(self, port_name: str, latency_ms: float) -> None:
         super().__init__(port_name)
@@ -51,6 +63,16 @@ class _Port(PortHandler):
     def setPacketTimeout(self, packet_length: int) -> None:
         self.packet_start_time = self.getCurrentTime()
         self.packet_timeout = self.tx_time_per_byte * packet_length + 2.0 * self.latency_ms + 2.0
+
+    def readPort(self, length: int) -> bytes:
+        ser = self.ser
+        data = ser.read(length)  # what has arrived (the SDK's zero timeout)
+        while len(data) < length:
+            left_ms = self.packet_start_time + self.packet_timeout - self.getCurrentTime()
+            if left_ms <= 0.0 or not select.select([ser.fd], [], [], left_ms / 1000.0)[0]:
+                break
+            data += ser.read(length - len(data))
+        return data
 
 
 class Bus:
