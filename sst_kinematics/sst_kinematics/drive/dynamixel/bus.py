@@ -14,6 +14,7 @@ from __future__ import annotations
 import errno
 import os
 import select
+import struct
 import termios
 from collections.abc import Callable, Sequence
 from typing import TypeVar
@@ -36,6 +37,10 @@ CYCLE_ITEMS = (ct.HARDWARE_ERROR_STATUS, ct.MOVING, ct.PRESENT_CURRENT, ct.PRESE
 """What one cycle reads from each servo, mapped into Indirect Data 1.. (12 bytes)."""
 CYCLE_LENGTH = sum(item.size for item in CYCLE_ITEMS)
 CYCLE_OFFSETS = {item.address: sum(i.size for i in CYCLE_ITEMS[:k]) for k, item in enumerate(CYCLE_ITEMS)}
+_CYCLE_STRUCT = struct.Struct("<" + "".join({1: "b", 2: "h", 4: "i"}[i.size] if i.signed else {1: "B", 2: "H", 4: "I"}[i.size]
+                                            for i in CYCLE_ITEMS))
+"""The cycle's bytes of one servo as the items' values (little-endian, signed items signed)."""
+_CYCLE_ADDRESSES = tuple(item.address for item in CYCLE_ITEMS)
 
 _PORT_ERRORS = (SerialException, OSError, termios.error)
 T = TypeVar("T")
@@ -182,16 +187,10 @@ class Bus:
             result = COMM_RX_CORRUPT
         if result != COMM_SUCCESS:
             return result, None
-        out = []
-        for dxl_id in self._ids:
-            data = group.data_dict[dxl_id]
-            values = {}
-            for item in CYCLE_ITEMS:
-                k = CYCLE_OFFSETS[item.address]
-                word = int.from_bytes(bytes(data[k:k + item.size]), "little")
-                values[item.address] = ct.to_signed(word, item.size) if item.signed else word
-            out.append(values)
-        return result, out
+        data, unpack = group.data_dict, _CYCLE_STRUCT.unpack
+        # a short status (an error reply without data) reads as zeros, as its missing bytes would
+        return result, [dict(zip(_CYCLE_ADDRESSES, unpack(bytes(data[dxl_id]).ljust(CYCLE_LENGTH, b"\0"))))
+                        for dxl_id in self._ids]
 
     def sync_write(self, goals: Sequence[int]) -> int:
         """One Sync Write of Goal Position (pulses) to the cycle's servos; the comm result."""

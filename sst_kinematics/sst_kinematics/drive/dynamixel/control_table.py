@@ -92,6 +92,8 @@ HARDWARE_ERRORS = {0x01: "input voltage", 0x04: "overheating", 0x08: "motor enco
 
 def hardware_error_names(bits: int) -> tuple[str, ...]:
     """The names of the set bits of Hardware Error Status ``bits`` (unknown bits as ``bit N``)."""
+    if not bits:
+        return ()
     names = [name for bit, name in HARDWARE_ERRORS.items() if bits & bit]
     names += [f"bit {n}" for n in range(8) if bits & (1 << n) and (1 << n) not in HARDWARE_ERRORS]
     return tuple(names)

@@ -13,6 +13,7 @@ reboot. Time is the caller's (``now`` in s, monotonic).
 from __future__ import annotations
 
 import math
+import struct
 
 from . import control_table as ct
 from . import protocol as p
@@ -21,6 +22,14 @@ _TABLE_SIZE = 256
 _ITEM_AT = {a: item for item in ct.ITEMS.values() for a in range(item.address, item.address + item.size)}
 """Control-table byte address -> the item it belongs to."""
 _INDIRECT = range(ct.INDIRECT_ADDRESS_1.address, ct.INDIRECT_DATA_1.address + ct.INDIRECT_COUNT)
+_INDIRECT_DATA = ct.INDIRECT_DATA_1.address
+_ID, _TORQUE, _ERROR = ct.ID.address, ct.TORQUE_ENABLE.address, ct.HARDWARE_ERROR_STATUS.address
+"""one-byte items read straight from the table in the per-packet path"""
+_MASK = {size: (1 << 8 * size) - 1 for size in (1, 2, 4)}
+_PULSES_PER_S_PER_UNIT = ct.VELOCITY_UNIT / 60.0 * ct.COUNTS_PER_REV
+"""pulses/s per Profile Velocity / Present Velocity unit"""
+_PULSES_PER_S2_PER_UNIT = ct.ACCELERATION_UNIT / 3600.0 * ct.COUNTS_PER_REV
+"""pulses/s^2 per Profile Acceleration unit"""
 
 
 class EmulatedMotor:
@@ -55,16 +64,16 @@ class EmulatedMotor:
     # ------------------------------------------------------------------ control table
     @property
     def dxl_id(self) -> int:
-        return self.get(ct.ID)
+        return self.memory[_ID]
 
     def get(self, item: ct.Item) -> int:
         """The value of ``item`` (signed items as signed)."""
-        word = int.from_bytes(self.memory[item.address:item.address + item.size], "little")
-        return ct.to_signed(word, item.size) if item.signed else word
+        address = item.address
+        return int.from_bytes(self.memory[address:address + item.size], "little", signed=item.signed)
 
     def _put(self, item: ct.Item, value: int) -> None:
-        self.memory[item.address:item.address + item.size] = ct.to_unsigned(int(value), item.size).to_bytes(
-            item.size, "little")
+        address, size = item.address, item.size
+        self.memory[address:address + size] = (int(value) & _MASK[size]).to_bytes(size, "little")
 
     def _defaults(self) -> None:
         for item in ct.ITEMS.values():
@@ -84,10 +93,16 @@ class EmulatedMotor:
 
     def read_bytes(self, address: int, length: int) -> bytes | None:
         """``length`` bytes from ``address`` (through indirect addresses), or None if out of the table."""
-        if address < 0 or address + length > _TABLE_SIZE:
+        end = address + length
+        if address < 0 or end > _TABLE_SIZE:
             return None
         mem = self.memory
-        return bytes(mem[t] if t < _TABLE_SIZE else 0 for t in map(self._resolve, range(address, address + length)))
+        lo, hi = max(address, _INDIRECT_DATA), min(end, _INDIRECT_DATA + ct.INDIRECT_COUNT)
+        if lo >= hi:
+            return bytes(mem[address:end])
+        # Indirect Data lo..hi-1 read the addresses that Indirect Address n names (little-endian words)
+        names = struct.unpack_from(f"<{hi - lo}H", mem, ct.INDIRECT_ADDRESS_1.address + 2 * (lo - _INDIRECT_DATA))
+        return bytes(mem[address:lo]) + bytes(mem[t] if t < _TABLE_SIZE else 0 for t in names) + bytes(mem[hi:end])
 
     def write_bytes(self, address: int, data: bytes) -> int:
         """Write ``data`` at ``address``; the error number (0 if accepted). Applies the items' side effects."""
@@ -108,13 +123,13 @@ class EmulatedMotor:
         old_torque = torque_on
         for t, byte in zip(targets, data):
             self.memory[t] = byte
-        if self.get(ct.TORQUE_ENABLE) == 1 and self.get(ct.HARDWARE_ERROR_STATUS) & self.get(ct.SHUTDOWN):
+        if self.memory[_TORQUE] == 1 and self.memory[_ERROR] & self.get(ct.SHUTDOWN):
             self._put(ct.TORQUE_ENABLE, 0)
             return p.ERR_RESULT_FAIL
         if ct.GOAL_POSITION.address in targets:
             self._goal_set = True
             self._clamp_goal()
-        if self.get(ct.TORQUE_ENABLE) == 1 and not old_torque and not self._goal_set:
+        if self.memory[_TORQUE] == 1 and not old_torque and not self._goal_set:
             self._put(ct.GOAL_POSITION, round(self.position))
             self._goal_set = True
         return 0
@@ -152,34 +167,34 @@ class EmulatedMotor:
         last = self._last if self._last is not None else now
         self._last = now
         dt_total = max(0.0, min(now - last, 1.0))
-        steps = max(1, math.ceil(dt_total / 1e-3))
-        for _ in range(steps if dt_total > 0.0 else 0):
-            self._step(dt_total / steps)
+        if dt_total > 0.0:
+            if self.memory[_TORQUE] != 1:
+                self.velocity = 0.0
+            else:  # the goal and the profile cannot change during one update: read them once
+                steps = max(1, math.ceil(dt_total / 1e-3))
+                v_max = (self.get(ct.PROFILE_VELOCITY) or self.get(ct.VELOCITY_LIMIT)) * _PULSES_PER_S_PER_UNIT
+                a_max = self.get(ct.PROFILE_ACCELERATION) * _PULSES_PER_S2_PER_UNIT or math.inf
+                goal = self.get(ct.GOAL_POSITION)
+                for _ in range(steps):
+                    self._step(dt_total / steps, goal, v_max, a_max)
         self._sync_present()
 
-    def _step(self, dt: float) -> None:
-        if self.get(ct.TORQUE_ENABLE) != 1:
-            self.velocity = 0.0
-            return
-        per_unit_v = ct.VELOCITY_UNIT / 60.0 * ct.COUNTS_PER_REV  # pulses/s per velocity unit
-        per_unit_a = ct.ACCELERATION_UNIT / 3600.0 * ct.COUNTS_PER_REV  # pulses/s^2 per acceleration unit
-        v_max = (self.get(ct.PROFILE_VELOCITY) or self.get(ct.VELOCITY_LIMIT)) * per_unit_v
-        a_max = self.get(ct.PROFILE_ACCELERATION) * per_unit_a or math.inf
-        error = self.get(ct.GOAL_POSITION) - self.position
+    def _step(self, dt: float, goal: int, v_max: float, a_max: float) -> None:
+        """One step of ``dt`` s toward ``goal`` (pulses) at most ``v_max`` (pulses/s), ``a_max`` (pulses/s^2)."""
+        error = goal - self.position
         brake = math.sqrt(2.0 * a_max * abs(error)) if math.isfinite(a_max) else math.inf
         v_want = math.copysign(min(v_max, brake, abs(error) / dt), error)
         dv = v_want - self.velocity
         self.velocity += max(-a_max * dt, min(a_max * dt, dv)) if math.isfinite(a_max) else dv
         step = self.velocity * dt
         if abs(step) >= abs(error) and (error == 0.0 or step * error > 0):
-            self.position, self.velocity = float(self.get(ct.GOAL_POSITION)), 0.0
+            self.position, self.velocity = float(goal), 0.0
         else:
             self.position += step
 
     def _sync_present(self) -> None:
-        on = self.get(ct.TORQUE_ENABLE) == 1
-        per_unit_v = ct.VELOCITY_UNIT / 60.0 * ct.COUNTS_PER_REV
-        v_units = round(self.velocity / per_unit_v)
+        on = self.memory[_TORQUE] == 1
+        v_units = round(self.velocity / _PULSES_PER_S_PER_UNIT)
         self._put(ct.PRESENT_POSITION, round(self.position))
         self._put(ct.PRESENT_VELOCITY, v_units)
         self._put(ct.PRESENT_CURRENT, round(self.load_current / ct.CURRENT_UNIT) if on else 0)
@@ -194,7 +209,7 @@ class EmulatedMotor:
         ``order`` is this motor's place in a sync read's id list (unused here: the bus serialises replies).
         """
         self.update(now)
-        alert = p.ALERT if self.get(ct.HARDWARE_ERROR_STATUS) else 0
+        alert = p.ALERT if self.memory[_ERROR] else 0
         me = self.dxl_id
         inst, prm = pkt.instruction, pkt.params
         if not pkt.crc_ok:
@@ -211,7 +226,7 @@ class EmulatedMotor:
             if len(prm) < 3:
                 return p.status(me, alert | p.ERR_DATA_LENGTH) if pkt.dxl_id == me else None
             err = self.write_bytes(prm[0] | prm[1] << 8, prm[2:])
-            alert = p.ALERT if self.get(ct.HARDWARE_ERROR_STATUS) else 0
+            alert = p.ALERT if self.memory[_ERROR] else 0
             return p.status(me, alert | err) if pkt.dxl_id == me else None
         if inst == p.SYNC_READ:
             data = self.read_bytes(prm[0] | prm[1] << 8, prm[2] | prm[3] << 8)

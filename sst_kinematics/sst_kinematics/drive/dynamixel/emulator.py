@@ -179,7 +179,8 @@ class DynamixelEmulator:
     def _addressed(self, pkt: p.Packet) -> list[EmulatedMotor]:
         """The motors that act on ``pkt``, in reply order."""
         if pkt.instruction in (p.SYNC_READ, p.FAST_SYNC_READ) and pkt.dxl_id == p.BROADCAST_ID and pkt.crc_ok:
-            return [m for i in pkt.params[4:] for m in self.motors if m.dxl_id == i]
+            ids = [(m.dxl_id, m) for m in self.motors]
+            return [m for i in pkt.params[4:] for dxl_id, m in ids if dxl_id == i]
         if pkt.dxl_id == p.BROADCAST_ID:
             return sorted(self.motors, key=lambda m: m.dxl_id)
         return [m for m in self.motors if m.dxl_id == pkt.dxl_id]
@@ -190,18 +191,18 @@ class DynamixelEmulator:
             self._write(self._fast_sync_read(pkt, now))
             return
         by_id: dict[int, list[bytes]] = defaultdict(list)
-        order: list[int] = []
+        first: dict[int, EmulatedMotor] = {}  # the first motor of each answering id, in reply order
         for motor in self._addressed(pkt):
             reply = motor.execute(pkt, now)
-            if reply is None or motor.dxl_id in self._silent:
+            dxl_id = motor.dxl_id
+            if reply is None or dxl_id in self._silent:
                 continue
-            if motor.dxl_id not in by_id:
-                order.append(motor.dxl_id)
-            by_id[motor.dxl_id].append(reply)
+            first.setdefault(dxl_id, motor)
+            by_id[dxl_id].append(reply)
         if pkt.dxl_id == p.BROADCAST_ID and pkt.instruction not in (p.PING, p.SYNC_READ, p.FAST_SYNC_READ):
             return
         out = bytearray()
-        for dxl_id in order:
+        for dxl_id, motor in first.items():
             replies = by_id[dxl_id]
             reply = replies[0] if len(replies) == 1 else _collide(replies)
             if self._drop[dxl_id]:
@@ -210,7 +211,7 @@ class DynamixelEmulator:
             if self._corrupt[dxl_id]:
                 self._corrupt[dxl_id] -= 1
                 reply = reply[:-1] + bytes([reply[-1] ^ 0xFF])
-            delay = self.motor(dxl_id).get(ct.RETURN_DELAY_TIME) * ct.RETURN_DELAY_UNIT
+            delay = motor.get(ct.RETURN_DELAY_TIME) * ct.RETURN_DELAY_UNIT
             if delay:
                 if out:
                     self._write(bytes(out))

@@ -51,13 +51,16 @@ _TABLE = _crc_table()
 
 def crc16(data: bytes | bytearray, crc: int = 0) -> int:
     """CRC-16 (poly 0x8005, init 0, MSB first) of ``data``, continuing from ``crc``."""
+    table = _TABLE
     for byte in data:
-        crc = ((crc << 8) ^ _TABLE[((crc >> 8) ^ byte) & 0xFF]) & 0xFFFF
+        crc = ((crc & 0xFF) << 8) ^ table[(crc >> 8) ^ byte]
     return crc
 
 
 def stuff(field: bytes) -> bytes:
     """The instruction+parameter field with ``FD`` added after every ``FF FF FD``."""
+    if b"\xff\xff\xfd" not in field:  # nothing to stuff (the usual packet)
+        return bytes(field)
     out = bytearray()
     for byte in field:
         out.append(byte)
@@ -68,6 +71,8 @@ def stuff(field: bytes) -> bytes:
 
 def unstuff(field: bytes) -> bytes:
     """Inverse of :func:`stuff`: drop the ``FD`` that follows every ``FF FF FD``."""
+    if b"\xff\xff\xfd\xfd" not in field:  # nothing stuffed
+        return bytes(field)
     out = bytearray()
     i = 0
     while i < len(field):
