@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import statistics
 import subprocess
 import sys
@@ -51,14 +52,14 @@ def run_loop(cycle, rate: float, seconds: float) -> dict:
     a cycle that overruns skips the slots it missed (counted). Returns the achieved rate, the CPU per cycle (this
     thread, inside ``cycle`` only), the lateness of the starts in their slots (p50/p99), missed slots, failures."""
     period = 1.0 / rate
-    lateness, failed, missed, cpu, k = [], 0, 0, 0.0, 0
+    lateness, walls, failed, missed, cpu, k = [], [], 0, 0, 0.0, 0
     t0 = time.perf_counter()
     end = t0 + seconds
     slot = 0
     while True:
         due = t0 + slot * period
-        while (wait := due - time.perf_counter()) > 0:
-            time.sleep(wait if wait > 2e-4 else 0)
+        while (wait := due - time.perf_counter()) > 0:  # sleep short of the slot (time.sleep overshoots), then poll
+            time.sleep(wait - 2e-4 if wait > 3e-4 else 0)
         start = time.perf_counter()
         if start >= end:
             break
@@ -66,13 +67,16 @@ def run_loop(cycle, rate: float, seconds: float) -> dict:
         c0 = time.thread_time()
         failed += not cycle(k)
         cpu += time.thread_time() - c0
+        walls.append(time.perf_counter() - start)
         k += 1
         nxt = max(slot + 1, math.ceil((time.perf_counter() - t0) / period))
         missed += nxt - slot - 1
         slot = nxt
     elapsed = time.perf_counter() - t0
     return {"rate": k / elapsed, "cpu": cpu / k, "p50": statistics.median(lateness),
-            "p99": float(np.percentile(lateness, 99)), "failed": failed, "missed": missed, "n": k}
+            "p99": float(np.percentile(lateness, 99)), "wall50": statistics.median(walls),
+            "wall99": float(np.percentile(walls, 99)), "failed": failed, "missed": missed, "n": k,
+            "load": os.getloadavg()[0]}
 
 
 def wire_bound() -> tuple[int, str]:
@@ -95,12 +99,12 @@ def wire_bound() -> tuple[int, str]:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="0.5 s per loop, one round")
+    ap.add_argument("--quick", action="store_true", help="0.3 s per loop, two rounds")
     ap.add_argument("--seconds", type=float, default=2.0, help="s per loop per round")
     ap.add_argument("--rate", type=float, default=1000.0, help="cycle rate, Hz")
-    ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--rounds", type=int, default=4)
     args = ap.parse_args(argv)
-    seconds, rounds = (0.5, 1) if args.quick else (args.seconds, args.rounds)
+    seconds, rounds = (0.3, 2) if args.quick else (args.seconds, args.rounds)
 
     from dynamixel_sdk import COMM_SUCCESS, GroupSyncRead, GroupSyncWrite
     from sst_kinematics.drive.axes import DriveAxes
@@ -146,15 +150,16 @@ def main(argv: list[str] | None = None) -> int:
         proc.communicate("quit\n", timeout=10)
 
     print(f"3-axis Dynamixel bus cycle (1 sync read + 1 sync write) at {args.rate:g} Hz against sst_dxl_emulator,"
-          f" {rounds} round(s) x {seconds:g} s per loop")
-    print(f"{'loop':8} {'rate Hz':>9} {'CPU/cycle us':>13} {'jitter p50 us':>14} {'p99 us':>9} {'missed slots':>13}"
-          f" {'failed':>7}")
+          f" {rounds} round(s) x {seconds:g} s per loop, load average {os.getloadavg()[0]:.2f} ({os.cpu_count()} cores)")
+    print(f"{'loop':8} {'rate Hz':>9} {'CPU/cycle us':>13} {'jitter p50 us':>14} {'p99 us':>7} {'cycle p50 us':>13}"
+          f" {'p99 us':>7} {'missed slots':>13} {'failed':>7} {'rate, all rounds':>17}")
     best = {}
     for name, rs in results.items():
         r = min(rs, key=lambda x: x["cpu"])  # the least disturbed round of each (a loaded host)
         best[name] = r
-        print(f"{name:8} {r['rate']:9.1f} {r['cpu'] * 1e6:13.1f} {r['p50'] * 1e6:14.1f} {r['p99'] * 1e6:9.1f}"
-              f" {r['missed']:13d} {r['failed']:7d}")
+        spread = f"{min(x['rate'] for x in rs):.0f}-{max(x['rate'] for x in rs):.0f}"
+        print(f"{name:8} {r['rate']:9.1f} {r['cpu'] * 1e6:13.1f} {r['p50'] * 1e6:14.1f} {r['p99'] * 1e6:7.1f}"
+              f" {r['wall50'] * 1e6:13.1f} {r['wall99'] * 1e6:7.1f} {r['missed']:13d} {r['failed']:7d} {spread:>17}")
     ratio = best["driver"]["cpu"] / best["bare"]["cpu"]
     print(f"ratio driver/bare CPU per cycle: {ratio:.2f} (aim <= 1.5)")
     print(f"achieved/target rate: driver {best['driver']['rate'] / args.rate:.2f}, bare"

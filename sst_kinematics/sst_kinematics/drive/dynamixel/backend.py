@@ -32,7 +32,7 @@ from typing import Any
 
 from ...mechanism import STROKE_TOL
 from ..axes import DriveAxes
-from ..interface import AxisStatus, DriveFault, DriveReading, check_goals
+from ..interface import AXIS_OK_AT_REST, AXIS_OK_MOVING, AxisStatus, DriveFault, DriveReading, check_goals
 from ..units import AxisUnits
 from . import control_table as ct
 from .bus import COMM_RX_CORRUPT, COMM_RX_TIMEOUT, COMM_SUCCESS, Bus
@@ -273,8 +273,9 @@ class DynamixelBackend:
             velocity.append(units.to_rad_per_s(counts_per_s))
             kt = cfg.torque_per_amp or self.models[i].torque_per_amp
             effort.append(units.direction * v[ct.PRESENT_CURRENT.address] * ct.CURRENT_UNIT * kt * units.gear_ratio)
-            status.append(AxisStatus(ok=not bits, moving=bool(v[ct.MOVING.address]),
-                                     errors=ct.hardware_error_names(bits)))
+            moving = bool(v[ct.MOVING.address])
+            status.append((AXIS_OK_MOVING if moving else AXIS_OK_AT_REST) if not bits else
+                          AxisStatus(ok=False, moving=moving, errors=ct.hardware_error_names(bits)))
         self._last = DriveReading(tuple(position), tuple(velocity), tuple(effort), tuple(status), dict(self.counters))
         return self._last
 
