@@ -103,6 +103,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seconds", type=float, default=2.0, help="s per loop per round")
     ap.add_argument("--rate", type=float, default=1000.0, help="cycle rate, Hz")
     ap.add_argument("--rounds", type=int, default=4)
+    ap.add_argument("--fast-sync-read", action="store_true", help="both loops read with Fast Sync Read (one status"
+                    " packet for the three servos) instead of Sync Read")
     args = ap.parse_args(argv)
     seconds, rounds = (0.3, 2) if args.quick else (args.seconds, args.rounds)
 
@@ -115,7 +117,8 @@ def main(argv: list[str] | None = None) -> int:
 
     proc, port = start_emulator()
     try:
-        values = {**defaults(), "dynamixel.port": port, "torque_on_deactivate": "hold"}
+        values = {**defaults(), "dynamixel.port": port, "torque_on_deactivate": "hold",
+                  "dynamixel.fast_sync_read": args.fast_sync_read}
         backend = BACKENDS["dynamixel"].make(values, ("gamma_1", "gamma_2", "gamma_3"))
         backend.configure(DriveAxes(np.zeros(3), np.full(3, math.pi / 2), np.zeros(3, bool)))
         first = backend.activate(0.0)
@@ -126,10 +129,11 @@ def main(argv: list[str] | None = None) -> int:
             read.addParam(i)
             write.addParam(i, [0, 0, 0, 0])
         base = [2348, 2448, 2548]
+        sync_read = read.fastSyncRead if args.fast_sync_read else read.txRxPacket
         home = np.array(first.position)
 
         def bare(k: int) -> bool:
-            ok = read.txRxPacket() == COMM_SUCCESS
+            ok = sync_read() == COMM_SUCCESS
             for i, b in zip((1, 2, 3), base):
                 write.changeParam(i, list((b + k % 50).to_bytes(4, "little")))
             write.txPacket()
@@ -149,7 +153,8 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         proc.communicate("quit\n", timeout=10)
 
-    print(f"3-axis Dynamixel bus cycle (1 sync read + 1 sync write) at {args.rate:g} Hz against sst_dxl_emulator,"
+    what = "fast sync read" if args.fast_sync_read else "sync read"
+    print(f"3-axis Dynamixel bus cycle (1 {what} + 1 sync write) at {args.rate:g} Hz against sst_dxl_emulator,"
           f" {rounds} round(s) x {seconds:g} s per loop, load average {os.getloadavg()[0]:.2f} ({os.cpu_count()} cores)")
     print(f"{'loop':8} {'rate Hz':>9} {'CPU/cycle us':>13} {'jitter p50 us':>14} {'p99 us':>7} {'cycle p50 us':>13}"
           f" {'p99 us':>7} {'missed slots':>13} {'failed':>7} {'rate, all rounds':>17}")

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import os
+import termios
 
 import pytest
 from dynamixel_sdk import (
@@ -108,7 +109,7 @@ def test_injected_faults_as_the_sdk_sees_them(bus):
     assert ph.ping(port, 1)[1] == COMM_SUCCESS
     path = emu.port
     emu.close_port()
-    with pytest.raises(SerialException):
+    with pytest.raises((SerialException, termios.error)):  # tcflush or the write, as the hangup lands first
         ph.ping(port, 2)
     assert not os.path.exists(path)
 

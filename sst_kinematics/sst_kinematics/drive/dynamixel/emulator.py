@@ -230,6 +230,7 @@ class DynamixelEmulator:
         size = 1 + len(ids) * (length + 4)
         out = bytearray(p.HEADER + bytes([p.BROADCAST_ID, size & 0xFF, size >> 8, p.STATUS]))
         flips = []  # a corrupted segment: its CRC byte flipped on the wire, after every CRC was computed
+        crc, done = 0, 0  # the CRC of out[:done]
         for dxl_id in ids:
             motors = [m for m in self.motors if m.dxl_id == dxl_id]
             if not motors or dxl_id in self._silent or self._drop[dxl_id]:
@@ -241,8 +242,9 @@ class DynamixelEmulator:
             data = motor.read_bytes(address, length)
             error = (p.ALERT if motor.get(ct.HARDWARE_ERROR_STATUS) else 0) | (p.ERR_ACCESS if data is None else 0)
             out += bytes([error, dxl_id]) + (data or bytes(length))
-            crc = p.crc16(out)
+            crc = p.crc16(out[done:], crc)
             out += bytes([crc & 0xFF, crc >> 8])
+            crc, done = p.crc16(out[-2:], crc), len(out)
             if self._corrupt[dxl_id]:
                 self._corrupt[dxl_id] -= 1
                 flips.append(len(out) - 1)
