@@ -327,6 +327,17 @@ def test_a_dropped_reply_is_one_missed_cycle(drive, emu):
     assert all(s.ok for s in drive.read(0.0).status)
 
 
+def test_a_missed_reply_is_waited_for_without_spinning(drive, emu):
+    """The SDK's reply timeout still ends the read, but the wait sleeps in select: CPU well under the wall time
+    (the SDK's own zero-timeout loop would spin through the whole 82 ms)."""
+    drive.activate(0.0)
+    emu.drop_replies(2)
+    wall, cpu = time.perf_counter(), time.thread_time()
+    assert drive.read(0.0).counters["timeouts"] == 1
+    wall, cpu = time.perf_counter() - wall, time.thread_time() - cpu
+    assert wall >= 0.080 and cpu < 0.3 * wall, (wall, cpu)
+
+
 def test_hardware_error_mid_run(drive, emu):
     drive.activate(0.0)
     emu.set_hardware_error(3, 0x01)  # input voltage: not in the factory Shutdown(63) 0x34, the servo keeps going

@@ -37,8 +37,8 @@ CYCLE_ITEMS = (ct.HARDWARE_ERROR_STATUS, ct.MOVING, ct.PRESENT_CURRENT, ct.PRESE
 """What one cycle reads from each servo, mapped into Indirect Data 1.. (12 bytes)."""
 CYCLE_LENGTH = sum(item.size for item in CYCLE_ITEMS)
 CYCLE_OFFSETS = {item.address: sum(i.size for i in CYCLE_ITEMS[:k]) for k, item in enumerate(CYCLE_ITEMS)}
-_CYCLE_STRUCT = struct.Struct("<" + "".join({1: "b", 2: "h", 4: "i"}[i.size] if i.signed else {1: "B", 2: "H", 4: "I"}[i.size]
-                                            for i in CYCLE_ITEMS))
+_STRUCT_CODES = {(1, False): "B", (2, False): "H", (4, False): "I", (1, True): "b", (2, True): "h", (4, True): "i"}
+_CYCLE_STRUCT = struct.Struct("<" + "".join(_STRUCT_CODES[item.size, item.signed] for item in CYCLE_ITEMS))
 """The cycle's bytes of one servo as the items' values (little-endian, signed items signed)."""
 _CYCLE_ADDRESSES = tuple(item.address for item in CYCLE_ITEMS)
 
@@ -73,7 +73,8 @@ class _Port(PortHandler):
         ser = self.ser
         data = ser.read(length)  # what has arrived (the SDK's zero timeout)
         while len(data) < length:
-            left_ms = self.packet_start_time + self.packet_timeout - self.getCurrentTime()
+            # the SDK's clock is time.time(): capped, a wall-clock step back cannot stretch the wait
+            left_ms = min(self.packet_start_time + self.packet_timeout - self.getCurrentTime(), self.packet_timeout)
             if left_ms <= 0.0 or not select.select([ser.fd], [], [], left_ms / 1000.0)[0]:
                 break
             data += ser.read(length - len(data))
