@@ -1,22 +1,24 @@
 #!/usr/bin/env python3
 """The Dynamixel bus cycle at 1 kHz against the emulator: the driver beside a bare loop of the same SDK calls.
 
-Usage: bench/bench_dynamixel.py [--quick] [--seconds S] [--rate HZ] [--rounds N]
+Usage: bench/bench_dynamixel.py [--quick] [--seconds S] [--rate HZ] [--rounds N] [--fast-sync-read]
 
 The servos are ``sst_dxl_emulator`` in its own process (3 x XM430-W350, 1 Mbit/s, Return Delay Time 0), on a
-pty. This process runs two loops on a fixed schedule at ``--rate``, interleaved in rounds over the same port:
+pty. This process runs two loops on a fixed schedule at ``--rate``, interleaved in rounds over the same port
+(the driver's, so both wait for the status packets the same way: in ``select``, see ``bus._Port``):
 
-* ``bare``: one GroupSyncRead.txRxPacket of the 12 cycle bytes and one GroupSyncWrite.txPacket of three goals
-  (changeParam x 3): the SDK calls of one cycle and nothing else;
+* ``bare``: one GroupSyncRead.txRxPacket of the 12 cycle bytes (``fastSyncRead`` with ``--fast-sync-read``) and
+  one GroupSyncWrite.txPacket of three goals (changeParam x 3): the SDK calls of one cycle and nothing else;
 * ``driver``: ``DynamixelBackend.read`` + ``DynamixelBackend.write`` (the same two packets, plus the unit
   conversions, the stroke check, the status decoding, the counters).
 
-Printed side by side: the achieved rate, this thread's CPU per cycle (``time.thread_time``; the SDK polls the
-port while it waits for the three status packets, so the wait is CPU too, the same in both loops), the jitter
-of the cycle starts in their slots of the schedule (p50/p99; an overrun skips the slots it missed, counted),
-the failed cycles; the ratio driver/bare CPU (aim <= 1.5); and the wire bound of one cycle (bytes at 1 and
-4 Mbit/s: the pty has no wire time). The emulator is Python too (about 0.2 ms per cycle): on a loaded host it,
-not the driver, limits the rate. Exits 0.
+Printed side by side, for the least disturbed round of each loop (least CPU per cycle): the achieved rate,
+this thread's CPU per cycle (``time.thread_time``), the jitter of the cycle starts in their slots of the
+schedule (p50/p99; an overrun skips the slots it missed, counted), the cycle's wall time (p50/p99: the round
+trip through the pty and the emulator, plus the CPU), the failed cycles and the rate of every round (the
+spread); the ratio driver/bare CPU (aim <= 1.5); the host's load average; and the wire bound of one cycle
+(bytes at 1 and 4 Mbit/s: the pty has no wire time). The emulator is Python too (about 0.1 ms of CPU per
+cycle): on a loaded host its process and this one wait for a core, and the rate drops below 1 kHz. Exits 0.
 """
 
 from __future__ import annotations
