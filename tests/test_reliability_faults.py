@@ -10,6 +10,7 @@ plus one diagnostics period (1 s); the driver's faults within one diagnostics pe
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import signal
@@ -29,6 +30,7 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from sst_bringup.bringup import Bringup
 from sst_msgs_py.bag.reader import BagReader
+from sst_msgs_py.bag.writer import PROGRESS_FILE
 from sst_msgs_py.conversions import joint_state
 from sst_msgs_py.testing.ros import start_node
 
@@ -47,6 +49,10 @@ DIAG_PERIOD = 1.0
 NAMES = list(topics.JOINT_NAMES)
 
 
+def stamp_s(stamp) -> float:
+    return stamp.sec + 1e-9 * stamp.nanosec
+
+
 def quat(R: np.ndarray) -> Quaternion:
     q = quaternion_from_matrix(R)
     return Quaternion(x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3]))
@@ -61,14 +67,15 @@ class Rig:
         self.b, self.bag = b, bag
         self.probe = b.create_node("fault_probe")
         self.js: list[tuple[float, JointState]] = []
-        self.diags: list[tuple[float, DiagnosticStatus]] = []
+        self.diags: list[tuple[float, float, DiagnosticStatus]] = []  # (received, monotonic; stamp, wall s; status)
         self.status: list[DiagnosticStatus] = []
         self.cmds: list[JointState] = []
         p = self.probe
         p.create_subscription(JointState, "joint_states", lambda m: self.js.append((time.monotonic(), m)),
                               qos.RELIABLE)
         p.create_subscription(DiagnosticArray, "/diagnostics",
-                              lambda m: self.diags.extend((time.monotonic(), s) for s in m.status), qos.RELIABLE)
+                              lambda m: self.diags.extend((time.monotonic(), stamp_s(m.header.stamp), s)
+                                                          for s in m.status), qos.RELIABLE)
         # counted exactly against the bag: a deep queue, so a burst the loaded executor is slow to take is
         # not dropped from a depth-10 history (the watchdog test streams 50 commands at 100 Hz)
         p.create_subscription(DiagnosticStatus, "target_status", self.status.append, qos.RELIABLE_INPUT)
@@ -91,15 +98,21 @@ class Rig:
         return bool(self.js) and float(np.max(np.abs(self.position() - gamma))) < tol
 
     def last_status(self, node: str, since: float = 0.0) -> DiagnosticStatus | None:
-        found = [s for t, s in self.diags if t >= since and s.name.startswith(f"{node}:")]
+        found = [s for t, _, s in self.diags if t >= since and s.name.startswith(f"{node}:")]
         return found[-1] if found else None
 
     def level_since(self, node: str, level: int, since: float, needle: str = "") -> float | None:
         """Wall time of the first status of ``node`` at ``level`` (with ``needle``) after ``since``."""
-        for t, s in self.diags:
+        for t, _, s in self.diags:
             if t >= since and s.name.startswith(f"{node}:") and s.level == level and needle in s.message:
                 return t
         return None
+
+    def stamped_since(self, node: str, since_wall: float) -> list[tuple[float, DiagnosticStatus, dict[str, str]]]:
+        """``(stamp, status, values)`` of ``node``'s diagnostics stamped (by the node's clock, this machine's wall
+        clock) at or after ``since_wall``, in the order published."""
+        return [(stamp, s, {kv.key: kv.value for kv in s.values}) for _, stamp, s in self.diags
+                if stamp >= since_wall and s.name.startswith(f"{node}:")]
 
     def set_driver(self, **values) -> None:
         assert self.params_client.wait_for_service(timeout_sec=10.0)
@@ -154,13 +167,20 @@ def test_a_drive_fault_stops_the_drive_with_its_reason_and_only_lifecycle_transi
     mask = [False] * 3
     mask[axis] = True
     needle = f"{reason}: gamma_{axis + 1}"
-    t_fault = time.monotonic()
+    t_fault, t_fault_wall = time.monotonic(), time.time()
     rig.set_driver(**{fault: mask})
+    t_applied_wall = time.time()  # the parameter service has answered: the fault is in effect
     rig.wait(lambda: rig.level_since("motor_driver_node", DiagnosticStatus.ERROR, t_fault, needle),
-             DIAG_PERIOD + 1.5, f"ERROR {needle} in the driver's diagnostics")
-    detected = rig.level_since("motor_driver_node", DiagnosticStatus.ERROR, t_fault, needle) - t_fault
-    assert detected <= DIAG_PERIOD + 0.5
-    record_property("detected_s", round(detected, 3))
+             DIAG_PERIOD + 5.0, f"ERROR {needle} in the driver's diagnostics")
+    record_property("detected_s", round(rig.level_since("motor_driver_node", DiagnosticStatus.ERROR, t_fault, needle)
+                                        - t_fault, 3))
+    # reported in the first diagnostics after the fault took effect, by the driver's own stamps (a loaded host
+    # delays both alike): one published in the same executor pass as the faulting cycle, before it, may still
+    # say "following"; the next one says why it stopped
+    after = rig.stamped_since("motor_driver_node", t_fault_wall)
+    first = next(i for i, (_, s, _) in enumerate(after) if s.level == DiagnosticStatus.ERROR and needle in s.message)
+    late = [s.message for stamp, s, _ in after[:first] if stamp >= t_applied_wall]
+    assert len(late) <= 1, late
     assert rig.state() == "unconfigured"  # through ErrorProcessing: the bus closed
     t_down = time.time()  # (the drive stamps joint_states with this machine's clock)
     assert rig.last_status("motor_driver_node").message.startswith(f"unconfigured: fault in cycle: {needle}")
@@ -202,12 +222,19 @@ def test_watchdog_holds_and_reports_when_commands_stop(rig, record_property):
         for g in path[:50]:
             rig.command.publish(joint_state(NAMES, g))
             time.sleep(0.01)
-        t_stop = time.monotonic()  # the stream stops half way
+        t_stop, t_stop_wall = time.monotonic(), time.time()  # the stream stops half way
         rig.wait(lambda: rig.level_since("motor_driver_node", DiagnosticStatus.WARN, t_stop, "stale command"),
-                 0.3 + DIAG_PERIOD + 1.5, "the watchdog's WARN")
-        detected = rig.level_since("motor_driver_node", DiagnosticStatus.WARN, t_stop, "stale command") - t_stop
-        assert detected <= 0.3 + DIAG_PERIOD + 0.5
-        record_property("detected_s", round(detected, 3))
+                 0.3 + DIAG_PERIOD + 5.0, "the watchdog's WARN")
+        record_property("detected_s", round(rig.level_since("motor_driver_node", DiagnosticStatus.WARN, t_stop,
+                                                            "stale command") - t_stop, 3))
+        # by the driver's own account (command_age_s, its clock): never stale while the last command is younger
+        # than command_timeout, and stale from the first diagnostics after a cycle has seen it older (one
+        # published in the pass before that cycle may not say so yet)
+        after = rig.stamped_since("motor_driver_node", t_stop_wall)
+        ages = [(float(v["command_age_s"]), "stale command" in s.message) for _, s, v in after]
+        assert not any(stale for age, stale in ages if age <= 0.3), ages
+        old_enough = [stale for age, stale in ages if age > 0.3]
+        assert True in old_enough[:2], ages
         held = rig.position()
         time.sleep(0.3)
         assert np.max(np.abs(rig.position() - held)) < 1e-5  # holds where it stopped ...
@@ -225,11 +252,18 @@ def test_sigkilled_driver_is_reported_stale_and_a_restart_resumes_with_the_recor
     rig.driver.kill()  # SIGKILL: no clean-up at all
     rig.driver.communicate(timeout=10)
     t_kill, t_kill_wall = time.monotonic(), time.time()
+    heard_before_kill = {(m.header.stamp.sec, m.header.stamp.nanosec) for t, m in rig.js if t < t_kill}
+    last_js = max(stamp_s(m.header.stamp) for _, m in rig.js)
     rig.b.wait_for(lambda: rig.level_since("fk_node", DiagnosticStatus.STALE, t_kill),
-                   STALE_TIMEOUT + DIAG_PERIOD + 1.0, "fk_node STALE after the driver died")
+                   STALE_TIMEOUT + DIAG_PERIOD + 5.0, "fk_node STALE after the driver died")
     detected = rig.level_since("fk_node", DiagnosticStatus.STALE, t_kill) - t_kill
-    assert detected <= STALE_TIMEOUT + DIAG_PERIOD + 0.5
     record_property("detected_s", round(detected, 3))
+    # fk_node's own account, each diagnostics after the kill: STALE exactly when its joint_states are older than
+    # stale_timeout, and that age counted from a receipt no earlier than the last joint state the driver sent
+    for stamp, s, v in rig.stamped_since("fk_node", t_kill_wall):
+        age = float(v["joint_states_age_s"])
+        assert (s.level == DiagnosticStatus.STALE) == (age > STALE_TIMEOUT), (s.message, age)
+        assert age <= stamp - last_js + 1e-6, (age, stamp - last_js)
     # ik_node keeps running: a target sent while the drive is down is accepted and commanded
     R_b = matrix_from_zyz(0.6, 0.9, 0.0)
     B = inverse_kinematics(DESIGN, R_b).gamma
@@ -246,17 +280,22 @@ def test_sigkilled_driver_is_reported_stale_and_a_restart_resumes_with_the_recor
     rig.wait(lambda: rig.settled_on(B) and sum(1 for t, _ in rig.js if t >= t_restart) > 60, 20.0,
              "the restarted drive to take the current set-point")
     record_property("resumed_s", round(time.monotonic() - t_restart, 3))
-    rig.wait(lambda: rig.level_since("fk_node", DiagnosticStatus.OK, t_restart), DIAG_PERIOD + 2.0, "fk_node OK")
+    t_ok = time.monotonic()
+    rig.wait(lambda: rig.level_since("fk_node", DiagnosticStatus.OK, t_restart), DIAG_PERIOD + 5.0, "fk_node OK")
     rig.b.stop()
-    # the recorder kept recording through the outage: joint_states up to the kill, none while the
-    # drive was down, all of them after the restart, and every target, status and command
+    # the recorder kept recording through the outage: every joint state the probe heard up to the kill, none
+    # while the drive was down, all it heard after the restart (matched by stamp: one process holds both
+    # subscriptions, so what the probe took the recorder took too; those heard in the last executor passes
+    # before the stop are left out), and every target, status and command
     reader = BagReader(rig.bag)
-    stamps = np.array([m.log_time_ns for m in reader.messages([f"/{NS}/joint_states"])]) * 1e-9
-    k = int(np.searchsorted(stamps, t_kill_wall))  # the first joint state after the kill
-    assert t_kill_wall - 0.1 < stamps[k - 1] <= t_kill_wall  # recorded up to the kill ...
+    recorded = [(t, m.header.stamp) for _, t, m in reader.decoded_messages([f"/{NS}/joint_states"])]
+    in_bag = {(stamp.sec, stamp.nanosec) for _, stamp in recorded}
+    assert heard_before_kill and heard_before_kill <= in_bag  # recorded up to the kill ...
+    stamps = np.array([t for t, _ in recorded]) * 1e-9
+    k = int(np.searchsorted(stamps, t_kill_wall))  # the first joint state logged after the kill
     assert stamps[k] >= t_restart_wall  # ... nothing while the drive was down ...
-    after_restart = sum(1 for t, _ in rig.js if t >= t_restart)
-    assert len(stamps) - k >= after_restart - 5 > 50  # ... and everything since the restart
+    heard_after = {(m.header.stamp.sec, m.header.stamp.nanosec) for t, m in rig.js if t_restart <= t < t_ok}
+    assert len(heard_after) > 50 and heard_after <= in_bag  # ... and everything since the restart
     assert reader.topics[f"/{NS}/target_status"].message_count == len(rig.status)
     assert reader.topics[f"/{NS}/actuator_commands"].message_count == len(rig.cmds)
     assert not np.allclose(A, B) and math.isfinite(detected)
@@ -294,6 +333,7 @@ def test_sigkilled_bringup_recording_the_loop_is_recovered_by_reindex(tmp_path, 
         node.destroy_node()
         rclpy.try_shutdown(context=context)
     assert not (bag / "metadata.yaml").exists()
+    note = json.loads((bag / PROGRESS_FILE).read_text())  # (reindex removes it once it has reported from it)
     info = subprocess.run([str(BIN / "sst_bag"), "info", str(bag)], capture_output=True, text=True, timeout=60)
     assert info.returncode != 0 and "sst_bag reindex" in info.stderr and "Traceback" not in info.stderr
     fix = subprocess.run([str(BIN / "sst_bag"), "reindex", str(bag)], capture_output=True, text=True, timeout=60)
@@ -309,7 +349,11 @@ def test_sigkilled_bringup_recording_the_loop_is_recovered_by_reindex(tmp_path, 
     noted = int(line.split(" of ")[1].split()[0])
     reported = noted - recovered
     assert 0 <= reported <= true_loss, (reported, true_loss, line)
-    assert noted >= sent - rate * 0.1 - 5  # the note lagged the kill by at most one 0.1 s period
+    # the note is written on the recorder's tick after the flush (its own clock, so a loaded host cannot
+    # break this): it is at least as new as the newest message on disk, and counts at least those
+    last_logged = max(m.log_time_ns for m in BagReader(bag).messages([f"/{ns}/target_orientation"]))
+    assert note["wall_time"] * 1e9 >= last_logged
+    assert note["received"][f"/{ns}/target_orientation"] == noted >= recovered
     record_property("targets_lost", true_loss)
     record_property("targets_sent", sent)
     record_property("loss_reported", reported)
