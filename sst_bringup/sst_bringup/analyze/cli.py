@@ -78,26 +78,25 @@ def emit_json(obj: dict) -> None:
     sys.stdout.flush()
 
 
-def positive_int(text: str) -> int:
-    """argparse type: an integer >= 1 (a budget, a count), else a clear usage error."""
+def _bounded_int(text: str, lo: int, expected: str, bound: str) -> int:
+    """``text`` as an integer >= ``lo``, else an argparse usage error naming what was expected."""
     try:
         value = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be a positive integer (>= 1), got {value}")
+        raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}") from None
+    if value < lo:
+        raise argparse.ArgumentTypeError(f"must be {bound}, got {value}")
     return value
+
+
+def positive_int(text: str) -> int:
+    """argparse type: an integer >= 1 (a budget, a count), else a clear usage error."""
+    return _bounded_int(text, 1, "a positive integer", "a positive integer (>= 1)")
 
 
 def non_negative_int(text: str) -> int:
     """argparse type: an integer >= 0 (0 switches a stage off), else a clear usage error."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {value}")
-    return value
+    return _bounded_int(text, 0, "an integer >= 0", "an integer >= 0")
 
 
 def positive_float(text: str) -> float:
