@@ -1,7 +1,9 @@
 """tool_sensor_node (the simulated tool IMU) in the bringup, and calibration closing the loop.
 
 The expected readings are computed here from the joint states the drive published, by the library's
-forward kinematics of an SSTDesign built in the test and W R M, independently of the node's model code.
+forward kinematics of an SSTDesign built in the test and W R M, independently of the node's model code; on the
+3-RRR (agile_eye.yaml, ``--tool-sensor --real-geometry FILE`` with the built device's rrr.deviation /
+rrr.joint_offset) by the 3-RRR FK of the real device, and the refusals of bad device files.
 """
 
 from __future__ import annotations
@@ -16,6 +18,8 @@ from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
 from sensor_msgs.msg import Imu, JointState
 from sst_bringup.bringup import Bringup, BringupError, real_geometry_overrides
+from sst_kinematics.rrr.design import RRRDesign
+from sst_kinematics.rrr.mechanism import RRRMechanism
 from sst_kinematics.so3.quaternions import matrix_from_quaternion
 from sst_kinematics.so3.rotvec import matrix_from_rotvec, rotvec_from_matrix
 
@@ -26,6 +30,7 @@ pytestmark = pytest.mark.ros
 
 ROOT = Path(__file__).resolve().parents[1]
 AS_BUILT = ROOT / "sst_bringup" / "config" / "as_built_example.yaml"
+AGILE = ROOT / "sst_bringup" / "config" / "agile_eye.yaml"
 NODES = ["motor_driver_node", "tool_sensor_node"]
 
 
@@ -33,11 +38,18 @@ def _stamp(m) -> int:
     return m.header.stamp.sec * 10**9 + m.header.stamp.nanosec
 
 
-def _run(overrides: dict, seconds: float = 0.6, initial=(0.4, 0.9, 0.6)) -> tuple[dict, dict, Bringup]:
+SST_REFUSED = ((Parameter("real.alpha", value=[2.0, 2.0, 2.0]), "2*pi"),  # sum != 2 pi
+               (Parameter("rate_hz", value=0.0), ""))
+
+
+def _run(overrides: dict, seconds: float = 0.6, initial=(0.4, 0.9, 0.6), refused=SST_REFUSED,
+         **bringup) -> tuple[dict, dict, Bringup]:
+    """The drive and the sensor in a paused sim-time bringup (``bringup``: more Bringup arguments): the joint
+    states and IMU readings of ``seconds`` of sim time by stamp, and each ``(parameter, reason)`` refused."""
     js, imu = {}, {}
     drive = {"start_at_home": False, "initial_position": list(initial)}
     b = Bringup(sim_time=True, real_time_factor=0.0, start_paused=True, nodes=NODES, tool_sensor=True,
-                overrides={"tool_sensor_node": overrides, "motor_driver_node": drive})
+                overrides={"tool_sensor_node": overrides, "motor_driver_node": drive}, **bringup)
     with b:
         probe = b.create_node("probe")
         probe.create_subscription(JointState, topics.JOINT_STATES.name, lambda m: js.__setitem__(_stamp(m), m),
@@ -49,9 +61,9 @@ def _run(overrides: dict, seconds: float = 0.6, initial=(0.4, 0.9, 0.6)) -> tupl
         b.resume()
         b.wait_sim(seconds)
         node = b.nodes["tool_sensor_node"]
-        bad = node.set_parameters([Parameter("real.alpha", value=[2.0, 2.0, 2.0])])  # sum != 2 pi
-        assert not bad[0].successful and "2*pi" in bad[0].reason
-        assert node.set_parameters([Parameter("rate_hz", value=0.0)])[0].successful is False
+        for parameter, reason in refused:
+            result = node.set_parameters([parameter])[0]
+            assert not result.successful and reason in result.reason, (parameter.name, result.reason)
     return js, imu, b
 
 
@@ -240,3 +252,52 @@ def test_the_drive_holds_each_pose_on_the_recording_clock_under_slow_sim_time(tm
     # each commanded pose: settled over the 0.2 s window, then held 0.4 s of stamps -> >= 20 readings at 50 Hz
     long_holds = int(np.sum(data.counts >= int(hold * rate)))
     assert long_holds >= 4, data.counts.tolist()
+
+
+# ------------------------------------------------------------------ the 3-RRR (agile_eye.yaml, --real-geometry FILE)
+def _device_file(tmp_path: Path) -> tuple[Path, RRRDesign]:
+    rng = np.random.default_rng(4)
+    dev, off = rng.normal(0, math.radians(1.0), 18), rng.normal(0, math.radians(1.0), 3)
+    path = tmp_path / "built_rrr.yaml"
+    path.write_text("/**:\n  ros__parameters:\n    rrr:\n"
+                    f"      deviation: [{', '.join(repr(float(x)) for x in dev)}]\n"
+                    f"      joint_offset: [{', '.join(repr(float(x)) for x in off)}]\n")
+    a = RRRDesign.agile_eye()
+    return path, RRRDesign(a.alpha1, a.alpha2, a.beta1, a.beta2, deviation=dev, joint_offset=off)
+
+
+def test_rrr_sensor_reads_the_real_device(tmp_path):
+    path, real = _device_file(tmp_path)
+    over = real_geometry_overrides(path, "rrr")
+    np.testing.assert_allclose(over["real.rrr.deviation"], real.deviation, atol=0)
+    world, mount = [0.2, 0.1, -0.4], [1.0, -0.3, 0.2]
+    js, imu, b = _run({"noise_std": 0.0, "world_rotation": world, "mount_rotation": mount}, seconds=0.5,
+                      initial=(0.3, -0.2, 0.4),
+                      refused=((Parameter("real.rrr.deviation", value=[0.0] * 6 + [3.0] + [0.0] * 11), ""),),
+                      params_file=AGILE, real_geometry=path)
+    assert b.mechanism == "rrr" and "tool_sensor_node" in b.node_names
+    assert len(imu) >= 30
+    W, M = matrix_from_rotvec(world), matrix_from_rotvec(mount)
+    true_mech, nominal = RRRMechanism(real), RRRMechanism()
+    R_prev = np.eye(3)
+    for t in sorted(imu):
+        q_joint = np.array(js[t].position)
+        sol = true_mech.fk(q_joint, R_prev)
+        assert sol.converged
+        R_prev = sol.R
+        m = imu[t]
+        R_s = matrix_from_quaternion(np.array([m.orientation.x, m.orientation.y, m.orientation.z, m.orientation.w]))
+        assert np.linalg.norm(rotvec_from_matrix(R_s @ (W @ sol.R @ M).T)) < 1e-9
+    R_nom = nominal.fk(q_joint, R_prev).R  # the nominal model at the same joints is degrees away
+    assert np.degrees(np.linalg.norm(rotvec_from_matrix(R_nom @ sol.R.T))) > 0.5
+
+
+def test_a_bad_rrr_real_geometry_file_is_refused(tmp_path):
+    none = tmp_path / "none.yaml"
+    none.write_text("/**:\n  ros__parameters:\n    rrr:\n      alpha1: 1.5\n")
+    with pytest.raises(BringupError, match="no /"):
+        Bringup(params_file=AGILE, tool_sensor=True, real_geometry=none)
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("/**:\n  ros__parameters:\n    rrr:\n      deviation: [1.0, 2.0]\n")
+    with pytest.raises(BringupError, match="invalid 3-RRR device"):
+        Bringup(params_file=AGILE, tool_sensor=True, real_geometry=bad)
