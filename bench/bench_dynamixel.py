@@ -134,16 +134,20 @@ def main(argv: list[str] | None = None) -> int:
         sync_read = read.fastSyncRead if args.fast_sync_read else read.txRxPacket
         home = np.array(first.position)
 
+        # the goals (a 50-pulse ramp) made before the loops: each loop times its calls, not the ramp
+        params = [[list((b + j).to_bytes(4, "little")) for b in base] for j in range(50)]
+        goals = [(home + j * 2 * math.pi / 4096).tolist() for j in range(50)]
+
         def bare(k: int) -> bool:
             ok = sync_read() == COMM_SUCCESS
-            for i, b in zip((1, 2, 3), base):
-                write.changeParam(i, list((b + k % 50).to_bytes(4, "little")))
+            for i, param in zip((1, 2, 3), params[k % 50]):
+                write.changeParam(i, param)
             write.txPacket()
             return ok
 
         def driver(k: int) -> bool:
             reading = backend.read(0.0)
-            backend.write((home + (k % 50) * 2 * math.pi / 4096).tolist())
+            backend.write(goals[k % 50])
             return all(s.ok for s in reading.status)
 
         results: dict[str, list[dict]] = {"bare": [], "driver": []}
