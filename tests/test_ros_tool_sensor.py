@@ -301,3 +301,61 @@ def test_a_bad_rrr_real_geometry_file_is_refused(tmp_path):
     bad.write_text("/**:\n  ros__parameters:\n    rrr:\n      deviation: [1.0, 2.0]\n")
     with pytest.raises(BringupError, match="invalid 3-RRR device"):
         Bringup(params_file=AGILE, tool_sensor=True, real_geometry=bad)
+
+
+def _rrr_device(path: Path) -> RRRMechanism:
+    """The 3-RRR device of a params file's rrr.deviation / rrr.joint_offset, built here on the Agile Eye."""
+    r = yaml.safe_load(path.read_text())["/**"]["ros__parameters"]["rrr"]
+    a = RRRDesign.agile_eye()
+    return RRRMechanism(RRRDesign(a.alpha1, a.alpha2, a.beta1, a.beta2, deviation=tuple(r["deviation"]),
+                                  joint_offset=tuple(r["joint_offset"])))
+
+
+def test_rrr_calibration_demo_lands_the_targets_on_target(tmp_path, capfd):
+    """sst_calibration_demo --params-file agile_eye.yaml: the calibration_rrr poses on the example built 3-RRR,
+    calibrated, then the 3-RRR's check targets: each tool error the sensor measures is the one predicted here
+    from the true device's FK at the joints the nominal (then the calibrated) model commands, seen through the
+    simulated sensor's true W, M and the identified ones; degrees before, the noise level after."""
+    import contextlib
+    import io
+    import json
+
+    from sst_bringup.analyze import cli
+    from sst_bringup.calibration_demo import DEMOS
+    from sst_bringup.calibration_demo import main as demo
+    from sst_bringup.calibration_run import MOUNT_ROTATION, WORLD_ROTATION
+    from sst_kinematics.so3.quaternions import quaternion_from_matrix
+    from sst_kinematics.so3.rotations import matrix_from_zyz
+
+    out = tmp_path / "demo"
+    assert demo(["--params-file", str(AGILE), "--out", str(out), "--json"]) == 0
+    res = json.loads(capfd.readouterr().out)
+    assert res["mechanism"] == "rrr" and res["ok"]
+    buf = io.StringIO()  # the recording: the 3-RRR's poses, calibrated from the nominal agile_eye.yaml
+    with contextlib.redirect_stdout(buf):
+        assert cli.main(["calibrate", str(out / "calibration"), "--params-file", str(AGILE), "--json"]) == 0
+    cal = json.loads(buf.getvalue())
+    assert cal["poses"] >= 30 and cal["identifiable"] and "alpha1_1" in cal["parameters"]
+    P = cal["parameters"]
+    W = matrix_from_rotvec([P[f"world_{a}"]["value"] for a in "xyz"])
+    M = matrix_from_rotvec([P[f"mount_{a}"]["value"] for a in "xyz"])
+    W0, M0 = matrix_from_rotvec(WORLD_ROTATION), matrix_from_rotvec(MOUNT_ROTATION)
+    true = _rrr_device(ROOT / "sst_bringup" / "config" / "as_built_rrr_example.yaml")
+    models = {"nominal": RRRMechanism(), "calibrated": _rrr_device(out / "calibrated.yaml")}
+    noise = res["noise_level_rad"]
+    assert 0.5 * math.radians(0.02) / math.sqrt(10) < noise < 2 * math.sqrt(3) * math.radians(0.02) / math.sqrt(10)
+    targets = DEMOS["rrr"].targets_zyz_deg
+    assert [tuple(t["zyz_deg"]) for t in res["targets"]] == list(targets)
+    for zyz, got in zip(targets, res["targets"]):
+        R = matrix_from_zyz(*np.radians(zyz))
+        for which, model in models.items():
+            sol = model.solve(tuple(quaternion_from_matrix(R)), 0.5)
+            assert sol.feasible, (zyz, sol.message)  # reachable, KCI >= 0.5 on either model
+            fk = true.fk(np.array(sol.joints), R)
+            assert fk.converged
+            tool = W.T @ (W0 @ fk.R @ M0) @ M.T  # what the sensor reads, mapped back with the identified W, M
+            predicted = float(np.linalg.norm(rotvec_from_matrix(tool @ R.T)))
+            assert abs(got[f"tool_error_{which}_rad"] - predicted) < 4 * noise, (zyz, which)
+        assert got["tool_error_nominal_rad"] > math.radians(0.5)  # the built device is degrees off nominal ...
+        assert got["tracking_error_nominal_rad"] < 1e-4  # ... and the encoders say: on target
+        assert got["tool_error_calibrated_rad"] < 4 * noise

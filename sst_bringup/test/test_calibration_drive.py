@@ -1,6 +1,7 @@
 """sst_calibration_drive's settle and hold rule on the joint_states stamps (StampClock), without ROS."""
 
 import math
+from pathlib import Path
 
 import pytest
 from sst_bringup.calibration_drive import StampClock, main
@@ -49,3 +50,34 @@ def test_calibration_demo_refuses_a_bad_sensor_seed(capsys):
     with pytest.raises(SystemExit) as exc:
         demo(["--seed", "-1"])
     assert exc.value.code == 2 and "--seed must lie in [0, 2^31 - 1]" in capsys.readouterr().err
+
+
+CONFIG = Path(__file__).resolve().parents[1] / "config"
+
+
+@pytest.mark.parametrize(("params", "real", "says"), [
+    ("agile_eye.yaml", "as_built_example.yaml", "is for the SST, but --params-file"),  # by its layout
+    ("agile_eye.yaml", "isotropic.yaml", "runs the 3-RRR: give a built 3-RRR (e.g. config/as_built_rrr_example.yaml)"),
+    (None, "as_built_rrr_example.yaml", "is for the 3-RRR, but --params-file"),  # by its mechanism: rrr
+    (None, "agile_eye.yaml", "runs the SST: give a built SST (e.g. config/as_built_example.yaml)"),
+    ("agile_eye.yaml", "empty.yaml", "has no /**: ros__parameters: rrr: deviation or joint_offset"),
+    (None, "missing.yaml", "--real-geometry: cannot read params file"),
+    ("missing.yaml", None, "cannot read params file"),
+])
+def test_calibration_demo_refuses_a_device_of_the_other_mechanism(tmp_path, capsys, params, real, says):
+    """--real-geometry for the other mechanism than --params-file (or no device at all): one line, exit 2."""
+    from sst_bringup.calibration_demo import main as demo
+
+    (tmp_path / "empty.yaml").write_text("/**:\n  ros__parameters:\n    norm_tolerance: 0.001\n")
+
+    def where(name: str) -> Path:
+        return CONFIG / name if (CONFIG / name).is_file() else tmp_path / name
+
+    argv = (["--params-file", str(where(params))] if params else []) + (["--real-geometry", str(where(real))]
+                                                                        if real else [])
+    with pytest.raises(SystemExit) as exc:
+        demo(argv + ["--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert exc.value.code == 2 and says in err, err
+    assert err.startswith("sst_calibration_demo: error: ") and err.count("\n") == 1 and "Traceback" not in err
+    assert not (tmp_path / "out").exists()  # refused before anything ran
