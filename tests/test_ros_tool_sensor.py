@@ -3,7 +3,8 @@
 The expected readings are computed here from the joint states the drive published, by the library's
 forward kinematics of an SSTDesign built in the test and W R M, independently of the node's model code; on the
 3-RRR (agile_eye.yaml, ``--tool-sensor --real-geometry FILE`` with the built device's rrr.deviation /
-rrr.joint_offset) by the 3-RRR FK of the real device, and the refusals of bad device files.
+rrr.joint_offset) by the 3-RRR FK of the real device, and the refusals of bad device files. sst_calibration_demo
+end to end on either mechanism: its measured tool errors against the ones predicted from the true device's FK.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from sst_kinematics.rrr.design import RRRDesign
 from sst_kinematics.rrr.mechanism import RRRMechanism
 from sst_kinematics.so3.quaternions import matrix_from_quaternion
 from sst_kinematics.so3.rotvec import matrix_from_rotvec, rotvec_from_matrix
+from sst_kinematics.sst.mechanism import SSTMechanism
 
 from sst_kinematics import SSTDesign, forward_kinematics
 from sst_msgs_py import qos, topics
@@ -303,19 +305,29 @@ def test_a_bad_rrr_real_geometry_file_is_refused(tmp_path):
         Bringup(params_file=AGILE, tool_sensor=True, real_geometry=bad)
 
 
-def _rrr_device(path: Path) -> RRRMechanism:
-    """The 3-RRR device of a params file's rrr.deviation / rrr.joint_offset, built here on the Agile Eye."""
-    r = yaml.safe_load(path.read_text())["/**"]["ros__parameters"]["rrr"]
-    a = RRRDesign.agile_eye()
+
+def _built(mechanism: str, path: Path):
+    """The Mechanism of a params file's built device (SST: design.base/alpha/joint_offset; 3-RRR: rrr.deviation /
+    rrr.joint_offset on the Agile Eye), built here from the YAML."""
+    values = yaml.safe_load(path.read_text())["/**"]["ros__parameters"]
+    if mechanism == "sst":
+        d = values["design"]
+        return SSTMechanism(SSTDesign(base=np.array(d["base"]).reshape(3, 3).T, alpha=d["alpha"],
+                                      joint_offset=d["joint_offset"]))
+    r, a = values["rrr"], RRRDesign.agile_eye()
     return RRRMechanism(RRRDesign(a.alpha1, a.alpha2, a.beta1, a.beta2, deviation=tuple(r["deviation"]),
                                   joint_offset=tuple(r["joint_offset"])))
 
 
-def test_rrr_calibration_demo_lands_the_targets_on_target(tmp_path, capfd):
-    """sst_calibration_demo --params-file agile_eye.yaml: the calibration_rrr poses on the example built 3-RRR,
-    calibrated, then the 3-RRR's check targets: each tool error the sensor measures is the one predicted here
-    from the true device's FK at the joints the nominal (then the calibrated) model commands, seen through the
-    simulated sensor's true W, M and the identified ones; degrees before, the noise level after."""
+@pytest.mark.parametrize(("mechanism", "params", "device", "least_before_deg"), [
+    ("sst", None, AS_BUILT, 0.1),
+    ("rrr", AGILE, ROOT / "sst_bringup" / "config" / "as_built_rrr_example.yaml", 0.5)])
+def test_calibration_demo_lands_the_targets_on_target(tmp_path, capfd, mechanism, params, device, least_before_deg):
+    """sst_calibration_demo (default: the SST; --params-file agile_eye.yaml: the 3-RRR) end to end: the
+    mechanism's calibration poses on its example built device, calibrated, then its check targets. Each tool
+    error the sensor measures is the one predicted here from the true device's FK at the joints the nominal (then
+    the calibrated) model commands, seen through the simulated sensor's true W, M and the identified ones:
+    tenths of a degree (SST) or degrees (3-RRR) before, the noise level after."""
     import contextlib
     import io
     import json
@@ -328,23 +340,26 @@ def test_rrr_calibration_demo_lands_the_targets_on_target(tmp_path, capfd):
     from sst_kinematics.so3.rotations import matrix_from_zyz
 
     out = tmp_path / "demo"
-    assert demo(["--params-file", str(AGILE), "--out", str(out), "--json"]) == 0
+    assert demo((["--params-file", str(params)] if params else []) + ["--out", str(out), "--json"]) == 0
     res = json.loads(capfd.readouterr().out)
-    assert res["mechanism"] == "rrr" and res["ok"]
-    buf = io.StringIO()  # the recording: the 3-RRR's poses, calibrated from the nominal agile_eye.yaml
+    assert res["mechanism"] == mechanism and res["ok"]
+    buf = io.StringIO()  # the recording: the mechanism's 30 poses, every one accepted by the nominal nodes
     with contextlib.redirect_stdout(buf):
-        assert cli.main(["calibrate", str(out / "calibration"), "--params-file", str(AGILE), "--json"]) == 0
+        assert cli.main(["calibrate", str(out / "calibration"), "--params-file", str(params or ROOT / "sst_bringup"
+                                                                                     / "config" / "isotropic.yaml"),
+                         "--json"]) == 0
     cal = json.loads(buf.getvalue())
-    assert cal["poses"] >= 30 and cal["identifiable"] and "alpha1_1" in cal["parameters"]
+    assert cal["targets"]["accepted"] == 30 and cal["poses"] >= 30 and cal["identifiable"]
     P = cal["parameters"]
     W = matrix_from_rotvec([P[f"world_{a}"]["value"] for a in "xyz"])
     M = matrix_from_rotvec([P[f"mount_{a}"]["value"] for a in "xyz"])
     W0, M0 = matrix_from_rotvec(WORLD_ROTATION), matrix_from_rotvec(MOUNT_ROTATION)
-    true = _rrr_device(ROOT / "sst_bringup" / "config" / "as_built_rrr_example.yaml")
-    models = {"nominal": RRRMechanism(), "calibrated": _rrr_device(out / "calibrated.yaml")}
-    noise = res["noise_level_rad"]
-    assert 0.5 * math.radians(0.02) / math.sqrt(10) < noise < 2 * math.sqrt(3) * math.radians(0.02) / math.sqrt(10)
-    targets = DEMOS["rrr"].targets_zyz_deg
+    true = _built(mechanism, device)
+    models = {"nominal": SSTMechanism() if mechanism == "sst" else RRRMechanism(),
+              "calibrated": _built(mechanism, out / "calibrated.yaml")}
+    noise = res["noise_level_rad"]  # sqrt(3) x 0.02 deg / sqrt(10 readings) at the sensor's 25 Hz
+    assert noise == pytest.approx(math.sqrt(3) * math.radians(0.02) / math.sqrt(10), rel=0.3)
+    targets = DEMOS[mechanism].targets_zyz_deg
     assert [tuple(t["zyz_deg"]) for t in res["targets"]] == list(targets)
     for zyz, got in zip(targets, res["targets"]):
         R = matrix_from_zyz(*np.radians(zyz))
@@ -356,6 +371,6 @@ def test_rrr_calibration_demo_lands_the_targets_on_target(tmp_path, capfd):
             tool = W.T @ (W0 @ fk.R @ M0) @ M.T  # what the sensor reads, mapped back with the identified W, M
             predicted = float(np.linalg.norm(rotvec_from_matrix(tool @ R.T)))
             assert abs(got[f"tool_error_{which}_rad"] - predicted) < 4 * noise, (zyz, which)
-        assert got["tool_error_nominal_rad"] > math.radians(0.5)  # the built device is degrees off nominal ...
+        assert got["tool_error_nominal_rad"] > math.radians(least_before_deg)  # the built device is off ...
         assert got["tracking_error_nominal_rad"] < 1e-4  # ... and the encoders say: on target
         assert got["tool_error_calibrated_rad"] < 4 * noise
