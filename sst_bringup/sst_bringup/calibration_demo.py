@@ -16,7 +16,7 @@ Command line::
 
     sst_calibration_demo [--params-file FILE] [--real-geometry FILE] [--seed N] [--out DIR] [--json]
 
-``--params-file`` defaults to ``config/isotropic.yaml`` (SST; ``config/agile_eye.yaml`` for the 3-RRR),
+``--params-file`` defaults to ``config/isotropic.yaml`` (the SST; give ``config/agile_eye.yaml`` for the 3-RRR),
 ``--real-geometry`` to the mechanism's example built device, ``config/as_built_example.yaml`` (SST) or
 ``config/as_built_rrr_example.yaml`` (3-RRR); a device of the other mechanism, or a file that holds none, is
 refused (exit status 2). ``--seed`` seeds the simulated sensor's noise (default 7, the committed runs'). Several
