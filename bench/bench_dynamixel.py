@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """The Dynamixel bus cycle at 1 kHz against the emulator: the driver beside a bare loop of the same SDK calls.
 
-Usage: bench/bench_dynamixel.py [--quick] [--seconds S] [--rate HZ] [--rounds N] [--fast-sync-read]
+Usage: bench/bench_dynamixel.py [--quick] [--seconds S] [--rate HZ] [--rounds N] [--fast-sync-read] [--realtime PRIO]
 
 The servos are ``sst_dxl_emulator`` in its own process (3 x XM430-W350, 1 Mbit/s, Return Delay Time 0), on a
 pty. This process runs two loops on a fixed schedule at ``--rate``, interleaved in rounds over the same port
@@ -18,7 +18,9 @@ schedule (p50/p99; an overrun skips the slots it missed, counted), the cycle's w
 trip through the pty and the emulator, plus the CPU), the failed cycles and the rate of every round (the
 spread); the ratio driver/bare CPU (aim <= 1.5); the host's load average; and the wire bound of one cycle
 (bytes at 1 and 4 Mbit/s: the pty has no wire time). The emulator is Python too (about 0.1 ms of CPU per
-cycle): on a loaded host its process and this one wait for a core, and the rate drops below 1 kHz. Exits 0.
+cycle): on a loaded host its process and this one wait for a core, and the rate drops below 1 kHz;
+``--realtime PRIO`` runs both under SCHED_FIFO, as a controller's loop would, and shows the loop without
+that wait (the kernel's tty worker that carries the bytes through the pty still takes its turn). Exits 0.
 """
 
 from __future__ import annotations
@@ -105,6 +107,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seconds", type=float, default=2.0, help="s per loop per round")
     ap.add_argument("--rate", type=float, default=1000.0, help="cycle rate, Hz")
     ap.add_argument("--rounds", type=int, default=4)
+    ap.add_argument("--realtime", type=int, default=0, metavar="PRIO", help="run this process and the emulator"
+                    " under SCHED_FIFO at PRIO (1-99; root or CAP_SYS_NICE), as a controller's loop would: other"
+                    " work on the host then no longer preempts either (default 0: the normal scheduler)")
     ap.add_argument("--fast-sync-read", action="store_true", help="both loops read with Fast Sync Read (one status"
                     " packet for the three servos) instead of Sync Read")
     args = ap.parse_args(argv)
@@ -117,6 +122,12 @@ def main(argv: list[str] | None = None) -> int:
     from sst_kinematics.drive.dynamixel.bus import CYCLE_LENGTH
     from sst_kinematics.drive.dynamixel.config import defaults
 
+    if args.realtime:
+        try:  # before the emulator starts: it inherits the policy
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(args.realtime))
+        except (PermissionError, OSError) as exc:
+            raise SystemExit(f"--realtime {args.realtime}: cannot set SCHED_FIFO ({exc}); run as root or with"
+                             " CAP_SYS_NICE (or without --realtime)") from None
     proc, port = start_emulator()
     try:
         values = {**defaults(), "dynamixel.port": port, "torque_on_deactivate": "hold",
@@ -160,8 +171,10 @@ def main(argv: list[str] | None = None) -> int:
         proc.communicate("quit\n", timeout=10)
 
     what = "fast sync read" if args.fast_sync_read else "sync read"
+    sched = f", SCHED_FIFO {args.realtime}" if args.realtime else ""
     print(f"3-axis Dynamixel bus cycle (1 {what} + 1 sync write) at {args.rate:g} Hz against sst_dxl_emulator,"
-          f" {rounds} round(s) x {seconds:g} s per loop, load average {os.getloadavg()[0]:.2f} ({os.cpu_count()} cores)")
+          f" {rounds} round(s) x {seconds:g} s per loop, load average {os.getloadavg()[0]:.2f} ({os.cpu_count()} cores)"
+          f"{sched}")
     print(f"{'loop':8} {'rate Hz':>9} {'CPU/cycle us':>13} {'jitter p50 us':>14} {'p99 us':>7} {'cycle p50 us':>13}"
           f" {'p99 us':>7} {'missed slots':>13} {'failed':>7} {'rate, all rounds':>17}")
     best = {}
