@@ -89,11 +89,13 @@ class PoseSolution(NamedTuple):
 
 
 class PoseFK(NamedTuple):
-    """One FK solve: quaternion (x, y, z, w), w >= 0; converged; continued (the warm start alone failed)."""
+    """One FK solve: quaternion (x, y, z, w), w >= 0; converged; continued (the warm start alone failed); kci: the
+    KCI of the pose (as :meth:`Mechanism.solve` gives it) when asked for with ``kci=True`` and converged, else None."""
 
     quaternion: Quat
     converged: bool
     continued: bool
+    kci: float | None = None
 
 
 @runtime_checkable
@@ -119,9 +121,11 @@ class Mechanism(Protocol):
         ...
 
     def fk_pose(self, joints: Sequence[float], warm: Sequence[float], previous: Sequence[float] | None = None, *,
-                tol: float = ..., max_iter: int = ...) -> PoseFK:
+                tol: float = ..., max_iter: int = ..., kci: bool = False) -> PoseFK:
         """FK of one joint vector from the warm-start quaternion ``warm`` (the last pose, whose joints
-        were ``previous``); continues along the joint path when the warm start alone fails.
+        were ``previous``); continues along the joint path when the warm start alone fails. With ``kci``,
+        also the pose's KCI from the FK's own last evaluation (one call instead of an FK and a :meth:`solve`:
+        the velocity servo's set-point).
 
         Raises:
             ValueError: for non-finite joints or a bad warm start.

@@ -59,14 +59,16 @@ def test_bad_twists_are_named():
 
 
 def test_kci_scale_is_a_smoothstep_between_the_thresholds():
-    st = ServoSettings(soft_kci=0.3, hard_kci=0.1)
+    st = ServoSettings(soft_kci=0.3, hard_kci=0.1, min_scale=0.2)
     assert kci_scale(0.5, 0.1, st) == 0.0 and kci_scale(0.5, 0.05, st) == 0.0
     assert kci_scale(0.5, 0.3, st) == 1.0 and kci_scale(0.5, 0.4, st) == 1.0
-    assert kci_scale(0.5, 0.2, st) == pytest.approx(0.5)
+    assert kci_scale(0.5, 0.2, st) == pytest.approx(0.2 + 0.8 * 0.5)
     assert kci_scale(0.15, 0.2, st) == 1.0  # raising the KCI is never slowed
-    h = 1e-6  # C1: zero slope at both thresholds
-    assert (kci_scale(1.0, 0.1 + h, st) - kci_scale(1.0, 0.1, st)) / h < 1e-4
+    h = 1e-6  # C1 at soft_kci; min_scale just above hard_kci (where the brake takes over)
     assert (kci_scale(1.0, 0.3, st) - kci_scale(1.0, 0.3 - h, st)) / h < 1e-4
+    assert kci_scale(1.0, 0.1 + h, st) == pytest.approx(0.2, abs=1e-9)
+    with pytest.raises(ValueError):
+        ServoSettings(min_scale=0.0)
 
 
 @pytest.mark.parametrize("mech", CASES, ids=["sst", "rrr"])
@@ -93,19 +95,35 @@ def test_a_stroke_stops_the_motion_without_overshoot():
     assert np.min(np.abs(qs[-1][:, None] - lim)) < 0.02  # stopped close to it
 
 
-def test_the_motion_slows_toward_soft_kci_and_stops_at_hard_kci():
-    mech = SSTMechanism()
-    st = ServoSettings(soft_kci=0.9, hard_kci=0.75)
+HARD_CASES = [(CASES[0], [0.4, 0.0, 0.0], dict(soft_kci=0.9, hard_kci=0.75)),
+              (CASES[1], [-0.4, 0.0, 0.0], dict(soft_kci=0.5, hard_kci=0.35))]
+
+
+@pytest.mark.parametrize("min_scale", [0.1, 1.0], ids=["slowed", "unslowed"])
+@pytest.mark.parametrize(("mech", "omega", "band"), HARD_CASES, ids=["sst", "rrr"])
+def test_the_motion_slows_toward_soft_kci_and_stops_dead_at_hard_kci(mech, omega, band, min_scale):
+    """min_scale 1: no slow-down in the band, so the stop from full speed (about 0.02 rad) is longer than the
+    step the servo looks ahead (|omega| / RATE = 0.004 rad): only braking on the stop's end keeps above hard_kci."""
+    st = ServoSettings(**band, min_scale=min_scale)
     s = servo(mech, st)
-    qs, quats, held = run(s, [0.4, 0.0, 0.0], 300)
-    kci = mech.kci(Rotation.from_quat(quats).as_matrix())
-    assert kci.min() >= st.hard_kci - 0.005  # never (but for the last step's rounding) below hard_kci
-    within_limits(qs)
-    speed = np.linalg.norm(np.diff(qs, axis=0), axis=1) * RATE
-    assert speed[-1] < 0.05 * speed.max() and np.all(np.diff(speed[-50:]) <= 1e-9)  # creeping to a stop at hard_kci
-    # slower inside the band than outside it
+    qs, quats, held = run(s, omega, 400)  # a twist held toward a singularity for 4 s
+    kci = mech.kci(Rotation.from_quat(quats).as_matrix())  # the batched conditioning, not the servo's per-pose path
+    assert kci.min() >= st.hard_kci  # no set-point below hard_kci
+    within_limits(qs)  # jerk-limited braking: no velocity jump
+    assert s.at_rest and np.allclose(np.diff(qs[-20:], axis=0), 0.0, atol=1e-12)  # at rest, not creeping
+    # at the threshold, not before it: a creep toward it (no speed floor) is still 0.012 above after these 4 s
+    assert kci[-1] - st.hard_kci < 0.004
+    first = held.index("hard_kci")  # held once, to the end ("servo held: hard_kci" is reported once)
+    assert set(held[:first]) == {""} and set(held[first:]) == {"hard_kci"}
+    speed = np.linalg.norm(np.diff(qs, axis=0), axis=1) * RATE  # slower inside the band than outside it
     inside = (kci[1:] < st.soft_kci) & (kci[1:] > st.hard_kci + 0.02)
-    assert speed[inside].min() < 0.5 * speed[kci[1:] > st.soft_kci].max()
+    if min_scale < 1.0:
+        assert speed[inside].min() < 0.5 * speed[kci[1:] > st.soft_kci].max()
+    # a twist that raises the KCI still moves, at once
+    qs2, quats2, held2 = run(s, -np.asarray(omega), 30, t0=5.0)
+    kci2 = mech.kci(Rotation.from_quat(quats2).as_matrix())
+    assert kci2[-1] > kci[-1] + 0.02 and held2[-1] == "" and np.all(np.diff(kci2) >= 0.0)
+    within_limits(np.concatenate([qs, qs2]))
 
 
 def test_a_silent_command_brings_the_set_point_to_rest():

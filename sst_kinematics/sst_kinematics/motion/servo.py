@@ -3,9 +3,11 @@
 Each tick of 1 / rate_hz s (:meth:`TwistServo.tick`), in the spirit of MoveIt Servo:
 
 1. the commanded angular velocity omega (rad/s, base frame; zero once ``timeout`` s pass without a command);
-2. scaled by the conditioning: s = smoothstep((KCI - hard_kci) / (soft_kci - hard_kci)) in [0, 1], the KCI of
-   the set-point one step ahead along omega; a command that raises the KCI is not scaled (the way out of a
-   badly conditioned pose stays open), so the motion slows smoothly toward ``soft_kci`` and stops at ``hard_kci``;
+2. scaled by the conditioning (:func:`kci_scale`), from the KCI of the set-point one step ahead along omega:
+   1 at or above ``soft_kci``, falling smoothly (smoothstep) to ``min_scale`` just above ``hard_kci``, 0 at or
+   below it; a command that raises the KCI is not scaled (the way out of a badly conditioned pose stays open).
+   The floor lets the set-point reach hard_kci in finite time (a scale that vanished there would make it creep
+   toward hard_kci for ever); step 7 stops it there;
 3. the joint velocity it needs, q_dot = J^-1 omega (omega = J q_dot), as the IK difference over the step,
    (IK(Exp(omega dt) R) - q) / dt on the mechanism's per-pose path (the same solve gives the KCI ahead);
    a pose ahead that the mechanism refuses for its reach (a stroke) is left to step 5;
@@ -14,7 +16,15 @@ Each tick of 1 / rate_hz s (:meth:`TwistServo.tick`), in the spirit of MoveIt Se
 5. the stroke limits: if a jerk-limited stop from the new state would end beyond a stroke
    (:func:`~.braking.braking_samples`' end), the step brakes instead (target q_dot = 0): by induction the
    set-point never passes a stroke, so it stops at it without overshoot;
-6. the set-point's orientation by the mechanism's FK warm-started at the last one.
+6. the set-point's orientation and KCI by one call of the mechanism's FK (``fk_pose(..., kci=True)``),
+   warm-started at the orientation the step predicts: the part lambda of the joint step along the step to
+   the pose ahead turns the set-point by about Exp(lambda omega dt), one Newton iteration away;
+7. the hard stop, the KCI's twin of step 5: in the band (set-point KCI < soft_kci), if the new set-point's
+   KCI or that of the pose where a jerk-limited stop from the new state ends (its FK) is below hard_kci,
+   the step brakes instead. The braking step follows the stop of the previous state, which ended at or
+   above hard_kci, so no set-point goes below hard_kci and the servo comes to rest at the threshold (within
+   one step's advance of the stop's end), without a velocity jump. It then holds ("hard_kci") while the
+   command would lower the KCI; a command that raises it moves at once.
 
 A set-point whose pose the mechanism refuses (FK fails, unreachable) is never sent: the servo brakes instead.
 """
@@ -28,28 +38,36 @@ import numpy as np
 from ruckig import ControlInterface, InputParameter, OutputParameter, Result, Ruckig
 
 from ..drive.limits import ActuatorLimits
-from ..mechanism import STROKE_TOL, Mechanism, continuous_joints
+from ..mechanism import STROKE_TOL, Mechanism, PoseFK, continuous_joints
 from ..so3.array_ns import SCALAR
 from ..so3.quaternions import quaternion_multiply
 from ..so3.rotvec import quaternion_from_rotvec
 from .braking import stop_position
 
 Quat = tuple[float, float, float, float]
+Vec3 = tuple[float, float, float]
+_ZERO: Vec3 = (0.0, 0.0, 0.0)
+_TWO_PI = 2.0 * math.pi
 
 
 @dataclass(frozen=True)
 class ServoSettings:
     """``soft_kci`` > ``hard_kci`` >= 0: the conditioning band; ``timeout`` s without a command -> brake to rest;
-    ``max_angular_velocity`` rad/s: the largest |omega| taken (larger commands are refused as absurd)."""
+    ``max_angular_velocity`` rad/s: the largest |omega| taken (larger commands are refused as absurd);
+    ``min_scale`` in (0, 1]: the speed scale just above ``hard_kci`` (:func:`kci_scale`), so the set-point reaches
+    hard_kci in finite time and brakes there instead of creeping toward it."""
 
     soft_kci: float = 0.15
     hard_kci: float = 0.05
     timeout: float = 0.2
     max_angular_velocity: float = 5.0
+    min_scale: float = 0.1
 
     def __post_init__(self) -> None:
         if not (0.0 <= self.hard_kci < self.soft_kci <= 1.0):
             raise ValueError(f"need 0 <= hard_kci < soft_kci <= 1, got {self.hard_kci}, {self.soft_kci}")
+        if not (0.0 < self.min_scale <= 1.0):
+            raise ValueError(f"need 0 < min_scale <= 1, got {self.min_scale}")
         if not (self.timeout > 0.0 and self.max_angular_velocity > 0.0):
             raise ValueError("timeout and max_angular_velocity must be > 0")
 
@@ -66,13 +84,16 @@ def check_twist(omega: np.ndarray, settings: ServoSettings) -> tuple[str, str] |
 
 
 def kci_scale(kci_now: float, kci_next: float, settings: ServoSettings) -> float:
-    """The speed scale in [0, 1]: 1 if the step raises the KCI, else smoothstep of where ``kci_next`` lies in
-    [hard_kci, soft_kci] (0 at or below hard_kci, 1 at or above soft_kci, C1 in between)."""
+    """The speed scale in [0, 1]: 1 if the step raises the KCI; else 0 if ``kci_next`` <= hard_kci, 1 at or above
+    soft_kci and min_scale + (1 - min_scale) smoothstep(x) in between, x = (kci_next - hard_kci) / (soft_kci -
+    hard_kci) (C1 at soft_kci; at hard_kci the servo's brake, step 7, takes over from min_scale)."""
     if kci_next >= kci_now:
         return 1.0
     x = (kci_next - settings.hard_kci) / (settings.soft_kci - settings.hard_kci)
-    x = min(1.0, max(0.0, x))
-    return x * x * (3.0 - 2.0 * x)
+    if x <= 0.0:
+        return 0.0
+    x = min(1.0, x)
+    return settings.min_scale + (1.0 - settings.min_scale) * x * x * (3.0 - 2.0 * x)
 
 
 class TwistServo:
@@ -81,6 +102,9 @@ class TwistServo:
     Args:
         mechanism: the device; limits: the actuator limits; settings: :class:`ServoSettings`; rate_hz: tick rate.
         joints: (3,) the current set-point's joints, rad, at rest; quaternion: its orientation (x, y, z, w).
+
+    The state is kept on floats (3-tuples; :attr:`q`, :attr:`qd`, :attr:`qdd` hand out arrays): a tick is a few
+    dozen float operations around one per-pose solve, one Ruckig step and one FK (module docstring).
     """
 
     def __init__(self, mechanism: Mechanism, limits: ActuatorLimits, settings: ServoSettings, rate_hz: float,
@@ -88,98 +112,173 @@ class TwistServo:
         self.mechanism, self.limits, self.settings = mechanism, limits, settings
         self.dt = 1.0 / rate_hz
         self.rate_hz = rate_hz
-        self.q = np.asarray(joints, dtype=float).copy()
-        self.qd = np.zeros(3)
-        self.qdd = np.zeros(3)
+        self._q: Vec3 = tuple(float(x) for x in joints)  # type: ignore[assignment]
+        self._qd: Vec3 = _ZERO
+        self._qdd: Vec3 = _ZERO
         self.quaternion: Quat = tuple(float(x) for x in quaternion)  # type: ignore[assignment]
         lim = np.asarray(mechanism.limits(), dtype=float)
         cont = continuous_joints(lim)
-        self._cont = cont
-        self._lo = np.where(cont, -np.inf, lim[:, 0])
-        self._hi = np.where(cont, np.inf, lim[:, 1])
-        self.omega = np.zeros(3)
+        self._cont = tuple(bool(c) for c in cont)
+        self._lo = tuple(-math.inf if c else float(x) for c, x in zip(cont, lim[:, 0]))
+        self._hi = tuple(math.inf if c else float(x) for c, x in zip(cont, lim[:, 1]))
+        self._omega: Vec3 = _ZERO
         self._last_command = -math.inf
         self.scale = 1.0
         self.kci = float(mechanism.solve(self.quaternion, unit=True).kci)
         self.held = ""  # why the last tick braked ("", "timeout", "stroke", "hard_kci", "pose")
+        self._hard = False  # stopped at hard_kci: held until a command raises the KCI
         v, a, j = limits.arrays()
-        self._amax, self._jmax = a, j
+        self._vmax = tuple(float(x) for x in v)
+        self._amax = tuple(float(x) for x in a)
+        self._jmax = tuple(float(x) for x in j)
         self._otg = Ruckig(3, self.dt)
         self._inp = InputParameter(3)
         self._inp.control_interface = ControlInterface.Velocity
         self._inp.max_velocity, self._inp.max_acceleration, self._inp.max_jerk = v.tolist(), a.tolist(), j.tolist()
+        self._inp.target_acceleration = [0.0, 0.0, 0.0]
         self._out = OutputParameter(3)
+
+    @property
+    def q(self) -> np.ndarray:
+        """(3,) the set-point's joints, rad."""
+        return np.array(self._q)
+
+    @property
+    def qd(self) -> np.ndarray:
+        """(3,) its joint velocity, rad/s."""
+        return np.array(self._qd)
+
+    @property
+    def qdd(self) -> np.ndarray:
+        """(3,) its joint acceleration, rad/s^2."""
+        return np.array(self._qdd)
+
+    @property
+    def omega(self) -> np.ndarray:
+        """(3,) the last command, rad/s, base frame."""
+        return np.array(self._omega)
 
     def command(self, omega_base: np.ndarray, now: float) -> None:
         """Take a validated angular velocity (3,) rad/s in the base frame at time ``now`` s."""
-        self.omega = np.asarray(omega_base, dtype=float).copy()
+        self._omega = tuple(float(x) for x in omega_base)  # type: ignore[assignment]
         self._last_command = now
 
     @property
     def at_rest(self) -> bool:
         """The set-point stands still (|q_dot| <= 1e-9 rad/s, |q_ddot| <= 1e-6 rad/s^2: Ruckig's rounding)."""
-        return bool(np.all(np.abs(self.qd) <= 1e-9) and np.all(np.abs(self.qdd) <= 1e-6))
+        return all(abs(x) <= 1e-9 for x in self._qd) and all(abs(x) <= 1e-6 for x in self._qdd)
 
-    def _step(self, target_qd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _step(self, target_qd: Vec3) -> tuple[Vec3, Vec3, Vec3]:
+        """One Ruckig step (velocity interface) from the set-point toward ``target_qd``."""
         inp, out = self._inp, self._out
-        inp.current_position, inp.current_velocity = self.q.tolist(), self.qd.tolist()
-        inp.current_acceleration = self.qdd.tolist()
-        inp.target_velocity, inp.target_acceleration = target_qd.tolist(), [0.0, 0.0, 0.0]
+        inp.current_position, inp.current_velocity, inp.current_acceleration = self._q, self._qd, self._qdd
+        inp.target_velocity = target_qd
         result = self._otg.update(inp, out)
         if result not in (Result.Working, Result.Finished):
             raise RuntimeError(f"ruckig: {result}")
-        return np.array(out.new_position), np.array(out.new_velocity), np.array(out.new_acceleration)
+        return tuple(out.new_position), tuple(out.new_velocity), tuple(out.new_acceleration)  # type: ignore
 
-    def _stop_inside(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> bool:
-        if not np.any(qd != 0.0) and not np.any(qdd != 0.0):
-            return bool(np.all((q >= self._lo - STROKE_TOL) & (q <= self._hi + STROKE_TOL)))
+    def _stop_inside(self, q: Vec3, qd: Vec3, qdd: Vec3) -> bool:
+        """A jerk-limited stop from (q, qd, qdd) ends within the strokes (step 5)."""
+        lo, hi = self._lo, self._hi
+        if qd == _ZERO and qdd == _ZERO:
+            return all(lo[i] - STROKE_TOL <= q[i] <= hi[i] + STROKE_TOL for i in range(3))
         # a bound on each joint's stopping distance: speed at most v_peak = |v| + a^2 / 2j on the way, for at most
         # T = |a| / j + v_peak / A + A / j; Ruckig's exact stop only when a stroke lies within v_peak T
-        a_max, j_max = self._amax, self._jmax
-        v_peak = np.abs(qd) + qdd * qdd / (2.0 * j_max)
-        reach = v_peak * (np.abs(qdd) / j_max + v_peak / a_max + a_max / j_max)
-        if np.all((q - reach >= self._lo) & (q + reach <= self._hi)):
+        for i in range(3):
+            a_max, j_max, a = self._amax[i], self._jmax[i], qdd[i]
+            v_peak = abs(qd[i]) + a * a / (2.0 * j_max)
+            reach = v_peak * (abs(a) / j_max + v_peak / a_max + a_max / j_max)
+            if not (q[i] - reach >= lo[i] and q[i] + reach <= hi[i]):
+                break
+        else:
             return True
-        end = stop_position(q, qd, qdd, self.limits)
-        return bool(np.all((end >= self._lo - STROKE_TOL) & (end <= self._hi + STROKE_TOL)))
+        end = self._stop_end(q, qd, qdd)
+        return all(lo[i] - STROKE_TOL <= end[i] <= hi[i] + STROKE_TOL for i in range(3))
+
+    def _stop_end(self, q: Vec3, qd: Vec3, qdd: Vec3) -> np.ndarray:
+        return stop_position(np.array(q), np.array(qd), np.array(qdd), self.limits)
+
+    def _stop_kci(self, q: Vec3, qd: Vec3, qdd: Vec3, quaternion: Quat) -> float:
+        """The KCI where a jerk-limited stop from (q, qd, qdd) (orientation ``quaternion``) ends (step 7); 0 if the
+        mechanism has no pose there."""
+        end = self._stop_end(q, qd, qdd)
+        if not np.all(np.isfinite(end)):
+            return 0.0
+        fk = self.mechanism.fk_pose(end.tolist(), quaternion, q, kci=True)
+        return fk.kci if fk.converged else 0.0
+
+    def _set_point(self, q: Vec3, dq_ahead: Vec3) -> PoseFK:
+        """The new set-point's pose and KCI by the FK warm-started at the orientation predicted from this tick's
+        look-ahead (step 6): the part lambda of the joint step along the step to the pose ahead, dq_ahead (rad),
+        turns the set-point by about Exp(lambda omega dt)."""
+        q0 = self._q
+        d0, d1, d2 = q[0] - q0[0], q[1] - q0[1], q[2] - q0[2]
+        a0, a1, a2 = dq_ahead
+        n = a0 * a0 + a1 * a1 + a2 * a2
+        h = self.dt * (d0 * a0 + d1 * a1 + d2 * a2) / n if n > 0.0 else 0.0
+        w = self._omega
+        warm = quaternion_multiply(quaternion_from_rotvec(SCALAR, w[0] * h, w[1] * h, w[2] * h), self.quaternion)
+        return self._pose(q, warm)
+
+    def _pose(self, q: Vec3, warm: Quat) -> PoseFK:
+        """FK of the joints q from ``warm`` (the set-point's joints: the continuation's start), with its KCI."""
+        return self.mechanism.fk_pose(q, warm, self._q, kci=True)
 
     def tick(self, now: float) -> None:
         """Advance the set-point by one step (see the module docstring)."""
-        omega = self.omega if now - self._last_command <= self.settings.timeout else np.zeros(3)
-        self.held = "" if np.any(omega != 0.0) else ("timeout" if np.any(self.omega != 0.0) else "")
-        target = np.zeros(3)
-        if np.any(omega != 0.0):
-            h = self.dt
-            ahead = quaternion_multiply(quaternion_from_rotvec(SCALAR, *(float(x) * h for x in omega)), self.quaternion)
+        st = self.settings
+        omega = self._omega if now - self._last_command <= st.timeout else _ZERO
+        commanded = omega != _ZERO
+        self.held = "" if commanded else ("timeout" if self._omega != _ZERO else "")
+        target = _ZERO
+        h = self.dt
+        dq_ahead = None
+        if commanded:
+            wx, wy, wz = omega[0] * h, omega[1] * h, omega[2] * h
+            ahead = quaternion_multiply(quaternion_from_rotvec(SCALAR, wx, wy, wz), self.quaternion)
             sol = self.mechanism.solve(ahead, unit=True)
-            dq = np.array(sol.joints) - self.q
-            dq = np.where(self._cont, np.remainder(dq + np.pi, 2.0 * np.pi) - np.pi, dq)
-            if sol.reason and not np.all(np.isfinite(dq)):
+            dq = [a - b for a, b in zip(sol.joints, self._q)]
+            for i in range(3):
+                if self._cont[i] and math.isfinite(dq[i]):
+                    dq[i] = math.remainder(dq[i], _TWO_PI)
+            if sol.reason and not all(math.isfinite(d) for d in dq):
                 self.held = "pose"  # no joints ahead at all (a 3-RRR leg cannot close): brake
-                dq = np.zeros(3)
+                dq = [0.0, 0.0, 0.0]
             elif sol.reason not in ("", "low_kci"):  # the reach: left to the stroke check
-                pass
+                dq_ahead = tuple(dq)
             else:
-                self.scale = kci_scale(self.kci, sol.kci, self.settings)
+                dq_ahead = tuple(dq)
+                if sol.kci >= self.kci:
+                    self._hard = False  # a command that raises the KCI releases the hard stop
+                self.scale = 0.0 if self._hard else kci_scale(self.kci, sol.kci, st)
                 if self.scale <= 0.0:
                     self.held = "hard_kci"
-                dq = dq * self.scale
-            target = dq / h
-            v = np.array(self.limits.velocity)
-            over = float(np.max(np.abs(target) / v))
-            if over > 1.0:  # keep the direction: scale the whole joint velocity into the limits
-                target = target / over
+                dq = [d * self.scale for d in dq]
+            over = max(abs(d) / (h * v) for d, v in zip(dq, self._vmax))
+            f = 1.0 / h if over <= 1.0 else 1.0 / (h * over)  # keep the direction: the whole q_dot into the limits
+            target = (dq[0] * f, dq[1] * f, dq[2] * f)
         q, qd, qdd = self._step(target)
         if not self._stop_inside(q, qd, qdd):
             self.held = "stroke"
-            q, qd, qdd = self._step(np.zeros(3))
-        fk = self.mechanism.fk_pose(q.tolist(), self.quaternion, self.q.tolist())
+            q, qd, qdd = self._step(_ZERO)
+            target = _ZERO
+        fk = self._pose(q, self.quaternion) if dq_ahead is None else self._set_point(q, dq_ahead)
+        kci = fk.kci
+        if fk.converged:
+            if target != _ZERO and kci < st.soft_kci and (
+                    kci < st.hard_kci or self._stop_kci(q, qd, qdd, fk.quaternion) < st.hard_kci):
+                self.held, self._hard, self.scale = "hard_kci", True, 0.0  # step 7: brake now
+                q, qd, qdd = self._step(_ZERO)
+                fk = self._pose(q, self.quaternion)
+                kci = fk.kci
         if not fk.converged:
             self.held = "pose"
-            q, qd, qdd = self._step(np.zeros(3))
-            fk = self.mechanism.fk_pose(q.tolist(), self.quaternion, self.q.tolist())
+            q, qd, qdd = self._step(_ZERO)
+            fk = self._pose(q, self.quaternion)
             if not fk.converged:
                 return
-        self.q, self.qd, self.qdd = q, qd, qdd
+            kci = fk.kci
+        self._q, self._qd, self._qdd = q, qd, qdd
         self.quaternion = fk.quaternion
-        self.kci = float(self.mechanism.solve(self.quaternion, unit=True).kci)
+        self.kci = kci

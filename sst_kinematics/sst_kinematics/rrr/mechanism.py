@@ -59,7 +59,7 @@ class RRRMechanism:
         if not all(leg.closable for leg in legs):
             return PoseSolution(theta, 0.0, violation, "unreachable",
                                 "target out of the workspace: " + _rrr_legs(theta, violation), extra)
-        kci = rc.kci_of_rows(SCALAR, rc.scaled_inverse_jacobian_rows([leg.row for leg in legs], [leg.b for leg in legs]))
+        kci = _legs_kci(legs)
         if kci < min_kci:
             return PoseSolution(theta, kci, violation, "low_kci", low_kci_message(kci, min_kci), extra)
         return PoseSolution(theta, kci, violation, "", "", extra)
@@ -72,9 +72,10 @@ class RRRMechanism:
         return path_low_kci(self.kci(path), min_kci)
 
     def fk_pose(self, joints: Sequence[float], warm: Sequence[float], previous: Sequence[float] | None = None, *,
-                tol: float = rf.FK_TOL, max_iter: int = rf.FK_MAX_ITER) -> PoseFK:
+                tol: float = rf.FK_TOL, max_iter: int = rf.FK_MAX_ITER, kci: bool = False) -> PoseFK:
         """:func:`.fk.fk_pose` from ``warm``, continuing from ``previous`` (default: the warm start's IK joints in
-        this working mode).
+        this working mode). ``kci``: :meth:`solve`'s KCI of the result (its legs' IK, without the closure
+        violations and the messages).
 
         Raises:
             ValueError: for non-finite joints or a bad warm quaternion.
@@ -82,7 +83,12 @@ class RRRMechanism:
         off = self._off
         model = [float(q) + o for q, o in zip(joints, off)] if len(joints) == 3 else joints
         prev = None if previous is None else [float(q) + o for q, o in zip(previous, off)]
-        return rf.fk_pose(self.design, model, warm, prev, self._m, tol=tol, max_iter=max_iter)
+        sol = rf.fk_pose(self.design, model, warm, prev, self._m, tol=tol, max_iter=max_iter)
+        if not (kci and sol.converged):
+            return sol
+        vs = self._platform_axes(sol.quaternion, True)
+        legs = [rk.leg_ik(SCALAR, self.design, i, self._m[i], vs[i]) for i in range(3)]
+        return sol._replace(kci=_legs_kci(legs) if all(leg.closable for leg in legs) else 0.0)
 
     def _platform_axes(self, q: Sequence[float], unit: bool) -> list[tuple]:
         """v_i = R v0_i (floats) for the quaternion q (:func:`.ik.platform_axis`); ``unit``: q is validated."""
@@ -125,6 +131,11 @@ class RRRMechanism:
     def home(self) -> np.ndarray:
         """R = I: the platform axis on the base axis, every leg mid-way in its closure interval."""
         return np.eye(3)
+
+
+def _legs_kci(legs: Sequence[rk.LegIK]) -> float:
+    """The KCI of one pose from its three legs' IK (:func:`.ik.leg_ik`): 1 / kappa of (b1 b2 b3) J^-1."""
+    return rc.kci_of_rows(SCALAR, rc.scaled_inverse_jacobian_rows([leg.row for leg in legs], [leg.b for leg in legs]))
 
 
 def _rrr_legs(theta: Any, violation: Any) -> str:

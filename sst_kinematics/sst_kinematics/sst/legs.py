@@ -230,8 +230,7 @@ def solve(xp: SimpleNamespace, k: LegConstants, ex: tuple, ey: tuple, ez: tuple,
     """
     t, vts, uts = leg_dots(k, ex, ey)
     gamma = leg_gamma(xp, vts, uts)
-    (vt0, vt1, vt2), (ut0, ut1, ut2) = vts, uts
-    h2 = (ut0 * ut0 + vt0 * vt0, ut1 * ut1 + vt1 * vt1, ut2 * ut2 + vt2 * vt2)
+    h2 = leg_h2(vts, uts)
     sqrt = xp.sqrt
     h = (sqrt(h2[0]), sqrt(h2[1]), sqrt(h2[2]))
     ok = assembled(k, ez, h)
@@ -241,11 +240,22 @@ def solve(xp: SimpleNamespace, k: LegConstants, ex: tuple, ey: tuple, ez: tuple,
         h = None
         if not want_kci:
             return gamma, violation, reachable, None, ok, None, None
-        ns, cs = normal_rows(k, t, scaled_r(k, vts, uts))
-        return gamma, violation, reachable, kci_from_normals(xp, ns, cs, h2), ok, None, None
+        return gamma, violation, reachable, dots_kci(xp, k, t, scaled_r(k, vts, uts), h2), ok, None, None
     hr = scaled_r(k, vts, uts)
+    return gamma, violation, reachable, dots_kci(xp, k, t, hr, h2), ok, hr, h
+
+
+def leg_h2(vts: tuple, uts: tuple) -> tuple:
+    """h_i^2 = (u_i . t_i)^2 + (v_i . t_i)^2 (the squared norms of :func:`scaled_r`'s h_i r_i)."""
+    (vt0, vt1, vt2), (ut0, ut1, ut2) = vts, uts
+    return (ut0 * ut0 + vt0 * vt0, ut1 * ut1 + vt1 * vt1, ut2 * ut2 + vt2 * vt2)
+
+
+def dots_kci(xp: SimpleNamespace, k: LegConstants, t: tuple, hr: tuple, h2: tuple) -> object:
+    """KCI (Eq. 22) from the normals t_i, the rows h_i r_i (:func:`scaled_r`) and h_i^2 (:func:`leg_h2`) of a pose:
+    :func:`solve`'s, and the per-pose FK's from its branch check (:meth:`.scalar.ScalarKinematics.fk`)."""
     ns, cs = normal_rows(k, t, hr)
-    return gamma, violation, reachable, kci_from_normals(xp, ns, cs, h2), ok, hr, h
+    return kci_from_normals(xp, ns, cs, h2)
 
 
 def kci_from_normals(xp: SimpleNamespace, normals: tuple, cs: tuple, hs: tuple) -> object:

@@ -94,16 +94,20 @@ class SSTMechanism:
         return path_low_kci(sol.kci, min_kci)
 
     def fk_pose(self, joints: Sequence[float], warm: Sequence[float], previous: Sequence[float] | None = None, *,
-                tol: float = FK_TOL, max_iter: int = FK_MAX_ITER) -> PoseFK:
-        """Scalar Newton from ``warm``; if it fails, the batched solver's continuation along the actuator path."""
+                tol: float = FK_TOL, max_iter: int = FK_MAX_ITER, kci: bool = False) -> PoseFK:
+        """Scalar Newton from ``warm``; if it fails, the batched solver's continuation along the actuator path.
+        ``kci``: the scalar FK's own (:meth:`.scalar.ScalarKinematics.fk`), after a continuation :meth:`solve`'s."""
         if self._offset is not None:
             joints = tuple(float(g) + o for g, o in zip(joints, self._offset))
-        sol = self._kin.fk(joints, warm, tol=tol, max_iter=max_iter)
+        sol = self._kin.fk(joints, warm, tol=tol, max_iter=max_iter, kci=kci)
         if sol.converged:
-            return PoseFK(sol.quaternion, True, False)
+            return PoseFK(sol.quaternion, True, False, sol.kci)
         R, ok = forward_kinematics(self.design, np.array(joints, dtype=float), matrix_from_quaternion(np.array(warm)),
                                    return_status=True, tol=tol, max_iter=max_iter)
-        return PoseFK(_quat(R) if ok else sol.quaternion, bool(ok), True)
+        if not ok:
+            return PoseFK(sol.quaternion, False, True)
+        q = _quat(R)
+        return PoseFK(q, True, True, self._kin.solve_quaternion(q, unit=True).kci if kci else None)
 
     def drawing(self, R: np.ndarray, joints: np.ndarray, star_scale: float, joint_marks: bool = False
                 ) -> list[Stroke]:

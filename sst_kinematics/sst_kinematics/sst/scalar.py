@@ -26,7 +26,7 @@ from ..so3.quaternions import columns_from_quaternion_tuple, quaternion_from_col
 from ..so3.rotations import ROTATION_TOL, columns_from_zyz, rotation_error
 from .design import SSTDesign
 from .fk import BRANCH_TOL, FK_MAX_ITER, FK_MAX_STEP, FK_TOL, fk_columns
-from .legs import jacobian_rows, leg_angles, leg_constants, solve
+from .legs import dots_kci, jacobian_rows, leg_angles, leg_constants, leg_h2, scaled_r, solve
 
 Vec3 = tuple[float, float, float]
 Mat3 = tuple[Vec3, Vec3, Vec3]
@@ -55,12 +55,14 @@ class ScalarIK(NamedTuple):
 
 
 class ScalarFK(NamedTuple):
-    """FK of one actuator vector: R (3 rows), quaternion (x, y, z, w) with w >= 0, converged, iterations."""
+    """FK of one actuator vector: R (3 rows), quaternion (x, y, z, w) with w >= 0, converged, iterations; kci (Eq. 22)
+    of the pose when asked for and converged, else None."""
 
     R: Mat3
     quaternion: tuple[float, float, float, float]
     converged: bool
     iterations: int
+    kci: float | None = None
 
 
 def matrix_columns(R: Sequence[Sequence[float]], check: bool = True) -> tuple[Vec3, Vec3, Vec3]:
@@ -127,14 +129,15 @@ class ScalarKinematics:
 
     # ------------------------------------------------------------------ FK
     def fk(self, gamma: Sequence[float], initial: Sequence[float] | Sequence[Sequence[float]] | None = None,
-           tol: float = FK_TOL, max_iter: int = FK_MAX_ITER) -> ScalarFK:
+           tol: float = FK_TOL, max_iter: int = FK_MAX_ITER, kci: bool = False) -> ScalarFK:
         """Newton on SO(3) for the pose with actuator angles gamma (rad), from ``initial``.
 
         ``initial`` is the previous pose (quaternion (x, y, z, w) or 3 rows) or None for
         the home pose. Warm-starting from the previous pose keeps the nearby assembly mode.
         The iteration of :func:`sst_kinematics.sst.fk` for one pose without the
         continuation: ``converged`` is True only if the residuals are below ``tol`` and the pose
-        reproduces gamma through Eq. 15.
+        reproduces gamma through Eq. 15. With ``kci``, also the KCI of the pose (Eq. 22, from that check's leg
+        dots: :func:`.legs.dots_kci`, as :meth:`solve_quaternion` computes it).
 
         Raises:
             ValueError: for non-finite gamma or a bad initial orientation.
@@ -151,12 +154,15 @@ class ScalarKinematics:
         sol = fk_columns(SCALAR, self._k, g, ex, ey, ez, tol=tol, max_iter=max_iter, max_step=FK_MAX_STEP)
         ex, ey, ez, it = sol.ex, sol.ey, sol.ez, sol.iterations
         converged = sol.residual <= tol
+        k = None
         if converged:
-            b0, b1, b2 = leg_angles(SCALAR, self._k, ex, ey)[3]
+            t, vts, uts, (b0, b1, b2) = leg_angles(SCALAR, self._k, ex, ey)
             converged = (abs(_wrap(b0 - g[0])) <= BRANCH_TOL and abs(_wrap(b1 - g[1])) <= BRANCH_TOL
                          and abs(_wrap(b2 - g[2])) <= BRANCH_TOL)
+            if converged and kci:
+                k = dots_kci(SCALAR, self._k, t, scaled_r(self._k, vts, uts), leg_h2(vts, uts))
         R = ((ex[0], ey[0], ez[0]), (ex[1], ey[1], ez[1]), (ex[2], ey[2], ez[2]))
-        return ScalarFK(R, quaternion_from_columns(SCALAR, ex, ey, ez), converged, it)
+        return ScalarFK(R, quaternion_from_columns(SCALAR, ex, ey, ez), converged, it, k)
 
     def jacobian(self, R: Sequence[Sequence[float]], check: bool = True) -> Mat3:
         """J (3 rows) with omega = J gamma_dot (Eq. 21). Raises ValueError at a parallel singularity (det J2 = 0)."""
