@@ -8,8 +8,9 @@ For a 100-point trajectory (a figure-of-eight sweep around the home pose):
   100 Hz, limits); target <= 50 ms;
 * the TOPP-RA retiming: ``retimed_law`` on the checked path, and the whole ``plan_trajectory(retime=True)``;
   target <= 50 ms each;
-* the velocity servo's library time per tick (``TwistServo.tick`` turning at 0.2 rad/s) beside one per-pose IK
-  (``Mechanism.solve``); target <= 50 us.
+* the velocity servo's library time per tick (``TwistServo.tick`` turning back and forth at 0.2 rad/s) beside one
+  per-pose IK (``Mechanism.solve``), with Ruckig's own step and the tick in the KCI band (the hard-stop check's
+  Ruckig stop, FK and KCI on every tick); target <= 50 us for the tick.
 
 Best of the rounds; ``--quick`` (CI): fewer rounds. Exits 1 if a target is missed (not with ``--quick``, which
 only checks the paths run).
@@ -68,24 +69,43 @@ def measure(mech, limits: ActuatorLimits, rounds: int) -> tuple[int, dict[str, f
     }
 
 
-def servo_tick_us(mech, rounds: int, n: int = 200) -> tuple[float, float]:
-    """(best us per servo tick, best us per Mechanism.solve) on ``mech``, turning about the base z axis."""
+def servo_tick_us(mech, rounds: int, n: int = 200) -> dict[str, float]:
+    """Best us per call on ``mech``: the servo tick turning back and forth about the base z axis (0.2 rad/s, 0.5 s
+    each way, a fresh servo each round: moving, not held at a stroke), the same tick with the hard-stop check on
+    every tick (soft_kci = 1: the whole workspace in the band,
+    the stop's end checked on every tick that lowers the KCI), Ruckig's step alone (``TwistServo._step``, with its
+    argument conversion) and one per-pose ``Mechanism.solve``."""
     R = mech.home()
     q0 = tuple(float(x) for x in quaternion_from_matrix(R))
-    servo = TwistServo(mech, ActuatorLimits(), ServoSettings(), 100.0, mech.ik(R).q, q0)
-    omega = np.array([0.0, 0.0, 0.2])
-    clock = [0.0]
+    joints = mech.ik(R).q
+    omegas = [np.array([0.0, 0.0, 0.2 if (k // 50) % 2 == 0 else -0.2]) for k in range(n)]
 
-    def ticks():
+    def ticks(settings):
+        servo = TwistServo(mech, ActuatorLimits(), settings, 100.0, joints, q0)
+        t0 = time.perf_counter()
+        for k, omega in enumerate(omegas):
+            servo.command(omega, 0.01 * k)
+            servo.tick(0.01 * k)
+        return time.perf_counter() - t0
+
+    def best_us(settings):
+        return min(ticks(settings) for _ in range(rounds)) * 1e6 / n
+
+    servo = TwistServo(mech, ActuatorLimits(), ServoSettings(), 100.0, joints, q0)
+    for k in range(30):  # moving: Ruckig's step from a state with velocity and acceleration
+        servo.command(omegas[0], 0.01 * k)
+        servo.tick(0.01 * k)
+    target = tuple(float(x) for x in servo.qd * 1.01)
+
+    def steps():
         for _ in range(n):
-            servo.command(omega, clock[0])
-            servo.tick(clock[0])
-            clock[0] += 0.01
+            servo._step(target)
 
     def solves():
         for _ in range(n):
             mech.solve(q0, unit=True)
-    return best_ms(ticks, rounds) * 1e3 / n, best_ms(solves, rounds) * 1e3 / n
+    return {"tick": best_us(ServoSettings()), "tick, hard-stop check on": best_us(ServoSettings(soft_kci=1.0, hard_kci=0.0)),
+            "ruckig": best_ms(steps, rounds) * 1e3 / n, "solve": best_ms(solves, rounds) * 1e3 / n}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -105,9 +125,13 @@ def main(argv: list[str] | None = None) -> int:
             print(f"    {name:42s} {ms:8.2f} ms  {ms / ik:6.1f} x IK{target}")
             if target and ms > TARGET_MS:
                 missed.append(f"{mech.name} {name}")
-        tick, solve = servo_tick_us(mech, rounds)
+        us = servo_tick_us(mech, max(rounds, 15))  # 200 ticks a round: 15 rounds are cheap and steadier
+        solve, tick = us["solve"], us["tick"]
+        print(f"    {'one per-pose IK (Mechanism.solve)':42s} {solve:8.1f} us")
         print(f"    {'servo tick (TwistServo.tick)':42s} {tick:8.1f} us  {tick / solve:6.1f} x solve"
-              f"  (target <= {TARGET_TICK_US:g} us; one Mechanism.solve {solve:.1f} us)")
+              f"  (target <= {TARGET_TICK_US:g} us; Ruckig's step {us['ruckig']:.1f} us of it)")
+        print(f"    {'servo tick, hard-stop check every tick':42s} {us['tick, hard-stop check on']:8.1f} us"
+              f"  {us['tick, hard-stop check on'] / solve:6.1f} x solve  (in the KCI band only)")
         if tick > TARGET_TICK_US:
             missed.append(f"{mech.name} servo tick")
     if missed and not args.quick:

@@ -122,13 +122,16 @@ def test_fk_pose_recovers_the_pose_from_a_warm_start_and_continues_after_a_jump(
         qt = quaternion_from_matrix(R)
         warm = quaternion_from_matrix(matrix_from_rotvec(rng.normal(scale=0.02, size=3)) @ R)
         fk = mech.fk_pose(sol.joints, warm)
-        assert fk.converged and not fk.continued and fk.quaternion[3] >= 0.0
+        assert fk.converged and not fk.continued and fk.quaternion[3] >= 0.0 and fk.kci is None
         assert np.allclose(fk.quaternion, qt, atol=1e-10) or np.allclose(fk.quaternion, -qt, atol=1e-10)
+        # with kci: the pose's KCI in the same call, that of the batched conditioning at the target
+        assert mech.fk_pose(sol.joints, warm, kci=True).kci == pytest.approx(float(mech.kci(R)), abs=1e-9)
         # a jump from home, with one Newton iteration only: the continuation must take over
         hq = mech.ik(home).q
-        fk = mech.fk_pose(sol.joints, quaternion_from_matrix(home), hq, max_iter=3)
+        fk = mech.fk_pose(sol.joints, quaternion_from_matrix(home), hq, max_iter=3, kci=True)
         if fk.converged:
             assert np.allclose(np.abs(np.array(fk.quaternion) @ qt), 1.0, atol=1e-9)
+            assert fk.kci == pytest.approx(float(mech.kci(R)), abs=1e-9)
         checked += 1
     assert checked >= 5
     with pytest.raises(ValueError):

@@ -19,9 +19,9 @@ Each tick of 1 / rate_hz s (:meth:`TwistServo.tick`), in the spirit of MoveIt Se
 6. the set-point's orientation and KCI by one call of the mechanism's FK (``fk_pose(..., kci=True)``),
    warm-started at the orientation the step predicts: the part lambda of the joint step along the step to
    the pose ahead turns the set-point by about Exp(lambda omega dt), one Newton iteration away;
-7. the hard stop, the KCI's twin of step 5: in the band (set-point KCI < soft_kci), if the new set-point's
-   KCI or that of the pose where a jerk-limited stop from the new state ends (its FK) is below hard_kci,
-   the step brakes instead. The braking step follows the stop of the previous state, which ended at or
+7. the hard stop, the KCI's twin of step 5: in the band (set-point KCI < soft_kci) and moving toward a lower
+   KCI, if the new set-point's KCI or that of the pose where a jerk-limited stop from the new state ends (its
+   FK) is below hard_kci, the step brakes instead. The braking step follows the stop of the previous state, which ended at or
    above hard_kci, so no set-point goes below hard_kci and the servo comes to rest at the threshold (within
    one step's advance of the stop's end), without a velocity jump. It then holds ("hard_kci") while the
    command would lower the KCI; a command that raises it moves at once.
@@ -48,6 +48,11 @@ Quat = tuple[float, float, float, float]
 Vec3 = tuple[float, float, float]
 _ZERO: Vec3 = (0.0, 0.0, 0.0)
 _TWO_PI = 2.0 * math.pi
+
+
+def _wrap(a: float) -> float:
+    """An angle difference the short way round, in [-pi, pi] (finite: NaN and inf are kept)."""
+    return math.remainder(a, _TWO_PI) if math.isfinite(a) else a
 
 
 @dataclass(frozen=True)
@@ -119,6 +124,7 @@ class TwistServo:
         lim = np.asarray(mechanism.limits(), dtype=float)
         cont = continuous_joints(lim)
         self._cont = tuple(bool(c) for c in cont)
+        self._any_cont = any(self._cont)
         self._lo = tuple(-math.inf if c else float(x) for c, x in zip(cont, lim[:, 0]))
         self._hi = tuple(math.inf if c else float(x) for c, x in zip(cont, lim[:, 1]))
         self._omega: Vec3 = _ZERO
@@ -238,26 +244,26 @@ class TwistServo:
             wx, wy, wz = omega[0] * h, omega[1] * h, omega[2] * h
             ahead = quaternion_multiply(quaternion_from_rotvec(SCALAR, wx, wy, wz), self.quaternion)
             sol = self.mechanism.solve(ahead, unit=True)
-            dq = [a - b for a, b in zip(sol.joints, self._q)]
-            for i in range(3):
-                if self._cont[i] and math.isfinite(dq[i]):
-                    dq[i] = math.remainder(dq[i], _TWO_PI)
-            if sol.reason and not all(math.isfinite(d) for d in dq):
+            (j0, j1, j2), (q0, q1, q2) = sol.joints, self._q
+            d0, d1, d2 = j0 - q0, j1 - q1, j2 - q2
+            if self._any_cont:  # a continuous joint the short way round
+                c0, c1, c2 = self._cont
+                d0, d1, d2 = (_wrap(d0) if c0 else d0), (_wrap(d1) if c1 else d1), (_wrap(d2) if c2 else d2)
+            if sol.reason and not (math.isfinite(d0) and math.isfinite(d1) and math.isfinite(d2)):
                 self.held = "pose"  # no joints ahead at all (a 3-RRR leg cannot close): brake
-                dq = [0.0, 0.0, 0.0]
-            elif sol.reason not in ("", "low_kci"):  # the reach: left to the stroke check
-                dq_ahead = tuple(dq)
+                d0 = d1 = d2 = 0.0
             else:
-                dq_ahead = tuple(dq)
-                if sol.kci >= self.kci:
-                    self._hard = False  # a command that raises the KCI releases the hard stop
-                self.scale = 0.0 if self._hard else kci_scale(self.kci, sol.kci, st)
-                if self.scale <= 0.0:
-                    self.held = "hard_kci"
-                dq = [d * self.scale for d in dq]
-            over = max(abs(d) / (h * v) for d, v in zip(dq, self._vmax))
-            f = 1.0 / h if over <= 1.0 else 1.0 / (h * over)  # keep the direction: the whole q_dot into the limits
-            target = (dq[0] * f, dq[1] * f, dq[2] * f)
+                dq_ahead = (d0, d1, d2)
+                if not sol.reason or sol.reason == "low_kci":  # else the reach: left to the stroke check
+                    if sol.kci >= self.kci:
+                        self._hard = False  # a command that raises the KCI releases the hard stop
+                    self.scale = sc = 0.0 if self._hard else kci_scale(self.kci, sol.kci, st)
+                    if sc <= 0.0:
+                        self.held = "hard_kci"
+                    d0, d1, d2 = d0 * sc, d1 * sc, d2 * sc
+            v0, v1, v2 = self._vmax  # keep the direction: the whole q_dot scaled into the limits
+            f = 1.0 / (h * max(1.0, abs(d0) / (h * v0), abs(d1) / (h * v1), abs(d2) / (h * v2)))
+            target = (d0 * f, d1 * f, d2 * f)
         q, qd, qdd = self._step(target)
         if not self._stop_inside(q, qd, qdd):
             self.held = "stroke"
@@ -266,7 +272,7 @@ class TwistServo:
         fk = self._pose(q, self.quaternion) if dq_ahead is None else self._set_point(q, dq_ahead)
         kci = fk.kci
         if fk.converged:
-            if target != _ZERO and kci < st.soft_kci and (
+            if target != _ZERO and kci < st.soft_kci and kci < self.kci and (
                     kci < st.hard_kci or self._stop_kci(q, qd, qdd, fk.quaternion) < st.hard_kci):
                 self.held, self._hard, self.scale = "hard_kci", True, 0.0  # step 7: brake now
                 q, qd, qdd = self._step(_ZERO)

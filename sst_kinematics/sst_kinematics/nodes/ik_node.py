@@ -80,6 +80,8 @@ IK_SPECS: tuple[ParamSpec, ...] = (
               lo_open=True),
     ParamSpec("servo.hard_kci", 0.05, "velocity servoing stops at this KCI (< servo.soft_kci)", lo=0.0, hi=1.0,
               hi_open=True),
+    ParamSpec("servo.min_scale", 0.1, "velocity servoing's speed scale just above servo.hard_kci, where it brakes",
+              lo=0.0, hi=1.0, lo_open=True),
     ParamSpec("servo.timeout", 0.2, "s without a twist after which the set-point is brought to rest", lo=0.0, hi=10.0,
               lo_open=True),
     ParamSpec("servo.max_angular_velocity", 5.0, "twists faster than this (rad/s) are refused as absurd", lo=0.0,

@@ -66,7 +66,7 @@ class TwistInput:
     def _servo_settings(self) -> ServoSettings:
         p = self.params
         return ServoSettings(soft_kci=p["servo.soft_kci"], hard_kci=p["servo.hard_kci"], timeout=p["servo.timeout"],
-                             max_angular_velocity=p["servo.max_angular_velocity"])
+                             max_angular_velocity=p["servo.max_angular_velocity"], min_scale=p["servo.min_scale"])
 
     def _servo_step(self) -> None:
         s = self._servo

@@ -23,7 +23,8 @@ from ..so3.newton import NewtonSO3, newton_so3
 from ..so3.quaternions import columns_from_quaternion_tuple, quaternion_from_columns
 from ..so3.rotations import as_rotation_matrix
 from .design import RRRDesign
-from .ik import intermediate_axis, leg_ik, platform_axis
+from .conditioning import kci_of_rows, scaled_inverse_jacobian_rows
+from .ik import intermediate_axis, leg_ik, leg_velocity_terms, platform_axis
 
 FK_TOL = 1e-12
 """Newton tolerance of the 3-RRR FK on the residuals |w_i . v_i - cos(alpha2)|, batch and per pose."""
@@ -113,12 +114,13 @@ def fk_columns(xp: SimpleNamespace, design: RRRDesign, theta: Sequence, ex: tupl
 
 
 def fk_pose(design: RRRDesign, theta: Sequence[float], warm: Sequence[float], previous: Sequence[float] | None,
-            mode: Sequence[float], *, tol: float = FK_TOL, max_iter: int = FK_MAX_ITER) -> PoseFK:
+            mode: Sequence[float], *, tol: float = FK_TOL, max_iter: int = FK_MAX_ITER, kci: bool = False) -> PoseFK:
     """FK of one joint vector theta (3,) rad on floats, warm-started from the quaternion ``warm`` (x, y, z, w).
 
     Newton from ``warm`` (:func:`fk_columns` over SCALAR); if it does not converge, continuation along the
     joint path from ``previous`` (the joints of the warm pose; None: their IK in ``mode``, three signs), each
-    joint the short way round, in CONTINUATION_STEPS steps.
+    joint the short way round, in CONTINUATION_STEPS steps. With ``kci`` (and converged), also the KCI of the
+    pose with these joints (:func:`pose_kci`).
 
     Raises:
         ValueError: for non-finite joints or a bad warm quaternion.
@@ -129,7 +131,8 @@ def fk_pose(design: RRRDesign, theta: Sequence[float], warm: Sequence[float], pr
     cols = columns_from_quaternion_tuple(warm)
     sol = fk_columns(SCALAR, design, theta, *cols, tol=tol, max_iter=max_iter, max_step=FK_MAX_STEP)
     if fk_converged(sol.residual, tol):
-        return PoseFK(quaternion_from_columns(SCALAR, sol.ex, sol.ey, sol.ez), True, False)
+        return PoseFK(quaternion_from_columns(SCALAR, sol.ex, sol.ey, sol.ez), True, False,
+                      pose_kci(design, theta, sol.ex, sol.ey, sol.ez) if kci else None)
     if previous is None:
         s0 = tuple(leg_ik(SCALAR, design, i, mode[i], platform_axis(design, i, *cols)).theta for i in range(3))
     else:
@@ -142,4 +145,13 @@ def fk_pose(design: RRRDesign, theta: Sequence[float], warm: Sequence[float], pr
         sol = fk_columns(SCALAR, design, [a + s * st for a, st in zip(s0, step)], *cols, tol=tol,
                          max_iter=max_iter, max_step=FK_MAX_STEP)
         cols = (sol.ex, sol.ey, sol.ez)
-    return PoseFK(quaternion_from_columns(SCALAR, *cols), bool(fk_converged(sol.residual, tol)), True)
+    ok = bool(fk_converged(sol.residual, tol))
+    return PoseFK(quaternion_from_columns(SCALAR, *cols), ok, True, pose_kci(design, theta, *cols) if kci and ok else None)
+
+
+def pose_kci(design: RRRDesign, theta: Sequence[float], ex: tuple, ey: tuple, ez: tuple) -> float:
+    """The KCI of one pose (columns ex, ey, ez of R, floats) with joints theta (model angles, rad): 1 / kappa of
+    (b1 b2 b3) J^-1 from the rows and B_ii of :func:`.ik.leg_velocity_terms` at w_i(theta_i) and v_i = R v0_i."""
+    legs = [leg_velocity_terms(design, i, intermediate_axis(SCALAR, design, i, theta[i]),
+                               platform_axis(design, i, ex, ey, ez)) for i in range(3)]
+    return float(kci_of_rows(SCALAR, scaled_inverse_jacobian_rows([leg[0] for leg in legs], [leg[1] for leg in legs])))

@@ -161,11 +161,20 @@ def leg_ik(xp: SimpleNamespace, design: RRRDesign, i: int, m: float, v: Sequence
     th = xp.atan2(bb, a) + m * xp.acos(xp.clip(ratio, -1.0, 1.0))
     th = xp.atan2(xp.sin(th), xp.cos(th))
     theta = xp.where(closable, th, math.nan)
-    w0, w1, w2 = w = intermediate_axis(xp, design, i, theta)
+    w = intermediate_axis(xp, design, i, theta)
+    row, b_ii = leg_velocity_terms(design, i, w, v)
+    return LegIK(theta, w, row, b_ii, margin, closable)
+
+
+def leg_velocity_terms(design: RRRDesign, i: int, w: Sequence, v: Sequence) -> tuple[tuple, Any]:
+    """(w_i x v_i, (w_i x u_i) . v_i): row i of A (Eq. 6) and B_ii (Eq. 7) from w_i and v_i (3 components each,
+    floats or arrays): :func:`leg_ik`'s, and the per-pose FK's KCI (:func:`.fk.fk_pose`) from its own joints."""
+    u = design.u_rows[i]
+    w0, w1, w2 = w
+    v0, v1, v2 = v
     # w x v and (w x u) . v written out (no linalg3 calls): the per-pose IK path
     wu = (w1 * u[2] - w2 * u[1], w2 * u[0] - w0 * u[2], w0 * u[1] - w1 * u[0])
-    return LegIK(theta, w, (w1 * v2 - w2 * v1, w2 * v0 - w0 * v2, w0 * v1 - w1 * v0),
-                 wu[0] * v0 + wu[1] * v1 + wu[2] * v2, margin, closable)
+    return (w1 * v2 - w2 * v1, w2 * v0 - w0 * v2, w0 * v1 - w1 * v0), wu[0] * v0 + wu[1] * v1 + wu[2] * v2
 
 
 def closure_violation(xp: SimpleNamespace, design: RRRDesign, i: int, v: Sequence) -> Any:

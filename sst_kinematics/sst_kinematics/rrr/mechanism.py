@@ -74,8 +74,8 @@ class RRRMechanism:
     def fk_pose(self, joints: Sequence[float], warm: Sequence[float], previous: Sequence[float] | None = None, *,
                 tol: float = rf.FK_TOL, max_iter: int = rf.FK_MAX_ITER, kci: bool = False) -> PoseFK:
         """:func:`.fk.fk_pose` from ``warm``, continuing from ``previous`` (default: the warm start's IK joints in
-        this working mode). ``kci``: :meth:`solve`'s KCI of the result (its legs' IK, without the closure
-        violations and the messages).
+        this working mode). ``kci``: the KCI of the result with these joints (:func:`.fk.pose_kci`, :meth:`solve`'s
+        in this working mode).
 
         Raises:
             ValueError: for non-finite joints or a bad warm quaternion.
@@ -83,12 +83,7 @@ class RRRMechanism:
         off = self._off
         model = [float(q) + o for q, o in zip(joints, off)] if len(joints) == 3 else joints
         prev = None if previous is None else [float(q) + o for q, o in zip(previous, off)]
-        sol = rf.fk_pose(self.design, model, warm, prev, self._m, tol=tol, max_iter=max_iter)
-        if not (kci and sol.converged):
-            return sol
-        vs = self._platform_axes(sol.quaternion, True)
-        legs = [rk.leg_ik(SCALAR, self.design, i, self._m[i], vs[i]) for i in range(3)]
-        return sol._replace(kci=_legs_kci(legs) if all(leg.closable for leg in legs) else 0.0)
+        return rf.fk_pose(self.design, model, warm, prev, self._m, tol=tol, max_iter=max_iter, kci=kci)
 
     def _platform_axes(self, q: Sequence[float], unit: bool) -> list[tuple]:
         """v_i = R v0_i (floats) for the quaternion q (:func:`.ik.platform_axis`); ``unit``: q is validated."""
