@@ -22,8 +22,8 @@ from ..so3.linalg3 import columns_of, stack_columns
 from ..so3.newton import NewtonSO3, newton_so3
 from ..so3.quaternions import columns_from_quaternion_tuple, quaternion_from_columns
 from ..so3.rotations import as_rotation_matrix
-from .design import RRRDesign
 from .conditioning import kci_of_rows, scaled_inverse_jacobian_rows
+from .design import RRRDesign
 from .ik import intermediate_axis, leg_ik, leg_velocity_terms, platform_axis
 
 FK_TOL = 1e-12
