@@ -95,11 +95,13 @@ def fk_converged(residual: Any, tol: float) -> Any:
 
 
 def fk_columns(xp: SimpleNamespace, design: RRRDesign, theta: Sequence, ex: tuple, ey: tuple, ez: tuple, *, tol: float,
-               max_iter: int, max_step: float) -> NewtonSO3:
+               max_iter: int, max_step: float, legs: Sequence | None = None) -> NewtonSO3:
     """The 3-RRR FK over ``xp`` from R = [ex ey ez]: :func:`..so3.newton.newton_so3` on the constraints
     f_i = w_i(theta_i) . R v0_i - cos(alpha2), whose rows are n_i = w_i x v_i (row i of A, Eq. 6):
-    f(Exp(dw) R) = f - A dw to first order. ``theta``: three angles in rad (floats or arrays)."""
-    legs = [intermediate_axis(xp, design, i, theta[i]) for i in range(3)]
+    f(Exp(dw) R) = f - A dw to first order. ``theta``: three angles in rad (floats or arrays); ``legs``: their
+    w_i(theta_i) (:func:`.ik.intermediate_axis`) if the caller has them."""
+    if legs is None:
+        legs = [intermediate_axis(xp, design, i, theta[i]) for i in range(3)]
     ca2 = [design.trig[i][2] for i in range(3)]
 
     def constraints(ex: tuple, ey: tuple, ez: tuple) -> tuple[tuple, tuple]:
@@ -129,10 +131,11 @@ def fk_pose(design: RRRDesign, theta: Sequence[float], warm: Sequence[float], pr
     if len(theta) != 3 or not all(math.isfinite(x) for x in theta):
         raise ValueError(f"theta must be 3 finite angles in rad, got {tuple(theta)!r}")
     cols = columns_from_quaternion_tuple(warm)
-    sol = fk_columns(SCALAR, design, theta, *cols, tol=tol, max_iter=max_iter, max_step=FK_MAX_STEP)
+    legs = [intermediate_axis(SCALAR, design, i, theta[i]) for i in range(3)]
+    sol = fk_columns(SCALAR, design, theta, *cols, tol=tol, max_iter=max_iter, max_step=FK_MAX_STEP, legs=legs)
     if fk_converged(sol.residual, tol):
         return PoseFK(quaternion_from_columns(SCALAR, sol.ex, sol.ey, sol.ez), True, False,
-                      pose_kci(design, theta, sol.ex, sol.ey, sol.ez) if kci else None)
+                      pose_kci(design, legs, sol.ex, sol.ey, sol.ez) if kci else None)
     if previous is None:
         s0 = tuple(leg_ik(SCALAR, design, i, mode[i], platform_axis(design, i, *cols)).theta for i in range(3))
     else:
@@ -146,12 +149,13 @@ def fk_pose(design: RRRDesign, theta: Sequence[float], warm: Sequence[float], pr
                          max_iter=max_iter, max_step=FK_MAX_STEP)
         cols = (sol.ex, sol.ey, sol.ez)
     ok = bool(fk_converged(sol.residual, tol))
-    return PoseFK(quaternion_from_columns(SCALAR, *cols), ok, True, pose_kci(design, theta, *cols) if kci and ok else None)
+    return PoseFK(quaternion_from_columns(SCALAR, *cols), ok, True, pose_kci(design, legs, *cols) if kci and ok else None)
 
 
-def pose_kci(design: RRRDesign, theta: Sequence[float], ex: tuple, ey: tuple, ez: tuple) -> float:
-    """The KCI of one pose (columns ex, ey, ez of R, floats) with joints theta (model angles, rad): 1 / kappa of
-    (b1 b2 b3) J^-1 from the rows and B_ii of :func:`.ik.leg_velocity_terms` at w_i(theta_i) and v_i = R v0_i."""
-    legs = [leg_velocity_terms(design, i, intermediate_axis(SCALAR, design, i, theta[i]),
-                               platform_axis(design, i, ex, ey, ez)) for i in range(3)]
-    return float(kci_of_rows(SCALAR, scaled_inverse_jacobian_rows([leg[0] for leg in legs], [leg[1] for leg in legs])))
+def pose_kci(design: RRRDesign, w: Sequence[Sequence[float]], ex: tuple, ey: tuple, ez: tuple) -> float:
+    """The KCI of one pose (columns ex, ey, ez of R, floats) with the legs' intermediate axes w_i (floats, of the
+    joints): 1 / kappa of (b1 b2 b3) J^-1 from the rows and B_ii of :func:`.ik.leg_velocity_terms` at w_i and
+    v_i = R v0_i."""
+    (r0, b0), (r1, b1), (r2, b2) = (leg_velocity_terms(design, i, w[i], platform_axis(design, i, ex, ey, ez))
+                                    for i in range(3))
+    return float(kci_of_rows(SCALAR, scaled_inverse_jacobian_rows((r0, r1, r2), (b0, b1, b2))))
