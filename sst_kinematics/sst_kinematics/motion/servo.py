@@ -225,7 +225,7 @@ class TwistServo:
         h = self.dt * (d0 * a0 + d1 * a1 + d2 * a2) / n if n > 0.0 else 0.0
         w = self._omega
         warm = quaternion_multiply(quaternion_from_rotvec(SCALAR, w[0] * h, w[1] * h, w[2] * h), self.quaternion)
-        return self._pose(q, warm)
+        return self.mechanism.fk_pose(q, warm, q0, kci=True)
 
     def _pose(self, q: Vec3, warm: Quat) -> PoseFK:
         """FK of the joints q from ``warm`` (the set-point's joints: the continuation's start), with its KCI."""

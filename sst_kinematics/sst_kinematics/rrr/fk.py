@@ -127,9 +127,11 @@ def fk_pose(design: RRRDesign, theta: Sequence[float], warm: Sequence[float], pr
     Raises:
         ValueError: for non-finite joints or a bad warm quaternion.
     """
-    theta = tuple(float(x) for x in theta)
-    if len(theta) != 3 or not all(math.isfinite(x) for x in theta):
+    if len(theta) != 3:
         raise ValueError(f"theta must be 3 finite angles in rad, got {tuple(theta)!r}")
+    theta = (float(theta[0]), float(theta[1]), float(theta[2]))
+    if not (math.isfinite(theta[0]) and math.isfinite(theta[1]) and math.isfinite(theta[2])):
+        raise ValueError(f"theta must be 3 finite angles in rad, got {theta!r}")
     cols = columns_from_quaternion_tuple(warm)
     legs = [intermediate_axis(SCALAR, design, i, theta[i]) for i in range(3)]
     sol = fk_columns(SCALAR, design, theta, *cols, tol=tol, max_iter=max_iter, max_step=FK_MAX_STEP, legs=legs)

@@ -80,8 +80,8 @@ class RRRMechanism:
         Raises:
             ValueError: for non-finite joints or a bad warm quaternion.
         """
-        off = self._off
-        model = [float(q) + o for q, o in zip(joints, off)] if len(joints) == 3 else joints
+        (o0, o1, o2) = off = self._off
+        model = (float(joints[0]) + o0, float(joints[1]) + o1, float(joints[2]) + o2) if len(joints) == 3 else joints
         prev = None if previous is None else [float(q) + o for q, o in zip(previous, off)]
         return rf.fk_pose(self.design, model, warm, prev, self._m, tol=tol, max_iter=max_iter, kci=kci)
 
