@@ -50,13 +50,15 @@ class RRRMechanism:
         """Closed-form IK per leg on floats (:func:`.ik.leg_ik`), closure violation, KCI."""
         d = self.design
         vs = self._platform_axes(q, unit)
-        legs = [rk.leg_ik(SCALAR, d, i, self._m[i], vs[i]) for i in range(3)]
-        theta = tuple(leg.theta for leg in legs)
+        m0, m1, m2 = self._m
+        legs = (rk.leg_ik(SCALAR, d, 0, m0, vs[0]), rk.leg_ik(SCALAR, d, 1, m1, vs[1]), rk.leg_ik(SCALAR, d, 2, m2, vs[2]))
+        theta = (legs[0].theta, legs[1].theta, legs[2].theta)
         if self._off != (0.0, 0.0, 0.0):
             theta = tuple(math.remainder(t - o, 2.0 * math.pi) for t, o in zip(theta, self._off))
-        violation = tuple(rk.closure_violation(SCALAR, d, i, vs[i]) for i in range(3))
+        violation = (rk.closure_violation(SCALAR, d, 0, vs[0]), rk.closure_violation(SCALAR, d, 1, vs[1]),
+                     rk.closure_violation(SCALAR, d, 2, vs[2]))
         extra: dict[str, object] = {"mode": self.mode_string}
-        if not all(leg.closable for leg in legs):
+        if not (legs[0].closable and legs[1].closable and legs[2].closable):
             return PoseSolution(theta, 0.0, violation, "unreachable",
                                 "target out of the workspace: " + _rrr_legs(theta, violation), extra)
         kci = _legs_kci(legs)
@@ -87,8 +89,9 @@ class RRRMechanism:
 
     def _platform_axes(self, q: Sequence[float], unit: bool) -> list[tuple]:
         """v_i = R v0_i (floats) for the quaternion q (:func:`.ik.platform_axis`); ``unit``: q is validated."""
-        cols = columns_from_quaternion_tuple(q, check=not unit)
-        return [rk.platform_axis(self.design, i, *cols) for i in range(3)]
+        ex, ey, ez = columns_from_quaternion_tuple(q, check=not unit)
+        d = self.design
+        return [rk.platform_axis(d, 0, ex, ey, ez), rk.platform_axis(d, 1, ex, ey, ez), rk.platform_axis(d, 2, ex, ey, ez)]
 
     def drawing(self, R: np.ndarray, joints: np.ndarray, star_scale: float, joint_marks: bool = False
                 ) -> list[Stroke]:
