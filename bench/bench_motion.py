@@ -71,7 +71,8 @@ def measure(mech, limits: ActuatorLimits, rounds: int) -> tuple[int, dict[str, f
 
 def servo_tick_us(mech, rounds: int, n: int = 200) -> dict[str, float]:
     """Best us per call on ``mech``: the servo tick turning back and forth about the base z axis (0.2 rad/s, 0.5 s
-    each way, a fresh servo each round: moving, not held at a stroke), the same tick with the hard-stop check on
+    each way, a fresh servo each round: moving, not held at a stroke; each block of 25 ticks the best of the rounds),
+    the same tick with the hard-stop check on
     every tick (soft_kci = 1: the whole workspace in the band,
     the stop's end checked on every tick that lowers the KCI), Ruckig's step alone (``TwistServo._step``, with its
     argument conversion) and one per-pose ``Mechanism.solve``."""
@@ -80,16 +81,21 @@ def servo_tick_us(mech, rounds: int, n: int = 200) -> dict[str, float]:
     joints = mech.ik(R).q
     omegas = [np.array([0.0, 0.0, 0.2 if (k // 50) % 2 == 0 else -0.2]) for k in range(n)]
 
-    def ticks(settings):
-        servo = TwistServo(mech, ActuatorLimits(), settings, 100.0, joints, q0)
-        t0 = time.perf_counter()
-        for k, omega in enumerate(omegas):
-            servo.command(omega, 0.01 * k)
-            servo.tick(0.01 * k)
-        return time.perf_counter() - t0
+    block = 25
 
-    def best_us(settings):
-        return min(ticks(settings) for _ in range(rounds)) * 1e6 / n
+    def ticks(settings):  # s per block of 25 ticks (a block fits in a time slice of a loaded host)
+        servo = TwistServo(mech, ActuatorLimits(), settings, 100.0, joints, q0)
+        out = []
+        for b in range(0, n, block):
+            t0 = time.perf_counter()
+            for k in range(b, b + block):
+                servo.command(omegas[k], 0.01 * k)
+                servo.tick(0.01 * k)
+            out.append(time.perf_counter() - t0)
+        return out
+
+    def best_us(settings):  # the best of the rounds for each block, summed: the run without preemption
+        return float(np.sum(np.min([ticks(settings) for _ in range(rounds)], axis=0))) * 1e6 / n
 
     servo = TwistServo(mech, ActuatorLimits(), ServoSettings(), 100.0, joints, q0)
     for k in range(30):  # moving: Ruckig's step from a state with velocity and acceleration
@@ -125,7 +131,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"    {name:42s} {ms:8.2f} ms  {ms / ik:6.1f} x IK{target}")
             if target and ms > TARGET_MS:
                 missed.append(f"{mech.name} {name}")
-        us = servo_tick_us(mech, max(rounds, 15))  # 200 ticks a round: 15 rounds are cheap and steadier
+        us = servo_tick_us(mech, max(rounds, 21))  # 200 ticks a round: 21 rounds are cheap and steadier
         solve, tick = us["solve"], us["tick"]
         print(f"    {'one per-pose IK (Mechanism.solve)':42s} {solve:8.1f} us")
         print(f"    {'servo tick (TwistServo.tick)':42s} {tick:8.1f} us  {tick / solve:6.1f} x solve"
