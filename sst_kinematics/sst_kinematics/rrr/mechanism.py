@@ -26,6 +26,10 @@ from . import ik as rk
 from .design import RRRDesign
 from .drawing import rrr_strokes
 
+CLEAR_MARGIN = 1e-6
+"""A leg whose IK margin (1 - |c| / hypot(a, b), :class:`.ik.LegIK`) exceeds this closes with room to spare: angle(u_i, v_i)
+lies inside its closure interval by far more than rounding, so its :func:`.ik.closure_violation` is 0 exactly."""
+
 
 class RRRMechanism:
     """The 3-RRR SPM in one working mode; joints are theta_i (formulas: :mod:`.ik`, :mod:`.conditioning`, :mod:`.fk`).
@@ -55,8 +59,11 @@ class RRRMechanism:
         theta = (legs[0].theta, legs[1].theta, legs[2].theta)
         if self._off != (0.0, 0.0, 0.0):
             theta = tuple(math.remainder(t - o, 2.0 * math.pi) for t, o in zip(theta, self._off))
-        violation = (rk.closure_violation(SCALAR, d, 0, vs[0]), rk.closure_violation(SCALAR, d, 1, vs[1]),
-                     rk.closure_violation(SCALAR, d, 2, vs[2]))
+        if legs[0].margin > CLEAR_MARGIN and legs[1].margin > CLEAR_MARGIN and legs[2].margin > CLEAR_MARGIN:
+            violation = (0.0, 0.0, 0.0)  # every leg clearly closes: what closure_violation gives, without its acos
+        else:
+            violation = (rk.closure_violation(SCALAR, d, 0, vs[0]), rk.closure_violation(SCALAR, d, 1, vs[1]),
+                         rk.closure_violation(SCALAR, d, 2, vs[2]))
         extra: dict[str, object] = {"mode": self.mode_string}
         if not (legs[0].closable and legs[1].closable and legs[2].closable):
             return PoseSolution(theta, 0.0, violation, "unreachable",
