@@ -21,10 +21,11 @@ Each tick of 1 / rate_hz s (:meth:`TwistServo.tick`), in the spirit of MoveIt Se
    the pose ahead turns the set-point by about Exp(lambda omega dt), one Newton iteration away;
 7. the hard stop, the KCI's twin of step 5: in the band (set-point KCI < soft_kci) and moving toward a lower
    KCI, if the new set-point's KCI or that of the pose where a jerk-limited stop from the new state ends (its
-   FK) is below hard_kci, the step brakes instead. The braking step follows the stop of the previous state, which ended at or
-   above hard_kci, so no set-point goes below hard_kci and the servo comes to rest at the threshold (within
-   one step's advance of the stop's end), without a velocity jump. It then holds ("hard_kci") while the
-   command would lower the KCI; a command that raises it moves at once.
+   FK) is below hard_kci, the step brakes instead. The braking step follows the stop of the previous state,
+   which ended at or above hard_kci, so no set-point goes below hard_kci and the servo comes to rest at the
+   threshold (at most one look-ahead step, |omega| dt, short of it: where step 2's scale reaches 0), without
+   a velocity jump. It then holds ("hard_kci") while the command would lower the KCI; a command that raises
+   it moves at once.
 
 A set-point whose pose the mechanism refuses (FK fails, unreachable) is never sent: the servo brakes instead.
 """
