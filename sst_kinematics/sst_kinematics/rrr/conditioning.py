@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..so3.eigen3 import eigvals_3x3
-from ..so3.linalg3 import cofactors, det, dot, inverse_times_diagonal, rows_of, stack_rows
+from ..so3.linalg3 import cofactors, det, inverse_times_diagonal, rows_of, stack_rows
 from .design import RRRDesign
 from .ik import RRRIKSolution, inverse_kinematics
 
@@ -48,8 +48,10 @@ def kci_of_rows(xp: SimpleNamespace, rows: Sequence[Sequence]) -> Any:
     """
     r0, r1, r2 = rows
     d = det(r0, r1, r2)
-    lmin, _, lmax = eigvals_3x3(xp, dot(r0, r0), dot(r1, r1), dot(r2, r2), dot(r0, r1), dot(r0, r2),
-                                dot(r1, r2), d * d)
+    (a0, a1, a2), (b0, b1, b2), (c0, c1, c2) = rows  # the Gram matrix's dot products written out: per pose
+    lmin, _, lmax = eigvals_3x3(xp, a0 * a0 + a1 * a1 + a2 * a2, b0 * b0 + b1 * b1 + b2 * b2,
+                                c0 * c0 + c1 * c1 + c2 * c2, a0 * b0 + a1 * b1 + a2 * b2,
+                                a0 * c0 + a1 * c1 + a2 * c2, b0 * c0 + b1 * c1 + b2 * c2, d * d)
     return xp.sqrt(xp.unit_clip(xp.div_where(lmax > 0.0, lmin, lmax, 0.0)))
 
 
