@@ -263,7 +263,7 @@ def test_every_transition_over_the_lifecycle_services(h):
 
         # deactivate mid-move (a slow move, so it is surely mid-way): the drive stops dead where it is and holds;
         # no joint_states while inactive
-        d.set_params(servo__max_velocity=0.2)
+        d.set_params(limits__max_velocity=[0.2] * 3)
         B = inverse_kinematics(DESIGN, matrix_from_zyz(0.9, 0.95, -0.1)).gamma
         d.command.publish(joint_state(NAMES, B))
         assert h.spin_until(lambda: np.max(np.abs(d.position() - A)) > 0.05, 5.0)
@@ -280,7 +280,7 @@ def test_every_transition_over_the_lifecycle_services(h):
         assert "velocity" not in values and "effort" not in values  # a stopped drive reports no motion
         assert np.max(np.abs(p1 - last)) < 0.01  # where the last joint_states put it (a few ms of travel at most)
         assert max(stamp_s(m) for m in d.js) <= t_deactivated  # nothing published while inactive
-        d.set_params(servo__max_velocity=3.0)
+        d.set_params(limits__max_velocity=[3.0] * 3)
 
         # reactivation resumes from the held position (not towards B); a new command is followed
         t_activate = time.time()

@@ -78,7 +78,7 @@ def torques(emu) -> list[int]:
 
 
 def test_lifecycle_moves_the_servos_and_reads_them_back(h, emu):
-    d = drive(h, emu, "dynamixel.profile_velocity:=2.0")
+    d = drive(h, emu, limits__max_velocity=[2.0] * 3)
     try:
         assert d.set("configure") and d.state() == (State.PRIMARY_STATE_INACTIVE, "inactive")
         assert torques(emu) == [0, 0, 0]
@@ -106,7 +106,7 @@ def test_lifecycle_moves_the_servos_and_reads_them_back(h, emu):
 
 @pytest.mark.parametrize("fault", ["hardware_error", "port_lost"])
 def test_a_fault_mid_run_ends_in_error_processing_with_the_reason(h, emu, fault):
-    d = drive(h, emu, "dynamixel.profile_velocity:=0.3")
+    d = drive(h, emu, limits__max_velocity=[0.3] * 3)
     try:
         assert d.set("configure") and d.set("activate")
         assert h.wait_for_subscribers(d.command, timeout=10.0)
@@ -133,7 +133,7 @@ def test_a_fault_mid_run_ends_in_error_processing_with_the_reason(h, emu, fault)
 def test_the_watchdog_stops_the_servos_mid_move(h, emu):
     """0.2 rad/s toward a target 0.45 rad away (2.25 s) with a 0.3 s watchdog: the goal becomes the position at the
     trip and the servos rest there, far short of the target."""
-    d = drive(h, emu, "dynamixel.profile_velocity:=0.2", command_timeout=0.3)
+    d = drive(h, emu, limits__max_velocity=[0.2] * 3, command_timeout=0.3)
     try:
         assert d.set("configure") and d.set("activate")
         assert h.wait_for_subscribers(d.command, timeout=10.0)

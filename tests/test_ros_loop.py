@@ -207,7 +207,7 @@ def test_a_drive_fault_mid_move_stops_every_axis_and_ends_in_error_processing(lo
     nothing stamped after the fault; fk_node sees no more data (STALE). Only configure + activate bring it back."""
     events = loop.h.collect(TransitionEvent, f"{loop.drv.get_fully_qualified_name()}/transition_event", qos.RELIABLE)
     loop.h.spin_for(0.2)
-    loop.drv.set_parameters([Parameter("servo.max_velocity", value=0.1)])  # >= 2 s of travel on every axis
+    loop.drv.set_parameters([Parameter("limits.max_velocity", value=[0.1] * 3)])  # >= 2 s of travel on every axis
     start = np.array(loop.js[-1].position)
     target = start + np.array([0.3, 0.25, 0.2])
     loop.cmd.publish(joint_state(NAMES, target))
@@ -241,7 +241,7 @@ def test_a_drive_fault_mid_move_stops_every_axis_and_ends_in_error_processing(lo
         assert loop.cmd.get_subscription_count() == 0 or loop.h.spin_until(
             lambda: loop.cmd.get_subscription_count() == 0, 10.0)  # unconfigured: no command subscription
     finally:
-        loop.drv.set_parameters([Parameter("servo.max_velocity", value=3.0)])
+        loop.drv.set_parameters([Parameter("limits.max_velocity", value=[3.0] * 3)])
         _recover(loop, **{param.replace(".", "__"): [False] * 3})
     assert loop.h.spin_until(lambda: latest_status(loop.diags, loop.fk.get_name()).level == DiagnosticStatus.OK,
                              3.0)
@@ -290,7 +290,7 @@ def test_watchdog_stops_a_drive_that_is_still_moving(loop):
     counters = loop.drv.diagnostics.counters
     start = np.array(loop.js[-1].position)
     target = start + 0.4
-    loop.drv.set_parameters([Parameter("servo.max_velocity", value=0.05), Parameter("command_timeout", value=0.25)])
+    loop.drv.set_parameters([Parameter("limits.max_velocity", value=[0.05] * 3), Parameter("command_timeout", value=0.25)])
     try:
         accepted, sent = counters["commands_accepted"], 0
         for _ in range(200):  # (a busy host may trip the watchdog between two of these: the next one resumes)
@@ -310,7 +310,7 @@ def test_watchdog_stops_a_drive_that_is_still_moving(loop):
         assert np.max(np.array(loop.js[-1].position) - at_trip) < 0.05  # where it stopped, far short of the target
         assert "stale command" in loop.drv._diagnostic_state()[1]
     finally:
-        loop.drv.set_parameters([Parameter("servo.max_velocity", value=3.0), Parameter("command_timeout", value=0.0)])
+        loop.drv.set_parameters([Parameter("limits.max_velocity", value=[3.0] * 3), Parameter("command_timeout", value=0.0)])
     loop.cmd.publish(joint_state(NAMES, start))
     assert settle(loop, start)
 

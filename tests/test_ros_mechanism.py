@@ -182,7 +182,7 @@ def test_driver_faults_name_the_rrr_joints_theta(h):
 
 
 def test_closed_loop_settles_on_rrr_targets_across_the_angle_wrap(h):
-    fast = {"servo.max_velocity": 6.0}
+    fast = {"limits.max_velocity": [6.0] * 3}
     ik = h.add(IKNode(unique_name("ik_node"), context=h.context, parameter_overrides=rrr_params(AGILE)))
     drv = h.add(MotorDriverNode(unique_name("motor_driver_node"), context=h.context,
                                 parameter_overrides=rrr_params(AGILE, **fast, rate_hz=250.0, autostart=True)))

@@ -10,6 +10,13 @@
     # the tracking reference); stiffness_node and compensator_node read norm_tolerance too.
     norm_tolerance: 0.001       # largest abs(norm - 1) of a target quaternion normalised, not refused
     min_kci: 0.05               # targets with a KCI below it are refused
+    # The actuator limits, one definition read by both ik_node (it plans trajectories and step moves under
+    # them) and motor_driver_node (its drive enforces them: the simulated servos, the Dynamixel profile, the
+    # CANopen profile objects). Per actuator gamma_1..gamma_3.
+    limits:
+      max_velocity: [3.0, 3.0, 3.0]           # rad/s
+      max_acceleration: [60.0, 60.0, 60.0]    # rad/s^2
+      max_jerk: [1200.0, 1200.0, 1200.0]      # rad/s^3 (stops, velocity servoing)
     base_frame: sst_base
     design:
       # v1, v2, v3 one after the other (the 3x3 base matrix, column-major), unit vectors
@@ -58,8 +65,6 @@
     servo:
       natural_frequency: 60.0   # rad/s
       damping: 1.0
-      max_velocity: 3.0         # rad/s
-      max_acceleration: 60.0    # rad/s^2
       inertia: 0.01             # kg m^2
       max_effort: 5.0           # N m
       encoder_resolution: 5.992112452678286e-06   # rad per count (20-bit)

@@ -13,13 +13,14 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from sst_kinematics.drive.limits import DEFAULT_MAX_VELOCITY
 
 CALIBRATION_POSES = 30
 """Poses of the committed calibration run."""
 SETTLE = 0.6
 """s each pose is held after the move's nominal duration (|d gamma|_max / MAX_VELOCITY)."""
-MAX_VELOCITY = 3.0
-"""The drive's velocity limit (servo.max_velocity default), rad/s."""
+MAX_VELOCITY = DEFAULT_MAX_VELOCITY
+"""The drive's velocity limit (the ``limits.max_velocity`` default), rad/s."""
 SENSOR_RATE_HZ = 25.0
 """tool_imu rate of the committed run, Hz."""
 MOUNT_ROTATION = (0.3, -1.2, 0.5)

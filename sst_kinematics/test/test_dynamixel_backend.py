@@ -226,15 +226,19 @@ def test_activation_starts_where_the_servos_are(drive, emu):
 def test_goals_reach_the_servos_as_pulses_and_come_back_as_positions(emu):
     """Extended position mode, gear ratio 2, directions (+1, -1, +1), zeros (1000, 5000, -300)."""
     emu.motor(1).position, emu.motor(2).position, emu.motor(3).position = 1500.0, 4000.0, 500.0
-    b = make(values(emu, operating_mode="extended_position", gear_ratio=[2.0, 2.0, 2.0], direction=[1, -1, 1],
-                    zero=[1000.0, 5000.0, -300.0], profile_velocity=2.0, profile_acceleration=20.0))
+    v = values(emu, operating_mode="extended_position", gear_ratio=[2.0, 2.0, 2.0], direction=[1, -1, 1],
+               zero=[1000.0, 5000.0, -300.0])
+    v.update({"limits.max_velocity": [2.0, 1.0, 0.5], "limits.max_acceleration": [20.0, 10.0, 5.0]})
+    b = make(v)
     b.configure(STROKES)
     assert [emu.motor(i).get(ct.OPERATING_MODE) for i in (1, 2, 3)] == [4, 4, 4]
     b.activate(0.0)
-    # 2 rad/s at the joint = 4 rad/s at the servo = 38.197 rev/min = 166.8 units of 0.229 rev/min -> 167;
-    # 20 rad/s^2 -> 40 rad/s^2 = 22918.3 rev/min^2 = 106.8 units of 214.577 rev/min^2 -> 107
-    assert [emu.motor(i).get(ct.PROFILE_VELOCITY) for i in (1, 2, 3)] == [167] * 3
-    assert [emu.motor(i).get(ct.PROFILE_ACCELERATION) for i in (1, 2, 3)] == [107] * 3
+    # the profiles are the per-actuator limits.*, rounded down (never above the limit): 2 rad/s at the joint =
+    # 4 rad/s at the servo = 38.197 rev/min = 166.8 units of 0.229 rev/min -> 166; 1 -> 83.4 -> 83; 0.5 -> 41.7
+    # -> 41. 20 rad/s^2 -> 40 rad/s^2 = 22918.3 rev/min^2 = 106.8 units of 214.577 rev/min^2 -> 106; 10 -> 53.4
+    # -> 53; 5 -> 26.7 -> 26
+    assert [emu.motor(i).get(ct.PROFILE_VELOCITY) for i in (1, 2, 3)] == [166, 83, 41]
+    assert [emu.motor(i).get(ct.PROFILE_ACCELERATION) for i in (1, 2, 3)] == [106, 53, 26]
     goal = [0.3, 0.5, 1.2]
     b.write(goal)
     per_rad = 4096 * 2 / (2 * math.pi)  # pulses per joint rad at gear ratio 2
@@ -266,13 +270,15 @@ def test_fast_sync_read_reads_the_same_cycle(emu):
 def test_velocity_and_effort_are_converted_from_the_servo_units():
     """Axis 0 reversed (direction -1, zero 3500): pulses rise while the joint angle falls."""
     with DynamixelEmulator.of([1, 2, 3], positions=[3000, INSIDE[1], INSIDE[2]]) as emu:
-        b = make(values(emu, direction=[-1, 1, 1], zero=[3500.0, 2048.0, 2048.0], write_position_limits=True))
+        v = values(emu, direction=[-1, 1, 1], zero=[3500.0, 2048.0, 2048.0], write_position_limits=True)
+        v["limits.max_velocity"] = [0.6, 3.0, 3.0]  # a cruise of ~0.9 s at 25 units (0.5995 rad/s): a steady speed
+        b = make(v)
         b.configure(STROKES)
         start = b.activate(0.0)
         assert start.position[0] == pytest.approx(500 * 2 * math.pi / 4096, abs=1e-12)
         emu.set_load_current(1, 0.5)
         b.write([0.2, start.position[1], start.position[2]])
-        wait_until(lambda: b.read(0.0).velocity[0] < -0.5)
+        wait_until(lambda: b.read(0.0).velocity[0] < -0.55)
         r = b.read(0.0)
         # Present Current round(0.5 / 2.69 mA) = 186 units; XM430-W350: 4.1 N m / 2.3 A at 12 V; direction -1
         assert r.effort[0] == pytest.approx(-186 * 2.69e-3 * 4.1 / 2.3, rel=1e-12)

@@ -35,8 +35,10 @@ def test_sim_is_the_registered_default_and_honours_the_protocol():
     assert DEFAULT_BACKEND == "sim" and BACKENDS["sim"].name == "sim"
     b = BACKENDS["sim"].make(values(), ("gamma_1", "gamma_2", "gamma_3"))
     assert isinstance(b, DriveBackend) and b.name == "sim"
-    assert {s.name for s in BACKENDS["sim"].params} >= {"servo.max_velocity", "fault.stall"}
+    assert {s.name for s in BACKENDS["sim"].params} >= {"servo.natural_frequency", "fault.stall"}
+    assert not {s.name for s in BACKENDS["sim"].params} & {"servo.max_velocity", "servo.max_acceleration"}
     assert "servo.seed" not in BACKENDS["sim"].live and "fault.stall" in BACKENDS["sim"].live
+    assert {"limits.max_velocity", "limits.max_acceleration"} <= BACKENDS["sim"].live
     assert check_sim(values(servo__damping=0.0)) is not None and check_sim(values()) is None
 
 
@@ -52,7 +54,7 @@ def test_activate_reads_the_start_at_rest_and_nothing_moves_without_a_goal():
 def test_read_integrates_to_now_a_cruise_at_the_velocity_limit():
     """A 1 rad move at max_velocity 0.5 rad/s cruises at 0.5 rad/s: between 1 s and 1.5 s after the goal it
     covers 0.25 rad (the ramp at 60 rad/s^2 lasts under 10 ms)."""
-    b = configured(start=(0.2, 0.2, 0.2), servo__max_velocity=0.5, servo__encoder_resolution=0.0)
+    b = configured(start=(0.2, 0.2, 0.2), limits__max_velocity=[0.5, 0.5, 0.5], servo__encoder_resolution=0.0)
     b.activate(0.0)
     b.read(0.0)
     b.write((1.2, 0.2, 0.2))
@@ -64,7 +66,7 @@ def test_read_integrates_to_now_a_cruise_at_the_velocity_limit():
     assert r.position[0] - p1 == pytest.approx(0.25, abs=1e-9)
     assert r.velocity[0] == pytest.approx(0.5) and r.status[0].moving and not r.status[1].moving
     # one read of 0.2 s integrates the same as 200 of 1 ms (the model sub-steps at 1 ms)
-    c = configured(start=(0.2, 0.2, 0.2), servo__max_velocity=0.5, servo__encoder_resolution=0.0)
+    c = configured(start=(0.2, 0.2, 0.2), limits__max_velocity=[0.5, 0.5, 0.5], servo__encoder_resolution=0.0)
     c.activate(0.0)
     c.read(0.0)
     c.write((1.2, 0.2, 0.2))
@@ -158,11 +160,32 @@ def test_continuous_axes_report_unwrapped_positions():
 
 
 def test_servo_constants_change_live():
-    b = configured(servo__encoder_resolution=0.0, servo__max_velocity=3.0)
+    b = configured(servo__encoder_resolution=0.0, limits__max_velocity=[3.0, 3.0, 3.0])
     b.activate(0.0)
     b.read(0.0)
-    b.update({"servo.max_velocity": 0.1})
-    b.write((1.4, 0.5, 0.6))
+    b.update({"limits.max_velocity": [0.1, 0.2, 0.05]})
+    b.write((1.4, 0.1, 1.2))
+    peak = np.zeros(3)
     for k in range(1, 501):
         r = b.read(k * 1e-3)
-    assert np.max(np.abs(r.velocity)) == pytest.approx(0.1)
+        peak = np.maximum(peak, np.abs(r.velocity))
+    assert peak == pytest.approx([0.1, 0.2, 0.05])  # each axis at its own limit
+
+
+def test_the_servos_move_under_the_per_axis_limits():
+    """Each axis' velocity and acceleration (finite differences of its positions) within its own limits.*, and
+    reaching them on a long move; without limits.* in the values, the defaults (3 rad/s, 60 rad/s^2)."""
+    assert configured().model.params.limits().velocity == (3.0, 3.0, 3.0)
+    v, a = np.array([0.4, 1.5, 0.9]), np.array([5.0, 40.0, 12.0])
+    b = configured(servo__encoder_resolution=0.0, limits__max_velocity=v.tolist(), limits__max_acceleration=a.tolist())
+    b.activate(0.0)
+    b.read(0.0)
+    b.write((1.5, 0.1, 0.1))  # 1.1, 0.4, 0.5 rad away, clear of the stops
+    h = 1e-3
+    q = np.array([b.read(k * h).position for k in range(1, 3001)])
+    qd = np.diff(q, axis=0) / h
+    qdd = np.diff(qd, axis=0) / h
+    assert np.all(np.abs(qd).max(axis=0) <= v * (1 + 1e-9))
+    assert np.abs(qd).max(axis=0) == pytest.approx(v, rel=1e-6)
+    assert np.all(np.abs(qdd).max(axis=0) <= a * (1 + 1e-6))
+    assert np.abs(qdd[:50]).max(axis=0) == pytest.approx(a, rel=1e-6)  # the start: acceleration-limited

@@ -1,10 +1,12 @@
 """The actuator limits: per-axis velocity, acceleration and jerk, the one definition the drive and the motion code read.
 
-The simulated servo's defaults (:class:`~.servo_model.ServoParams` ``max_velocity``,
-``max_acceleration``) are :data:`DEFAULT_MAX_VELOCITY` and :data:`DEFAULT_MAX_ACCELERATION`; the motion
-planner (``sst_kinematics.motion``) and ik_node's ``limits.*`` parameters (:data:`LIMIT_SPECS`) default
-to the same values, so a trajectory the planner accepts is one the default drive can follow. Joint space,
-SI units: rad/s, rad/s^2, rad/s^3 (no rclpy).
+:data:`LIMIT_SPECS` are the ``limits.*`` parameters that ik_node (which plans under them) and motor_driver_node
+(whose backend enforces them: the simulated servos move under them, the Dynamixel profile and the CANopen
+profile objects are written from them) both declare; the params files set them once, under ``/**``, so the
+two nodes read the same values. Their defaults, :data:`DEFAULT_MAX_VELOCITY` and
+:data:`DEFAULT_MAX_ACCELERATION`, are the simulated servo's (:class:`~.servo_model.ServoParams`).
+:data:`REMOVED_DRIVE_PARAMS` are the backend parameters they replace. Joint space, SI units: rad/s,
+rad/s^2, rad/s^3 (no rclpy).
 """
 
 from __future__ import annotations
@@ -62,14 +64,25 @@ class ActuatorLimits:
 
 
 LIMIT_SPECS: tuple[ParamSpec, ...] = (
-    ParamSpec("limits.max_velocity", [DEFAULT_MAX_VELOCITY] * 3, "per-actuator velocity limit of the motion"
-              " planner, rad/s (the drive's: keep them equal)", lo=0.0, hi=1000.0, lo_open=True, length=3),
+    ParamSpec("limits.max_velocity", [DEFAULT_MAX_VELOCITY] * 3, "per-actuator velocity limit, rad/s: the"
+              " planner's and the drive's (set once, under /**)", lo=0.0, hi=1000.0, lo_open=True, length=3),
     ParamSpec("limits.max_acceleration", [DEFAULT_MAX_ACCELERATION] * 3, "per-actuator acceleration limit,"
-              " rad/s^2", lo=0.0, hi=1e6, lo_open=True, length=3),
-    ParamSpec("limits.max_jerk", [DEFAULT_MAX_JERK] * 3, "per-actuator jerk limit (velocity servoing), rad/s^3",
-              lo=0.0, hi=1e8, lo_open=True, length=3),
+              " rad/s^2: the planner's and the drive's", lo=0.0, hi=1e6, lo_open=True, length=3),
+    ParamSpec("limits.max_jerk", [DEFAULT_MAX_JERK] * 3, "per-actuator jerk limit (stops, velocity servoing),"
+              " rad/s^3", lo=0.0, hi=1e8, lo_open=True, length=3),
 )
-"""The ``limits.*`` parameters of a node that plans motion (ik_node)."""
+"""The ``limits.*`` parameters: declared by ik_node (it plans under them) and motor_driver_node (it drives under
+them), the same list from this one home."""
+
+REMOVED_DRIVE_PARAMS: dict[str, str] = {
+    "servo.max_velocity": "limits.max_velocity",
+    "servo.max_acceleration": "limits.max_acceleration",
+    "dynamixel.profile_velocity": "limits.max_velocity",
+    "dynamixel.profile_acceleration": "limits.max_acceleration",
+    "canopen.max_velocity": "limits.max_velocity",
+}
+"""Backend parameters that duplicated a limit, and the ``limits.*`` parameter that replaces each; motor_driver_node
+refuses to start with any of them set (a parameter that no longer does anything is not silently accepted)."""
 
 
 def limits_from(values: Mapping[str, Any]) -> ActuatorLimits:

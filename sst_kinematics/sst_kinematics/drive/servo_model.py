@@ -5,7 +5,7 @@ Each axis follows its position command with a second-order response
     a = omega_n^2 (q_cmd - q) - 2 zeta omega_n qd,
 
 its acceleration clipped to +-``max_acceleration`` (rad/s^2) and its velocity to
-+-``max_velocity`` (rad/s), integrated semi-implicitly in sub-steps of at most
++-``max_velocity`` (rad/s), each one value for every axis or one per axis, integrated semi-implicitly in sub-steps of at most
 ``max_substep`` s, and stopped dead at the hard stops (the strokes, rad). The
 encoder reads the position with optional seeded Gaussian noise and quantises it
 to ``encoder_resolution`` rad. Faults for tests: a stalled axis (mechanically
@@ -19,6 +19,7 @@ Shapes: every per-axis array is (n,), n = number of axes (3 for the SST).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,8 +35,9 @@ class ServoParams:
     Attributes:
         natural_frequency: omega_n in rad/s (> 0) of the closed position loop.
         damping: zeta (> 0); 1 is critically damped.
-        max_velocity: rad/s (> 0); default :data:`~.limits.DEFAULT_MAX_VELOCITY`, the motion planner's too.
-        max_acceleration: rad/s^2 (> 0); default :data:`~.limits.DEFAULT_MAX_ACCELERATION`.
+        max_velocity: rad/s (> 0), one float for every axis or a tuple of one per axis; default
+            :data:`~.limits.DEFAULT_MAX_VELOCITY` (the ``limits.max_velocity`` default, the planner's too).
+        max_acceleration: rad/s^2 (> 0), likewise; default :data:`~.limits.DEFAULT_MAX_ACCELERATION`.
         inertia: reflected inertia in kg m^2 (>= 0), for the effort.
         max_effort: N m (> 0), the drive's torque limit (reported when stalled).
         encoder_resolution: rad per count (>= 0; 0 = no quantisation).
@@ -45,8 +47,8 @@ class ServoParams:
 
     natural_frequency: float = 60.0
     damping: float = 1.0
-    max_velocity: float = DEFAULT_MAX_VELOCITY
-    max_acceleration: float = DEFAULT_MAX_ACCELERATION
+    max_velocity: float | tuple[float, ...] = DEFAULT_MAX_VELOCITY
+    max_acceleration: float | tuple[float, ...] = DEFAULT_MAX_ACCELERATION
     inertia: float = 0.01
     max_effort: float = 5.0
     encoder_resolution: float = 2.0 * np.pi / 2**20
@@ -54,8 +56,17 @@ class ServoParams:
     max_substep: float = 1e-3
 
     def __post_init__(self) -> None:
+        for name in ("max_velocity", "max_acceleration"):
+            value = getattr(self, name)
+            if isinstance(value, Sequence) or isinstance(value, np.ndarray):
+                value = tuple(float(x) for x in value)
+                if not value or not all(math.isfinite(x) and x > 0.0 for x in value):
+                    raise ValueError(f"servo {name} must be finite and > 0 on every axis, got {list(value)!r}")
+                object.__setattr__(self, name, value)
         for name in ("natural_frequency", "damping", "max_velocity", "max_acceleration", "max_effort", "max_substep"):
             value = getattr(self, name)
+            if isinstance(value, tuple):
+                continue
             if not np.isfinite(value) or value <= 0.0:
                 raise ValueError(f"servo {name} must be finite and > 0, got {value!r}")
         for name in ("inertia", "encoder_resolution", "noise_std"):
@@ -63,12 +74,26 @@ class ServoParams:
             if not np.isfinite(value) or value < 0.0:
                 raise ValueError(f"servo {name} must be finite and >= 0, got {value!r}")
 
+    def per_axis(self, name: str, n: int) -> list[float]:
+        """``max_velocity`` or ``max_acceleration`` (``name``) as n floats, one per axis.
+
+        Raises:
+            ValueError: a per-axis tuple whose length is not n.
+        """
+        value = getattr(self, name)
+        if isinstance(value, tuple):
+            if len(value) != n:
+                raise ValueError(f"servo {name} has {len(value)} values for {n} axes")
+            return list(value)
+        return [float(value)] * n
+
     def limits(self, jerk: float | None = None) -> ActuatorLimits:
         """These servos' velocity and acceleration limits as the planner's :class:`~.limits.ActuatorLimits`
-        (the same on the three axes; ``jerk`` rad/s^3, default the limits' own)."""
+        (three axes; ``jerk`` rad/s^3 on each, default the limits' own)."""
+        v, a = tuple(self.per_axis("max_velocity", 3)), tuple(self.per_axis("max_acceleration", 3))
         if jerk is None:
-            return ActuatorLimits(velocity=(self.max_velocity,) * 3, acceleration=(self.max_acceleration,) * 3)
-        return ActuatorLimits.uniform(self.max_velocity, self.max_acceleration, jerk)
+            return ActuatorLimits(velocity=v, acceleration=a)  # type: ignore[arg-type]
+        return ActuatorLimits(v, a, (jerk,) * 3)  # type: ignore[arg-type]
 
 
 class ServoModel:
@@ -99,11 +124,11 @@ class ServoModel:
             raise ValueError("hard stops and initial position must be finite")
         if np.any(lower > upper):
             raise ValueError("each lower hard stop must be <= its upper one")
+        n = lower.size
+        self._n = n
         self.params = params
         self._lo = lower.tolist()
         self._hi = upper.tolist()
-        n = lower.size
-        self._n = n
         self._q = np.clip(initial, lower, upper).tolist()
         self._qd = [0.0] * n
         self._acc = [0.0] * n
@@ -116,6 +141,16 @@ class ServoModel:
         self._rng = np.random.default_rng(seed)
 
     # ------------------------------------------------------------------ state as arrays
+    @property
+    def params(self) -> ServoParams:
+        """The drive parameters (settable: the per-axis limits are taken from it at once)."""
+        return self._params
+
+    @params.setter
+    def params(self, value: ServoParams) -> None:
+        vmax, amax = value.per_axis("max_velocity", self._n), value.per_axis("max_acceleration", self._n)
+        self._params, self._vmax, self._amax = value, vmax, amax
+
     @property
     def n(self) -> int:
         """Number of axes."""
@@ -196,8 +231,9 @@ class ServoModel:
         p = self.params
         wn = p.natural_frequency
         k_p, k_d = wn * wn, 2.0 * p.damping * wn
-        amax, vmax, emax, inertia = p.max_acceleration, p.max_velocity, p.max_effort, p.inertia
+        emax, inertia = p.max_effort, p.inertia
         for i in range(self._n):
+            amax, vmax = self._amax[i], self._vmax[i]
             q, qd = self._q[i], self._qd[i]
             demand = k_p * (self._cmd[i] - q) - k_d * qd
             a = amax if demand > amax else (-amax if demand < -amax else demand)

@@ -1,8 +1,9 @@
 """The ``sim`` drive backend: three simulated servos (:class:`~.servo_model.ServoModel`) behind the drive interface.
 
 The default drive. Its parameters are the ``servo.*`` model constants and the ``fault.*`` injections
-(:data:`SIM_PARAMS`); the servo constants (but ``servo.seed``) and the faults may change while
-configured. It starts at ``DriveAxes.start`` (the node's ``start_at_home`` / ``initial_position``).
+(:data:`SIM_PARAMS`); its velocity and acceleration limits are the node's per-actuator ``limits.max_velocity``
+/ ``limits.max_acceleration`` (:data:`~.limits.LIMIT_SPECS`, the planner's too: one definition). The servo
+constants (but ``servo.seed``), the limits and the faults may change while configured. It starts at ``DriveAxes.start`` (the node's ``start_at_home`` / ``initial_position``).
 
 Time: :meth:`SimBackend.read` integrates the model from the previous read to ``now`` (s, the node's
 clock, taken to whole ns as the node has it), at most 1 s per call; the first read after :meth:`~SimBackend.activate`, and a read whose ``now``
@@ -26,22 +27,20 @@ from sst_msgs_py.param_spec import ParamSpec
 
 from .axes import DriveAxes
 from .interface import AXIS_OK_AT_REST, AXIS_OK_MOVING, DriveFault, DriveReading, check_goals
+from .limits import LIMIT_SPECS
 from .servo_model import ServoModel, ServoParams
 
 _DEFAULT = ServoParams()
 
-SERVO_KEYS = ("natural_frequency", "damping", "max_velocity", "max_acceleration", "inertia", "max_effort",
-              "encoder_resolution", "noise_std")
-"""The ``servo.<key>`` parameters that are :class:`ServoParams` fields."""
+SERVO_KEYS = ("natural_frequency", "damping", "inertia", "max_effort", "encoder_resolution", "noise_std")
+"""The ``servo.<key>`` parameters that are :class:`ServoParams` fields (the limits are ``limits.*``)."""
+LIMIT_KEYS = {"max_velocity": "limits.max_velocity", "max_acceleration": "limits.max_acceleration"}
+"""The :class:`ServoParams` fields taken, per axis, from the node's ``limits.*`` parameters."""
 
 SIM_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("servo.natural_frequency", _DEFAULT.natural_frequency, "sim: position-loop natural frequency, rad/s",
               lo=0.0, hi=10000.0, lo_open=True),
     ParamSpec("servo.damping", _DEFAULT.damping, "sim: position-loop damping ratio", lo=0.0, hi=100.0, lo_open=True),
-    ParamSpec("servo.max_velocity", _DEFAULT.max_velocity, "sim: velocity limit, rad/s", lo=0.0, hi=1000.0,
-              lo_open=True),
-    ParamSpec("servo.max_acceleration", _DEFAULT.max_acceleration, "sim: acceleration limit, rad/s^2", lo=0.0,
-              hi=1e6, lo_open=True),
     ParamSpec("servo.inertia", _DEFAULT.inertia, "sim: reflected inertia per axis, kg m^2", lo=0.0, hi=1000.0),
     ParamSpec("servo.max_effort", _DEFAULT.max_effort, "sim: torque limit per axis, N m", lo=0.0, hi=1e6,
               lo_open=True),
@@ -55,13 +54,17 @@ SIM_PARAMS: tuple[ParamSpec, ...] = (
               " faults with reason encoder_lost", length=3),
 )
 
-SIM_LIVE = frozenset(s.name for s in SIM_PARAMS) - {"servo.seed"}
-"""The sim parameters that take effect while configured (:meth:`SimBackend.update`)."""
+SIM_LIVE = frozenset(s.name for s in SIM_PARAMS + LIMIT_SPECS) - {"servo.seed", "limits.max_jerk"}
+"""The sim parameters (and the ``limits.*`` it reads) that take effect while configured (:meth:`SimBackend.update`)."""
 
 
 def servo_params_from(values: Mapping[str, Any]) -> ServoParams:
-    """ServoParams from the ``servo.*`` parameter values. Raises ValueError for values that make none."""
-    return ServoParams(**{k: float(values[f"servo.{k}"]) for k in SERVO_KEYS})
+    """ServoParams from the ``servo.*`` parameter values and the per-axis ``limits.max_velocity`` /
+    ``limits.max_acceleration`` (their defaults where ``values`` has none). Raises ValueError for values that make
+    none."""
+    limits = {k: tuple(float(x) for x in values[name]) if name in values else getattr(_DEFAULT, k)
+              for k, name in LIMIT_KEYS.items()}
+    return ServoParams(**{k: float(values[f"servo.{k}"]) for k in SERVO_KEYS}, **limits)
 
 
 def check_sim(values: Mapping[str, Any]) -> str | None:
@@ -74,7 +77,8 @@ def check_sim(values: Mapping[str, Any]) -> str | None:
 
 
 class SimBackend:
-    """The simulated drive (``name = "sim"``). ``values``: the :data:`SIM_PARAMS` and ``torque_on_deactivate``.
+    """The simulated drive (``name = "sim"``). ``values``: the :data:`SIM_PARAMS`, ``torque_on_deactivate`` and the
+    ``limits.*`` (:data:`~.limits.LIMIT_SPECS`; their defaults if absent).
 
     Attributes:
         model: the :class:`ServoModel` while configured, else None.
@@ -155,7 +159,7 @@ class SimBackend:
 
     # ------------------------------------------------------------------ additions
     def update(self, values: Mapping[str, Any]) -> None:
-        """Apply changed :data:`SIM_LIVE` parameters while configured (the servo constants, the faults)."""
+        """Apply changed :data:`SIM_LIVE` parameters while configured (the servo constants, the limits, the faults)."""
         self._values.update(values)
         self._params = servo_params_from(self._values)
         if self.model is not None:
@@ -193,4 +197,4 @@ class SimBackend:
         return DriveReading(tuple(position), tuple(velocity), tuple(effort), status, {"cycles": self._cycles})
 
 
-__all__ = ["SERVO_KEYS", "SIM_LIVE", "SIM_PARAMS", "SimBackend", "check_sim", "servo_params_from"]
+__all__ = ["LIMIT_KEYS", "SERVO_KEYS", "SIM_LIVE", "SIM_PARAMS", "SimBackend", "check_sim", "servo_params_from"]

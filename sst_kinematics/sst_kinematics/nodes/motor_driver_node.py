@@ -4,7 +4,11 @@ Follows ``actuator_commands`` (JointState, gamma_1..gamma_3, rad) with ONE drive
 ``drive`` parameter from :data:`sst_kinematics.drive.backends.BACKENDS` (``sim``, the default: the
 simulated servos), and publishes ``joint_states`` (position rad, velocity rad/s, effort N m) at ``rate_hz``.
 Every registered backend's parameters are declared (``servo.*``/``fault.*`` for sim, ``dynamixel.*``,
-``canopen.*``); the cycle (commands, watchdog, timing, faults, status text) is
+``canopen.*``), and the per-actuator ``limits.*`` (:data:`~sst_kinematics.drive.limits.LIMIT_SPECS`, the list
+ik_node plans under: one definition, set once under ``/**`` in the params files) that the backend enforces: the
+simulated servos move under them (live), the Dynamixel profile and the CANopen profile objects are written from
+them (read at configure). A removed parameter that duplicated a limit (``servo.max_velocity``, ...,
+:data:`~sst_kinematics.drive.limits.REMOVED_DRIVE_PARAMS`) refuses the start with the one to use. The cycle (commands, watchdog, timing, faults, status text) is
 :class:`sst_kinematics.drive.cycle.DriveCycle`. The lifecycle (docs/ros_interface.md, "The managed drive";
 docs/hardware.md, what each transition does to the bus):
 
@@ -43,6 +47,7 @@ from ..drive.axes import DriveAxes
 from ..drive.backends import BACKENDS, DEFAULT_BACKEND, BackendSpec
 from ..drive.cycle import LATE_FRACTION, DriveCycle
 from ..drive.interface import DriveBackend, DriveFault
+from ..drive.limits import LIMIT_SPECS, REMOVED_DRIVE_PARAMS
 from ..ros_params import ModelParameters
 
 __all__ = ["DRIVER_SPECS", "LATE_FRACTION", "MotorDriverNode", "main"]
@@ -85,8 +90,13 @@ class MotorDriverNode(ManagedNode):
         self.cycle: DriveCycle | None = None
         self.axes: DriveAxes | None = None
         self._pub = self._sub = self._timer = self._clock_sub = None
+        removed = sorted(set(self._parameter_overrides) & set(REMOVED_DRIVE_PARAMS))
+        if removed:
+            raise ValueError("; ".join(f"{name} was removed: set {REMOVED_DRIVE_PARAMS[name]} (per actuator, under"
+                                       " /** so that ik_node plans under the same limits)" for name in removed))
         self.add_on_set_parameters_callback(self._refuse_while_configured)
         self.params = ParameterSet(self, DRIVER_SPECS, on_change=self._params_changed)
+        self.limits = ParameterSet(self, LIMIT_SPECS, on_change=self._limits_changed)
         self.backend_params = {name: ParameterSet(self, spec.params, checks=[spec.check] if spec.check else [],
                                                   on_change=lambda names, spec=spec: self._backend_changed(spec, names))
                                for name, spec in BACKENDS.items()}
@@ -122,7 +132,7 @@ class MotorDriverNode(ManagedNode):
             if spec.simulated:
                 axes = axes.starting_at(axes.start_position(mechanism, bool(self.params["start_at_home"]),
                                                             self.params["initial_position"]))
-            values = {**self.backend_params[spec.name].values, "torque_on_deactivate":
+            values = {**self.backend_params[spec.name].values, **self.limits.values, "torque_on_deactivate":
                       self.params["torque_on_deactivate"]}
             backend = spec.make(values, axes.names)
         except ValueError as exc:
@@ -212,7 +222,9 @@ class MotorDriverNode(ManagedNode):
         """A configured drive was built from ``drive``, the start and the backends' parameters: only the backend's
         ``live`` ones may change until cleanup."""
         if self.backend is not None:
-            live, fixed = self.spec.live, _CONFIGURED_ONLY.union(*({s.name for s in b.params} for b in BACKENDS.values()))
+            live = self.spec.live
+            fixed = _CONFIGURED_ONLY.union({s.name for s in LIMIT_SPECS},
+                                           *({s.name for s in b.params} for b in BACKENDS.values()))
             for p in params:
                 if p.name in fixed and p.name not in live:
                     return SetParametersResult(successful=False, reason=f"{p.name} cannot change while the drive is"
@@ -230,6 +242,11 @@ class MotorDriverNode(ManagedNode):
     def _backend_changed(self, spec: BackendSpec, names: set[str]) -> None:
         if self.backend is not None and spec is self.spec:
             self.backend.update({n: self.backend_params[spec.name][n] for n in names})
+
+    def _limits_changed(self, names: set[str]) -> None:
+        live = {n for n in names if n in self.spec.live}
+        if self.backend is not None and live:
+            self.backend.update({n: self.limits[n] for n in live})
 
     def _design_changed(self) -> None:
         if self.backend is not None:

@@ -14,7 +14,8 @@ direction, in N m at the joint.
   0x1000 (``no_response`` if the node does not answer; ``not_a_402_drive`` unless its profile is 402),
   NMT pre-operational, then by SDO: producer heartbeat 0x1017, cycle period 0x1006, the mode of
   operation 0x6060 (``mode_refused`` if 0x6502 lacks it or the drive aborts), velocity limits
-  0x607F/0x6081, software position limits 0x607D = the strokes, the PDO mappings; any other abort is
+  0x607F/0x6081 and profile acceleration 0x6083 (0x6084 if present) from ``limits.max_velocity`` /
+  ``limits.max_acceleration`` (rounded down to counts), software position limits 0x607D = the strokes, the PDO mappings; any other abort is
   ``sdo_abort``. Every heartbeat must arrive (``heartbeat_lost``); NMT start.
 * **activate**: target = position actual (nothing jumps), then the CiA 402 state machine by SDO
   controlword: fault reset (a fault is only reset here, by a lifecycle transition), shutdown, switch

@@ -1,4 +1,9 @@
-"""The ``canopen.*`` node parameters of the CANopen backend and the :class:`CanopenConfig` built from them."""
+"""The ``canopen.*`` node parameters of the CANopen backend and the :class:`CanopenConfig` built from them.
+
+The drives' velocity limits (max profile velocity 0x607F, profile velocity 0x6081) and profile acceleration
+(0x6083, and deceleration 0x6084 where the drive has it) are not parameters of their own: they are the node's
+per-actuator ``limits.max_velocity`` / ``limits.max_acceleration`` (the planner's limits, one definition).
+"""
 
 from __future__ import annotations
 
@@ -9,6 +14,7 @@ from typing import Any
 
 from sst_msgs_py.param_spec import ParamSpec
 
+from ..limits import DEFAULT_MAX_ACCELERATION, DEFAULT_MAX_VELOCITY
 from ..units import AxisUnits
 from .eds import DEFAULT_EDS
 
@@ -41,8 +47,6 @@ CANOPEN_PARAMS: tuple[ParamSpec, ...] = (
               " pdo_timeout", lo=1, hi=100000),
     ParamSpec("canopen.velocity_every", 1, "canopen: TPDO2 (velocity, torque, mode display) every n-th SYNC"
               " (its transmission type); 2 halves its bus load (docs/hardware.md, the bus bound)", lo=1, hi=240),
-    ParamSpec("canopen.max_velocity", [2.0, 2.0, 2.0], "canopen: joint velocity limit per axis, rad/s (0x607F,"
-              " 0x6081)", length=3, lo=0.0, hi=1000.0, lo_open=True),
     ParamSpec("canopen.counts_per_rev", [4096.0, 4096.0, 4096.0], "canopen: encoder increments per motor"
               " revolution, per axis", length=3, lo=1.0, hi=2.0**31),
     ParamSpec("canopen.gear_ratio", [1.0, 1.0, 1.0], "canopen: motor revolutions per joint revolution, per axis",
@@ -73,7 +77,8 @@ class CanopenConfig:
     sdo_timeout: float = 0.3
     max_missed_cycles: int = 50
     velocity_every: int = 1
-    max_velocity: tuple[float, float, float] = (2.0, 2.0, 2.0)
+    max_velocity: tuple[float, float, float] = (DEFAULT_MAX_VELOCITY,) * 3
+    max_acceleration: tuple[float, float, float] = (DEFAULT_MAX_ACCELERATION,) * 3
     units: tuple[AxisUnits, AxisUnits, AxisUnits] = (AxisUnits(4096.0),) * 3
     torque_on_deactivate: str = "hold"
 
@@ -85,12 +90,15 @@ class CanopenConfig:
         if self.heartbeat_timeout <= self.heartbeat_period:
             raise ValueError(f"canopen.heartbeat_timeout ({self.heartbeat_timeout:g} s) must exceed"
                              f" canopen.heartbeat_period ({self.heartbeat_period:g} s)")
-        if not all(math.isfinite(v) and v > 0 for v in self.max_velocity):
-            raise ValueError(f"canopen.max_velocity must be > 0 rad/s, got {list(self.max_velocity)}")
+        for name, value in (("limits.max_velocity", self.max_velocity), ("limits.max_acceleration",
+                                                                            self.max_acceleration)):
+            if len(value) != 3 or not all(math.isfinite(v) and v > 0 for v in value):
+                raise ValueError(f"{name} must be 3 values > 0, got {list(value)}")
 
     @classmethod
     def from_values(cls, values: Mapping[str, Any]) -> CanopenConfig:
-        """The config from the node's ``canopen.*`` values (and ``torque_on_deactivate``). Raises ValueError."""
+        """The config from the node's ``canopen.*`` values (and ``torque_on_deactivate``, ``limits.max_velocity``,
+        ``limits.max_acceleration``: their defaults if absent). Raises ValueError."""
         units = tuple(AxisUnits(float(values["canopen.counts_per_rev"][i]), float(values["canopen.gear_ratio"][i]),
                                 int(values["canopen.direction"][i]), float(values["canopen.zero"][i]))
                       for i in range(3))
@@ -105,7 +113,10 @@ class CanopenConfig:
                    sdo_timeout=float(values["canopen.sdo_timeout"]),
                    max_missed_cycles=int(values["canopen.max_missed_cycles"]),
                    velocity_every=int(values["canopen.velocity_every"]),
-                   max_velocity=tuple(float(v) for v in values["canopen.max_velocity"]),
+                   max_velocity=tuple(float(v) for v in values.get("limits.max_velocity",
+                                                                   [DEFAULT_MAX_VELOCITY] * 3)),
+                   max_acceleration=tuple(float(a) for a in values.get("limits.max_acceleration",
+                                                                       [DEFAULT_MAX_ACCELERATION] * 3)),
                    units=units, torque_on_deactivate=str(values.get("torque_on_deactivate", "hold")))  # type: ignore[arg-type]
 
 

@@ -9,6 +9,7 @@ one axis through the state machine to Operation enabled; :meth:`_sdo` turns the 
 from __future__ import annotations
 
 import logging
+import math
 import time
 
 import can
@@ -119,10 +120,14 @@ class DriveSetup:
                               f" {exc}") from None
         except SdoCommunicationError as exc:
             raise self._fault(i, "no_response", f"writing modes of operation 0x6060: no SDO answer ({exc})") from None
-        speed = round(cfg.max_velocity[i] * units.counts_per_rad)
-        for index in (0x607F, 0x6081):
+        # the limits.* the planner uses too, in counts, rounded down: the drive's profile never exceeds them
+        speed = max(1, math.floor(cfg.max_velocity[i] * abs(units.counts_per_rad) + 1e-9))
+        accel = max(1, math.floor(cfg.max_acceleration[i] * abs(units.counts_per_rad) + 1e-9))
+        for index, value, what in ((0x607F, speed, "velocity limit"), (0x6081, speed, "velocity limit"),
+                                   (0x6083, accel, "profile acceleration"), (0x6084, accel, "profile deceleration")):
             if index in od:
-                self._sdo(i, f"writing velocity limit 0x{index:04X}", lambda index=index: setattr(sdo[index], "raw", speed))
+                self._sdo(i, f"writing {what} 0x{index:04X}", lambda index=index, value=value: setattr(
+                    sdo[index], "raw", value))
         if 0x607D in od and not bool(self.axes.continuous[i]):
             ends = sorted((units.to_counts(float(self.axes.lower[i])), units.to_counts(float(self.axes.upper[i]))))
             self._sdo(i, "writing software position limits 0x607D", lambda: (

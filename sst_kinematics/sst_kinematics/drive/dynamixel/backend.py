@@ -9,7 +9,9 @@ Operating Mode and a velocity-based profile are written if they differ (EEPROM: 
 must lie within the strokes (``position_limits``), or are written to them with
 ``dynamixel.write_position_limits``; the cycle items are mapped to the indirect addresses.
 
-activate: Profile Velocity/Acceleration, Goal Position = Present Position, Torque Enable: nothing jumps.
+activate: Profile Velocity/Acceleration from the node's per-actuator ``limits.max_velocity`` /
+``limits.max_acceleration`` (:func:`profile_units`: the servo's profile never exceeds them), Goal Position =
+Present Position, Torque Enable: nothing jumps.
 A servo outside its stroke is refused (``goal_outside_strokes``: move it by hand, torque is off).
 
 read/write: one Sync Read (hardware error, moving, current, velocity, position of the three servos) and
@@ -51,6 +53,13 @@ def stroke_pulses(units: AxisUnits, lower: float, upper: float) -> tuple[int, in
     while hi >= lo and not inside(hi):
         hi -= 1
     return lo, hi
+
+
+def profile_units(per_minute: float, unit: float) -> int:
+    """A Profile Velocity (rev/min) or Profile Acceleration (rev/min^2) limit ``per_minute`` (> 0) in the servo's
+    ``unit``: rounded down, so the servo's profile never exceeds the limit, but at least 1 (0 is "unlimited" to
+    the servo) and at most 32767."""
+    return max(1, min(32767, math.floor(per_minute / unit + 1e-9)))
 
 
 class DynamixelBackend:
@@ -228,12 +237,10 @@ class DynamixelBackend:
         for i in range(3):
             units = cfg.units[i]
             motor_rev_per_rad = units.counts_per_rad / units.counts_per_rev
-            rpm = cfg.profile_velocity * motor_rev_per_rad * 60.0
-            rpm2 = cfg.profile_acceleration * motor_rev_per_rad * 3600.0
-            self._write(i, ct.PROFILE_ACCELERATION, min(32767, math.ceil(rpm2 / ct.ACCELERATION_UNIT)) if rpm2 else 0,
-                        "Profile Acceleration")
-            self._write(i, ct.PROFILE_VELOCITY, min(32767, math.ceil(rpm / ct.VELOCITY_UNIT)) if rpm else 0,
-                        "Profile Velocity")
+            self._write(i, ct.PROFILE_ACCELERATION, profile_units(cfg.profile_acceleration[i] * motor_rev_per_rad
+                                                                  * 3600.0, ct.ACCELERATION_UNIT), "Profile Acceleration")
+            self._write(i, ct.PROFILE_VELOCITY, profile_units(cfg.profile_velocity[i] * motor_rev_per_rad * 60.0,
+                                                              ct.VELOCITY_UNIT), "Profile Velocity")
             self._write(i, ct.GOAL_POSITION, self._present[i], "Goal Position")
             self._write(i, ct.TORQUE_ENABLE, 1, "Torque Enable")
         return reading

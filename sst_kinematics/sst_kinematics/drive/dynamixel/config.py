@@ -2,7 +2,9 @@
 
 :data:`DYNAMIXEL_PARAMS` are declared by ``motor_driver_node`` (through the backend registry);
 :func:`config_from` turns their values into a validated :class:`DynamixelConfig` (ValueError with the
-reason otherwise), :func:`check_dynamixel` is the registry's cross-parameter check.
+reason otherwise), :func:`check_dynamixel` is the registry's cross-parameter check. The servos' Profile
+Velocity(112) and Profile Acceleration(108) are not parameters of their own: they are the node's per-actuator
+``limits.max_velocity`` / ``limits.max_acceleration`` (the planner's limits, one definition).
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ from typing import Any
 
 from sst_msgs_py.param_spec import ParamSpec
 
+from ..limits import DEFAULT_MAX_ACCELERATION, DEFAULT_MAX_VELOCITY
 from ..units import AxisUnits
 from . import control_table as ct
 
@@ -37,10 +40,6 @@ DYNAMIXEL_PARAMS: tuple[ParamSpec, ...] = (
               " position (one turn, firmware position limits apply) or extended_position (multi-turn; needed"
               " for a gear ratio above 1 or a continuous joint; no firmware limits)",
               choices=tuple(ct.OPERATING_MODES)),
-    ParamSpec("dynamixel.profile_velocity", 0.0, "dynamixel: Profile Velocity(112), joint rad/s (0: the servo's"
-              " Velocity Limit)", lo=0.0, hi=100.0),
-    ParamSpec("dynamixel.profile_acceleration", 0.0, "dynamixel: Profile Acceleration(108), joint rad/s^2"
-              " (0: unlimited)", lo=0.0, hi=100000.0),
     ParamSpec("dynamixel.write_position_limits", False, "dynamixel: at configure, write Min/Max Position"
               " Limit to the strokes where the firmware allows more (EEPROM, torque off); false: refuse"),
     ParamSpec("dynamixel.fast_sync_read", False, "dynamixel: read the cycle with Fast Sync Read (one status packet"
@@ -65,8 +64,10 @@ class DynamixelConfig:
     ids: tuple[int, int, int]
     units: tuple[AxisUnits, AxisUnits, AxisUnits]
     operating_mode: int
-    profile_velocity: float
-    profile_acceleration: float
+    profile_velocity: tuple[float, float, float]
+    """joint rad/s per axis: ``limits.max_velocity``."""
+    profile_acceleration: tuple[float, float, float]
+    """joint rad/s^2 per axis: ``limits.max_acceleration``."""
     write_position_limits: bool
     fast_sync_read: bool
     max_failed_cycles: int
@@ -76,7 +77,8 @@ class DynamixelConfig:
 
 
 def config_from(values: Mapping[str, Any]) -> DynamixelConfig:
-    """The configuration of ``values`` (every ``dynamixel.*`` name, and ``torque_on_deactivate``).
+    """The configuration of ``values`` (every ``dynamixel.*`` name, ``torque_on_deactivate`` and the
+    ``limits.max_velocity`` / ``limits.max_acceleration`` the profiles are written from; their defaults if absent).
 
     Raises:
         ValueError: the reason the values make no bus.
@@ -97,8 +99,9 @@ def config_from(values: Mapping[str, Any]) -> DynamixelConfig:
     return DynamixelConfig(
         port=str(values["dynamixel.port"]), baud_rate=baud, ids=ids, units=units,
         operating_mode=ct.OPERATING_MODES[values["dynamixel.operating_mode"]],
-        profile_velocity=float(values["dynamixel.profile_velocity"]),
-        profile_acceleration=float(values["dynamixel.profile_acceleration"]),
+        profile_velocity=tuple(float(v) for v in values.get("limits.max_velocity", [DEFAULT_MAX_VELOCITY] * 3)),
+        profile_acceleration=tuple(float(a) for a in values.get("limits.max_acceleration",
+                                                                [DEFAULT_MAX_ACCELERATION] * 3)),
         write_position_limits=bool(values["dynamixel.write_position_limits"]),
         fast_sync_read=bool(values["dynamixel.fast_sync_read"]),
         max_failed_cycles=int(values["dynamixel.max_failed_cycles"]),
