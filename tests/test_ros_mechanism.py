@@ -10,6 +10,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Quaternion, QuaternionStamped
 from rcl_interfaces.srv import SetParameters
 from rclpy.parameter import Parameter
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from sst_kinematics.nodes.fk_node import FKNode
 from sst_kinematics.nodes.ik_node import IKNode
@@ -27,6 +28,9 @@ pytestmark = pytest.mark.ros
 AGILE = RRRDesign.agile_eye()
 MIXED = RRRDesign.from_degrees(80, 95, 50, 60)
 SHORT = RRRDesign.from_degrees(60, 60, 45, 45)  # angle(u_i, v_i) <= 120 deg: big tilts open a leg
+
+
+DEEP = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_ALL, depth=1)
 
 
 def rrr_params(design: RRRDesign, mode: str = "+++", **extra) -> list[Parameter]:
@@ -241,25 +245,31 @@ def test_closed_loop_settles_on_rrr_targets_across_the_angle_wrap(h):
         h.remove(node)
 
 
-def test_interpolated_stream_follows_the_geodesic_from_home(h):
-    rate, speed = 200.0, 2.0
+def test_interpolated_step_move_follows_the_geodesic_from_home_under_the_limits(h):
+    """The 3-RRR through the same step-move code: every command the IK of a point of the geodesic from home (the
+    path parameter non-decreasing), each axis within its own velocity limit, the last the IK of the target."""
+    rate, v_max = 200.0, np.array([0.6, 0.9, 0.4])
     ik = h.add(IKNode(unique_name("ik_node"), context=h.context,
                       parameter_overrides=rrr_params(MIXED, "+-+", interpolate=True, rate_hz=rate,
-                                                     max_angular_velocity=speed)))
-    cmds = h.collect(JointState, "actuator_commands")
+                                                     max_angular_velocity=100.0,
+                                                     **{"limits.max_velocity": v_max.tolist()})))
+    cmds = h.collect(JointState, "actuator_commands", DEEP)
     pub = h.publisher(Quaternion, "target_orientation")
     assert h.wait_for_subscribers(pub, 1)
-    rv = np.array([0.25, -0.1, 0.2])  # from home R = I the geodesic is Exp(s rv)
-    angle = float(np.linalg.norm(rv))
+    rv = np.array([0.25, -0.1, 0.2])  # from home R = I the geodesic is Exp(s rv), s in [0, 1]
+    final = inverse_kinematics(MIXED, matrix_from_rotvec(rv), "+-+").theta
     pub.publish(quat_msg(matrix_from_rotvec(rv)))
-    n_expected = math.ceil(angle / (speed / rate) - 1e-9)
-    assert h.spin_until(lambda: len(cmds) >= n_expected, 5.0)
+    assert h.spin_until(lambda: ik._stream is None and cmds and np.max(np.abs(np.array(cmds[-1].position) - final))
+                        < 1e-12, 5.0)
     h.spin_for(0.2)
-    assert len(cmds) == n_expected
-    for k, msg in enumerate(cmds, start=1):
-        s = min(1.0, k * (speed / rate) / angle)
-        expected = inverse_kinematics(MIXED, matrix_from_rotvec(s * rv), "+-+").theta
-        assert np.max(np.abs(np.array(msg.position) - expected)) < 1e-9, k
-    assert np.max(np.abs(np.array(cmds[-1].position) - inverse_kinematics(MIXED, matrix_from_rotvec(rv), "+-+").theta)) \
-        < 1e-12
+    q = np.array([m.position for m in cmds])
+    assert np.all(np.abs(np.diff(q, axis=0)).max(axis=0) * rate <= v_max * (1 + 1e-6))
+    grid = np.linspace(0.0, 1.0, 4001)
+    on_path = np.array([inverse_kinematics(MIXED, matrix_from_rotvec(s * rv), "+-+").theta for s in grid])
+    s_of = []
+    for k, p in enumerate(q):  # the nearest geodesic point: the command lies on the path (spline error only)
+        d = np.max(np.abs(on_path - p), axis=1)
+        s_of.append(grid[int(np.argmin(d))])
+        assert d.min() < 1e-4, k
+    assert np.all(np.diff(s_of) >= -1e-3) and s_of[0] == 0.0 and s_of[-1] == 1.0
     h.remove(ik)

@@ -115,9 +115,18 @@ def _stretch_factor(plan: MotionPlan, limits: ActuatorLimits) -> float:
     return max(1.0, rv, np.sqrt(ra))
 
 
+def capped_law(law: TimeLaw, max_rate: float) -> TimeLaw:
+    """``law`` stretched in time (:meth:`~.time_law.TimeLaw.stretched`) so that its path rate |s_dot| is at most
+    ``max_rate`` rad/s (s is the geodesic angle: the tool's angular rate); unchanged if it already is. The
+    stretch lowers every joint velocity and acceleration with it, so the limits still hold.
+    Exact for the piecewise-quadratic laws of TOPP-RA: s_dot is linear between their breakpoints."""
+    peak = float(np.abs(law.at(law.s.x, 1)).max(initial=0.0))
+    return law.stretched(peak / max_rate) if peak > max_rate else law
+
+
 def plan_trajectory(mechanism: Mechanism, waypoints: Waypoints, limits: ActuatorLimits, *, rate_hz: float,
                     min_kci: float = 0.0, retime: bool = False, start: np.ndarray | None = None,
-                    step: float = PATH_STEP) -> MotionPlan:
+                    step: float = PATH_STEP, max_path_rate: float | None = None) -> MotionPlan:
     """Check and plan a trajectory; raises :class:`~.waypoints.TrajectoryError` with the reason.
 
     Args:
@@ -127,6 +136,8 @@ def plan_trajectory(mechanism: Mechanism, waypoints: Waypoints, limits: Actuator
             :data:`START_TOLERANCE` of it. None: the trajectory starts at its first waypoint.
         rate_hz: the drive rate the plan is sampled at.
         retime: replace the waypoints' times by the time-optimal law under ``limits``.
+        max_path_rate: with ``retime``, a cap in rad/s on the path rate s_dot (the tool's angular rate) besides the
+            limits (:func:`capped_law`); None: none.
     """
     quats, times, offset = waypoints.quaternions, waypoints.times, 0
     if start is not None:
@@ -151,6 +162,9 @@ def plan_trajectory(mechanism: Mechanism, waypoints: Waypoints, limits: Actuator
             if factor <= 1.0:
                 break
             law = law.stretched(factor * STRETCH_MARGIN)
+            plan = sample_plan(path, law, rate_hz)
+        if max_path_rate is not None:
+            law = capped_law(law, max_path_rate)
             plan = sample_plan(path, law, rate_hz)
     else:
         plan = sample_plan(path, timed_law(times, path.s_points), rate_hz)

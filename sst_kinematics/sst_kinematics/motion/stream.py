@@ -4,7 +4,8 @@ A new trajectory that arrives while the set-point moves does not jump: the strea
 motion to rest (:func:`~.braking.braking_samples`, Ruckig), the new plan is checked and timed from that rest
 pose (its orientation by the mechanism's FK), and its samples follow the braking ones. If the new plan is
 refused nothing changes. :func:`stop_stream` is the same stop alone (a path-tolerance abort, a step target
-pre-empting a trajectory). No rclpy.
+pre-empting a trajectory). :func:`step_stream` is a step target with ``interpolate``: a two-point rest-to-rest
+move along the geodesic, checked and timed by the same planner. No rclpy.
 """
 
 from __future__ import annotations
@@ -62,11 +63,26 @@ def stop_stream(mechanism: Mechanism, state: tuple[np.ndarray, np.ndarray, np.nd
     return SetpointStream(q, qd, qdd, None, len(q), fk.quaternion if fk.converged else None)
 
 
+def step_stream(mechanism: Mechanism, target: Quat, limits: ActuatorLimits, *, rate_hz: float, min_kci: float,
+                commanded: Quat, state: tuple[np.ndarray, np.ndarray, np.ndarray] | None,
+                max_angular_velocity: float | None = None) -> SetpointStream:
+    """A step target (x, y, z, w, unit) as a rest-to-rest move: the geodesic from the set-point ``commanded`` (or,
+    while it moves with ``state``, from where the jerk-limited stop ends) to ``target``, checked as every trajectory
+    is (:func:`~.joint_path.joint_path`) and timed by the time-optimal law under ``limits`` (TOPP-RA), its tool
+    angular rate capped at ``max_angular_velocity`` rad/s (None: no cap). Raises
+    :class:`~.waypoints.TrajectoryError` (nothing changes then)."""
+    wp = Waypoints(np.array([target], dtype=float), np.array([1.0]))  # a time > 0: the move starts at the set-point
+    return trajectory_stream(mechanism, wp, limits, rate_hz=rate_hz, min_kci=min_kci, retime=True,
+                             commanded=commanded, state=state, max_path_rate=max_angular_velocity)
+
+
 def trajectory_stream(mechanism: Mechanism, waypoints: Waypoints, limits: ActuatorLimits, *, rate_hz: float,
                       min_kci: float, retime: bool, commanded: Quat,
-                      state: tuple[np.ndarray, np.ndarray, np.ndarray] | None) -> SetpointStream:
+                      state: tuple[np.ndarray, np.ndarray, np.ndarray] | None,
+                      max_path_rate: float | None = None) -> SetpointStream:
     """The stream of a new trajectory from the set-point ``commanded`` moving with ``state`` (None or at rest: no
-    braking). Raises :class:`~.waypoints.TrajectoryError` (nothing changes then)."""
+    braking); ``max_path_rate`` as :func:`~.plan.plan_trajectory`'s. Raises :class:`~.waypoints.TrajectoryError`
+    (nothing changes then)."""
     moving = state is not None and (np.any(state[1] != 0.0) or np.any(state[2] != 0.0))
     if moving:
         stop = stop_stream(mechanism, state, commanded, limits, rate_hz)
@@ -77,7 +93,7 @@ def trajectory_stream(mechanism: Mechanism, waypoints: Waypoints, limits: Actuat
     else:
         start = commanded
     plan = plan_trajectory(mechanism, waypoints, limits, rate_hz=rate_hz, min_kci=min_kci, retime=retime,
-                           start=np.array(start))
+                           start=np.array(start), max_path_rate=max_path_rate)
     if not moving:
         return SetpointStream(plan.q, plan.qd, plan.qdd, plan, 0, start)
     # continuous joints: the plan's branch of each angle nearest where the braking ends

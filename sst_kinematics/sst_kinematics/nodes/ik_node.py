@@ -3,7 +3,9 @@
 Subscribes ``target_orientation`` (Quaternion) and ``target_orientation_stamped``
 (QuaternionStamped, frame must be ``base_frame``); publishes one
 ``actuator_commands`` JointState per accepted target (or, with ``interpolate``, a
-geodesic stream toward it at ``max_angular_velocity``, ``rate_hz``), optionally
+rest-to-rest move along the geodesic toward it, planned as a two-point trajectory under the actuator
+``limits.*``, its tool rate capped at ``max_angular_velocity``, streamed at ``rate_hz``:
+:func:`~sst_kinematics.motion.stream.step_stream`), optionally
 mirrored on ``forward_position_controller/commands``; one ``target_status`` per
 received target; ``/diagnostics`` at 1 Hz. Trajectories (``target_trajectory``,
 MultiDOFJointTrajectory) are checked whole by :func:`~sst_kinematics.motion.stream.trajectory_stream`, published
@@ -18,10 +20,8 @@ docs/ros_interface.md.
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
-import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Quaternion, QuaternionStamped, TwistStamped
 from rclpy.event_handler import PublisherEventCallbacks
@@ -42,22 +42,11 @@ from sst_msgs_py import qos, topics
 from ..drive.limits import LIMIT_SPECS, limits_from
 from ..mechanism import Mechanism
 from ..motion.servo import TwistServo
-from ..motion.stream import SetpointStream, stop_stream
+from ..motion.stream import SetpointStream, step_stream, stop_stream
+from ..motion.waypoints import TrajectoryError
 from ..ros_params import TARGET_SPECS, ModelParameters, solve_target
-from ..so3.array_ns import SCALAR
-from ..so3.quaternions import matrix_from_quaternion, quaternion_multiply
-from ..so3.rotvec import (
-    geodesic_samples,
-    quaternion_from_rotvec,
-    relative_rotvec_from_quaternions,
-)
 from .trajectory_input import Quat, TrajectoryInput, unit_quaternion
 from .twist_input import TwistInput
-
-Vec3 = tuple[float, float, float]
-
-PATH_CHECK_STEP = np.deg2rad(0.5)
-"""Spacing in rad of the reachability/KCI check along an interpolated path."""
 
 IK_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("base_frame", topics.BASE_FRAME, "frame id of the fixed base; stamped targets must use it",
@@ -65,10 +54,12 @@ IK_SPECS: tuple[ParamSpec, ...] = (
     *TARGET_SPECS,
     ParamSpec("publish_forward_commands", False,
               "also publish Float64MultiArray on forward_position_controller/commands (ros2_control)"),
-    ParamSpec("interpolate", False, "slerp toward each target at max_angular_velocity instead of jumping"),
-    ParamSpec("max_angular_velocity", 1.0, "interpolation speed in rad/s (geodesic)", lo=0.0, hi=100.0,
-              lo_open=True),
-    ParamSpec("rate_hz", 100.0, "interpolation publish rate in Hz", lo=0.0, hi=5000.0, lo_open=True),
+    ParamSpec("interpolate", False, "move to each step target along the geodesic, rest to rest under limits.*"
+              " (a two-point trajectory, time-optimal) instead of jumping"),
+    ParamSpec("max_angular_velocity", 1.0, "interpolate: cap on the tool's angular rate of a step move, rad/s"
+              " (the actuator limits.* apply as well)", lo=0.0, hi=100.0, lo_open=True),
+    ParamSpec("rate_hz", 100.0, "set-point stream rate in Hz (step moves, trajectories, velocity servoing)",
+              lo=0.0, hi=5000.0, lo_open=True),
     ParamSpec("retime", False, "trajectories: replace the points' times by the time-optimal law under limits.*"
               " (TOPP-RA); otherwise a timing the actuators cannot follow is refused"),
     ParamSpec("path_tolerance", 0.1, "trajectories: stop when measured_orientation is farther than this (rad) from"
@@ -103,8 +94,6 @@ class IKNode(TrajectoryInput, TwistInput, Node):
         self._status_name = f"{self.get_name()}: target"
         self._commanded_gamma: tuple[float, ...] | None = None
         self._commanded_kci = float("nan")
-        self._path: tuple[Quat, Quat, Vec3, float] | None = None  # (q0, q1, phi = Log(q1 q0^-1), |phi|)
-        self._path_s = 0.0
         self._last_rejection = ""
 
         self._cmd_msg = joint_state(topics.JOINT_NAMES, [0.0] * len(topics.JOINT_NAMES))
@@ -121,9 +110,8 @@ class IKNode(TrajectoryInput, TwistInput, Node):
                                  qos.input_profile(topics.TARGET_ORIENTATION))
         self.create_subscription(QuaternionStamped, topics.TARGET_ORIENTATION_STAMPED.name, self._on_target_stamped,
                                  qos.input_profile(topics.TARGET_ORIENTATION_STAMPED))
-        self._timer = None
-        self._update_timer()
         self._stream: SetpointStream | None = None
+        self._stream_target = False  # the stream is a step target's move (not a trajectory)
         self._stream_t0_ns = 0  # node-clock time (ns) of the stream's sample 0
         self._stream_timer = None
         self._stream_status_t = -1.0
@@ -144,33 +132,21 @@ class IKNode(TrajectoryInput, TwistInput, Node):
     def _params_changed(self, names: set[str]) -> None:
         if "publish_forward_commands" in names:
             self._update_forward_publisher()
-        if names & {"rate_hz", "interpolate"}:
-            self._update_timer()
 
     def _model_changed(self, model: Mechanism) -> None:
         self.model = model
         if self._commanded_gamma is None:
             self._commanded_q = unit_quaternion(model.home())
-        self._path = None
 
     def _update_forward_publisher(self) -> None:
         if self.params["publish_forward_commands"] and self._fwd_pub is None:
             self._fwd_pub = self.create_publisher(Float64MultiArray, topics.FORWARD_COMMANDS.name,
                                                   qos.profile(topics.FORWARD_COMMANDS))
 
-    def _update_timer(self) -> None:
-        if self._timer is not None:
-            self.destroy_timer(self._timer)
-            self._timer = None
-        if self.params["interpolate"]:
-            self._timer = self.create_timer(1.0 / self.params["rate_hz"], self._step)
-        else:
-            self._path = None
-
     def _on_matched(self, info: Any) -> None:
         """A subscriber (re)connected to actuator_commands: give it the current set-point."""
         if (info.current_count_change > 0 and self.params["republish_on_match"]
-                and self._commanded_gamma is not None and self._path is None):
+                and self._commanded_gamma is not None and self._stream is None):
             self._command(self._commanded_gamma, self._commanded_kci, None, self._commanded_q)
             self.diagnostics.counters["commands_republished"] += 1
 
@@ -187,6 +163,9 @@ class IKNode(TrajectoryInput, TwistInput, Node):
         self._handle(msg.quaternion, msg.header.stamp)
 
     def _handle(self, msg: Quaternion, stamp: Any) -> None:
+        if self.params["interpolate"]:
+            self._handle_move(msg, stamp)
+            return
         if self._servo is not None:  # a target ends velocity servoing: stop it without a jump first
             state = self._servo_state()
             self._end_servo()
@@ -211,45 +190,43 @@ class IKNode(TrajectoryInput, TwistInput, Node):
         if sol.reason:
             self._reject(sol.reason, sol.message, values)
             return
-        if self.params["interpolate"]:
-            self._start_path(q, sol.joints, sol.kci, stamp, values)
-            return
         self._command(sol.joints, sol.kci, stamp, q)  # the command first: the drive need not wait for the status
         self._status("accepted", values, OK)
 
-    def _start_path(self, q1: Quat, q_end: Any, kci_end: float, stamp: Any, values: dict[str, object]) -> None:
-        """Check the geodesic from the current set-point to q1 and start streaming it (or reject the target)."""
-        q0 = self._commanded_q
-        phi = relative_rotvec_from_quaternions(q0, q1)
-        angle = math.sqrt(phi[0] * phi[0] + phi[1] * phi[1] + phi[2] * phi[2])
-        R0 = matrix_from_quaternion(np.array(q0))
-        path = geodesic_samples(R0, matrix_from_quaternion(np.array(q1)), min(PATH_CHECK_STEP, self._step_angle()))
-        reason = self.model.check_path(path, self.params["min_kci"])
-        if reason is not None:
-            self._reject(reason[0], reason[1], values)
+    def _handle_move(self, msg: Quaternion, stamp: Any) -> None:
+        """``interpolate``: the target as a rest-to-rest move under the actuator limits (:func:`step_stream`),
+        after a jerk-limited stop if the set-point moves (a step move, a trajectory, servoing); or its rejection,
+        and nothing changes."""
+        self.diagnostics.counters["targets_received"] += 1
+        try:
+            q, sol = solve_target(self.model, msg, self.params)  # the decision fk_node takes too
+        except MessageError as exc:
+            self._reject(exc.reason, str(exc))
             return
-        self._path = (q0, q1, phi, angle)
-        self._path_s = 0.0
-        if angle == 0.0:  # already there: one command, before the status as for a jump
-            self._command(q_end, kci_end, stamp, q1)
-            self._path = None
+        except ValueError as exc:  # not expected after validation; never let it kill the node
+            self._reject("ik_error", str(exc))
+            return
+        values = {"target": q, self.model.joint_symbol: sol.joints, "kci": sol.kci, "violation": sol.violation}
+        values.update(sol.extra)
+        if sol.reason:
+            self._reject(sol.reason, sol.message, values)
+            return
+        state = self._stream.state() if self._stream is not None else self._servo_state()
+        try:
+            stream = step_stream(self.model, q, limits_from(self.params), rate_hz=self.params["rate_hz"],
+                                 min_kci=self.params["min_kci"], commanded=self._commanded_q, state=state,
+                                 max_angular_velocity=self.params["max_angular_velocity"])
+        except TrajectoryError as exc:
+            self._reject(exc.reason, str(exc), values)
+            return
+        except (ValueError, RuntimeError) as exc:  # not expected after validation; never let it kill the node
+            self._reject("ik_error", str(exc), values)
+            return
+        self._pending_target = None
+        self._end_servo()
+        self._begin_stream(stream, target=True)
+        values.update({"duration": stream.plan.duration, "preempted": state is not None})  # type: ignore[union-attr]
         self._status("accepted", values, OK)
-
-    def _step_angle(self) -> float:
-        return self.params["max_angular_velocity"] / self.params["rate_hz"]
-
-    def _step(self) -> None:
-        """One tick of the stream: q(s) = Exp(s phi) q0 on floats, solved as a unit quaternion."""
-        if self._path is None:
-            return
-        q0, q1, phi, angle = self._path
-        self._path_s = s = min(1.0, self._path_s + self._step_angle() / angle)
-        q = q1 if s >= 1.0 else quaternion_multiply(quaternion_from_rotvec(SCALAR, s * phi[0], s * phi[1], s * phi[2]),
-                                                    q0)
-        sol = self.model.solve(q, unit=True)
-        self._command(sol.joints, sol.kci, None, q)
-        if s >= 1.0:
-            self._path = None
 
     # ------------------------------------------------------------------ output
     def _now(self) -> float:
@@ -276,8 +253,8 @@ class IKNode(TrajectoryInput, TwistInput, Node):
         self._status(f"rejected: {reason}: {message}", vals, WARN)
 
     def _diagnostic_state(self) -> tuple[bytes, str, dict[str, object]]:
-        state = "trajectory" if self._stream is not None else "servoing" if self._servo is not None else "interpolating" if self._path is not None else (
-            "holding" if self._commanded_gamma is not None else "idle")
+        state = ("interpolating" if self._stream_target else "trajectory") if self._stream is not None else (
+            "servoing" if self._servo is not None else "holding" if self._commanded_gamma is not None else "idle")
         vals: dict[str, object] = {"state": state, "kci": self._commanded_kci,
                                    "interpolate": self.params["interpolate"], "mechanism": self.mechanism.name}
         if self._commanded_gamma is not None:

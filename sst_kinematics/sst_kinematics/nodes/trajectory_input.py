@@ -60,23 +60,30 @@ class TrajectoryInput:
         except (ValueError, RuntimeError) as exc:  # not expected after validation; never let it kill the node
             self._reject("trajectory_error", str(exc))
             return
-        self._path = None
         self._pending_target = None
         self._end_servo()
+        self._begin_stream(stream, target=False)
         plan = stream.plan
         assert plan is not None
-        running = self._stream
-        t0 = (self._stream_t0_ns + round(running.k * 1e9 / self.params["rate_hz"]) if running is not None
-              else self.get_clock().now().nanoseconds + round(1e9 / self.params["rate_hz"]))  # one schedule
-        self._start_stream(stream, t0)
-        self._plan_pub.publish(joint_trajectory(topics.JOINT_NAMES, plan.t, stream.q[stream.first:],
-                                                plan.qd, plan.qdd, self._stream_stamp(stream.first)))
         self.diagnostics.counters["trajectories_accepted"] += 1
         self._status(f"accepted: trajectory of {len(wp)} points, {plan.duration:.3f} s"
                      f"{' (retimed)' if self.params['retime'] else ''}",
                      {"points": len(wp), "duration": plan.duration, "preempted": state is not None,
                       "retime": self.params["retime"], "max_velocity": list(self.params["limits.max_velocity"]),
                       "max_acceleration": list(self.params["limits.max_acceleration"])}, OK)
+
+    def _begin_stream(self, stream: SetpointStream, target: bool) -> None:
+        """Stream a planned ``stream`` (a trajectory, or with ``target`` a step target's move) on the running
+        schedule (its next slot) or one slot from now, and publish its plan on ``planned_trajectory``."""
+        plan = stream.plan
+        assert plan is not None
+        running = self._stream
+        t0 = (self._stream_t0_ns + round(running.k * 1e9 / self.params["rate_hz"]) if running is not None
+              else self.get_clock().now().nanoseconds + round(1e9 / self.params["rate_hz"]))  # one schedule
+        self._start_stream(stream, t0)
+        self._stream_target = target
+        self._plan_pub.publish(joint_trajectory(topics.JOINT_NAMES, plan.t, stream.q[stream.first:],
+                                                plan.qd, plan.qdd, self._stream_stamp(stream.first)))
 
     def _start_stream(self, stream: SetpointStream, t0_ns: int) -> None:
         """Stream ``stream`` with its sample 0 at node-clock time ``t0_ns`` (ns)."""
@@ -90,7 +97,7 @@ class TrajectoryInput:
         state = stream.state() if stream is not None else None
         if stream is None:
             return
-        self.diagnostics.counters[f"trajectories_{reason}"] += 1
+        self.diagnostics.counters[f"{'targets' if self._stream_target else 'trajectories'}_{reason}"] += 1
         self._status(f"stopped: {reason}: {message}", {"reason": reason}, WARN if reason != "preempted" else OK)
         if state is None:
             self._end_stream()
@@ -103,7 +110,7 @@ class TrajectoryInput:
         if self._stream_timer is not None:
             self.destroy_timer(self._stream_timer)
             self._stream_timer = None
-        self._stream = None
+        self._stream, self._stream_target = None, False
         pending, self._pending_target = self._pending_target, None
         if pending is not None:
             self._handle(*pending)
@@ -128,7 +135,11 @@ class TrajectoryInput:
             q = stream.rest
         self._command(gamma, self._commanded_kci, self._stream_stamp(k), q)
         stream.k += 1
-        if j is not None:
+        if j is not None and self._stream_target:  # a step move reports its end only
+            if stream.done:
+                self.diagnostics.counters["targets_done"] += 1
+                self._status("done", {"kci": float(stream.plan.path.kci_at(stream.plan.s[j]))}, OK)  # type: ignore[union-attr]
+        elif j is not None:
             point, frac, left = stream.plan.progress(j)  # type: ignore[union-attr]
             t = self._now()
             if stream.done or t - self._stream_status_t >= 0.1:
