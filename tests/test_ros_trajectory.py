@@ -10,6 +10,7 @@ from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import Quaternion, QuaternionStamped, Transform
 from rclpy.parameter import Parameter
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from sst_kinematics.drive.limits import DEFAULT_MAX_ACCELERATION, DEFAULT_MAX_JERK, DEFAULT_MAX_VELOCITY
 from sst_kinematics.nodes.ik_node import IKNode
@@ -48,14 +49,18 @@ def stamp(m):
     return m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
 
 
+DEEP = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_ALL, depth=1)
+"""Every command kept: a late stream tick catches up with several at once, more than the contract's depth."""
+
+
 @pytest.fixture(scope="module")
 def rig():
     with RosHarness() as h:
         node = h.add(IKNode(unique_name("ik_node"), namespace=NS, context=h.context,
                             parameter_overrides=[Parameter("rate_hz", value=RATE),
                                                  Parameter("path_tolerance", value=0.05)]))
-        cmds = h.collect(JointState, f"/{NS}/actuator_commands")
-        status = h.collect(DiagnosticStatus, f"/{NS}/target_status")
+        cmds = h.collect(JointState, f"/{NS}/actuator_commands", DEEP)
+        status = h.collect(DiagnosticStatus, f"/{NS}/target_status", DEEP)
         plans = h.collect(JointTrajectory, f"/{NS}/planned_trajectory")
         pub = h.publisher(MultiDOFJointTrajectory, f"/{NS}/target_trajectory")
         target = h.publisher(Quaternion, f"/{NS}/target_orientation")
