@@ -8,6 +8,8 @@ planned at those limits, is followed within the path tolerance (the drive is not
 lag is measured here against planned_trajectory, and ik_node's own path check never stops it.
 """
 
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -15,10 +17,14 @@ import pytest
 import yaml
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import Quaternion, Transform
+from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.time import Time
 from sensor_msgs.msg import JointState
 from sst_bringup.bringup import Bringup, default_params_file
+from sst_kinematics.drive.limits import REMOVED_DRIVE_PARAMS
+from sst_kinematics.nodes.motor_driver_node import MotorDriverNode
+from sst_msgs_py.testing.ros import RosHarness, unique_name
 from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
 from sst_kinematics import SSTDesign, inverse_kinematics, matrix_from_zyz, quaternion_from_matrix
@@ -119,3 +125,26 @@ def test_planner_and_drive_read_one_definition_and_the_drive_keeps_to_each_axis_
         lag = max(np.max(np.abs(np.array(m.position) - [np.interp(stamp_ns(m), t_plan, q_plan[:, i])
                                                         for i in range(3)])) for m in run)
         assert lag < PATH_TOLERANCE, lag
+
+
+def test_the_drive_refuses_bad_limits_and_the_parameters_they_replaced():
+    """A limit that is not 3 finite values > 0 is refused on set with the reason; a removed backend parameter
+    that duplicated a limit refuses the start (in-process: ValueError; as a process: exit status 2), naming the
+    limits.* parameter to use."""
+    with RosHarness() as h:
+        for name, replacement in REMOVED_DRIVE_PARAMS.items():
+            value = [1.0, 1.0, 1.0] if name == "canopen.max_velocity" else 1.0
+            with pytest.raises(ValueError, match=f"{name} was removed: set {replacement}"):
+                MotorDriverNode(unique_name("motor_driver_node"), context=h.context,
+                                parameter_overrides=[Parameter(name, value=value)])
+        drv = h.add(MotorDriverNode(unique_name("motor_driver_node"), context=h.context,
+                                    parameter_overrides=[Parameter("limits.max_velocity", value=V_MAX)]))
+        assert list(drv.get_parameter("limits.max_velocity").value) == V_MAX
+        for bad, why in (([1.0, 2.0], "exactly 3 values"), ([1.0, float("nan"), 1.0], "finite"),
+                         ([1.0, 0.0, 1.0], "> 0"), ([1.0, -2.0, 1.0], "> 0"), ([float("inf")] * 3, "finite")):
+            result = drv.set_parameters([Parameter("limits.max_acceleration", value=bad)])[0]
+            assert not result.successful and why in result.reason, (bad, result.reason)
+        assert list(drv.get_parameter("limits.max_acceleration").value) == [60.0] * 3
+    run = subprocess.run([sys.executable, "-m", "sst_kinematics.nodes.motor_driver_node", "--ros-args", "-p",
+                          "servo.max_velocity:=1.0"], capture_output=True, text=True, timeout=60)
+    assert run.returncode == 2 and "servo.max_velocity was removed: set limits.max_velocity" in run.stderr, run.stderr
