@@ -32,10 +32,11 @@ class BackendSpec:
         params: its node parameters (under its own prefix), declared by ``motor_driver_node``.
         make: ``make(values, joint_names)`` -> a :class:`~.interface.DriveBackend`, unconfigured; ``values``
             maps every name of ``params`` (and the node's ``torque_on_deactivate``) to its value,
-            ``joint_names`` are the axes' names in details (``gamma_1``.., ``theta_1``..).
+            ``joint_names`` are the axes' names in details (``gamma_1``.., ``theta_1``..). ``values`` also holds the
+            node's ``limits.*`` (:data:`~.limits.LIMIT_SPECS`), which the backend enforces per axis.
             Raises ValueError for values that make no backend.
-        live: the names of ``params`` that may change while configured (passed to the backend's
-            ``update(values)``); the others are refused while configured (cleanup first).
+        live: the names of ``params`` (or of ``limits.*``) that may change while configured (passed to the
+            backend's ``update(values)``); the others are refused while configured (cleanup first).
         check: a cross-parameter check over ``values`` (the reason, or None), run on every set.
         simulated: True if the backend needs ``DriveAxes.start`` (a model starts there; hardware starts
             where it is).

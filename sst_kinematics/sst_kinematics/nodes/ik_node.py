@@ -176,41 +176,40 @@ class IKNode(TrajectoryInput, TwistInput, Node):
             self._stop_stream("preempted", "a new target pre-empts the trajectory")
             self._pending_target = (msg, stamp)
             return
+        accepted = self._accept(msg)
+        if accepted is None:
+            return
+        q, sol, values = accepted
+        self._command(sol.joints, sol.kci, stamp, q)  # the command first: the drive need not wait for the status
+        self._status("accepted", values, OK)
+
+    def _accept(self, msg: Quaternion) -> tuple[Quat, Any, dict[str, object]] | None:
+        """Count a received target and solve it: (q, the solution, its status values), or None when rejected
+        (the rejection published)."""
         self.diagnostics.counters["targets_received"] += 1
         try:
             q, sol = solve_target(self.model, msg, self.params)  # the decision fk_node takes too
         except MessageError as exc:
             self._reject(exc.reason, str(exc))
-            return
+            return None
         except ValueError as exc:  # not expected after validation; never let it kill the node
             self._reject("ik_error", str(exc))
-            return
+            return None
         values = {"target": q, self.model.joint_symbol: sol.joints, "kci": sol.kci, "violation": sol.violation}
         values.update(sol.extra)
         if sol.reason:
             self._reject(sol.reason, sol.message, values)
-            return
-        self._command(sol.joints, sol.kci, stamp, q)  # the command first: the drive need not wait for the status
-        self._status("accepted", values, OK)
+            return None
+        return q, sol, values
 
     def _handle_move(self, msg: Quaternion, stamp: Any) -> None:
         """``interpolate``: the target as a rest-to-rest move under the actuator limits (:func:`step_stream`),
         after a jerk-limited stop if the set-point moves (a step move, a trajectory, servoing); or its rejection,
         and nothing changes."""
-        self.diagnostics.counters["targets_received"] += 1
-        try:
-            q, sol = solve_target(self.model, msg, self.params)  # the decision fk_node takes too
-        except MessageError as exc:
-            self._reject(exc.reason, str(exc))
+        accepted = self._accept(msg)
+        if accepted is None:
             return
-        except ValueError as exc:  # not expected after validation; never let it kill the node
-            self._reject("ik_error", str(exc))
-            return
-        values = {"target": q, self.model.joint_symbol: sol.joints, "kci": sol.kci, "violation": sol.violation}
-        values.update(sol.extra)
-        if sol.reason:
-            self._reject(sol.reason, sol.message, values)
-            return
+        q, _, values = accepted
         state = self._stream.state() if self._stream is not None else self._servo_state()
         try:
             stream = step_stream(self.model, q, limits_from(self.params), rate_hz=self.params["rate_hz"],

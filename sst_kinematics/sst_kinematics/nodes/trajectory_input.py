@@ -4,7 +4,9 @@ A mixin of :class:`~sst_kinematics.nodes.ik_node.IKNode` (its state, parameters,
 ``_command`` / ``_status`` / ``_reject``): a MultiDOFJointTrajectory is checked whole by
 :func:`~sst_kinematics.motion.stream.trajectory_stream`, published as ``planned_trajectory`` (JointTrajectory)
 and streamed at ``rate_hz`` on the schedule of its stamps, with progress on ``target_status``, a jerk-limited
-stop on pre-emption, and the path tolerance against ``measured_orientation`` (docs/motion.md).
+stop on pre-emption, and the path tolerance against ``measured_orientation`` (docs/motion.md). A step target with
+``interpolate`` (:meth:`~sst_kinematics.nodes.ik_node.IKNode._handle_move`) is streamed the same way
+(:meth:`TrajectoryInput._begin_stream`), reporting only "accepted" and "done".
 """
 
 from __future__ import annotations
