@@ -55,7 +55,6 @@ class TwistInput:
             gamma = self._commanded_gamma
             joints = np.array(gamma) if gamma is not None else self.model.ik(
                 matrix_from_quaternion(np.array(self._commanded_q))).q
-            self._path = None
             self._servo = TwistServo(self.model, limits_from(self.params), settings,
                                      self.params["rate_hz"], joints, self._commanded_q)
             self._servo_held = ""
