@@ -55,7 +55,6 @@ class TwistInput:
             gamma = self._commanded_gamma
             joints = np.array(gamma) if gamma is not None else self.model.ik(
                 matrix_from_quaternion(np.array(self._commanded_q))).q
-            self._path = None
             self._servo = TwistServo(self.model, limits_from(self.params), settings,
                                      self.params["rate_hz"], joints, self._commanded_q)
             self._servo_held = ""
@@ -66,7 +65,7 @@ class TwistInput:
     def _servo_settings(self) -> ServoSettings:
         p = self.params
         return ServoSettings(soft_kci=p["servo.soft_kci"], hard_kci=p["servo.hard_kci"], timeout=p["servo.timeout"],
-                             max_angular_velocity=p["servo.max_angular_velocity"])
+                             max_angular_velocity=p["servo.max_angular_velocity"], min_scale=p["servo.min_scale"])
 
     def _servo_step(self) -> None:
         s = self._servo

@@ -26,6 +26,10 @@ from . import ik as rk
 from .design import RRRDesign
 from .drawing import rrr_strokes
 
+CLEAR_MARGIN = 1e-6
+"""A leg whose IK margin (1 - |c| / hypot(a, b), :class:`.ik.LegIK`) exceeds this closes with room to spare: angle(u_i, v_i)
+lies inside its closure interval by far more than rounding, so its :func:`.ik.closure_violation` is 0 exactly."""
+
 
 class RRRMechanism:
     """The 3-RRR SPM in one working mode; joints are theta_i (formulas: :mod:`.ik`, :mod:`.conditioning`, :mod:`.fk`).
@@ -50,16 +54,21 @@ class RRRMechanism:
         """Closed-form IK per leg on floats (:func:`.ik.leg_ik`), closure violation, KCI."""
         d = self.design
         vs = self._platform_axes(q, unit)
-        legs = [rk.leg_ik(SCALAR, d, i, self._m[i], vs[i]) for i in range(3)]
-        theta = tuple(leg.theta for leg in legs)
+        m0, m1, m2 = self._m
+        legs = (rk.leg_ik(SCALAR, d, 0, m0, vs[0]), rk.leg_ik(SCALAR, d, 1, m1, vs[1]), rk.leg_ik(SCALAR, d, 2, m2, vs[2]))
+        theta = (legs[0].theta, legs[1].theta, legs[2].theta)
         if self._off != (0.0, 0.0, 0.0):
             theta = tuple(math.remainder(t - o, 2.0 * math.pi) for t, o in zip(theta, self._off))
-        violation = tuple(rk.closure_violation(SCALAR, d, i, vs[i]) for i in range(3))
+        if legs[0].margin > CLEAR_MARGIN and legs[1].margin > CLEAR_MARGIN and legs[2].margin > CLEAR_MARGIN:
+            violation = (0.0, 0.0, 0.0)  # every leg clearly closes: what closure_violation gives, without its acos
+        else:
+            violation = (rk.closure_violation(SCALAR, d, 0, vs[0]), rk.closure_violation(SCALAR, d, 1, vs[1]),
+                         rk.closure_violation(SCALAR, d, 2, vs[2]))
         extra: dict[str, object] = {"mode": self.mode_string}
-        if not all(leg.closable for leg in legs):
+        if not (legs[0].closable and legs[1].closable and legs[2].closable):
             return PoseSolution(theta, 0.0, violation, "unreachable",
                                 "target out of the workspace: " + _rrr_legs(theta, violation), extra)
-        kci = rc.kci_of_rows(SCALAR, rc.scaled_inverse_jacobian_rows([leg.row for leg in legs], [leg.b for leg in legs]))
+        kci = _legs_kci(legs)
         if kci < min_kci:
             return PoseSolution(theta, kci, violation, "low_kci", low_kci_message(kci, min_kci), extra)
         return PoseSolution(theta, kci, violation, "", "", extra)
@@ -72,22 +81,24 @@ class RRRMechanism:
         return path_low_kci(self.kci(path), min_kci)
 
     def fk_pose(self, joints: Sequence[float], warm: Sequence[float], previous: Sequence[float] | None = None, *,
-                tol: float = rf.FK_TOL, max_iter: int = rf.FK_MAX_ITER) -> PoseFK:
+                tol: float = rf.FK_TOL, max_iter: int = rf.FK_MAX_ITER, kci: bool = False) -> PoseFK:
         """:func:`.fk.fk_pose` from ``warm``, continuing from ``previous`` (default: the warm start's IK joints in
-        this working mode).
+        this working mode). ``kci``: the KCI of the result with these joints (:func:`.fk.pose_kci`, :meth:`solve`'s
+        in this working mode).
 
         Raises:
             ValueError: for non-finite joints or a bad warm quaternion.
         """
-        off = self._off
-        model = [float(q) + o for q, o in zip(joints, off)] if len(joints) == 3 else joints
+        (o0, o1, o2) = off = self._off
+        model = (float(joints[0]) + o0, float(joints[1]) + o1, float(joints[2]) + o2) if len(joints) == 3 else joints
         prev = None if previous is None else [float(q) + o for q, o in zip(previous, off)]
-        return rf.fk_pose(self.design, model, warm, prev, self._m, tol=tol, max_iter=max_iter)
+        return rf.fk_pose(self.design, model, warm, prev, self._m, tol=tol, max_iter=max_iter, kci=kci)
 
     def _platform_axes(self, q: Sequence[float], unit: bool) -> list[tuple]:
         """v_i = R v0_i (floats) for the quaternion q (:func:`.ik.platform_axis`); ``unit``: q is validated."""
-        cols = columns_from_quaternion_tuple(q, check=not unit)
-        return [rk.platform_axis(self.design, i, *cols) for i in range(3)]
+        ex, ey, ez = columns_from_quaternion_tuple(q, check=not unit)
+        d = self.design
+        return [rk.platform_axis(d, 0, ex, ey, ez), rk.platform_axis(d, 1, ex, ey, ez), rk.platform_axis(d, 2, ex, ey, ez)]
 
     def drawing(self, R: np.ndarray, joints: np.ndarray, star_scale: float, joint_marks: bool = False
                 ) -> list[Stroke]:
@@ -125,6 +136,11 @@ class RRRMechanism:
     def home(self) -> np.ndarray:
         """R = I: the platform axis on the base axis, every leg mid-way in its closure interval."""
         return np.eye(3)
+
+
+def _legs_kci(legs: Sequence[rk.LegIK]) -> float:
+    """The KCI of one pose from its three legs' IK (:func:`.ik.leg_ik`): 1 / kappa of (b1 b2 b3) J^-1."""
+    return rc.kci_of_rows(SCALAR, rc.scaled_inverse_jacobian_rows([leg.row for leg in legs], [leg.b for leg in legs]))
 
 
 def _rrr_legs(theta: Any, violation: Any) -> str:
