@@ -5,7 +5,7 @@ Usage: bench/bench_dynamixel.py [--quick] [--seconds S] [--rate HZ] [--rounds N]
 
 The servos are ``sst_dxl_emulator`` in its own process (3 x XM430-W350, 1 Mbit/s, Return Delay Time 0), on a
 pty. This process runs two loops on a fixed schedule at ``--rate``, interleaved in rounds over the same port
-(the driver's, so both wait for the status packets the same way: in ``select``, see ``bus._Port``):
+(the driver's, so both wait for the status packets the same way: in ``select``, see ``bus.Port``):
 
 * ``bare``: one GroupSyncRead.txRxPacket of the 12 cycle bytes (``fastSyncRead`` with ``--fast-sync-read``) and
   one GroupSyncWrite.txPacket of three goals (changeParam x 3): the SDK calls of one cycle and nothing else;

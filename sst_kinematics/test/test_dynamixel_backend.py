@@ -112,6 +112,20 @@ def test_no_servo_answering():
     assert "gamma_1 (id 1), gamma_2 (id 2), gamma_3 (id 3)" in f.detail and "1000000" in f.detail
 
 
+def test_lost_replies_at_configure_are_tried_again_and_a_silent_servo_is_not():
+    """Each configure instruction is sent up to bus.TRIES (3) times while its reply is lost: two lost replies
+    of one servo (the ping's, then a read's) cost two repeats; three in a row are a servo that is not there."""
+    with DynamixelEmulator.of([1, 2, 3], positions=INSIDE, limits=(2048, 3072)) as emu:
+        emu.drop_replies(2, 2)
+        b = make(values(emu))
+        b.configure(STROKES)
+        assert emu.motor(2).get(ct.TORQUE_ENABLE) == 0  # configured (torque comes at activate)
+        b.cleanup()
+        emu.drop_replies(2, 3)
+        f = fault_of(lambda: make(values(emu)).configure(STROKES))
+    assert f.reason == "no_response" and f.axis == 1 and "gamma_2 (id 2)" in f.detail
+
+
 def test_one_servo_missing_is_named():
     with DynamixelEmulator.of([1, 3], positions=INSIDE[:2]) as emu:
         f = fault_of(lambda: make(values(emu)).configure(STROKES))

@@ -19,21 +19,30 @@ from dynamixel_sdk import (
     GroupSyncRead,
     GroupSyncWrite,
     PacketHandler,
-    PortHandler,
 )
 from serial import SerialException
 from sst_kinematics.drive.dynamixel import control_table as ct
 from sst_kinematics.drive.dynamixel import protocol as p
+from sst_kinematics.drive.dynamixel.bus import Port
 from sst_kinematics.drive.dynamixel.device import EmulatedMotor
 from sst_kinematics.drive.dynamixel.emulator import DynamixelEmulator
 
 XM430 = ct.MODELS_BY_NAME["XM430-W350"]
+PATIENT_MS = 100.0
+"""The latency timer the bare SDK clients here count in their reply timeout (2 x 100 + 2 ms instead of the SDK's
+34 ms): the emulator runs in a thread of this process, and a loaded host that keeps both off the CPU for
+longer than 34 ms would turn a late reply into a timeout. A reply that never comes is still a timeout."""
+
+
+def sdk_port(path: str) -> Port:
+    """The SDK's PortHandler on ``path`` with :data:`PATIENT_MS` (the driver's ``Port``: it waits in select)."""
+    return Port(path, PATIENT_MS)
 
 
 @pytest.fixture
 def bus():
     emu = DynamixelEmulator.of([1, 2, 3], positions=[1000, 2000, 3000]).start()
-    port = PortHandler(emu.port)
+    port = sdk_port(emu.port)
     assert port.openPort() and port.setBaudRate(1_000_000)
     yield emu, port, PacketHandler(2.0)
     port.closePort() if port.is_open else None
@@ -126,7 +135,7 @@ def test_at_another_baud_rate_nothing_answers(bus):
 def test_two_servos_with_one_id_collide():
     motors = [EmulatedMotor(1, XM430, 100.0), EmulatedMotor(1, XM430, 3000.0)]
     with DynamixelEmulator(motors) as emu:
-        port = PortHandler(emu.port)
+        port = sdk_port(emu.port)
         port.openPort()
         ph = PacketHandler(2.0)
         assert ph.ping(port, 1)[:2] == (1020, COMM_SUCCESS)  # the same reply twice: the collision is invisible

@@ -36,13 +36,27 @@ def unique_name(prefix: str) -> str:
     return f"{prefix}_{os.getpid()}_{next(_counter)}"
 
 
-def contract_profile(topic: str) -> Any:
-    """The contract's QoS profile of ``topic``, also when namespaced (``/ns/wrench``); RELIABLE if not a contract
-    topic."""
+def _spec(topic: str) -> Any:
+    """The contract's TopicSpec of ``topic``, also when namespaced (``/ns/wrench``), or None."""
     spec = BY_NAME.get(topic) or BY_NAME.get(topic.lstrip("/"))
     if spec is None:
         spec = next((s for name, s in BY_NAME.items() if topic.endswith("/" + name.lstrip("/"))), None)
+    return spec
+
+
+def contract_profile(topic: str) -> Any:
+    """The contract's QoS profile of ``topic``, also when namespaced (``/ns/wrench``); RELIABLE if not a contract
+    topic."""
+    spec = _spec(topic)
     return qos.profile(spec) if spec is not None else qos.RELIABLE
+
+
+def probe_profile(topic: str) -> Any:
+    """A probe's subscription profile for ``topic``: the contract's, with the deep queue of a node input
+    (:func:`sst_msgs_py.qos.input_profile`) on reliable topics, so a burst a loaded executor is slow to take
+    is not dropped from a KEEP_LAST 10 history (matching is the same: depth is not part of it)."""
+    spec = _spec(topic)
+    return qos.input_profile(spec) if spec is not None else qos.RELIABLE_INPUT
 
 
 def start_node(exe: str, ns: str, params_file: Any, *extra: str) -> subprocess.Popen:
@@ -138,10 +152,10 @@ class RosHarness:
         node.destroy_node()
 
     def collect(self, msg_type: Any, topic: str, profile: Any = None) -> list:
-        """Subscribe the probe to ``topic`` (the contract's QoS unless ``profile``); returns the list messages
-        land in."""
+        """Subscribe the probe to ``topic`` (:func:`probe_profile` unless ``profile``: it drops nothing reliable);
+        returns the list messages land in."""
         out: list = []
-        self.probe.create_subscription(msg_type, topic, out.append, profile or contract_profile(topic))
+        self.probe.create_subscription(msg_type, topic, out.append, profile or probe_profile(topic))
         return out
 
     def publisher(self, msg_type: Any, topic: str, profile: Any = None) -> Any:

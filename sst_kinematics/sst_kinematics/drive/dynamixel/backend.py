@@ -137,7 +137,7 @@ class DynamixelBackend:
                 continue
             bus.set_baud_rate(rate)
             for i in silent:
-                if i not in found and bus.ping(cfg.ids[i])[1] == COMM_SUCCESS:
+                if i not in found and bus.ping(cfg.ids[i], tries=1)[1] == COMM_SUCCESS:  # (a hint: one try a rate)
                     found[i] = rate
             if len(found) == len(silent):
                 break

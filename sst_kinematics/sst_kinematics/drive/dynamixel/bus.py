@@ -43,10 +43,13 @@ _CYCLE_STRUCT = struct.Struct("<" + "".join(_STRUCT_CODES[item.size, item.signed
 _CYCLE_ADDRESSES = tuple(item.address for item in CYCLE_ITEMS)
 
 _PORT_ERRORS = (SerialException, OSError, termios.error)
+TRIES = 3
+"""How many times a single servo's instruction is sent while its reply is lost or corrupted (configure,
+activate, deactivate; the cycle's Sync Read is not repeated: a failed cycle is counted instead)."""
 T = TypeVar("T")
 
 
-class _Port(PortHandler):
+class Port(PortHandler):
     """The SDK's PortHandler with two settings of ours.
 
     * The adapter's USB latency timer in its reply timeout (the SDK's constant is 16 ms: a 1 ms FTDI latency
@@ -88,7 +91,7 @@ class Bus:
         self.port_name = port
         self.fast_sync_read = fast_sync_read
         self.baud_rate = baud_rate
-        self.port = _Port(port, latency_ms)
+        self.port = Port(port, latency_ms)
         self.packets = PacketHandler(2.0)
         self._read_group: GroupSyncRead | None = None
         self._write_group: GroupSyncWrite | None = None
@@ -135,21 +138,34 @@ class Bus:
                              " powered off") from None
 
     # ------------------------------------------------------------------ one servo
-    def ping(self, dxl_id: int) -> tuple[int, int, int]:
-        """(model number, comm result, error byte) of pinging ``dxl_id``."""
-        return self.guard(lambda: self.packets.ping(self.port, dxl_id))
+    def _tried(self, call: Callable[[], tuple], result_at: int, tries: int = 0) -> tuple:
+        """``call()`` (one servo's instruction and its status packet), repeated up to :data:`TRIES` times while
+        the reply is lost or corrupted (a noisy line, a late reply): a servo that is really silent, or two
+        servos that answer at once, give the same result every time. Each instruction here sets a value (or
+        only reads one), so a repeat of one whose reply was lost changes nothing."""
+        for _ in range((tries or TRIES) - 1):
+            out = self.guard(call)
+            if out[result_at] not in (COMM_RX_TIMEOUT, COMM_RX_CORRUPT):
+                return out
+        return self.guard(call)
+
+    def ping(self, dxl_id: int, tries: int = TRIES) -> tuple[int, int, int]:
+        """(model number, comm result, error byte) of pinging ``dxl_id`` (tried ``tries`` times)."""
+        return self._tried(lambda: self.packets.ping(self.port, dxl_id), 1, tries)
 
     def read(self, dxl_id: int, item: ct.Item) -> tuple[int, int, int]:
-        """(value, comm result, error byte) of reading ``item`` of ``dxl_id`` (signed items as signed)."""
+        """(value, comm result, error byte) of reading ``item`` of ``dxl_id`` (signed items as signed; tried
+        :data:`TRIES` times)."""
         read = {1: self.packets.read1ByteTxRx, 2: self.packets.read2ByteTxRx, 4: self.packets.read4ByteTxRx}
-        value, result, error = self.guard(lambda: read[item.size](self.port, dxl_id, item.address))
+        value, result, error = self._tried(lambda: read[item.size](self.port, dxl_id, item.address), 1)
         return (ct.to_signed(value, item.size) if item.signed else value), result, error
 
     def write(self, dxl_id: int, item: ct.Item, value: int) -> tuple[int, int]:
-        """(comm result, error byte) of writing ``value`` to ``item`` of ``dxl_id``."""
+        """(comm result, error byte) of writing ``value`` to ``item`` of ``dxl_id`` (tried :data:`TRIES`
+        times)."""
         write = {1: self.packets.write1ByteTxRx, 2: self.packets.write2ByteTxRx, 4: self.packets.write4ByteTxRx}
-        return self.guard(lambda: write[item.size](self.port, dxl_id, item.address,
-                                                   ct.to_unsigned(int(value), item.size)))
+        return self._tried(lambda: write[item.size](self.port, dxl_id, item.address,
+                                                    ct.to_unsigned(int(value), item.size)), 0)
 
     def describe(self, result: int, error: int = 0) -> str:
         """The SDK's text for a comm ``result`` and a status ``error`` byte."""
@@ -166,8 +182,8 @@ class Bus:
         for item in CYCLE_ITEMS:
             for k in range(item.size):
                 data += list((item.address + k).to_bytes(2, "little"))
-        return self.guard(lambda: self.packets.writeTxRx(self.port, dxl_id, ct.INDIRECT_ADDRESS_1.address,
-                                                         len(data), data))
+        return self._tried(lambda: self.packets.writeTxRx(self.port, dxl_id, ct.INDIRECT_ADDRESS_1.address,
+                                                          len(data), data), 0)
 
     def start_cycle(self, ids: Sequence[int]) -> None:
         """Build the Sync Read and Sync Write groups for ``ids``."""
