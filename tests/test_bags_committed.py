@@ -170,16 +170,19 @@ def test_regeneration_is_byte_identical(tmp_path):
 
 @pytest.mark.ros
 def test_ctrl_c_stops_regeneration_cleanly(tmp_path):
-    # SIGINT in the middle of a run: exit 130 at once, the existing bag untouched, no temporary directory left
+    # SIGINT in the middle of a run: exit 130 at once, the existing bag untouched, no temporary directory left.
+    # The longest scenario (21.8 sim s): the signal lands while it runs even when a loaded host keeps this test
+    # off the CPU for a while after the progress bar appeared (loaded_compensated, 3 sim s, had finished by then)
+    scenario = "calibration"
     out = tmp_path / "bags"
-    (out / "loaded_compensated").mkdir(parents=True)
-    (out / "loaded_compensated" / "sentinel").write_text("old")
+    (out / scenario).mkdir(parents=True)
+    (out / scenario / "sentinel").write_text("old")
     proc = subprocess.Popen([sys.executable, "-m", "sst_bringup.bag_scenarios", "--out", str(out), "--only",
-                             "loaded_compensated", "--domain-id", os.environ["ROS_DOMAIN_ID"]],
+                             scenario, "--domain-id", os.environ["ROS_DOMAIN_ID"]],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT)
     seen = b""
     try:
-        while b"loaded_compensated:" not in seen:  # the progress bar: the run is under way
+        while f"{scenario}:".encode() not in seen:  # the progress bar: the run is under way
             chunk = proc.stderr.read1(4096)
             assert chunk, "regeneration ended before its progress bar appeared"
             seen += chunk
@@ -191,8 +194,8 @@ def test_ctrl_c_stops_regeneration_cleanly(tmp_path):
             proc.wait()
     assert proc.returncode == 130, (seen + err)[-2000:]
     assert b"interrupted" in err and b"Traceback" not in err
-    assert sorted(p.name for p in out.iterdir()) == ["loaded_compensated"]
-    assert [p.name for p in (out / "loaded_compensated").iterdir()] == ["sentinel"]
+    assert sorted(p.name for p in out.iterdir()) == [scenario]
+    assert [p.name for p in (out / scenario).iterdir()] == ["sentinel"]
 
 
 def test_canonical_copy_depends_only_on_the_messages(tmp_path):

@@ -276,6 +276,27 @@ def test_the_clock_starts_after_the_first_read(node, tmp_path):
     assert stats.lateness[0] < 0.5, stats.lateness[:5]  # 1 s or more if the read were on the schedule
 
 
+def test_a_context_shut_down_mid_play_ends_it_as_ctrl_c_does(tmp_path):
+    """rclpy's SIGINT handler shuts the context down at once, and a publish under way then fails (RCLError)
+    before the KeyboardInterrupt is raised (a loaded host widens that window: sst_play exited 1 with a
+    traceback). The player takes it as the Ctrl-C: it stops and returns what it published."""
+    bag = BagReader(make_bag(tmp_path / "shut", topics=("/shut_a",)))
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    n = rclpy.create_node("shut_test", context=context)
+    try:
+        player = Player(n, bag, rate=4.0, loop=True)
+        player.prepare()
+        shut = threading.Timer(0.5, lambda: rclpy.shutdown(context=context))
+        shut.start()
+        stats = player.play(lambda: True)  # (never stops by itself: only the failing publish ends it)
+        shut.join()
+    finally:
+        n.destroy_node()
+        rclpy.try_shutdown(context=context)
+    assert not context.ok() and stats.message_count > 0
+
+
 def test_rate_filter_remap_clock(node, tmp_path):
     bag = make_bag(tmp_path / "remap", topics=("/rm_a", "/rm_c"))
     got_b, got_c, clocks = [], [], []
@@ -354,7 +375,7 @@ def test_loop_until_sigint(node, tmp_path):
     node.destroy_subscription(sub)
     assert len(got) >= int(1.5 * len(OFFSETS))
     assert got[len(OFFSETS)] == 0.0  # the second pass starts again at the first message
-    assert proc.returncode == 0 and "Traceback" not in err
+    assert proc.returncode == 0 and "Traceback" not in err, err[-3000:]
 
 
 def _truncate(src: Path, dst: Path) -> Path:

@@ -39,6 +39,7 @@ import rclpy
 from builtin_interfaces.msg import Duration as DurationMsg
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import Quaternion, Transform, TwistStamped, WrenchStamped
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from sst_msgs_py.console import plural, quiet_broken_pipe
@@ -328,6 +329,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return args.func(args, node, executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         return 130
+    except RCLError:
+        if rclpy.ok():
+            raise
+        return 130  # Ctrl-C: the signal shut the context down under a publish or a wait
     finally:
         executor.shutdown(timeout_sec=0.5)
         node.destroy_node()

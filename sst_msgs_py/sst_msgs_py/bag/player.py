@@ -35,6 +35,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import rclpy
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
 from rclpy.logging import LoggingSeverity
@@ -223,6 +224,11 @@ class Player:
             self._play_passes(stats, out_names, ok)
         except KeyboardInterrupt:  # Ctrl-C: stop where we are, report what was published
             pass
+        except RCLError:
+            # rclpy's SIGINT handler shuts the context down at once, and a publish under way then fails
+            # (RCLError) before the KeyboardInterrupt is raised: that is the Ctrl-C too; anything else is not
+            if self.node.context.ok():
+                raise
         for pub in self._publishers.values():
             if pub.qos_profile.reliability == ReliabilityPolicy.RELIABLE:
                 try:
@@ -349,6 +355,10 @@ def main(args: list[str] | None = None) -> int:
         status = 1
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RCLError:
+        if rclpy.ok():
+            raise
+        # Ctrl-C while the node was being made or prepared: the signal shut the context down under it
     finally:
         if node is not None:
             node.destroy_node()
