@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 import yaml
 from sst_bringup.bag_scenarios import PSI_SWEEP_DEG, SCENARIOS
+from sst_msgs_py.testing.ros import stop_process
 
 ROOT = Path(__file__).resolve().parents[1]
 BAGS = ROOT / "bags"
@@ -186,14 +187,14 @@ def test_ctrl_c_stops_regeneration_cleanly(tmp_path):
             chunk = proc.stderr.read1(4096)
             assert chunk, "regeneration ended before its progress bar appeared"
             seen += chunk
-        proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=10)
+        own_s, err = stop_process(proc, signal.SIGINT)  # its own time to stop: less what a loaded host made it wait
     finally:
         if proc.poll() is None:
             proc.kill()
             proc.wait()
-    assert proc.returncode == 130, (seen + err)[-2000:]
-    assert b"interrupted" in err and b"Traceback" not in err
+    assert proc.returncode == 130, (seen.decode(errors="replace") + err)[-2000:]
+    assert own_s < 2.0, f"took {own_s:.2f} s of its own to stop"
+    assert "interrupted" in err and "Traceback" not in err
     assert sorted(p.name for p in out.iterdir()) == [scenario]
     assert [p.name for p in (out / scenario).iterdir()] == ["sentinel"]
 

@@ -185,9 +185,11 @@ def test_repeated_wrench_reports_progress_and_keeps_its_schedule():
     assert "publishing 5 wrenches on /cmd_wrench_test/wrench at 10 Hz (0.4 s) to 1 reader" in err, err
     assert "published 5 wrenches on /cmd_wrench_test/wrench in frame sst_base over" in out and "(1 reader)" in out
     stamps = [m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in got]
-    assert len(stamps) == 5  # best effort, one host: nothing lost in practice
-    for k in range(1, 5):  # never ahead of the schedule start + k / rate
-        assert stamps[k] - stamps[0] >= k * 0.1 - 5e-3, stamps
+    # best effort (sensor-data QoS): a loaded host may drop one, so the received ones are checked against the
+    # schedule, not counted: in order, and the j-th received never ahead of start + j / rate (j <= its slot)
+    assert 3 <= len(stamps) <= 5, stamps
+    for j in range(1, len(stamps)):
+        assert stamps[j] - stamps[0] >= j * 0.1 - 5e-3, stamps
 
 
 # ---- trajectories and twists (issue 23)

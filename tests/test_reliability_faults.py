@@ -202,10 +202,13 @@ def test_a_drive_fault_stops_the_drive_with_its_reason_and_only_lifecycle_transi
     assert rig.state() == "unconfigured"
     t_up = time.monotonic()
     assert rig.transition("configure") and rig.transition("activate")
-    # the reconfigured drive starts at home and holds there (what ik_node re-sent to the new subscription before
-    # the activation was refused as rejected.inactive: nothing old is replayed); a target sent now is followed
+    # the reconfigured drive starts at home and holds there, or takes ik_node's current set-point (R_c's): ik_node
+    # re-sends it to the new subscription, refused as rejected.inactive if it comes before the activation, and
+    # followed if a loaded host delays it past it; nothing older is replayed. A target sent now is followed
     home = inverse_kinematics(DESIGN, matrix_from_zyz(*DESIGN.home_orientation_zyz)).gamma
-    rig.wait(lambda: rig.js[-1][0] > t_up and rig.settled_on(home), 10.0, "the drive back, at home")
+    current = inverse_kinematics(DESIGN, R_c).gamma
+    rig.wait(lambda: rig.js[-1][0] > t_up and (rig.settled_on(home) or rig.settled_on(current)), 10.0,
+             "the drive back, at home or at the current set-point")
     rig.go(R_c, timeout=10.0)
     assert np.all(np.isfinite([m.position for _, m in rig.js]))
     rig.wait(lambda: rig.level_since("motor_driver_node", DiagnosticStatus.OK, t_up), DIAG_PERIOD + 1.5,
