@@ -297,8 +297,12 @@ def test_sigkilled_driver_is_reported_stale_and_a_restart_resumes_with_the_recor
     stamps = np.array([t for t, _ in recorded]) * 1e-9
     k = int(np.searchsorted(stamps, t_kill_wall))  # the first joint state logged after the kill
     assert stamps[k] >= t_restart_wall  # ... nothing while the drive was down ...
+    # ... and, from the first one the recorder took after the restart (its subscription matches the new drive on
+    # its own schedule, maybe later than the probe's), everything the probe heard: no gap
+    first = min((s.sec, s.nanosec) for t, s in recorded if t * 1e-9 >= t_restart_wall)
     heard_after = {(m.header.stamp.sec, m.header.stamp.nanosec) for t, m in rig.js if t_restart <= t < t_ok}
-    assert len(heard_after) > 50 and heard_after <= in_bag  # ... and everything since the restart
+    heard_after = {s for s in heard_after if s >= first}
+    assert len(stamps) - k > 50 and len(heard_after) > 30 and heard_after <= in_bag
     assert reader.topics[f"/{NS}/target_status"].message_count == len(rig.status)
     assert reader.topics[f"/{NS}/actuator_commands"].message_count == len(rig.cmds)
     assert not np.allclose(A, B) and math.isfinite(detected)

@@ -147,9 +147,7 @@ class IKNode(TrajectoryInput, TwistInput, Node):
 
     def _on_matched(self, info: Any) -> None:
         """A subscriber (re)connected to actuator_commands: give it the current set-point."""
-        # total_count_change: matches made since the last event; a restarted drive's new subscription can come
-        # in one event with the dead one's removal (current_count_change 0)
-        if (info.total_count_change > 0 and self.params["republish_on_match"]
+        if (info.current_count_change > 0 and self.params["republish_on_match"]
                 and self._commanded_gamma is not None and not self._stream_target):
             self._command(self._commanded_gamma, self._commanded_kci, None, self._commanded_q)
             self.diagnostics.counters["commands_republished"] += 1
