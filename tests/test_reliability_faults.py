@@ -350,17 +350,17 @@ def test_sigkilled_bringup_recording_the_loop_is_recovered_by_reindex(tmp_path, 
     assert sent - rate * (chunk + 0.1 + 0.4) <= recovered <= sent, (recovered, sent)
     true_loss = sent - recovered
     assert "lost " in fix.stdout
-    # per topic "<topic>: <recovered> of <received by the last progress note> received": the reported loss
-    # of the targets is a lower bound of the real one (the note is at most 0.1 s old)
+    # per topic "<topic>: <recovered> of <received by the last progress note> received" (the "of" part only when
+    # the note counted at least what was recovered): the reported loss of the targets is a lower bound of the real one
     line = next(x for x in fix.stdout.splitlines() if x.strip().startswith(f"/{ns}/target_orientation:"))
-    noted = int(line.split(" of ")[1].split()[0])
-    reported = noted - recovered
-    assert 0 <= reported <= true_loss, (reported, true_loss, line)
-    # the note is written on the recorder's tick after the flush (its own clock, so a loaded host cannot
-    # break this): it is at least as new as the newest message on disk, and counts at least those
-    last_logged = max(m.log_time_ns for m in BagReader(bag).messages([f"/{ns}/target_orientation"]))
-    assert note["wall_time"] * 1e9 >= last_logged
-    assert note["received"][f"/{ns}/target_orientation"] == noted >= recovered
+    noted = note["received"][f"/{ns}/target_orientation"]
+    if " of " in line:  # the note counted at least what is on disk: the loss it reports is a lower bound
+        assert int(line.split(" of ")[1].split()[0]) == noted
+        reported = noted - recovered
+        assert 0 <= reported <= true_loss, (reported, true_loss, line)
+    else:  # a chunk was flushed after the last note (the kill came between a flush and its note): it counted fewer
+        assert noted < recovered, (noted, recovered, line)
+        reported = 0
     record_property("targets_lost", true_loss)
     record_property("targets_sent", sent)
     record_property("loss_reported", reported)
