@@ -39,11 +39,11 @@ import rclpy
 from builtin_interfaces.msg import Duration as DurationMsg
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import Quaternion, Transform, TwistStamped, WrenchStamped
-from rclpy._rclpy_pybind11 import RCLError
 from rclpy.duration import Duration
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from sst_msgs_py.console import plural, quiet_broken_pipe
 from sst_msgs_py.conversions import array_to_quaternion, array_to_vector3
+from sst_msgs_py.interruption import INTERRUPTIONS, is_interruption
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
 from sst_kinematics import matrix_from_zyz, quaternion_from_matrix
@@ -327,12 +327,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     executor.add_node(node)
     try:
         return args.func(args, node, executor)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        return 130
-    except RCLError:
-        if rclpy.ok():
+    except INTERRUPTIONS as exc:  # Ctrl-C, also as an RCLError of a publish or wait the signal's shutdown cut short
+        if not is_interruption(exc):
             raise
-        return 130  # Ctrl-C: the signal shut the context down under a publish or a wait
+        return 130
     finally:
         executor.shutdown(timeout_sec=0.5)
         node.destroy_node()

@@ -143,3 +143,37 @@ def test_built_parameters_build_each_accepted_set_once_and_refuse_what_builds_no
         node.destroy_node()
     finally:
         rclpy.try_shutdown(context=ctx)
+
+
+def test_an_rcl_error_is_an_interruption_only_once_its_context_is_shut_down():
+    """is_interruption: KeyboardInterrupt and ExternalShutdownException always are; an RCLError only after its
+    context shut down (the SIGINT handler's shutdown failing a publish or wait under way), never before;
+    anything else never. spin_until_stopped (like sst_play and sst_command) returns on one, re-raises the rest."""
+    import threading
+
+    import rclpy
+    from rclpy._rclpy_pybind11 import RCLError
+    from rclpy.executors import ExternalShutdownException
+    from sst_msgs_py.node import is_interruption, spin_until_stopped
+
+    class FailingExecutor:
+        def __init__(self, shut_down_first):
+            self.shut_down_first = shut_down_first
+
+        def spin_once(self, timeout_sec=None):
+            if self.shut_down_first:
+                rclpy.shutdown(context=ctx)
+            raise RCLError("publish failed")
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    try:
+        assert is_interruption(KeyboardInterrupt(), ctx) and is_interruption(ExternalShutdownException(), ctx)
+        assert not is_interruption(RCLError("failed"), ctx) and not is_interruption(ValueError("no"), ctx)
+        with pytest.raises(RCLError):
+            spin_until_stopped(FailingExecutor(False), threading.Event(), context=ctx)
+        spin_until_stopped(FailingExecutor(True), threading.Event(), context=ctx)  # returns: the Ctrl-C
+        assert is_interruption(RCLError("failed"), ctx) and is_interruption(KeyboardInterrupt(), ctx)
+        assert not is_interruption(ValueError("no"), ctx)
+    finally:
+        rclpy.try_shutdown(context=ctx)

@@ -35,15 +35,14 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import rclpy
-from rclpy._rclpy_pybind11 import RCLError
 from rclpy.duration import Duration
-from rclpy.executors import ExternalShutdownException
 from rclpy.logging import LoggingSeverity
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from .. import qos as contract_qos
 from ..console import plural, quiet_broken_pipe
+from ..interruption import INTERRUPTIONS, is_interruption
 from ..msg_definitions import UnknownMessageTypeError, message_class
 from ..topics import CLOCK
 from .metadata import INFINITE_NS
@@ -222,12 +221,8 @@ class Player:
         t_begin = time.perf_counter()
         try:
             self._play_passes(stats, out_names, ok)
-        except KeyboardInterrupt:  # Ctrl-C: stop where we are, report what was published
-            pass
-        except RCLError:
-            # rclpy's SIGINT handler shuts the context down at once, and a publish under way then fails
-            # (RCLError) before the KeyboardInterrupt is raised: that is the Ctrl-C too; anything else is not
-            if self.node.context.ok():
+        except INTERRUPTIONS as exc:  # Ctrl-C: stop where we are, report what was published
+            if not is_interruption(exc, self.node.context):
                 raise
         for pub in self._publishers.values():
             if pub.qos_profile.reliability == ReliabilityPolicy.RELIABLE:
@@ -353,12 +348,9 @@ def main(args: list[str] | None = None) -> int:
     except BagError as exc:
         print(f"sst_play: error: {exc}", file=sys.stderr)
         status = 1
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except RCLError:
-        if rclpy.ok():
+    except INTERRUPTIONS as exc:  # Ctrl-C, also while the node was being made or prepared
+        if not is_interruption(exc):
             raise
-        # Ctrl-C while the node was being made or prepared: the signal shut the context down under it
     finally:
         if node is not None:
             node.destroy_node()

@@ -1,7 +1,9 @@
 """The ``main()`` of a node process: init, spin in short slices, clean exit on SIGINT/SIGTERM.
 
 :func:`run_node` is the body of every node's ``main``; custom mains compose
-:func:`install_stop_signals`, :func:`executor_for` and :func:`spin_until_stopped`.
+:func:`install_stop_signals`, :func:`executor_for` and :func:`spin_until_stopped`, and tell
+a Ctrl-C from a failure with :data:`~sst_msgs_py.interruption.INTERRUPTIONS` and
+:func:`~sst_msgs_py.interruption.is_interruption`.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 from ..console import quiet_broken_pipe
+from ..interruption import INTERRUPTIONS, is_interruption
 
 
 def install_stop_signals() -> threading.Event:
@@ -83,10 +86,8 @@ def spin_until_stopped(executor: Executor, stop: threading.Event, context: Conte
                 executor.spin_until_future_complete(never, timeout_sec=spin_period_s)
             else:
                 executor.spin_once(timeout_sec=spin_period_s)
-        except (KeyboardInterrupt, ExternalShutdownException):
-            return
-        except RCLError:
-            if rclpy.ok(context=context):
+        except INTERRUPTIONS as exc:
+            if not is_interruption(exc, context):
                 raise
             return
 
