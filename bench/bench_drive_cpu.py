@@ -72,49 +72,38 @@ def serve(kind: str, ns: str, rate_hz: float) -> None:
 
 def measure(kind: str, commit: str | None, seconds: float, rate_hz: float, command_hz: float, idx: int) -> dict:
     """Start ``kind`` (of ``commit``'s packages for the drive) in a child, stream commands; its CPU."""
-    import rclpy
-    from bench_ik_cpu import _cpu_seconds, reap, spawn
+    from bench_ik_cpu import _cpu_seconds, probe_node, reap, spawn
     from bench_nodes import paced
-    from rclpy.experimental import EventsExecutor
-    from rclpy.node import Node
-    from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
 
     ns = f"/dcpu_{kind}_{idx}_{os.getpid()}"
     child = spawn(Path(__file__).resolve(), kind, ns, commit, "--rate-hz", repr(rate_hz))
     try:
-        ctx = rclpy.Context()
-        rclpy.init(context=ctx)
-        ex = EventsExecutor(context=ctx)
-        probe = Node("dcpu_probe", context=ctx, namespace=ns)
-        qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-        got = [0]
-        probe.create_subscription(JointState, "joint_states", lambda m: got.__setitem__(0, got[0] + 1), qos)
-        pub = probe.create_publisher(JointState, "actuator_commands", qos)
-        ex.add_node(probe)
-        home = 0.9553166181245093  # the isotropic design's home gamma (rad), inside the strokes
-        msgs = [JointState(name=["gamma_1", "gamma_2", "gamma_3"],
-                           position=[home + 0.02 * math.sin(k / 10 + i) for i in range(3)]) for k in range(64)]
-        end = time.monotonic() + 10.0
-        while pub.get_subscription_count() < 1 or got[0] < 5:
-            ex.spin_once(timeout_sec=0.01)
-            if time.monotonic() > end:
-                raise RuntimeError(f"bench: {kind} did not match")
+        with probe_node("dcpu_probe", ns) as (ex, probe, qos):
+            got = [0]
+            probe.create_subscription(JointState, "joint_states", lambda m: got.__setitem__(0, got[0] + 1), qos)
+            pub = probe.create_publisher(JointState, "actuator_commands", qos)
+            ex.add_node(probe)
+            home = 0.9553166181245093  # the isotropic design's home gamma (rad), inside the strokes
+            msgs = [JointState(name=["gamma_1", "gamma_2", "gamma_3"],
+                               position=[home + 0.02 * math.sin(k / 10 + i) for i in range(3)]) for k in range(64)]
+            end = time.monotonic() + 10.0
+            while pub.get_subscription_count() < 1 or got[0] < 5:
+                ex.spin_once(timeout_sec=0.01)
+                if time.monotonic() > end:
+                    raise RuntimeError(f"bench: {kind} did not match")
 
-        def stream(duration: float) -> int:
-            return paced(ex, lambda n: pub.publish(msgs[n % len(msgs)]), command_hz, duration)
+            def stream(duration: float) -> int:
+                return paced(ex, lambda n: pub.publish(msgs[n % len(msgs)]), command_hz, duration)
 
-        stream(1.0)  # warm-up
-        got[0] = 0
-        c0 = _cpu_seconds(child.pid)
-        t0 = time.perf_counter()
-        stream(seconds)
-        c1 = _cpu_seconds(child.pid)
-        wall = time.perf_counter() - t0
-        received = got[0]
-        ex.shutdown(timeout_sec=0.5)
-        probe.destroy_node()
-        rclpy.try_shutdown(context=ctx)
+            stream(1.0)  # warm-up
+            got[0] = 0
+            c0 = _cpu_seconds(child.pid)
+            t0 = time.perf_counter()
+            stream(seconds)
+            c1 = _cpu_seconds(child.pid)
+            wall = time.perf_counter() - t0
+            received = got[0]
     finally:
         reap(child)
     return {"kind": kind if commit is None else f"{kind}@{commit}", "cpu_fraction": (c1 - c0) / wall,

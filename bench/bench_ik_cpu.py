@@ -27,7 +27,15 @@ import statistics
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from rclpy.experimental import EventsExecutor
+    from rclpy.node import Node
+    from rclpy.qos import QoSProfile
 
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 HERE = Path(__file__).resolve().parent
@@ -116,70 +124,80 @@ def reap(child: subprocess.Popen) -> None:
         child.wait()
 
 
-def measure(kind: str, commit: str | None, seconds: float, rate_hz: float, idx: int) -> dict:
-    """Start ``kind`` (of ``commit``'s packages for ik) in a child, drive it at ``rate_hz``; its CPU per target."""
+@contextmanager
+def probe_node(name: str, ns: str) -> Iterator[tuple[EventsExecutor, Node, QoSProfile]]:
+    """``(executor, node, qos)``: a node ``name`` in ``ns`` in a context of its own on an EventsExecutor (the node
+    not yet added: its entities first), and the RELIABLE depth-10 profile of every bench topic; shut down on exit."""
     import rclpy
-    from geometry_msgs.msg import Quaternion
     from rclpy.experimental import EventsExecutor
     from rclpy.node import Node
     from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    ex = EventsExecutor(context=ctx)
+    probe = Node(name, context=ctx, namespace=ns)
+    try:
+        yield ex, probe, QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+    finally:
+        ex.shutdown(timeout_sec=0.5)
+        probe.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+
+
+def measure(kind: str, commit: str | None, seconds: float, rate_hz: float, idx: int) -> dict:
+    """Start ``kind`` (of ``commit``'s packages for ik) in a child, drive it at ``rate_hz``; its CPU per target."""
+    from geometry_msgs.msg import Quaternion
     from sensor_msgs.msg import JointState
 
     ns = f"/cpu_{kind}_{idx}_{os.getpid()}"
     child = spawn(Path(__file__).resolve(), kind, ns, commit)
     try:
-        ctx = rclpy.Context()
-        rclpy.init(context=ctx)
-        ex = EventsExecutor(context=ctx)
-        probe = Node("cpu_probe", context=ctx, namespace=ns)
-        qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-        got = [0]
-        sent_at: list[float] = []  # perf_counter of each target sent in the measured window
-        recv_at: list[tuple[float, tuple]] = []  # ... and the joint positions of each command received
+        with probe_node("cpu_probe", ns) as (ex, probe, qos):
+            got = [0]
+            sent_at: list[float] = []  # perf_counter of each target sent in the measured window
+            recv_at: list[tuple[float, tuple]] = []  # ... and the joint positions of each command received
 
-        def on_command(msg: JointState) -> None:
-            got[0] += 1
-            recv_at.append((time.perf_counter(), tuple(msg.position)))
+            def on_command(msg: JointState) -> None:
+                got[0] += 1
+                recv_at.append((time.perf_counter(), tuple(msg.position)))
 
-        probe.create_subscription(JointState, "actuator_commands", on_command, qos)
-        pub = probe.create_publisher(Quaternion, "target_orientation", qos)
-        ex.add_node(probe)
-        from bench_nodes import target_ring
+            probe.create_subscription(JointState, "actuator_commands", on_command, qos)
+            pub = probe.create_publisher(Quaternion, "target_orientation", qos)
+            ex.add_node(probe)
+            from bench_nodes import target_ring
 
-        msgs = target_ring(64, 0.05)
-        end = time.monotonic() + 10.0
-        while pub.get_subscription_count() < 1 or probe.count_publishers("actuator_commands") < 1:
-            ex.spin_once(timeout_sec=0.01)
-            if time.monotonic() > end:
-                raise RuntimeError(f"bench: {kind} did not match")
+            msgs = target_ring(64, 0.05)
+            end = time.monotonic() + 10.0
+            while pub.get_subscription_count() < 1 or probe.count_publishers("actuator_commands") < 1:
+                ex.spin_once(timeout_sec=0.01)
+                if time.monotonic() > end:
+                    raise RuntimeError(f"bench: {kind} did not match")
 
-        def send(n: int) -> None:
-            sent_at.append(time.perf_counter())
-            pub.publish(msgs[n % len(msgs)])
+            def send(n: int) -> None:
+                sent_at.append(time.perf_counter())
+                pub.publish(msgs[n % len(msgs)])
 
-        def drive(duration: float) -> int:
-            from bench_nodes import paced
+            def drive(duration: float) -> int:
+                from bench_nodes import paced
 
-            return paced(ex, send, rate_hz, duration)
+                return paced(ex, send, rate_hz, duration)
 
-        drive(1.0)  # warm-up
-        drain = time.perf_counter() + 0.5
-        while got[0] < len(sent_at) and time.perf_counter() < drain:
-            ex.spin_once(timeout_sec=0.01)
-        got[0] = 0
-        sent_at.clear()
-        recv_at.clear()
-        c0 = _cpu_seconds(child.pid)
-        t0 = time.perf_counter()
-        n = drive(seconds)
-        c1 = _cpu_seconds(child.pid)
-        wall = time.perf_counter() - t0
-        drain = time.perf_counter() + 0.5
-        while got[0] < n and time.perf_counter() < drain:
-            ex.spin_once(timeout_sec=0.01)
-        ex.shutdown(timeout_sec=0.5)
-        probe.destroy_node()
-        rclpy.try_shutdown(context=ctx)
+            drive(1.0)  # warm-up
+            drain = time.perf_counter() + 0.5
+            while got[0] < len(sent_at) and time.perf_counter() < drain:
+                ex.spin_once(timeout_sec=0.01)
+            got[0] = 0
+            sent_at.clear()
+            recv_at.clear()
+            c0 = _cpu_seconds(child.pid)
+            t0 = time.perf_counter()
+            n = drive(seconds)
+            c1 = _cpu_seconds(child.pid)
+            wall = time.perf_counter() - t0
+            drain = time.perf_counter() + 0.5
+            while got[0] < n and time.perf_counter() < drain:
+                ex.spin_once(timeout_sec=0.01)
     finally:
         reap(child)
     lat = round_trips(kind, msgs, sent_at, recv_at)
