@@ -3,26 +3,33 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 import pytest
 import rclpy
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.executors import Executor
+from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from sst_msgs_py.bag.reader import BagReader
 from sst_msgs_py.bag.recorder import Recorder
+from sst_msgs_py.testing.ros import RosHarness
 from std_msgs.msg import String
 
 pytestmark = pytest.mark.ros
 
 
+@contextmanager
+def recorder_node(name: str, namespace: str) -> Iterator[tuple[Node, Executor]]:
+    """``(node, executor)``: the node a test's Recorder runs on, in a private context (:class:`RosHarness`),
+    spun by its executor; all shut down on exit."""
+    with RosHarness() as ros:
+        yield ros.add(rclpy.create_node(name, namespace=namespace, context=ros.context)), ros.executor
+
+
 def test_inprocess_recorder_header_stamp_and_regex(tmp_path):
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    try:
-        node = rclpy.create_node("inproc_rec", namespace="/ip", context=context)
-        executor = SingleThreadedExecutor(context=context)
-        executor.add_node(node)
+    with recorder_node("inproc_rec", "/ip") as (node, executor):
         rec = Recorder(node, tmp_path / "bag", topics=["joint_states"], regex=r"^/ip/extra_\w+$",
                        use_header_stamp=True, discovery_period=0.1)
         qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
@@ -48,8 +55,6 @@ def test_inprocess_recorder_header_stamp_and_regex(tmp_path):
             executor.spin_once(timeout_sec=0.01)
         meta = rec.close()
         assert rec.close() is meta  # idempotent
-    finally:
-        rclpy.shutdown(context=context)
     assert {t.name: t.message_count for t in meta.topics} == {"/ip/joint_states": 40, "/ip/extra_text": 40}
     bag = BagReader(tmp_path / "bag")
     assert bag.topics["/ip/extra_text"].type == "std_msgs/msg/String"
@@ -63,16 +68,11 @@ def test_exclude_holds_for_topics_discovered_after_the_start(tmp_path):
     matches the exclude is never subscribed nor recorded, however long it publishes. Ordered without sleeps:
     /dx/skip_a is in the recorder node's graph before /dx/keep_a is created, so the discovery pass that
     subscribes keep_a has seen skip_a too; later passes run while both keep publishing."""
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    try:
-        node = rclpy.create_node("excl_rec", namespace="/dx", context=context)
-        executor = SingleThreadedExecutor(context=context)
-        executor.add_node(node)
+    with recorder_node("excl_rec", "/dx") as (node, executor):
         rec = Recorder(node, tmp_path / "bag", regex=r"^/dx/", exclude=r"skip", discovery_period=0.05)
         assert rec.topics == []
         qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-        other = rclpy.create_node("excl_pub", namespace="/dx", context=context)
+        other = rclpy.create_node("excl_pub", namespace="/dx", context=node.context)
         executor.add_node(other)
         skip = other.create_publisher(String, "/dx/skip_a", qos)
         deadline = time.monotonic() + 10
@@ -100,8 +100,6 @@ def test_exclude_holds_for_topics_discovered_after_the_start(tmp_path):
         assert passes[0] >= 5, "five more discovery passes while both published"
         assert skip.get_subscription_count() == 0
         meta = rec.close()
-    finally:
-        rclpy.shutdown(context=context)
     assert [t.name for t in meta.topics] == ["/dx/keep_a"]
     bag = BagReader(tmp_path / "bag")
     assert set(bag.topics) == {"/dx/keep_a"}
@@ -112,12 +110,7 @@ def test_exclude_holds_for_topics_discovered_after_the_start(tmp_path):
 def test_subscribed_topic_without_messages_is_listed_with_count_zero(tmp_path):
     """As rosbag2's writer does: a subscribed topic that got no message is in metadata.yaml (count 0) and its
     schema and channel are in the MCAP, so rosbags and mcap list it too."""
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    try:
-        node = rclpy.create_node("inproc_rec0", namespace="/ip0", context=context)
-        executor = SingleThreadedExecutor(context=context)
-        executor.add_node(node)
+    with recorder_node("inproc_rec0", "/ip0") as (node, executor):
         rec = Recorder(node, tmp_path / "bag", topics=["joint_states", "wrench", "target_status"])
         js_pub = node.create_publisher(JointState, "joint_states", QoSProfile(depth=10))
         deadline = time.monotonic() + 10
@@ -129,8 +122,6 @@ def test_subscribed_topic_without_messages_is_listed_with_count_zero(tmp_path):
         while sum(rec.counts.values()) < 5 and time.monotonic() < end:
             executor.spin_once(timeout_sec=0.01)
         meta = rec.close()
-    finally:
-        rclpy.shutdown(context=context)
     expected = {"/ip0/joint_states": 5, "/ip0/wrench": 0, "/ip0/target_status": 0}
     assert {t.name: t.message_count for t in meta.topics} == expected
     import yaml
