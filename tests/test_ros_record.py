@@ -76,16 +76,14 @@ def is_probe(msg) -> bool:
     return msg.header.frame_id == "probe"
 
 
-def decode(topic: str, data: bytes):
-    return deserialize_message(data, TOPICS["/" + topic.rsplit("/", 1)[1]][0])
-
-
 def counted(messages) -> dict[str, list]:
-    """Per topic, the counted messages (probes left out) of ``(topic, serialized data)`` pairs, in order."""
+    """Per topic, the counted messages (probes left out) of ``(topic, serialized data)`` pairs, in order; a
+    topic is one of :data:`TOPICS` by its last name (``/ns/joint_states`` is ``/joint_states``)."""
     out: dict[str, list] = {}
     for topic, data in messages:
-        if "/" + topic.rsplit("/", 1)[1] in TOPICS:
-            msg = decode(topic, data)
+        entry = TOPICS.get("/" + topic.rsplit("/", 1)[1])
+        if entry is not None:
+            msg = deserialize_message(data, entry[0])
             if not is_probe(msg):
                 out.setdefault(topic, []).append(msg)
     return out
