@@ -1,38 +1,43 @@
-"""A recorded trajectory run (issue 23): ik_node, the sim drive and fk_node over DDS, recorded, then read back.
+"""A recorded trajectory run (issue 23): ik_node, the sim drive and fk_node, recorded, then read back.
 
-From the bag alone: the planned joint trajectory and the commands within the actuator limits (velocity and
-acceleration, the commands by finite differences), the measured joint velocities within the velocity limit,
-and the executed path (measured_orientation) within path_tolerance of the planned one (the FK of the planned
-joints at each measurement's stamp, computed here).
+The in-process bringup on simulated time in lock-step (each tick settled on every message in flight, so the drive's
+lag and the recording are the same on a loaded host), its recorder stamping with the header stamps; the inputs at
+fixed simulated times. From the bag alone: the planned joint trajectory and the commands within the actuator limits
+(velocity and acceleration, the commands by finite differences), the measured joint velocities within the velocity
+limit, and the executed path (measured_orientation) within path_tolerance of the planned one (the FK of the planned
+joints at each measurement's stamp, computed here); a velocity-servoing run's commands jerk-limited per tick.
 """
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-import rclpy
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import Quaternion, Transform
-from rclpy.parameter import Parameter
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.time import Time
+from sst_bringup.bag_scenarios import run_schedule
+from sst_bringup.bringup import Bringup
 from sst_kinematics.drive.limits import DEFAULT_MAX_ACCELERATION, DEFAULT_MAX_VELOCITY
-from sst_kinematics.nodes.fk_node import FKNode
-from sst_kinematics.nodes.ik_node import IKNode
-from sst_kinematics.nodes.motor_driver_node import MotorDriverNode
 from sst_kinematics.so3.quaternions import matrix_from_quaternion, quaternion_from_matrix
 from sst_kinematics.so3.rotvec import matrix_from_rotvec, relative_rotvec_from_matrices
 from sst_kinematics.sst.mechanism import SSTMechanism
 from sst_msgs_py.bag.reader import BagReader
-from sst_msgs_py.bag.recorder import Recorder
-from sst_msgs_py.testing.ros import RosHarness, unique_name
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
+
+from sst_msgs_py import qos, topics
 
 pytestmark = pytest.mark.ros
 
 NS = "tbag"
-RATE = 100.0
-TOLERANCE = 0.1  # ik_node's default path_tolerance
+RATE = 100.0  # Hz, ik_node's set-point stream
+DRIVE_RATE = 200.0  # Hz, the drive's joint_states
+SIM_STEP = 0.005  # s, one drive cycle per tick
+TOLERANCE = 0.03  # rad, ik_node's path_tolerance here (default 0.1): lock-step makes the drive's lag the same on
+#                   a loaded host (about 0.014 rad at these speeds), so a tight bound holds and can catch a lag
 MECH = SSTMechanism()
+DEEP = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_ALL, depth=1)
 TOPICS = ["actuator_commands", "joint_states", "planned_trajectory", "measured_orientation", "target_status"]
 
 
@@ -52,32 +57,29 @@ def trajectory(rotvecs, times):
     return msg
 
 
+def lockstep(bag_dir, namespace: str, nodes: tuple[str, ...], topics: list[str], ik: dict) -> Bringup:
+    """The nodes on simulated time in lock-step (paused until run_schedule resumes it), recorded into bag_dir."""
+    return Bringup(sim_time=True, real_time_factor=0.0, start_paused=True, sim_step=SIM_STEP, namespace=namespace,
+                   nodes=(*nodes, "sst_record"), record=True, bag_dir=bag_dir,
+                   overrides={"ik_node": {"rate_hz": RATE, **ik}, "motor_driver_node": {"rate_hz": DRIVE_RATE},
+                              "sst_record": {"topics": ",".join(topics), "use_header_stamp": True}})
+
+
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
+    """A 3-point trajectory sent 0.5 s after the start, recorded to 0.5 s after its planned end."""
     bag_dir = tmp_path_factory.mktemp("traj") / "bag"
-    with RosHarness() as h:
-        h.add(IKNode(unique_name("ik_node"), namespace=NS, context=h.context,
-                     parameter_overrides=[Parameter("rate_hz", value=RATE),
-                                          Parameter("path_tolerance", value=TOLERANCE)]))
-        h.add(MotorDriverNode(unique_name("motor_driver_node"), namespace=NS, context=h.context,
-                              parameter_overrides=[Parameter("rate_hz", value=200.0),
-                                                   Parameter("autostart", value=True)]))
-        h.add(FKNode(unique_name("fk_node"), namespace=NS, context=h.context))
-        rec_node = h.add(rclpy.create_node(unique_name("rec"), namespace=f"/{NS}", context=h.context))
-        rec = Recorder(rec_node, bag_dir, topics=TOPICS, use_header_stamp=True, discovery_period=0.1)
-        status = h.collect(DiagnosticStatus, f"/{NS}/target_status")
-        pub = h.publisher(MultiDOFJointTrajectory, f"/{NS}/target_trajectory")
-        assert h.wait_for_subscribers(pub)
-        for t in TOPICS:
-            assert h.wait_for_publishers(f"/{NS}/{t}")
-        assert h.spin_until(lambda: sum(rec.counts.values()) > 20, 5.0)  # the drive's joint_states arrive
-        h.spin_for(0.5)
-        pub.publish(trajectory([[0.15, 0.0, 0.0], [0.1, 0.12, 0.0], [-0.05, 0.05, 0.05]], [0.6, 1.2, 2.0]))
-        assert h.spin_until(lambda: any(s.message == "done" for s in status), 10.0), [s.message for s in status
-                                                                                     if s.message != "executing"]
-        h.spin_for(0.5)
-        rec.close()
-    return BagReader(bag_dir), status, bag_dir
+    status: list[DiagnosticStatus] = []
+    with lockstep(bag_dir, NS, ("ik_node", "motor_driver_node", "fk_node"), TOPICS,
+                  {"path_tolerance": TOLERANCE}) as b:
+        probe = b.create_node("probe")
+        probe.create_subscription(DiagnosticStatus, "target_status", status.append, DEEP)
+        pub = probe.create_publisher(MultiDOFJointTrajectory, "target_trajectory", qos.profile(topics.TARGET_TRAJECTORY))
+        t0 = b.clock.now_ns
+        msg = trajectory([[0.15, 0.0, 0.0], [0.1, 0.12, 0.0], [-0.05, 0.05, 0.05]], [0.6, 1.2, 2.0])
+        run_schedule(b, [(t0 + 500_000_000, lambda: pub.publish(msg))], t0 + 3_000_000_000, False, "trajectory")
+    assert any(s.message == "done" for s in status), [s.message for s in status if s.message != "executing"]
+    return BagReader(bag_dir), bag_dir
 
 
 def decoded(bag, topic):
@@ -85,7 +87,7 @@ def decoded(bag, topic):
 
 
 def test_recorded_run_keeps_to_the_limits(run):
-    bag, status, _ = run
+    bag, _ = run
     plans = decoded(bag, "planned_trajectory")
     assert len(plans) == 1
     p = plans[0]
@@ -102,11 +104,12 @@ def test_recorded_run_keeps_to_the_limits(run):
     assert np.abs(vd).max() <= DEFAULT_MAX_VELOCITY * 1.001 and np.abs(ad).max() <= DEFAULT_MAX_ACCELERATION * 1.001
     js = decoded(bag, "joint_states")
     assert np.abs([m.velocity for m in js]).max() <= DEFAULT_MAX_VELOCITY + 1e-9
-    assert not any(s.message.startswith("stopped") for s in status)
+    ends = [s.message for s in decoded(bag, "target_status") if s.message != "executing"]
+    assert [e.split(":")[0] for e in ends] == ["accepted", "done"], ends  # not stopped by ik_node's path check
 
 
 def test_recorded_path_within_the_tolerance(run):
-    bag, _, _ = run
+    bag, _ = run
     p = decoded(bag, "planned_trajectory")[0]
     t_plan = np.array([pt.time_from_start.sec + 1e-9 * pt.time_from_start.nanosec for pt in p.points])
     q_plan = np.array([pt.positions for pt in p.points])
@@ -125,7 +128,7 @@ def test_recorded_path_within_the_tolerance(run):
 
 def test_the_trajectory_plot_has_its_panels(run, tmp_path):
     from sst_msgs_py.bag.plot_trajectory import trajectory_figures, trajectory_runs
-    bag, _, bag_dir = run
+    bag, _ = run
     runs = trajectory_runs(bag)
     assert len(runs) == 1
     assert np.allclose(runs[0]["max_velocity"], DEFAULT_MAX_VELOCITY)
@@ -138,34 +141,30 @@ def test_the_trajectory_plot_has_its_panels(run, tmp_path):
 
 @pytest.fixture(scope="module")
 def servo_run(tmp_path_factory):
-    """A recorded velocity-servoing run: 1 s of twists turning about the base z axis, then silence."""
+    """A recorded velocity-servoing run: from 0.3 s, 1 s of twists at 50 Hz turning about the base z axis, then
+    silence to 2.3 s."""
     from geometry_msgs.msg import TwistStamped
     bag_dir = tmp_path_factory.mktemp("servo") / "bag"
-    ns = "sbag"
-    with RosHarness() as h:
-        h.add(IKNode(unique_name("ik_node"), namespace=ns, context=h.context,
-                     parameter_overrides=[Parameter("rate_hz", value=RATE)]))
-        h.add(MotorDriverNode(unique_name("motor_driver_node"), namespace=ns, context=h.context,
-                              parameter_overrides=[Parameter("rate_hz", value=200.0),
-                                                   Parameter("autostart", value=True)]))
-        rec_node = h.add(rclpy.create_node(unique_name("rec"), namespace=f"/{ns}", context=h.context))
-        rec = Recorder(rec_node, bag_dir, topics=["actuator_commands", "joint_states", "target_status"],
-                       use_header_stamp=True, discovery_period=0.1)
-        status = h.collect(DiagnosticStatus, f"/{ns}/target_status")
-        pub = h.publisher(TwistStamped, f"/{ns}/target_twist")
-        assert h.wait_for_subscribers(pub) and h.wait_for_publishers(f"/{ns}/actuator_commands")
-        assert h.spin_until(lambda: sum(rec.counts.values()) > 20, 5.0)
-        h.spin_for(0.3)
-        for _ in range(50):
+    name = "sbag"
+    status: list[DiagnosticStatus] = []
+    with lockstep(bag_dir, name, ("ik_node", "motor_driver_node"), ["actuator_commands", "joint_states",
+                                                                     "target_status"], {}) as b:
+        probe = b.create_node("probe")
+        probe.create_subscription(DiagnosticStatus, "target_status", status.append, DEEP)
+        pub = probe.create_publisher(TwistStamped, "target_twist", qos.profile(topics.TARGET_TWIST))
+
+        def twist(t_ns: int) -> None:
             m = TwistStamped()
+            m.header.stamp = Time(nanoseconds=t_ns).to_msg()
             m.header.frame_id = "sst_base"
             m.twist.angular.z = 0.4
             pub.publish(m)
-            h.spin_for(0.02)
-        assert h.spin_until(lambda: any(s.message.startswith("servo stopped") for s in status), 10.0)
-        h.spin_for(0.3)
-        rec.close()
-    return BagReader(bag_dir), ns
+
+        t0 = b.clock.now_ns
+        schedule = [(t, lambda t=t: twist(t)) for t in t0 + 300_000_000 + 20_000_000 * np.arange(50)]
+        run_schedule(b, schedule, t0 + 2_300_000_000, False, "servo")
+    assert any(s.message.startswith("servo stopped") for s in status), [s.message for s in status]
+    return BagReader(bag_dir), name
 
 
 def test_recorded_servo_run_is_jerk_limited(servo_run):
