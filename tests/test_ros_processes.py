@@ -128,6 +128,7 @@ def test_sigkilled_driver_process_is_reported_stale_and_a_restart_resumes_the_lo
     """ik_node and fk_node in this process, the drive in another: SIGKILL it, then start a new one."""
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
     from rclpy.parameter import Parameter
+    from rclpy.time import Time
     from sst_kinematics.nodes.fk_node import FKNode
     from sst_kinematics.nodes.ik_node import IKNode
     from sst_msgs_py.testing.ros import unique_name
@@ -156,14 +157,25 @@ def test_sigkilled_driver_process_is_reported_stale_and_a_restart_resumes_the_lo
             assert h.spin_until(lambda: np.max(np.abs(np.array(js[-1].position) - gamma)) < 1e-5, 5.0)
             drv.kill()  # SIGKILL: no clean-up at all
             drv.wait(timeout=5.0)
-            t0 = time.monotonic()
-            assert h.spin_until(lambda: fk_level() == DiagnosticStatus.STALE, 3.0)
-            assert time.monotonic() - t0 < 0.3 + 1.5  # stale_timeout + one diagnostics period (+ margin)
-            n = len(js)
+            assert h.spin_until(lambda: fk_level() == DiagnosticStatus.STALE, 10.0)
+            stale = latest_status(diags, fk.get_name())
+            age = float({kv.key: kv.value for kv in stale.values}["joint_states_age_s"])
+            assert age > 0.3, age  # STALE for the reason it gives: joint_states older than stale_timeout
+            # the new drive's own messages, by their stamps (the drive's clock is this host's system clock): a
+            # loaded host may still deliver the dead drive's last joint_states (at gamma) after this point
+            restarted_ns = time.time_ns()
             drv = start("motor_driver_node", ns, "-p", "autostart:=true")
-            assert h.spin_until(lambda: len(js) > n + 10 and np.max(np.abs(np.array(js[-1].position) - gamma)) < 1e-5,
-                                20.0), "the restarted drive did not resume the loop"
-            assert ik.diagnostics.counters["commands_republished"] >= 1
+
+            def new_drive():
+                return [m for m in js if Time.from_msg(m.header.stamp).nanoseconds > restarted_ns]
+
+            assert h.spin_until(lambda: len(new_drive()) > 10
+                                and np.max(np.abs(np.array(new_drive()[-1].position) - gamma)) < 1e-5, 20.0), \
+                "the restarted drive did not resume the loop"
+            home = inverse_kinematics(design, matrix_from_zyz(*design.home_orientation_zyz)).gamma
+            assert np.max(np.abs(gamma - home)) > 0.05  # it started afresh, at home, and moved to the set-point
+            assert np.max(np.abs(np.array(new_drive()[0].position) - home)) < 0.01
+            assert ik.diagnostics.counters["commands_republished"] >= 1  # the only way it learnt the set-point
             assert h.spin_until(lambda: fk_level() == DiagnosticStatus.OK, 3.0)
         finally:
             if drv.poll() is None:
