@@ -32,6 +32,7 @@ Command line (``scripts/regenerate-bags``)::
 from __future__ import annotations
 
 import argparse
+import functools
 import math
 import random
 import shutil
@@ -158,9 +159,19 @@ def _calibration_rrr() -> Scenario:
     return rrr_calibration_scenario(Scenario, TargetInput)
 
 
-SCENARIOS: dict[str, Scenario] = {s.name: s for s in (_step_targets(), _psi_sweep(), _loaded(), _calibration(),
-                                                      _calibration_rrr())}
-"""The committed runs by name (bag directory under ``bags/``)."""
+@functools.cache
+def scenarios() -> dict[str, Scenario]:
+    """The committed runs by name (bag directory under ``bags/``), also as the module attribute ``SCENARIOS``.
+
+    Built on first use (the calibration runs' D-optimal poses take seconds on a loaded host), so that importing
+    this module is quick and a Ctrl-C while they are computed ends :func:`main` as cleanly as one mid-run."""
+    return {s.name: s for s in (_step_targets(), _psi_sweep(), _loaded(), _calibration(), _calibration_rrr())}
+
+
+def __getattr__(name: str) -> Any:
+    if name == "SCENARIOS":
+        return scenarios()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def bringup_kwargs(scenario: Scenario) -> dict[str, Any]:
@@ -313,7 +324,7 @@ def build_parser() -> argparse.ArgumentParser:
                                 "on simulated time; deterministic, so a model change shows as a diff.")
     p.add_argument("--out", type=Path, default=Path(__file__).resolve().parents[2] / "bags",
                    help="directory holding the bag directories (default: the repository's bags/)")
-    p.add_argument("--only", nargs="+", choices=sorted(SCENARIOS), help="regenerate only these")
+    p.add_argument("--only", nargs="+", choices=sorted(scenarios()), help="regenerate only these")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.add_argument("--domain-id", type=int, default=None,
                    help="ROS domain of the runs (default: a random one in 150..199, so that nothing else "
@@ -323,19 +334,19 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(args: Sequence[str] | None = None) -> int:
     """Regenerate the bags: 0 on success, 130 on Ctrl-C (the bags already written are kept, none half-written)."""
-    ns = build_parser().parse_args(args)
-    names = ns.only or list(SCENARIOS)
-    domain = ns.domain_id if ns.domain_id is not None else random.SystemRandom().randrange(150, 200)
-    ns.out.mkdir(parents=True, exist_ok=True)
     import rclpy.logging
 
     # the recorder's per-topic "recording ..." lines would bury the progress bars; warnings still show
     rclpy.logging.set_logger_level("sst_record", rclpy.logging.LoggingSeverity.WARN)
     try:
+        ns = build_parser().parse_args(args)  # (its --only choices build the scenarios)
+        names = ns.only or list(scenarios())
+        domain = ns.domain_id if ns.domain_id is not None else random.SystemRandom().randrange(150, 200)
+        ns.out.mkdir(parents=True, exist_ok=True)
         for name in names:
             target = ns.out / name
             with tempfile.TemporaryDirectory(prefix=f".{name}.new.", dir=ns.out) as tmp:
-                bag = generate(SCENARIOS[name], Path(tmp) / name, progress=not ns.no_progress, domain_id=domain)
+                bag = generate(scenarios()[name], Path(tmp) / name, progress=not ns.no_progress, domain_id=domain)
                 if target.exists():
                     shutil.rmtree(target)
                 bag.rename(target)
