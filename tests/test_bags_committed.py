@@ -189,9 +189,15 @@ def _interrupt_mid_run(scenario: str, out: Path) -> tuple[subprocess.Popen, floa
     still short of its end, SIGINT it and let it go on (SIGCONT): the signal lands mid-run whatever the host's
     load. Returns (process, its own seconds to stop, its stderr), or None when the run had already
     reached its end before it could be frozen (a test kept off the CPU that long: nothing was tested)."""
-    proc = subprocess.Popen([sys.executable, "-m", "sst_bringup.bag_scenarios", "--out", str(out), "--only",
-                             scenario, "--domain-id", os.environ["ROS_DOMAIN_ID"]],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT, bufsize=0)
+    # started as a terminal's foreground job is, SIGINT not ignored: a suite run in the background of a shell
+    # script inherits SIGINT ignored, and Python then leaves it so (exec keeps an ignored signal ignored)
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        proc = subprocess.Popen([sys.executable, "-m", "sst_bringup.bag_scenarios", "--out", str(out), "--only",
+                                 scenario, "--domain-id", os.environ["ROS_DOMAIN_ID"]],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT, bufsize=0)
+    finally:
+        signal.signal(signal.SIGINT, previous)
     try:
         seen = b""
         while f"{scenario}:".encode() not in seen:  # the progress bar: the run is under way

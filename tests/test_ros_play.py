@@ -318,6 +318,31 @@ def test_rate_filter_remap_clock(node, tmp_path):
     assert_clock_at_rate(clocks, 2.0, 50.0, np.array(got_b), OFFSETS / 2.0, reported, wall)
 
 
+def test_wait_for_subscribers_waits_for_the_clock_reader_too(node, tmp_path):
+    """``--clock`` with ``--wait-for-subscribers``: a /clock reader that comes 1.5 s after the played topic's (the
+    bag lasts 1.03 s) still gets the clock from the bag's start, T0 first: the player waited for it as well."""
+    bag = make_bag(tmp_path / "clockwait", topics=("/cw_a",))
+    got, clocks = [], []
+    sub = node.create_subscription(Quaternion, "/cw_a", got.append, RELIABLE)
+    proc = play(bag, "--topics", "/cw_a", "--clock", "50")
+    executor = rclpy.executors.SingleThreadedExecutor(context=node.context)
+    executor.add_node(node)
+    end = time.monotonic() + 1.5
+    while time.monotonic() < end:
+        executor.spin_once(timeout_sec=0.01)
+    executor.remove_node(node)
+    assert got == [], "the player did not wait for the /clock reader"
+    clock_sub = node.create_subscription(Clock, "/clock", lambda m: clocks.append(
+        m.clock.sec * 10**9 + m.clock.nanosec), RELIABLE)
+    spin_collect(node, proc)
+    out, err = proc.communicate(timeout=10)
+    node.destroy_subscription(sub)
+    node.destroy_subscription(clock_sub)
+    assert proc.returncode == 0, err
+    assert len(got) == len(OFFSETS)
+    assert len(clocks) >= 3 and clocks[0] == T0, clocks[:3]
+
+
 def assert_clock_at_rate(clocks: list[tuple[int, float]], rate: float, hz: float, sent: np.ndarray,
                          schedule: np.ndarray, reported_ms: np.ndarray, wall: ClockSamples) -> None:
     """/clock is the bag time at its write, advancing ``rate`` bag seconds per second, on the messages'

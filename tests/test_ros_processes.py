@@ -150,6 +150,10 @@ def test_sigkilled_driver_process_is_reported_stale_and_a_restart_resumes_the_lo
             s = latest_status(diags, fk.get_name())
             return s.level if s is not None else None
 
+        def fk_values() -> dict[str, str]:
+            s = latest_status(diags, fk.get_name())
+            return {kv.key: kv.value for kv in s.values} if s is not None else {}
+
         drv = start("motor_driver_node", ns, "-p", "autostart:=true")
         try:
             assert h.spin_until(lambda: len(js) > 10, 15.0)
@@ -157,10 +161,12 @@ def test_sigkilled_driver_process_is_reported_stale_and_a_restart_resumes_the_lo
             assert h.spin_until(lambda: np.max(np.abs(np.array(js[-1].position) - gamma)) < 1e-5, 5.0)
             drv.kill()  # SIGKILL: no clean-up at all
             drv.wait(timeout=5.0)
-            assert h.spin_until(lambda: fk_level() == DiagnosticStatus.STALE, 10.0)
-            stale = latest_status(diags, fk.get_name())
-            age = float({kv.key: kv.value for kv in stale.values}["joint_states_age_s"])
-            assert age > 0.3, age  # STALE for the reason it gives: joint_states older than stale_timeout
+            # STALE for the kill, not fk_node's first status (no joint_states yet: it may still be the latest when
+            # the loop ran within one diagnostics period): one that reports the age of the last joint_states
+            assert h.spin_until(lambda: fk_level() == DiagnosticStatus.STALE and "joint_states_age_s" in fk_values(),
+                                10.0)
+            age = float(fk_values()["joint_states_age_s"])
+            assert age > 0.3, age  # for the reason it gives: joint_states older than stale_timeout
             # the new drive's own messages, by their stamps (the drive's clock is this host's system clock): a
             # loaded host may still deliver the dead drive's last joint_states (at gamma) after this point
             restarted_ns = time.time_ns()

@@ -184,13 +184,15 @@ class Player:
             self._clock_pub = self.node.create_publisher(Clock, CLOCK.name, contract_qos.profile(CLOCK))
 
     def wait_for_subscribers(self, timeout: float, ok: Callable[[], bool] = lambda: True) -> bool:
-        """Wait up to ``timeout`` s until every publisher has a subscriber; True if they all do."""
+        """Wait up to ``timeout`` s until every publisher (``/clock``'s too, with a clock) has a subscriber; True
+        if they all do. The clock's first value is the bag's start: a reader that matched after it would miss it."""
+        pubs = [*self._publishers.values(), *([self._clock_pub] if self._clock_pub is not None else [])]
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline and ok():
-            if all(p.get_subscription_count() > 0 for p in self._publishers.values()):
+            if all(p.get_subscription_count() > 0 for p in pubs):
                 return True
             time.sleep(0.02)
-        return all(p.get_subscription_count() > 0 for p in self._publishers.values())
+        return all(p.get_subscription_count() > 0 for p in pubs)
 
     def _publish_clock(self, bag_ns: int) -> None:
         msg = self._clock_cls()
@@ -309,7 +311,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="publish /clock from the bag time at HZ (default 100 when given)")
     p.add_argument("-d", "--delay", type=float, default=0.0, help="wait this long (s) before playing")
     p.add_argument("--wait-for-subscribers", type=float, default=0.0, metavar="S",
-                   help="wait up to S seconds until every topic has a subscriber")
+                   help="wait up to S seconds until every topic (/clock too, with --clock) has a subscriber")
     return p
 
 
