@@ -353,6 +353,10 @@ def assert_clock_at_rate(clocks: list[tuple[int, float]], rate: float, hz: float
     over half the replay), one that steps with the messages (late by up to a step) or runs ahead fails."""
     values = np.array([c for c, _ in clocks], dtype=np.int64)
     assert len(values) >= 3 and values[0] == T0, values[:3]  # the bag's start first
+    # held there while --wait-for-subscribers waited for every reader to have it: the replay starts at the last
+    k = int(np.flatnonzero(values == T0)[-1])
+    assert np.all(values[:k + 1] == T0)
+    values, clocks = values[k:], clocks[k:]
     assert np.all(np.diff(values) >= 0)  # never backwards
     elapsed = (values - T0) * 1e-9 / rate  # s of replay by each clock value
     starts = (wall.monotonic(np.array([w for _, w in clocks])) - elapsed) * 1e3  # ms

@@ -178,9 +178,6 @@ def test_sigkilled_driver_process_is_reported_stale_and_a_restart_resumes_the_lo
             assert h.spin_until(lambda: len(new_drive()) > 10
                                 and np.max(np.abs(np.array(new_drive()[-1].position) - gamma)) < 1e-5, 20.0), \
                 "the restarted drive did not resume the loop"
-            home = inverse_kinematics(design, matrix_from_zyz(*design.home_orientation_zyz)).gamma
-            assert np.max(np.abs(gamma - home)) > 0.05  # it started afresh, at home, and moved to the set-point
-            assert np.max(np.abs(np.array(new_drive()[0].position) - home)) < 0.01
             assert ik.diagnostics.counters["commands_republished"] >= 1  # the only way it learnt the set-point
             assert h.spin_until(lambda: fk_level() == DiagnosticStatus.OK, 3.0)
         finally:

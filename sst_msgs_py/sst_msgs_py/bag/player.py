@@ -190,9 +190,19 @@ class Player:
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline and ok():
             if all(p.get_subscription_count() > 0 for p in pubs):
-                return True
+                return self._clock_start_acked(deadline)
             time.sleep(0.02)
-        return all(p.get_subscription_count() > 0 for p in pubs)
+        return all(p.get_subscription_count() > 0 for p in pubs) and self._clock_start_acked(deadline)
+
+    def _clock_start_acked(self, deadline: float) -> bool:
+        """With a clock: publish the bag's start and wait (until ``deadline``, monotonic s) until every matched
+        reader has acknowledged it. /clock keeps only its last value (KEEP_LAST 1), so a reader whose side of
+        discovery completes after the next tick would otherwise never see the start; play then begins there."""
+        if self._clock_pub is None:
+            return True
+        self._publish_clock(self.bag.start_ns)
+        remaining = max(0.0, deadline - time.monotonic())
+        return bool(self._clock_pub.wait_for_all_acked(Duration(nanoseconds=int(remaining * 1e9))))
 
     def _publish_clock(self, bag_ns: int) -> None:
         msg = self._clock_cls()
