@@ -187,12 +187,14 @@ class Player:
         """Wait up to ``timeout`` s until every publisher (``/clock``'s too, with a clock) has a subscriber; True
         if they all do. The clock's first value is the bag's start: a reader that matched after it would miss it."""
         pubs = [*self._publishers.values(), *([self._clock_pub] if self._clock_pub is not None else [])]
+
+        def matched() -> bool:
+            return all(p.get_subscription_count() > 0 for p in pubs)
+
         deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline and ok():
-            if all(p.get_subscription_count() > 0 for p in pubs):
-                return self._clock_start_acked(deadline)
+        while time.monotonic() < deadline and ok() and not matched():
             time.sleep(0.02)
-        return all(p.get_subscription_count() > 0 for p in pubs) and self._clock_start_acked(deadline)
+        return matched() and self._clock_start_acked(deadline)
 
     def _clock_start_acked(self, deadline: float) -> bool:
         """With a clock: publish the bag's start and wait (until ``deadline``, monotonic s) until every matched
