@@ -2,7 +2,8 @@
 
 The commands are checked by finite differences of their own stamps and positions (the stream's schedule), against
 per-axis limits that differ from axis to axis; the last command against an independent IK of the target; a second
-target mid-move against the acceleration limit across the seam (no velocity jump); the tool-rate cap
+target mid-move against the first plan up to it and the acceleration limit across the seam (no velocity jump), on
+lock-step simulated time so that it lands mid-move on a loaded host; the tool-rate cap
 ``max_angular_velocity`` against the geodesic angle; a path that leaves the workspace refused before anything moves.
 """
 
@@ -15,6 +16,8 @@ from geometry_msgs.msg import Quaternion
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
+from sst_bringup.bag_scenarios import run_schedule
+from sst_bringup.bringup import Bringup
 from sst_kinematics.nodes.ik_node import IKNode
 from sst_msgs_py.testing.ros import RosHarness, unique_name
 from trajectory_msgs.msg import JointTrajectory
@@ -66,7 +69,7 @@ def ik(R) -> np.ndarray:
 
 def derivatives(cmds) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(t, q_dot, q_ddot) by finite differences of the commands' stamps and positions."""
-    ns = [c.header.stamp.sec * 1_000_000_000 + c.header.stamp.nanosec for c in cmds]
+    ns = [stamp_ns(c) for c in cmds]
     t = np.array([(n - ns[0]) * 1e-9 for n in ns])  # from the first: exact in a double
     q = np.array([c.position for c in cmds])
     qd = np.diff(q, axis=0) / np.diff(t)[:, None]
@@ -123,17 +126,41 @@ def test_step_move_keeps_to_each_axis_limits_and_ends_at_the_ik_of_the_target(ri
     assert node.diagnostics.counters["targets_done"] >= 1
 
 
-def test_second_target_mid_move_preempts_without_a_velocity_jump(rig):
-    h, node, cmds, status, plans, pub = rig
-    home_first(h, node, cmds, status)
+def test_second_target_mid_move_preempts_without_a_velocity_jump():
+    """The second target lands mid-move at a fixed slot whatever the load: ik_node alone in the in-process bringup on
+    lock-step simulated time (on wall time a stalled host can stream the whole move before the test sees 25
+    commands). The commands follow the first plan up to the second target's time, then stop without a jump and
+    move on one schedule to the second target, never reaching the first."""
+    cmds: list[JointState] = []
+    status: list[DiagnosticStatus] = []
+    plans: list[JointTrajectory] = []
+    overrides = {"interpolate": True, "max_angular_velocity": NO_CAP, "rate_hz": RATE,
+                 "limits.max_velocity": V_MAX.tolist(), "limits.max_acceleration": A_MAX.tolist()}
     R1, R2 = matrix_from_zyz(0.6, 0.75, 0.2), matrix_from_zyz(0.9, 0.9, -0.2)  # gamma_2 turns back
-    send(pub, quaternion_from_matrix(R1))
-    assert h.spin_until(lambda: len(cmds) >= 25, 5.0)  # moving (the whole move takes ~0.9 s)
-    assert node._stream is not None and node._stream.state() is not None
-    send(pub, quaternion_from_matrix(R2))
-    settle(h, node, cmds, ik(R2))
+    with Bringup(sim_time=True, real_time_factor=0.0, start_paused=True, record=False, nodes=("ik_node",),
+                 namespace="interp_preempt", sim_step=1.0 / RATE, overrides={"ik_node": overrides}) as b:
+        probe = b.create_node("probe")
+        probe.create_subscription(JointState, "actuator_commands", cmds.append, DEEP)
+        probe.create_subscription(DiagnosticStatus, "target_status", status.append, DEEP)
+        probe.create_subscription(JointTrajectory, "planned_trajectory", plans.append, DEEP)
+        pub = probe.create_publisher(Quaternion, "target_orientation", DEEP)
+        t0 = b.clock.now_ns
+        t2 = t0 + 100_000_000 + 125_000_000  # 25 slots into the first move (the whole move takes ~0.9 s)
+        run_schedule(b, [(t0 + 100_000_000, lambda: send(pub, quaternion_from_matrix(R1))),
+                         (t2, lambda: send(pub, quaternion_from_matrix(R2)))], t0 + 3_000_000_000, False, "preempt")
     accepted = [s for s in status if s.message == "accepted"]
     assert len(accepted) == 2 and {kv.key: kv.value for kv in accepted[1].values}["preempted"] == "True"
+    assert [s.message for s in status][-1] == "done"
+    first = plans[0]  # the first move's plan, stamped with its sample 0
+    plan_ns = [stamp_ns(first) + p.time_from_start.sec * 1_000_000_000 + p.time_from_start.nanosec
+               for p in first.points]
+    on_plan = [stamp_ns(c) == t_ns and np.max(np.abs(np.array(c.position) - p.positions)) < 1e-12
+               for c, t_ns, p in zip(cmds, plan_ns, first.points)]
+    assert False in on_plan, "the commands never left the first plan"
+    seam = on_plan.index(False)  # the first command off the first plan: the stop's first slot
+    assert all(on_plan[:seam]) and seam >= 20  # the first plan, slot by slot, until the second target came
+    slot = round(1e9 / RATE)
+    assert t2 - slot <= stamp_ns(cmds[seam]) <= t2  # pre-empted at the slot it arrived in (call_at: just before t2)
     assert not any(np.max(np.abs(np.array(c.position) - ik(R1))) < 1e-3 for c in cmds)  # never got to R1
     t, qd, qdd = derivatives(cmds)
     assert np.allclose(np.diff(t), 1.0 / RATE, atol=2e-9)  # one schedule across the pre-emption
@@ -141,6 +168,10 @@ def test_second_target_mid_move_preempts_without_a_velocity_jump(rig):
     assert np.all(np.abs(qd).max(axis=0) <= V_MAX * (1 + 1e-6))
     assert np.all(np.abs(qdd).max(axis=0) <= A_MAX * 1.02), np.abs(qdd).max(axis=0)
     assert np.max(np.abs(np.array(cmds[-1].position) - ik(R2))) < 1e-12
+
+
+def stamp_ns(msg) -> int:
+    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
 
 
 def test_max_angular_velocity_caps_the_tool_rate(rig):
