@@ -298,10 +298,13 @@ def test_sigkilled_driver_is_reported_stale_and_a_restart_resumes_with_the_recor
     k = int(np.searchsorted(stamps, t_kill_wall))  # the first joint state logged after the kill
     assert stamps[k] >= t_restart_wall  # ... nothing while the drive was down ...
     # ... and, from the first one the recorder took after the restart (its subscription matches the new drive on
-    # its own schedule, maybe later than the probe's), everything the probe heard: no gap
-    first = min((s.sec, s.nanosec) for t, s in recorded if t * 1e-9 >= t_restart_wall)
+    # its own schedule, maybe later than the probe's) to the last it took before the stop (its deep queue can
+    # hold a backlog a loaded host had not worked off when the bringup stopped: the probe's depth-10 queue keeps
+    # only the newest), everything the probe heard: no gap
+    after = [(s.sec, s.nanosec) for t, s in recorded if t * 1e-9 >= t_restart_wall]
+    first, last = min(after), max(after)
     heard_after = {(m.header.stamp.sec, m.header.stamp.nanosec) for t, m in rig.js if t_restart <= t < t_ok}
-    heard_after = {s for s in heard_after if s >= first}
+    heard_after = {s for s in heard_after if first <= s <= last}
     assert len(stamps) - k > 50 and len(heard_after) > 30 and heard_after <= in_bag
     assert reader.topics[f"/{NS}/target_status"].message_count == len(rig.status)
     assert reader.topics[f"/{NS}/actuator_commands"].message_count == len(rig.cmds)
