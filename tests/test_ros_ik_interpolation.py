@@ -158,7 +158,7 @@ def test_second_target_mid_move_preempts_without_a_velocity_jump():
                for c, t_ns, p in zip(cmds, plan_ns, first.points)]
     assert False in on_plan, "the commands never left the first plan"
     seam = on_plan.index(False)  # the first command off the first plan: the stop's first slot
-    assert all(on_plan[:seam]) and seam >= 20  # the first plan, slot by slot, until the second target came
+    assert seam >= 20  # the first plan, slot by slot (every command before the seam), until the second target came
     slot = round(1e9 / RATE)
     assert t2 - slot <= stamp_ns(cmds[seam]) <= t2  # pre-empted at the slot it arrived in (call_at: just before t2)
     assert not any(np.max(np.abs(np.array(c.position) - ik(R1))) < 1e-3 for c in cmds)  # never got to R1
