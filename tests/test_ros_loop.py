@@ -284,9 +284,9 @@ def test_watchdog_reports_a_stale_command_and_holds(loop):
 def test_watchdog_stops_a_drive_that_is_still_moving(loop):
     """A set-point 0.4 rad away at 0.05 rad/s (8 s of travel), streamed until the drive is seen moving, then no
     more: when the last command goes stale (0.25 s) the drive must stop where it is, mid-move, not carry on to the
-    stale set-point. Judged by stamps: over the last second of joint_states (by stamp), 2.5 s after the trip, it is
-    at rest, no further than it was when the trip was seen (a drive that holds the stale goal goes on at 0.05 rad/s:
-    0.125 rad in those 2.5 s)."""
+    stale set-point. Judged by stamps: over the joint_states stamped from 1.5 s after the trip on, spanning at least a
+    second, it is at rest, no further than it was when the trip was seen (a drive that holds the stale goal goes on
+    at 0.05 rad/s: 0.05 rad over that second)."""
     counters = loop.drv.diagnostics.counters
     start = np.array(loop.js[-1].position)
     target = start + 0.4
@@ -304,9 +304,13 @@ def test_watchdog_stops_a_drive_that_is_still_moving(loop):
         assert loop.h.spin_until(lambda: loop.drv.cycle.stale, 10.0)  # ... when the last command goes stale
         t_trip, at_trip = loop.drv.get_clock().now().nanoseconds * 1e-9, np.array(loop.js[-1].position)
         assert np.max(np.abs(at_trip - target)) > 0.2  # (mid-move)
-        assert loop.h.spin_until(lambda: stamp_s(loop.js[-1]) > t_trip + 2.5, 10.0)
-        window = np.array([m.position for m in loop.js if stamp_s(m) > stamp_s(loop.js[-1]) - 1.0])
-        assert len(window) >= 2 and np.max(np.ptp(window, axis=0)) < 2e-5, np.ptp(window, axis=0)  # at rest
+        def after() -> list[JointState]:  # stamped from 1.5 s after the trip on
+            return [m for m in loop.js if stamp_s(m) >= t_trip + 1.5]
+
+        # waited for by content: at least a second of them (a stalled host may leave gaps between joint states)
+        assert loop.h.spin_until(lambda: len(w := after()) >= 2 and stamp_s(w[-1]) - stamp_s(w[0]) >= 1.0, 20.0)
+        window = np.array([m.position for m in after()])
+        assert np.max(np.ptp(window, axis=0)) < 2e-5, np.ptp(window, axis=0)  # at rest over that second and more
         assert np.max(np.array(loop.js[-1].position) - at_trip) < 0.05  # where it stopped, far short of the target
         assert "stale command" in loop.drv._diagnostic_state()[1]
     finally:

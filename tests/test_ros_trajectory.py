@@ -12,6 +12,8 @@ from geometry_msgs.msg import Quaternion, QuaternionStamped, Transform
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
+from sst_bringup.bag_scenarios import run_schedule
+from sst_bringup.bringup import Bringup
 from sst_kinematics.drive.limits import DEFAULT_MAX_ACCELERATION, DEFAULT_MAX_JERK, DEFAULT_MAX_VELOCITY
 from sst_kinematics.nodes.ik_node import IKNode
 from sst_kinematics.so3.quaternions import matrix_from_quaternion, quaternion_from_matrix
@@ -161,49 +163,96 @@ def test_retime_accepts_the_too_fast_timing_within_the_limits(rig):
     assert np.allclose(cmds[-1].position, MECH.ik(matrix_from_quaternion(around_home([0.1, 0.02, 0]))).q, atol=1e-9)
 
 
-def test_a_new_trajectory_preempts_without_a_velocity_jump(rig):
-    h, node, cmds, status, plans, pub, *_ = rig
-    clear(h, node, cmds, status, plans)
-    pub.publish(trajectory(around_home([[0.3, 0.0, 0.0]]), [0.4]))
-    assert h.spin_until(lambda: len(cmds) > 20, 5.0)  # moving at about 1 rad/s: stopping in one step would
-    # need about 100 rad/s^2
+SLOT = round(1e9 / RATE)
+
+
+def lockstep_ik(namespace: str) -> Bringup:
+    """ik_node alone on lock-step simulated time (paused until run_schedule resumes it): an input lands at a fixed
+    slot of a stream whatever the load (on wall time a stalled host can stream a whole move before the test acts)."""
+    return Bringup(sim_time=True, real_time_factor=0.0, start_paused=True, record=False, nodes=("ik_node",),
+                   namespace=namespace, sim_step=1.0 / RATE,
+                   overrides={"ik_node": {"rate_hz": RATE, "path_tolerance": 0.05}})
+
+
+def seam_of(cmds, plan) -> int:
+    """Index of the first command off ``plan`` (stamp and position, slot by slot from the plan's stamp)."""
+    on_plan = [stamp(c) == stamp(plan) + p.time_from_start.sec * 1_000_000_000 + p.time_from_start.nanosec
+               and np.max(np.abs(np.array(c.position) - p.positions)) < 1e-12 for c, p in zip(cmds, plan.points)]
+    assert False in on_plan, "the commands never left the first plan"
+    return on_plan.index(False)
+
+
+def test_a_new_trajectory_preempts_without_a_velocity_jump():
+    cmds: list[JointState] = []
+    status: list[DiagnosticStatus] = []
+    plans: list[JointTrajectory] = []
     second = around_home([[0.1, 0.1, 0.0], [0.0, 0.15, 0.0]])
-    last = second[1]
-    pub.publish(trajectory(second, [0.5, 1.0]))
-    assert h.spin_until(lambda: sum(s.message.startswith("accepted") for s in status) == 2, 5.0)
-    assert h.spin_until(lambda: status[-1].message == "done", 10.0)
-    h.spin_for(0.1)
+    with lockstep_ik("traj_preempt") as b:
+        probe = b.create_node("probe")
+        probe.create_subscription(JointState, "actuator_commands", cmds.append, DEEP)
+        probe.create_subscription(DiagnosticStatus, "target_status", status.append, DEEP)
+        probe.create_subscription(JointTrajectory, "planned_trajectory", plans.append, DEEP)
+        pub = probe.create_publisher(MultiDOFJointTrajectory, "target_trajectory", DEEP)
+        t0 = b.clock.now_ns
+        t2 = t0 + 100_000_000 + 20 * SLOT  # 20 slots into the 0.4 s move, at about 1 rad/s: stopping in one step
+        # would need about 100 rad/s^2
+        run_schedule(b, [(t0 + 100_000_000, lambda: pub.publish(trajectory(around_home([[0.3, 0.0, 0.0]]), [0.4]))),
+                         (t2, lambda: pub.publish(trajectory(second, [0.5, 1.0])))],
+                     t0 + 2_500_000_000, False, "preempt")
     accepted = [s for s in status if s.message.startswith("accepted")]
-    assert [kv.value for kv in accepted[1].values if kv.key == "preempted"] == ["True"]
+    assert len(accepted) == 2 and [kv.value for kv in accepted[1].values if kv.key == "preempted"] == ["True"]
+    assert status[-1].message == "done"
+    seam = seam_of(cmds, plans[0])
+    assert seam >= 15  # the first plan, slot by slot, until the second trajectory came
+    assert t2 - SLOT <= stamp(cmds[seam]) <= t2  # pre-empted at the slot it arrived in
     check_smooth(cmds)  # one stream: no jump in position, velocity within a, at the switch as well
-    t = np.array([stamp(c) for c in cmds])
-    dt = np.diff(t)
-    assert np.all(np.abs(dt - 10_000_000) <= 1), dt[np.abs(dt - 10_000_000) > 1]  # one schedule through the switch
-    assert np.allclose(cmds[-1].position, MECH.ik(matrix_from_quaternion(last)).q, atol=1e-6)
+    dt = np.diff([stamp(c) for c in cmds])
+    assert np.all(np.abs(dt - SLOT) <= 1), dt[np.abs(dt - SLOT) > 1]  # one schedule through the switch
+    assert np.allclose(cmds[-1].position, MECH.ik(matrix_from_quaternion(second[1])).q, atol=1e-6)
 
 
-def test_path_tolerance_stops_the_motion(rig):
-    h, node, cmds, status, plans, pub, target, measured = rig
-    clear(h, node, cmds, status, plans)
-    pub.publish(trajectory(around_home([[0.2, 0.0, 0.0]]), [1.0]))
-    assert h.spin_until(lambda: len(cmds) > 30, 5.0)
-    far = around_home([-0.2, 0.0, 0.0])
-    m = QuaternionStamped()
-    m.header = cmds[-1].header
-    m.header.frame_id = "sst_base"
-    m.quaternion = Quaternion(x=float(far[0]), y=float(far[1]), z=float(far[2]), w=float(far[3]))
-    measured.publish(m)
-    assert h.spin_until(lambda: any(s.message.startswith("stopped: path_tolerance") for s in status), 5.0)
-    n = len(cmds)
-    h.spin_for(0.5)
-    check_smooth(cmds)
-    assert len(cmds) < 110  # stopped well before the 101 + braking samples of the whole motion
+def test_path_tolerance_stops_the_motion():
+    cmds: list[JointState] = []
+    status: list[DiagnosticStatus] = []
+    plans: list[JointTrajectory] = []
+    far, step = around_home([-0.2, 0.0, 0.0]), around_home([0.05, 0.0, 0.0])
+
+    def measure(pub):
+        m = QuaternionStamped()  # a measurement far from the plan, stamped with the last set-point's time
+        m.header = cmds[-1].header
+        m.header.frame_id = "sst_base"
+        m.quaternion = Quaternion(x=float(far[0]), y=float(far[1]), z=float(far[2]), w=float(far[3]))
+        pub.publish(m)
+
+    with lockstep_ik("traj_tolerance") as b:
+        node = b.nodes["ik_node"]
+        probe = b.create_node("probe")
+        probe.create_subscription(JointState, "actuator_commands", cmds.append, DEEP)
+        probe.create_subscription(DiagnosticStatus, "target_status", status.append, DEEP)
+        probe.create_subscription(JointTrajectory, "planned_trajectory", plans.append, DEEP)
+        pub = probe.create_publisher(MultiDOFJointTrajectory, "target_trajectory", DEEP)
+        measured = probe.create_publisher(QuaternionStamped, "measured_orientation", DEEP)
+        target = probe.create_publisher(Quaternion, "target_orientation", DEEP)
+        t0 = b.clock.now_ns
+        t_meas, t_step = t0 + 100_000_000 + 30 * SLOT, t0 + 1_600_000_000  # 30 slots into the 1 s trajectory
+        run_schedule(b, [(t0 + 100_000_000, lambda: pub.publish(trajectory(around_home([[0.2, 0.0, 0.0]]), [1.0]))),
+                         (t_meas, lambda: measure(measured)),
+                         (t_step, lambda: target.publish(Quaternion(x=float(step[0]), y=float(step[1]),
+                                                                    z=float(step[2]), w=float(step[3]))))],
+                     t0 + 2_500_000_000, False, "path_tolerance")
+        counters = dict(node.diagnostics.counters)
+    messages = [s.message for s in status]
+    stop = next(i for i, m in enumerate(messages) if m.startswith("stopped: path_tolerance"))
+    assert "done" not in messages[:stop + 1] and counters["trajectories_path_tolerance"] == 1
+    moved = [c for c in cmds if stamp(c) < t_step - SLOT]  # the trajectory and its stop (the step's first command
+    # is stamped with the slot the target arrived in, just before t_step)
+    seam = seam_of(moved, plans[0])
+    assert seam >= 25 and t_meas - SLOT <= stamp(moved[seam]) <= t_meas  # on the plan until the measurement's slot
+    check_smooth(moved)
+    assert len(moved) < 110  # stopped well before the 101 + braking samples of the whole motion
     # at rest: the last step of a jerk-limited stop moves at most j dt^2 / 2 per step
-    assert np.abs(np.subtract(cmds[-1].position, cmds[-2].position)).max() * RATE <= 0.5 * DEFAULT_MAX_JERK / RATE**2 * 1.01
-    assert not any(s.message == "done" for s in status) and n <= len(cmds)
-    assert node.diagnostics.counters["trajectories_path_tolerance"] == 1
+    assert np.abs(np.subtract(moved[-1].position, moved[-2].position)).max() * RATE \
+        <= 0.5 * DEFAULT_MAX_JERK / RATE**2 * 1.01
     # a step target after the stop is taken as before
-    clear(h, node, cmds, status)
-    q = around_home([0.05, 0.0, 0.0])
-    target.publish(Quaternion(x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3])))
-    assert h.spin_until(lambda: status and status[-1].message == "accepted", 5.0)
+    assert messages[stop + 1:] and messages[stop + 1] == "accepted", messages[stop:]
+    assert np.allclose(cmds[-1].position, MECH.ik(matrix_from_quaternion(step)).q, atol=1e-6)
