@@ -9,6 +9,7 @@ import pytest
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import Quaternion, QuaternionStamped, Transform
+from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -174,6 +175,18 @@ def lockstep_ik(namespace: str) -> Bringup:
                    overrides={"ik_node": {"rate_hz": RATE, "path_tolerance": 0.05}})
 
 
+def ik_probe(b: Bringup) -> tuple[Node, list[JointState], list[DiagnosticStatus], list[JointTrajectory]]:
+    """A probe node in ``b`` on ik_node's outputs (every message kept): (node, commands, statuses, plans)."""
+    node = b.create_node("probe")
+    cmds: list[JointState] = []
+    status: list[DiagnosticStatus] = []
+    plans: list[JointTrajectory] = []
+    for msg_type, topic, out in ((JointState, "actuator_commands", cmds), (DiagnosticStatus, "target_status", status),
+                                 (JointTrajectory, "planned_trajectory", plans)):
+        node.create_subscription(msg_type, topic, out.append, DEEP)
+    return node, cmds, status, plans
+
+
 def seam_of(cmds, plan) -> int:
     """Index of the first command off ``plan`` (stamp and position, slot by slot from the plan's stamp)."""
     on_plan = [stamp(c) == stamp(plan) + p.time_from_start.sec * 1_000_000_000 + p.time_from_start.nanosec
@@ -183,15 +196,9 @@ def seam_of(cmds, plan) -> int:
 
 
 def test_a_new_trajectory_preempts_without_a_velocity_jump():
-    cmds: list[JointState] = []
-    status: list[DiagnosticStatus] = []
-    plans: list[JointTrajectory] = []
     second = around_home([[0.1, 0.1, 0.0], [0.0, 0.15, 0.0]])
     with lockstep_ik("traj_preempt") as b:
-        probe = b.create_node("probe")
-        probe.create_subscription(JointState, "actuator_commands", cmds.append, DEEP)
-        probe.create_subscription(DiagnosticStatus, "target_status", status.append, DEEP)
-        probe.create_subscription(JointTrajectory, "planned_trajectory", plans.append, DEEP)
+        probe, cmds, status, plans = ik_probe(b)
         pub = probe.create_publisher(MultiDOFJointTrajectory, "target_trajectory", DEEP)
         t0 = b.clock.now_ns
         t2 = t0 + 100_000_000 + 20 * SLOT  # 20 slots into the 0.4 s move, at about 1 rad/s: stopping in one step
@@ -212,9 +219,6 @@ def test_a_new_trajectory_preempts_without_a_velocity_jump():
 
 
 def test_path_tolerance_stops_the_motion():
-    cmds: list[JointState] = []
-    status: list[DiagnosticStatus] = []
-    plans: list[JointTrajectory] = []
     far, step = around_home([-0.2, 0.0, 0.0]), around_home([0.05, 0.0, 0.0])
 
     def measure(pub):
@@ -226,10 +230,7 @@ def test_path_tolerance_stops_the_motion():
 
     with lockstep_ik("traj_tolerance") as b:
         node = b.nodes["ik_node"]
-        probe = b.create_node("probe")
-        probe.create_subscription(JointState, "actuator_commands", cmds.append, DEEP)
-        probe.create_subscription(DiagnosticStatus, "target_status", status.append, DEEP)
-        probe.create_subscription(JointTrajectory, "planned_trajectory", plans.append, DEEP)
+        probe, cmds, status, plans = ik_probe(b)
         pub = probe.create_publisher(MultiDOFJointTrajectory, "target_trajectory", DEEP)
         measured = probe.create_publisher(QuaternionStamped, "measured_orientation", DEEP)
         target = probe.create_publisher(Quaternion, "target_orientation", DEEP)
